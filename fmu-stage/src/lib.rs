@@ -1,0 +1,3 @@
+//! The stage design point and its FMI 2.0 Co-Simulation model.
+
+pub mod design_point;
