@@ -4,4 +4,17 @@
 //! spec -> geometry -> mesh -> modes -> reduced model -> placement -> control -> design point -> FMU
 //! -> validation.
 
+pub mod assembly;
+pub mod control;
+pub mod eigen;
+pub mod fmu;
+pub mod geometry;
+pub mod mesh;
 pub mod modes;
+pub mod placement;
+pub mod plot;
+pub mod reduced;
+pub mod shell;
+pub mod spec;
+pub mod validation;
+pub mod vtk;

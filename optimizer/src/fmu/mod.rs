@@ -1,0 +1,1 @@
+//! FMU packaging (export), loading (libloading importer) and stepping of stage FMUs.

@@ -1,0 +1,1 @@
+//! VTK (.vtu) output of the mesh with every mode as point data, for ParaView.
