@@ -1,6 +1,7 @@
 //! Modal analysis of a stage design: spec + theta_p -> mesh -> FE matrices -> eigenpairs, and the
 //! plain-data result the later stages (placement, reduced model, control) use.
 
+use fmu_stage::design_point::Point;
 use serde::{Deserialize, Serialize};
 
 /// A mode's vertical (z) displacement sampled on the top surface of the stage.
@@ -67,6 +68,31 @@ impl SurfaceModes {
                 + (1.0 - tx) * ty * w(ix, j1)
                 + tx * ty * w(i1, j1),
         )
+    }
+}
+
+impl SurfaceModes {
+    /// The matrix `[mode][point]` of vertical displacements of `modes` at `points`: the modal
+    /// input matrix B (modes x actuators) for actuator points, or C^T for sensor points.
+    /// Fails with the offending point when a point lies outside the plate.
+    pub fn shape_matrix(
+        &self,
+        modes: &[&SurfaceMode],
+        points: &[Point],
+    ) -> Result<Vec<Vec<f64>>, String> {
+        modes
+            .iter()
+            .map(|mode| {
+                points
+                    .iter()
+                    .map(|p| {
+                        self.w_at(mode, p.x_m, p.y_m).ok_or_else(|| {
+                            format!("point ({} m, {} m) lies outside the plate", p.x_m, p.y_m)
+                        })
+                    })
+                    .collect()
+            })
+            .collect()
     }
 }
 
