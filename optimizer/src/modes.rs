@@ -1,8 +1,16 @@
 //! Modal analysis of a stage design: spec + theta_p -> mesh -> FE matrices -> eigenpairs, and the
 //! plain-data result the later stages (placement, reduced model, control) use.
 
+use crate::assembly::{AssemblyPattern, SystemMatrices};
+use crate::geometry::{MassProperties, StageGeometry};
+use crate::mesh::{Mesh, MeshTopology};
+use crate::spec::{Spec, ThetaP};
+use anyhow::{bail, Result};
+use faer::{Mat, MatRef};
 use fmu_stage::design_point::Point;
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+use std::time::Instant;
 
 /// A mode's vertical (z) displacement sampled on the top surface of the stage.
 ///
@@ -109,6 +117,238 @@ fn locate(lines: &[f64], v: f64) -> Option<(usize, f64)> {
     let i = lines.partition_point(|&l| l <= v).clamp(1, lines.len() - 1) - 1;
     let t = ((v - lines[i]) / (lines[i + 1] - lines[i])).clamp(0.0, 1.0);
     Some((i, t))
+}
+
+/// The eigen step of a modal analysis: the lowest `n_modes` eigenpairs of K phi = omega^2 M phi.
+/// The production implementation is the sparse shift-invert solver of `crate::eigen`; tests plug in
+/// independent reference solvers through the same interface.
+pub trait EigenStep {
+    /// Eigenvalues omega^2 ascending (rigid modes first) and M-orthonormal vectors (n x n_modes).
+    /// `rigid_basis` spans the 6 rigid-body motions; `warm_start` holds a previous design's modes.
+    fn solve(
+        &mut self,
+        system: &SystemMatrices,
+        n_modes: usize,
+        rigid_basis: MatRef<'_, f64>,
+        warm_start: Option<MatRef<'_, f64>>,
+    ) -> Result<(Vec<f64>, Mat<f64>)>;
+}
+
+/// Builds the eigen step for a new assembly pattern (once per mesh topology: symbolic work).
+pub type EigenStepFactory<S> = fn(&AssemblyPattern, usize) -> Result<S>;
+
+/// Wall-clock time of the stages of one analysis.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Timings {
+    /// Topology, pattern and eigen-solver set-up (0 when reused).
+    pub setup_s: f64,
+    pub mesh_s: f64,
+    pub assembly_s: f64,
+    pub eigen_s: f64,
+}
+
+/// The result of one modal analysis.
+#[derive(Clone)]
+pub struct ModalAnalysis {
+    pub theta: ThetaP,
+    /// Closed-form mass of the solid.
+    pub mass_kg: f64,
+    /// Total mass of the FE model.
+    pub fe_mass_kg: f64,
+    pub mass_properties: MassProperties,
+    pub rigid_hz: Vec<f64>,
+    pub flexible_hz: Vec<f64>,
+    pub dofs: usize,
+    pub seconds: f64,
+    pub timings: Timings,
+    /// The top-surface view (placement candidates are `surface.grid_points()`).
+    pub surface: SurfaceModes,
+    /// omega^2 of every computed mode (6 rigid first).
+    pub eigenvalues: Vec<f64>,
+    /// Mode vectors over the assembled DOFs (n x (6 + flexible)), M-orthonormal; a warm start
+    /// for the next analysis.
+    pub vectors: Mat<f64>,
+    /// The mesh and its DOF map, to expand vectors to mesh nodes (VTK, plots).
+    pub mesh: Mesh,
+    pub pattern: Arc<AssemblyPattern>,
+}
+
+impl ModalAnalysis {
+    /// The 6 DOFs of every mesh node in mode `mode` (index into `eigenvalues`).
+    pub fn node_displacements(&self, mode: usize) -> Vec<[f64; 6]> {
+        let x: Vec<f64> = self.vectors.col(mode).iter().copied().collect();
+        (0..self.mesh.nodes_m.len()).map(|n| self.pattern.node_dofs(&x, n)).collect()
+    }
+
+    /// The JSON summary the CLI prints (the contract other tools read).
+    pub fn summary(&self, spec_name: &str) -> ModesSummary {
+        ModesSummary {
+            spec: spec_name.to_string(),
+            theta_p_mm: self.theta.to_array(),
+            mass_kg: self.mass_kg,
+            fe_mass_kg: self.fe_mass_kg,
+            com_m: self.mass_properties.com_m,
+            rigid_hz: self.rigid_hz.clone(),
+            flexible_hz: self.flexible_hz.clone(),
+            dofs: self.dofs,
+            seconds: self.seconds,
+            timings: self.timings,
+        }
+    }
+}
+
+/// What `optimizer modes --json` prints.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModesSummary {
+    pub spec: String,
+    pub theta_p_mm: [f64; 5],
+    pub mass_kg: f64,
+    pub fe_mass_kg: f64,
+    pub com_m: [f64; 3],
+    pub rigid_hz: Vec<f64>,
+    pub flexible_hz: Vec<f64>,
+    pub dofs: usize,
+    pub seconds: f64,
+    pub timings: Timings,
+}
+
+/// A reusable modal analyzer: keeps the mesh topology, the assembly pattern and the eigen-solver's
+/// symbolic factorization while theta_p changes, so an optimization loop only pays for values.
+pub struct ModalAnalyzer<S: EigenStep> {
+    spec: Spec,
+    factory: EigenStepFactory<S>,
+    state: Option<TopologyState<S>>,
+}
+
+struct TopologyState<S> {
+    topology: MeshTopology,
+    pattern: Arc<AssemblyPattern>,
+    solver: S,
+}
+
+/// Frequencies below this are rigid-body modes; a 7th mode below it means a mechanism.
+const RIGID_LIMIT_HZ: f64 = 1.0;
+
+impl<S: EigenStep> ModalAnalyzer<S> {
+    pub fn with_solver(spec: &Spec, factory: EigenStepFactory<S>) -> Self {
+        ModalAnalyzer { spec: spec.clone(), factory, state: None }
+    }
+
+    pub fn spec(&self) -> &Spec {
+        &self.spec
+    }
+
+    /// Modal analysis of design `theta`; `warm_start` (a previous result of this analyzer) speeds
+    /// up the eigen-solve after a small design change.
+    pub fn analyze(&mut self, theta: &ThetaP, warm_start: Option<&ModalAnalysis>) -> Result<ModalAnalysis> {
+        let start = Instant::now();
+        let mut timings = Timings::default();
+        let geometry = StageGeometry::new(&self.spec, theta)?;
+        let n_flexible = self.spec.modes.flexible_modes;
+        let n_modes = 6 + n_flexible;
+        if !self.state.as_ref().is_some_and(|s| s.topology.matches(&geometry)) {
+            let t = Instant::now();
+            let topology = MeshTopology::new(&geometry, &self.spec.mesh);
+            let mesh = topology.mesh(&geometry)?;
+            let pattern = Arc::new(AssemblyPattern::new(&mesh));
+            let solver = (self.factory)(&pattern, n_modes)?;
+            self.state = Some(TopologyState { topology, pattern, solver });
+            timings.setup_s = t.elapsed().as_secs_f64();
+        }
+        let state = self.state.as_mut().expect("state set above");
+        let t = Instant::now();
+        let mesh = state.topology.mesh(&geometry)?;
+        timings.mesh_s = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let system = state.pattern.assemble(&mesh);
+        timings.assembly_s = t.elapsed().as_secs_f64();
+        let mass_properties = geometry.mass_properties();
+        let rigid = state.pattern.rigid_body_modes(&mesh, mass_properties.com_m);
+        let dofs = state.pattern.dofs();
+        let warm = warm_start.map(|w| w.vectors.as_ref()).filter(|v| v.nrows() == dofs);
+        let t = Instant::now();
+        let (eigenvalues, vectors) = state.solver.solve(&system, n_modes, rigid.as_ref(), warm)?;
+        timings.eigen_s = t.elapsed().as_secs_f64();
+        let hz: Vec<f64> =
+            eigenvalues.iter().map(|&l| l.max(0.0).sqrt() / (2.0 * std::f64::consts::PI)).collect();
+        if hz.len() < n_modes {
+            bail!("the eigen-solver returned {} modes, {n_modes} were asked for", hz.len());
+        }
+        if hz[6] < RIGID_LIMIT_HZ || hz[5] >= RIGID_LIMIT_HZ {
+            bail!(
+                "the FE model does not have exactly 6 rigid-body modes (frequencies {:?} Hz)",
+                &hz[..8]
+            );
+        }
+        let surface = surface_modes(&mesh, &state.pattern, &system, &rigid, &eigenvalues, &vectors, &mass_properties)?;
+        Ok(ModalAnalysis {
+            theta: *theta,
+            mass_kg: mass_properties.mass_kg,
+            fe_mass_kg: mesh.mass_kg(),
+            mass_properties,
+            rigid_hz: hz[..6].to_vec(),
+            flexible_hz: hz[6..n_modes].to_vec(),
+            dofs,
+            seconds: start.elapsed().as_secs_f64(),
+            timings,
+            surface,
+            eigenvalues,
+            vectors,
+            mesh,
+            pattern: state.pattern.clone(),
+        })
+    }
+}
+
+/// The top-surface view: plate node lines, the 3 out-of-plane rigid modes about the centre of mass
+/// (mass-normalized with the FE mass matrix) and the flexible modes' vertical displacement (the
+/// plate mid-surface w equals the top surface's).
+fn surface_modes(
+    mesh: &Mesh,
+    pattern: &AssemblyPattern,
+    system: &SystemMatrices,
+    rigid: &Mat<f64>,
+    eigenvalues: &[f64],
+    vectors: &Mat<f64>,
+    mass: &MassProperties,
+) -> Result<SurfaceModes> {
+    let Some(grid) = &mesh.surface else {
+        bail!("the mesh has no top-surface grid");
+    };
+    let w_of = |x: &[f64]| -> Vec<f64> { grid.nodes.iter().map(|&n| pattern.node_dofs(x, n)[2]).collect() };
+    let m_norm2 = |c: usize| -> f64 {
+        let mc = &system.m * rigid.col(c);
+        rigid.col(c).transpose() * &mc
+    };
+    // Rigid basis columns: 2 = z translation, 3 = rotation about x, 4 = rotation about y.
+    let rigid_modes = [("z", 2), ("theta_x", 3), ("theta_y", 4)]
+        .iter()
+        .map(|&(label, c)| {
+            let norm = m_norm2(c).sqrt();
+            let x: Vec<f64> = rigid.col(c).iter().map(|v| v / norm).collect();
+            SurfaceMode { label: label.to_string(), omega_rad_s: 0.0, w: w_of(&x) }
+        })
+        .collect();
+    let flexible = (6..eigenvalues.len())
+        .map(|i| {
+            let x: Vec<f64> = vectors.col(i).iter().copied().collect();
+            SurfaceMode {
+                label: format!("flex{}", i - 5),
+                omega_rad_s: eigenvalues[i].max(0.0).sqrt(),
+                w: w_of(&x),
+            }
+        })
+        .collect();
+    Ok(SurfaceModes {
+        x_m: grid.x_m.clone(),
+        y_m: grid.y_m.clone(),
+        rigid: rigid_modes,
+        flexible,
+        mass_kg: mesh.mass_kg(),
+        com_m: mass.com_m,
+        ixx_kg_m2: m_norm2(3),
+        iyy_kg_m2: m_norm2(4),
+    })
 }
 
 #[cfg(test)]

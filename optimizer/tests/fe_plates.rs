@@ -2,7 +2,7 @@
 
 mod fe_support;
 
-use fe_support::{dense_modes, rel_err};
+use fe_support::{rel_err, subspace_modes};
 use optimizer::assembly::AssemblyPattern;
 use optimizer::mesh::Mesh;
 use optimizer::shell::ShellSection;
@@ -18,14 +18,14 @@ fn free_plate_omegas(a: f64, h: f64, nu: f64, n: usize) -> Vec<f64> {
     let pattern = AssemblyPattern::new(&mesh);
     let sys = pattern.assemble(&mesh);
     let d = sec.e_pa * h.powi(3) / (12.0 * (1.0 - nu * nu));
-    let (lambdas, _) = dense_modes(&sys, -1.0);
+    let (lambdas, _) = subspace_modes(&sys, 20, -1.0);
     let scale = a * a * (sec.rho_kg_m3 * h / d).sqrt();
     lambdas.iter().map(|l| l.max(0.0).sqrt() * scale).collect()
 }
 
 #[test]
 fn print_plate_convergence() {
-    for n in [8, 12, 16, 20] {
+    for n in [40] {
         let om = free_plate_omegas(1.0, 1.0 / 200.0, 0.3, n);
         println!(
             "n={n}: {:?}",
