@@ -12,6 +12,9 @@ use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 use std::time::Instant;
 
+mod shape_plot;
+pub use shape_plot::plot_flexible_modes;
+
 /// A mode's vertical (z) displacement sampled on the top surface of the stage.
 ///
 /// The top surface is the tensor grid `x_m` x `y_m` of the plate mesh's node lines; `w[iy * nx + ix]`
@@ -177,7 +180,9 @@ impl ModalAnalysis {
     /// The 6 DOFs of every mesh node in mode `mode` (index into `eigenvalues`).
     pub fn node_displacements(&self, mode: usize) -> Vec<[f64; 6]> {
         let x: Vec<f64> = self.vectors.col(mode).iter().copied().collect();
-        (0..self.mesh.nodes_m.len()).map(|n| self.pattern.node_dofs(&x, n)).collect()
+        (0..self.mesh.nodes_m.len())
+            .map(|n| self.pattern.node_dofs(&x, n))
+            .collect()
     }
 
     /// The JSON summary the CLI prints (the contract other tools read).
@@ -231,7 +236,11 @@ const RIGID_LIMIT_HZ: f64 = 1.0;
 
 impl<S: EigenStep> ModalAnalyzer<S> {
     pub fn with_solver(spec: &Spec, factory: EigenStepFactory<S>) -> Self {
-        ModalAnalyzer { spec: spec.clone(), factory, state: None }
+        ModalAnalyzer {
+            spec: spec.clone(),
+            factory,
+            state: None,
+        }
     }
 
     pub fn spec(&self) -> &Spec {
@@ -240,19 +249,31 @@ impl<S: EigenStep> ModalAnalyzer<S> {
 
     /// Modal analysis of design `theta`; `warm_start` (a previous result of this analyzer) speeds
     /// up the eigen-solve after a small design change.
-    pub fn analyze(&mut self, theta: &ThetaP, warm_start: Option<&ModalAnalysis>) -> Result<ModalAnalysis> {
+    pub fn analyze(
+        &mut self,
+        theta: &ThetaP,
+        warm_start: Option<&ModalAnalysis>,
+    ) -> Result<ModalAnalysis> {
         let start = Instant::now();
         let mut timings = Timings::default();
         let geometry = StageGeometry::new(&self.spec, theta)?;
         let n_flexible = self.spec.modes.flexible_modes;
         let n_modes = 6 + n_flexible;
-        if !self.state.as_ref().is_some_and(|s| s.topology.matches(&geometry)) {
+        if !self
+            .state
+            .as_ref()
+            .is_some_and(|s| s.topology.matches(&geometry))
+        {
             let t = Instant::now();
             let topology = MeshTopology::new(&geometry, &self.spec.mesh);
             let mesh = topology.mesh(&geometry)?;
             let pattern = Arc::new(AssemblyPattern::new(&mesh));
             let solver = (self.factory)(&pattern, n_modes)?;
-            self.state = Some(TopologyState { topology, pattern, solver });
+            self.state = Some(TopologyState {
+                topology,
+                pattern,
+                solver,
+            });
             timings.setup_s = t.elapsed().as_secs_f64();
         }
         let state = self.state.as_mut().expect("state set above");
@@ -265,14 +286,21 @@ impl<S: EigenStep> ModalAnalyzer<S> {
         let mass_properties = geometry.mass_properties();
         let rigid = state.pattern.rigid_body_modes(&mesh, mass_properties.com_m);
         let dofs = state.pattern.dofs();
-        let warm = warm_start.map(|w| w.vectors.as_ref()).filter(|v| v.nrows() == dofs);
+        let warm = warm_start
+            .map(|w| w.vectors.as_ref())
+            .filter(|v| v.nrows() == dofs);
         let t = Instant::now();
         let (eigenvalues, vectors) = state.solver.solve(&system, n_modes, rigid.as_ref(), warm)?;
         timings.eigen_s = t.elapsed().as_secs_f64();
-        let hz: Vec<f64> =
-            eigenvalues.iter().map(|&l| l.max(0.0).sqrt() / (2.0 * std::f64::consts::PI)).collect();
+        let hz: Vec<f64> = eigenvalues
+            .iter()
+            .map(|&l| l.max(0.0).sqrt() / (2.0 * std::f64::consts::PI))
+            .collect();
         if hz.len() < n_modes {
-            bail!("the eigen-solver returned {} modes, {n_modes} were asked for", hz.len());
+            bail!(
+                "the eigen-solver returned {} modes, {n_modes} were asked for",
+                hz.len()
+            );
         }
         if hz[6] < RIGID_LIMIT_HZ || hz[5] >= RIGID_LIMIT_HZ {
             bail!(
@@ -280,7 +308,15 @@ impl<S: EigenStep> ModalAnalyzer<S> {
                 &hz[..8]
             );
         }
-        let surface = surface_modes(&mesh, &state.pattern, &system, &rigid, &eigenvalues, &vectors, &mass_properties)?;
+        let surface = surface_modes(
+            &mesh,
+            &state.pattern,
+            &system,
+            &rigid,
+            &eigenvalues,
+            &vectors,
+            &mass_properties,
+        )?;
         Ok(ModalAnalysis {
             theta: *theta,
             mass_kg: mass_properties.mass_kg,
@@ -315,7 +351,12 @@ fn surface_modes(
     let Some(grid) = &mesh.surface else {
         bail!("the mesh has no top-surface grid");
     };
-    let w_of = |x: &[f64]| -> Vec<f64> { grid.nodes.iter().map(|&n| pattern.node_dofs(x, n)[2]).collect() };
+    let w_of = |x: &[f64]| -> Vec<f64> {
+        grid.nodes
+            .iter()
+            .map(|&n| pattern.node_dofs(x, n)[2])
+            .collect()
+    };
     let m_norm2 = |c: usize| -> f64 {
         let mc = &system.m * rigid.col(c);
         rigid.col(c).transpose() * &mc
@@ -326,7 +367,11 @@ fn surface_modes(
         .map(|&(label, c)| {
             let norm = m_norm2(c).sqrt();
             let x: Vec<f64> = rigid.col(c).iter().map(|v| v / norm).collect();
-            SurfaceMode { label: label.to_string(), omega_rad_s: 0.0, w: w_of(&x) }
+            SurfaceMode {
+                label: label.to_string(),
+                omega_rad_s: 0.0,
+                w: w_of(&x),
+            }
         })
         .collect();
     let flexible = (6..eigenvalues.len())
@@ -349,6 +394,97 @@ fn surface_modes(
         ixx_kg_m2: m_norm2(3),
         iyy_kg_m2: m_norm2(4),
     })
+}
+
+/// Options of `optimizer modes`.
+#[derive(Debug, Clone, Default)]
+pub struct ModesOptions {
+    pub spec: std::path::PathBuf,
+    /// "t_b,w_e,s,w_i,h_r" in mm; the spec's initial design when absent.
+    pub theta: Option<String>,
+    pub json: bool,
+    pub vtk: Option<std::path::PathBuf>,
+    pub plot: Option<std::path::PathBuf>,
+}
+
+/// Number of flexible modes `--plot` draws.
+const PLOTTED_MODES: usize = 6;
+
+/// Runs `optimizer modes` with the eigen step `factory`; returns what goes to stdout.
+pub fn run_modes_with<S: EigenStep>(
+    opts: &ModesOptions,
+    factory: EigenStepFactory<S>,
+) -> Result<String> {
+    let spec = Spec::load(&opts.spec)?;
+    let theta = match &opts.theta {
+        Some(text) => ThetaP::parse_csv(text)?,
+        None => spec.geometry.theta_p,
+    };
+    spec.geometry.bounds.check(&theta)?;
+    let start = Instant::now();
+    let mut analyzer = ModalAnalyzer::with_solver(&spec, factory);
+    let mut analysis = analyzer.analyze(&theta, None)?;
+    analysis.seconds = start.elapsed().as_secs_f64();
+    if let Some(path) = &opts.vtk {
+        crate::vtk::write_vtu(path, &analysis)?;
+    }
+    let plots = match &opts.plot {
+        Some(dir) => plot_flexible_modes(&analysis.surface, dir, PLOTTED_MODES)?,
+        None => Vec::new(),
+    };
+    let name = if spec.name.is_empty() {
+        opts.spec.display().to_string()
+    } else {
+        spec.name.clone()
+    };
+    let summary = analysis.summary(&name);
+    if opts.json {
+        return Ok(serde_json::to_string(&summary)? + "\n");
+    }
+    Ok(summary_table(&summary, opts.vtk.as_deref(), &plots))
+}
+
+/// The human-readable report of `optimizer modes`.
+fn summary_table(
+    s: &ModesSummary,
+    vtk: Option<&std::path::Path>,
+    plots: &[std::path::PathBuf],
+) -> String {
+    use std::fmt::Write as _;
+    let mut out = String::new();
+    let t = s.theta_p_mm;
+    let _ = writeln!(out, "spec {}", s.spec);
+    let _ = writeln!(
+        out,
+        "theta_p [mm]: t_b {} w_e {} s {} w_i {} h_r {}",
+        t[0], t[1], t[2], t[3], t[4]
+    );
+    let _ = writeln!(
+        out,
+        "mass {:.4} kg (closed form), {:.4} kg (FE)",
+        s.mass_kg, s.fe_mass_kg
+    );
+    let _ = writeln!(out, "{} DOFs, {:.3} s", s.dofs, s.seconds);
+    let _ = writeln!(
+        out,
+        "rigid modes [Hz]: {}",
+        s.rigid_hz
+            .iter()
+            .map(|f| format!("{f:.2e}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
+    let _ = writeln!(out, " mode  frequency [Hz]");
+    for (i, f) in s.flexible_hz.iter().enumerate() {
+        let _ = writeln!(out, " {:>4}  {f:>12.2}", i + 1);
+    }
+    if let Some(p) = vtk {
+        let _ = writeln!(out, "wrote {}", p.display());
+    }
+    for p in plots {
+        let _ = writeln!(out, "wrote {}", p.display());
+    }
+    out
 }
 
 #[cfg(test)]

@@ -13,6 +13,11 @@ fn spec(name: &str) -> Spec {
 fn probe_case1_point() {
     let s = spec("case1-proposed");
     let mut an = ModalAnalyzer::with_solver(&s, fe_support::reference_factory);
-    let r = an.analyze(&ThetaP::from_array([1.0, 1.0, 65.87, 1.0, 12.74]), None).unwrap();
-    println!("dofs {} mass {} fe {} rigid {:?}\nflex {:?}\n{:?}", r.dofs, r.mass_kg, r.fe_mass_kg, r.rigid_hz, r.flexible_hz, r.timings);
+    let r = an
+        .analyze(&ThetaP::from_array([1.0, 1.0, 65.87, 1.0, 12.74]), None)
+        .unwrap();
+    println!(
+        "dofs {} mass {} fe {} rigid {:?}\nflex {:?}\n{:?}",
+        r.dofs, r.mass_kg, r.fe_mass_kg, r.rigid_hz, r.flexible_hz, r.timings
+    );
 }

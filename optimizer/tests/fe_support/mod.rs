@@ -53,8 +53,8 @@ pub fn rel_err(a: f64, b: f64) -> f64 {
 /// K - sigma M (a simple, independent reference for verification meshes too big for
 /// `dense_modes`; the production solver is `optimizer::eigen`).
 pub fn subspace_modes(sys: &SystemMatrices, n_modes: usize, sigma: f64) -> (Vec<f64>, Mat<f64>) {
-    use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
     use faer::linalg::solvers::Solve;
+    use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
     let n = sys.k.nrows();
     let (sym, kv) = sys.k.parts();
     let mv = sys.m.val();
@@ -64,7 +64,9 @@ pub fn subspace_modes(sys: &SystemMatrices, n_modes: usize, sigma: f64) -> (Vec<
     let llt = Llt::try_new_with_symbolic(symbolic, a.as_ref(), Side::Lower).unwrap();
     let p = (n_modes + 12).max(2 * n_modes).min(n);
     // Deterministic start: smooth and rough fields mixed.
-    let mut q = Mat::from_fn(n, p, |i, j| ((i * (j + 1)) as f64 * 0.618_033_988_7).sin() + 0.1 * ((i + j) as f64).cos());
+    let mut q = Mat::from_fn(n, p, |i, j| {
+        ((i * (j + 1)) as f64 * 0.618_033_988_7).sin() + 0.1 * ((i + j) as f64).cos()
+    });
     let mut last = vec![0.0; n_modes];
     let mut lambdas = Vec::new();
     for _ in 0..200 {
@@ -102,7 +104,11 @@ fn small_generalized(k: &Mat<f64>, m: &Mat<f64>) -> (Vec<f64>, Mat<f64>) {
     let evd = c.self_adjoint_eigen(Side::Lower).unwrap();
     let s = evd.S().column_vector();
     let mut z = evd.U().to_owned();
-    faer::linalg::triangular_solve::solve_upper_triangular_in_place(l.transpose(), z.as_mut(), Par::Seq);
+    faer::linalg::triangular_solve::solve_upper_triangular_in_place(
+        l.transpose(),
+        z.as_mut(),
+        Par::Seq,
+    );
     ((0..p).map(|i| s[i]).collect(), z)
 }
 
