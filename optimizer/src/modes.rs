@@ -126,7 +126,6 @@ fn locate(lines: &[f64], v: f64) -> Option<(usize, f64)> {
 /// The production implementation is the sparse shift-invert solver of `crate::eigen`; tests plug in
 /// independent reference solvers through the same interface.
 pub trait EigenStep {
-    /// Eigenvalues omega^2 ascending (rigid modes first) and M-orthonormal vectors (n x n_modes).
     /// `rigid_basis` spans the 6 rigid-body motions; `warm_start` holds a previous design's modes.
     fn solve(
         &mut self,
@@ -134,7 +133,17 @@ pub trait EigenStep {
         n_modes: usize,
         rigid_basis: MatRef<'_, f64>,
         warm_start: Option<MatRef<'_, f64>>,
-    ) -> Result<(Vec<f64>, Mat<f64>)>;
+    ) -> Result<EigenSolution>;
+}
+
+/// What an [`EigenStep`] returns.
+pub struct EigenSolution {
+    /// omega^2 ascending, the 6 rigid modes first.
+    pub eigenvalues: Vec<f64>,
+    /// M-orthonormal vectors, n x n_modes.
+    pub vectors: Mat<f64>,
+    /// Time of the numeric factorization of K - sigma M (part of the solve).
+    pub factorization_s: f64,
 }
 
 /// Builds the eigen step for a new assembly pattern (once per mesh topology: symbolic work).
@@ -147,7 +156,9 @@ pub struct Timings {
     pub setup_s: f64,
     pub mesh_s: f64,
     pub assembly_s: f64,
+    /// The whole eigen-solve, factorization included.
     pub eigen_s: f64,
+    pub factorization_s: f64,
 }
 
 /// The result of one modal analysis.
@@ -290,8 +301,13 @@ impl<S: EigenStep> ModalAnalyzer<S> {
             .map(|w| w.vectors.as_ref())
             .filter(|v| v.nrows() == dofs);
         let t = Instant::now();
-        let (eigenvalues, vectors) = state.solver.solve(&system, n_modes, rigid.as_ref(), warm)?;
+        let EigenSolution {
+            eigenvalues,
+            vectors,
+            factorization_s,
+        } = state.solver.solve(&system, n_modes, rigid.as_ref(), warm)?;
         timings.eigen_s = t.elapsed().as_secs_f64();
+        timings.factorization_s = factorization_s;
         let hz: Vec<f64> = eigenvalues
             .iter()
             .map(|&l| l.max(0.0).sqrt() / (2.0 * std::f64::consts::PI))

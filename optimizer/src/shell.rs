@@ -275,6 +275,7 @@ fn mat3x<const C: usize>(d: &[[f64; 3]; 3], b: &[[f64; C]; 3]) -> [[f64; C]; 3] 
 }
 
 /// Solves Kii x_r = Kci[r] for each of the 8 rows r (Kii symmetric positive definite, 4 x 4).
+#[allow(clippy::needless_range_loop)] // index loops mirror the textbook Cholesky
 fn solve_spd4(mut a: [[f64; 4]; 4], rhs: &[[f64; 4]; 8]) -> [[f64; 4]; 8] {
     // Cholesky a = L L^T in place (lower triangle).
     for j in 0..4 {

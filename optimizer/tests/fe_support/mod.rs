@@ -122,10 +122,15 @@ impl optimizer::modes::EigenStep for ReferenceSolver {
         n_modes: usize,
         _rigid_basis: faer::MatRef<'_, f64>,
         _warm_start: Option<faer::MatRef<'_, f64>>,
-    ) -> anyhow::Result<(Vec<f64>, Mat<f64>)> {
+    ) -> anyhow::Result<optimizer::modes::EigenSolution> {
         // Shift at about -(2 pi 1 Hz)^2: K - sigma M is positive definite, the rigid modes stay
         // well separated from the flexible ones.
-        Ok(subspace_modes(system, n_modes, -40.0))
+        let (eigenvalues, vectors) = subspace_modes(system, n_modes, -40.0);
+        Ok(optimizer::modes::EigenSolution {
+            eigenvalues,
+            vectors,
+            factorization_s: 0.0,
+        })
     }
 }
 
