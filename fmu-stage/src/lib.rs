@@ -2,3 +2,4 @@
 
 pub mod controller;
 pub mod design_point;
+pub mod plant;
