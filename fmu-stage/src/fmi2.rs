@@ -1092,3 +1092,45 @@ pub unsafe extern "C" fn fmi2GetStringStatus(
         ))
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::resource_directory;
+    use std::path::PathBuf;
+
+    #[test]
+    fn resource_locations_of_every_accepted_form() {
+        // RFC 8089 forms FMI importers use (fmpy: file:///; some tools: file:/ or file://localhost/).
+        for uri in [
+            "file:///tmp/my%20fmu/resources",
+            "file:/tmp/my%20fmu/resources",
+            "file://localhost/tmp/my%20fmu/resources",
+        ] {
+            assert_eq!(
+                resource_directory(uri).unwrap(),
+                PathBuf::from("/tmp/my fmu/resources"),
+                "{uri}"
+            );
+        }
+        assert_eq!(
+            resource_directory("file:///a/%C3%A9%25/").unwrap(),
+            PathBuf::from("/a/\u{e9}%/")
+        );
+    }
+
+    #[test]
+    fn bad_resource_locations_name_the_problem() {
+        for (uri, needle) in [
+            ("http://example.com/resources", "not a file: URI"),
+            ("/tmp/resources", "not a file: URI"),
+            ("file://server/share", "only local files"),
+            ("file:relative/path", "not an absolute"),
+            ("file:///tmp/%zz", "invalid percent escape"),
+            ("file:///tmp/%4", "invalid percent escape"),
+            ("file://localhost", "expected a path"),
+        ] {
+            let err = resource_directory(uri).unwrap_err();
+            assert!(err.contains(needle), "{uri}: {err}");
+        }
+    }
+}

@@ -345,3 +345,130 @@ fn scalar_real(v: &RealVariable, vr: u32) -> md::ScalarVariable {
         }),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::design_point::{Channel, Controller, Mode, Point, Provenance, SCHEMA};
+
+    /// One rigid z mode and one flexible mode, two actuators/sensors; channels z and q1.
+    fn small() -> DesignPoint {
+        let ctrl = Controller {
+            kp: 1e5,
+            wi_rad_s: 50.0,
+            wd_rad_s: 200.0,
+            wlp_rad_s: 2000.0,
+            zlp: 0.7,
+        };
+        let mode = |label: &str, w: f64| Mode {
+            label: label.into(),
+            omega_rad_s: w,
+            zeta: 0.01,
+            controlled: true,
+        };
+        let point = |x| Point { x_m: x, y_m: 0.0 };
+        DesignPoint {
+            schema: SCHEMA.into(),
+            name: "small".into(),
+            modes: vec![mode("z", 0.0), mode("flex1", 2000.0)],
+            actuators: vec![point(-0.1), point(0.1)],
+            sensors: vec![point(-0.1), point(0.1)],
+            b: vec![vec![0.7, 0.7], vec![1.0, -1.0]],
+            c: vec![vec![0.7, 1.0], vec![0.7, -1.0]],
+            t_u: vec![vec![0.7, 0.5], vec![0.7, -0.5]],
+            t_y: vec![vec![0.7, 0.7], vec![0.5, -0.5]],
+            channels: vec![
+                Channel {
+                    name: "z".into(),
+                    mode: 0,
+                    to_physical: 0.7,
+                    controller: ctrl,
+                },
+                Channel {
+                    name: "q1".into(),
+                    mode: 1,
+                    to_physical: 1.0,
+                    controller: ctrl,
+                },
+            ],
+            sample_time_s: 5e-5,
+            provenance: Provenance::default(),
+        }
+    }
+
+    #[test]
+    fn variables_follow_the_structured_naming_of_the_spec() {
+        let names: Vec<String> = variables(&small())
+            .real
+            .into_iter()
+            .map(|v| v.name)
+            .collect();
+        let expected = [
+            "setpoint.z",
+            "force_ext[1]",
+            "force_ext[2]",
+            "position.z",
+            "q_flex[1]",
+            "sensor[1]",
+            "sensor[2]",
+            "force_cmd[1]",
+            "force_cmd[2]",
+            "error.z",
+        ];
+        assert_eq!(names, expected);
+    }
+
+    #[test]
+    fn generated_model_description_is_valid_and_round_trips() {
+        let dp = small();
+        dp.validate().unwrap();
+        let md = model_description(&dp);
+        assert_eq!(md.validate(), Ok(()));
+        let xml = model_description::write(&md).unwrap();
+        assert_eq!(model_description::read(&xml).unwrap(), md);
+        // Value references in the XML are the binary's: Real vr = table position.
+        let vars = variables(&dp);
+        for (i, v) in vars.real.iter().enumerate() {
+            let sv = md.variables().iter().find(|s| s.name == v.name).unwrap();
+            assert_eq!(sv.value_reference as usize, i);
+        }
+        let ia = md
+            .variables()
+            .iter()
+            .find(|s| s.name == "internal_actuation")
+            .unwrap();
+        assert_eq!(ia.value_reference, vars.internal_actuation_vr);
+        // error.z depends on setpoint.z (index 1) only; sensors on no input.
+        let dependencies = |name: &str| {
+            let index = md.index_of(name).unwrap();
+            let u = md
+                .model_structure
+                .outputs
+                .unknowns
+                .iter()
+                .find(|u| u.index == index)
+                .unwrap();
+            u.dependencies.clone()
+        };
+        assert_eq!(dependencies("error.z"), Some(vec![1]));
+        assert_eq!(dependencies("force_cmd[2]"), Some(vec![1]));
+        assert_eq!(dependencies("sensor[1]"), Some(vec![]));
+    }
+
+    #[test]
+    fn guid_is_a_stable_function_of_the_content() {
+        let dp = small();
+        let g = guid(&dp);
+        assert_eq!(g.len(), 38);
+        assert!(g.starts_with('{') && g.ends_with('}') && g.matches('-').count() == 4);
+        // Through JSON and back (what the FMU does with resources/design.json): same GUID.
+        assert_eq!(guid(&DesignPoint::from_json(&dp.to_json()).unwrap()), g);
+        let mut other = dp.clone();
+        other.channels[0].controller.kp *= 1.0 + f64::EPSILON;
+        assert_ne!(
+            guid(&other),
+            g,
+            "a one-ulp change of a gain is a different design"
+        );
+    }
+}
