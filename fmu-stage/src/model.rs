@@ -234,24 +234,21 @@ impl Model {
         }
         let ts = self.plan.sample_time_s;
         let (k_end, offset_end) = grid_position(t_end_s - self.state.start_time_s, ts);
-        loop {
+        // Stops at (k_end, offset_end): a tick due exactly there stays pending for the next step.
+        while (self.state.tick, self.state.offset_s) < (k_end, offset_end) {
             if self.state.tick_pending {
                 self.tick();
             }
             self.update_modal_force();
             if self.state.tick < k_end {
-                let dt = ts - self.state.offset_s;
                 let full = self.state.offset_s == 0.0;
-                self.advance_plant(dt, full);
+                self.advance_plant(ts - self.state.offset_s, full);
                 self.state.tick += 1;
                 self.state.offset_s = 0.0;
                 self.state.tick_pending = true;
             } else {
-                if offset_end > self.state.offset_s {
-                    self.advance_plant(offset_end - self.state.offset_s, false);
-                    self.state.offset_s = offset_end;
-                }
-                break;
+                self.advance_plant(offset_end - self.state.offset_s, false);
+                self.state.offset_s = offset_end;
             }
         }
         self.state.time_s = t_end_s;
