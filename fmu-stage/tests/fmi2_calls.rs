@@ -330,7 +330,7 @@ fn null_instance_and_null_arrays() {
             fmi2Error
         );
     }
-    assert!(fmi2GetVersion() != null() && fmi2GetTypesPlatform() != null());
+    assert!(!fmi2GetVersion().is_null() && !fmi2GetTypesPlatform().is_null());
     let version = unsafe { std::ffi::CStr::from_ptr(fmi2GetVersion()) };
     assert_eq!(version.to_str().unwrap(), "2.0");
 }
