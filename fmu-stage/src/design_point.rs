@@ -208,6 +208,10 @@ impl DesignPoint {
         }
         for (k, ch) in self.channels.iter().enumerate() {
             let field = format!("channels[{k}]");
+            // The FMU names its variables after the channels (setpoint.z, position.theta_x, ...).
+            if ch.name.is_empty() || self.channels[..k].iter().any(|other| other.name == ch.name) {
+                return invalid(format!("{field}.name {:?} is empty or not unique", ch.name));
+            }
             if ch.mode >= self.modes.len() {
                 return invalid(format!(
                     "{field}.mode = {} is out of range (there are {} modes)",

@@ -300,6 +300,7 @@ pub fn model_description(dp: &DesignPoint) -> md::ModelDescription {
             declared_type: None,
             start: Some(true),
         }),
+        annotations: None,
     });
     let index_of = |role: Role| {
         vars.real
@@ -343,6 +344,7 @@ fn scalar_real(v: &RealVariable, vr: u32) -> md::ScalarVariable {
             start: input.then_some(0.0),
             ..Default::default()
         }),
+        annotations: None,
     }
 }
 
@@ -470,5 +472,14 @@ mod tests {
             g,
             "a one-ulp change of a gain is a different design"
         );
+    }
+
+    #[test]
+    fn duplicate_channel_names_are_rejected() {
+        // Two channels named "z" would give two variables "setpoint.z".
+        let mut dp = small();
+        dp.channels[1].name = "z".into();
+        let err = dp.validate().unwrap_err().to_string();
+        assert!(err.contains("channels[1].name \"z\""), "{err}");
     }
 }

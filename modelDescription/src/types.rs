@@ -352,6 +352,9 @@ pub struct ScalarVariable {
     pub initial: Option<Initial>,
     #[serde(rename = "$value")]
     pub kind: VariableKind,
+    /// Tool-specific `<Annotations>` are accepted when reading and not written back.
+    #[serde(rename = "Annotations", default, skip_serializing)]
+    pub annotations: Option<serde::de::IgnoredAny>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]

@@ -26,6 +26,7 @@ fn var(
         variability,
         initial: None,
         kind,
+        annotations: None,
     }
 }
 
@@ -279,7 +280,7 @@ fn reads_a_foreign_document_with_defaults_and_unknown_elements() {
   <VendorAnnotations><Tool name="x"><anything/></Tool></VendorAnnotations>
   <ModelVariables>
     <ScalarVariable name="time" valueReference="0" causality="independent"><Real/></ScalarVariable>
-    <ScalarVariable name="h" valueReference="1" causality="output" initial="exact"><Real unit="m" start="1e0"/></ScalarVariable>
+    <ScalarVariable name="h" valueReference="1" causality="output" initial="exact"><Real unit="m" start="1e0"/><Annotations><Tool name="t"><x/></Tool></Annotations></ScalarVariable>
     <ScalarVariable name="der(h)" valueReference="2"><Real derivative="2"/></ScalarVariable>
   </ModelVariables>
   <ModelStructure>
@@ -290,6 +291,11 @@ fn reads_a_foreign_document_with_defaults_and_unknown_elements() {
     let md = read(xml).unwrap();
     let cs = md.co_simulation.as_ref().unwrap();
     assert!(cs.can_handle_variable_communication_step_size && !cs.can_get_and_set_fmu_state);
+    assert!(
+        md.variables()[1].annotations.is_some(),
+        "annotations are read (and dropped on write)"
+    );
+    assert!(!write(&md).unwrap().contains("Annotations"));
     let der = &md.variables()[2];
     assert_eq!(
         (der.causality, der.variability),
