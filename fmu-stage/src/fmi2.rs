@@ -228,6 +228,15 @@ impl Instance {
         }
     }
 
+    /// The only Boolean variable is `internal_actuation`.
+    fn check_boolean_vr(&self, vr: fmi2ValueReference) -> Outcome {
+        if vr == self.model.variables().internal_actuation_vr {
+            Ok(())
+        } else {
+            Err(format!("unknown Boolean value reference {vr}"))
+        }
+    }
+
     fn owns(&self, snapshot: *mut Snapshot) -> bool {
         !snapshot.is_null() && self.snapshots.contains(&snapshot)
     }
@@ -319,6 +328,16 @@ unsafe fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str) -> Result<&'a mut [T
     }
     non_null(p, what)?;
     Ok(std::slice::from_raw_parts_mut(p, n))
+}
+
+/// The get/set functions of a type the FMU has no variables of: only empty calls succeed.
+fn no_variables_of_type(type_name: &str, vr: &[fmi2ValueReference]) -> Outcome {
+    match vr.first() {
+        Some(r) => Err(format!(
+            "unknown {type_name} value reference {r} (the FMU has no {type_name} variables)"
+        )),
+        None => Ok(()),
+    }
 }
 
 fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
@@ -697,12 +716,7 @@ pub unsafe extern "C" fn fmi2GetInteger(
 ) -> fmi2Status {
     guarded(c, "fmi2GetInteger", mask::GET, |_| {
         let (vr, _) = (slice(vr, nvr, "vr")?, slice_mut(value, nvr, "value")?);
-        match vr.first() {
-            Some(r) => Err(format!(
-                "unknown Integer value reference {r} (the FMU has no Integer variables)"
-            )),
-            None => Ok(()),
-        }
+        no_variables_of_type("Integer", vr)
     })
 }
 
@@ -716,9 +730,7 @@ pub unsafe extern "C" fn fmi2GetBoolean(
     guarded(c, "fmi2GetBoolean", mask::GET, |inst| {
         let (vr, value) = (slice(vr, nvr, "vr")?, slice_mut(value, nvr, "value")?);
         for (r, v) in vr.iter().zip(value) {
-            if *r != inst.model.variables().internal_actuation_vr {
-                return Err(format!("unknown Boolean value reference {r}"));
-            }
+            inst.check_boolean_vr(*r)?;
             *v = if inst.model.internal_actuation() {
                 fmi2True
             } else {
@@ -738,12 +750,7 @@ pub unsafe extern "C" fn fmi2GetString(
 ) -> fmi2Status {
     guarded(c, "fmi2GetString", mask::GET, |_| {
         let (vr, _) = (slice(vr, nvr, "vr")?, slice_mut(value, nvr, "value")?);
-        match vr.first() {
-            Some(r) => Err(format!(
-                "unknown String value reference {r} (the FMU has no String variables)"
-            )),
-            None => Ok(()),
-        }
+        no_variables_of_type("String", vr)
     })
 }
 
@@ -772,12 +779,7 @@ pub unsafe extern "C" fn fmi2SetInteger(
 ) -> fmi2Status {
     guarded(c, "fmi2SetInteger", mask::SET, |_| {
         let (vr, _) = (slice(vr, nvr, "vr")?, slice(value, nvr, "value")?);
-        match vr.first() {
-            Some(r) => Err(format!(
-                "unknown Integer value reference {r} (the FMU has no Integer variables)"
-            )),
-            None => Ok(()),
-        }
+        no_variables_of_type("Integer", vr)
     })
 }
 
@@ -791,9 +793,7 @@ pub unsafe extern "C" fn fmi2SetBoolean(
     guarded(c, "fmi2SetBoolean", mask::SET, |inst| {
         let (vr, value) = (slice(vr, nvr, "vr")?, slice(value, nvr, "value")?);
         for (r, v) in vr.iter().zip(value) {
-            if *r != inst.model.variables().internal_actuation_vr {
-                return Err(format!("unknown Boolean value reference {r}"));
-            }
+            inst.check_boolean_vr(*r)?;
             if inst.machine == Machine::StepComplete {
                 return Err("internal_actuation is a fixed parameter: set it before fmi2ExitInitializationMode".into());
             }
@@ -812,12 +812,7 @@ pub unsafe extern "C" fn fmi2SetString(
 ) -> fmi2Status {
     guarded(c, "fmi2SetString", mask::SET, |_| {
         let (vr, _) = (slice(vr, nvr, "vr")?, slice(value, nvr, "value")?);
-        match vr.first() {
-            Some(r) => Err(format!(
-                "unknown String value reference {r} (the FMU has no String variables)"
-            )),
-            None => Ok(()),
-        }
+        no_variables_of_type("String", vr)
     })
 }
 
