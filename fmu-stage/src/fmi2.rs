@@ -279,7 +279,7 @@ impl Instance {
             .split_at_checked(2)
             .ok_or("the serialized FMU state is truncated")?;
         let machine = Machine::from_bit(u16::from_le_bytes([head[0], head[1]]))
-            .filter(|m| !matches!(m, Machine::Error | Machine::Fatal))
+            .filter(|&m| m != Machine::Fatal) // never snapshotted: no call is legal in Fatal
             .ok_or("the serialized FMU state has an invalid state-machine tag")?;
         Ok(Snapshot {
             machine,

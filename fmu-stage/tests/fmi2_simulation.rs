@@ -455,3 +455,70 @@ fn time_comes_from_tick_counts_without_drift() {
     assert!(state.tick_pending);
     assert_eq!(model.time_s(), t);
 }
+
+#[test]
+fn a_later_start_time_shifts_the_controller_grid() {
+    // fmi2SetupExperiment(startTime = 1 s): the grid is 1 s + k Ts, the trajectory the same.
+    let dp = design();
+    let vars = variables(&dp);
+    let sp = vars.real_vr("setpoint.z").unwrap();
+    let pos = vars.real_vr("position.z").unwrap();
+    let trajectory = |start: f64| {
+        let fmu = Fmu::instantiate(&dp);
+        unsafe {
+            assert_eq!(fmi2SetupExperiment(fmu.c, 0, 0.0, start, 0, 0.0), fmi2OK);
+            assert_eq!(fmi2EnterInitializationMode(fmu.c), fmi2OK);
+            assert_eq!(fmu.set(sp, 1e-6), fmi2OK);
+            assert_eq!(fmi2ExitInitializationMode(fmu.c), fmi2OK);
+        }
+        (0..40)
+            .map(|k| {
+                assert_eq!(
+                    fmu.step(start + k as f64 * 2.5e-4, 2.5e-4),
+                    fmi2OK,
+                    "{:?}",
+                    fmu.messages()
+                );
+                fmu.get(&[pos])[0]
+            })
+            .collect::<Vec<f64>>()
+    };
+    let (at_zero, at_one) = (trajectory(0.0), trajectory(1.0));
+    for (a, b) in at_zero.iter().zip(&at_one) {
+        assert!((a - b).abs() <= 1e-12 * 1e-6, "{a} vs {b}");
+    }
+}
+
+#[test]
+fn outputs_in_initialization_mode_show_the_first_command() {
+    // At t0 the first tick is pending: force_cmd already reflects the setpoint (Tustin
+    // feedthrough D_d), position and sensors are at rest.
+    let dp = design();
+    let vars = variables(&dp);
+    let fmu = Fmu::instantiate(&dp);
+    unsafe {
+        assert_eq!(fmi2SetupExperiment(fmu.c, 0, 0.0, 0.0, 0, 0.0), fmi2OK);
+        assert_eq!(fmi2EnterInitializationMode(fmu.c), fmi2OK);
+    }
+    let (cmd, pos, err) = (
+        vars.real_vr("force_cmd[1]").unwrap(),
+        vars.real_vr("position.z").unwrap(),
+        vars.real_vr("error.z").unwrap(),
+    );
+    assert_eq!(fmu.get(&[cmd, pos, err]), vec![0.0, 0.0, 0.0]);
+    assert_eq!(fmu.set(vars.real_vr("setpoint.z").unwrap(), 1e-6), fmi2OK);
+    let v = fmu.get(&[cmd, pos, err]);
+    let d = controller::tustin(
+        &controller::continuous(&dp.channels[0].controller),
+        dp.sample_time_s,
+    )
+    .d;
+    // force_cmd = T_u[0][z] * D_d * (setpoint / to_physical) for the z channel alone.
+    let expected = dp.t_u[0][0] * d * 1e-6 / dp.channels[0].to_physical;
+    assert!(
+        (v[0] - expected).abs() < 1e-15 * expected.abs(),
+        "{} vs {expected}",
+        v[0]
+    );
+    assert_eq!((v[1], v[2]), (0.0, 1e-6));
+}
