@@ -418,6 +418,27 @@ fn check_model_structure(md: &ModelDescription, found: &mut Problems) {
         &listed,
         found,
     );
+    // A `derivative` attribute names the (Real) state this variable is the derivative of.
+    for v in md.variables() {
+        if let VariableKind::Real(RealVariable {
+            derivative: Some(state),
+            ..
+        }) = &v.kind
+        {
+            let is_real = |s: &ScalarVariable| matches!(s.kind, VariableKind::Real(_));
+            if md
+                .variable_at(*state)
+                .is_none_or(|s| !is_real(s) || s.name == v.name)
+            {
+                found.variable(
+                    v,
+                    format!(
+                        "derivative=\"{state}\" is not the 1-based index of another Real variable"
+                    ),
+                );
+            }
+        }
+    }
     for u in &ms.derivatives.unknowns {
         match md.variable_at(u.index) {
             Some(v) if !matches!(&v.kind, VariableKind::Real(r) if r.derivative.is_some()) => found.variable(

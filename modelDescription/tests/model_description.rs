@@ -647,6 +647,22 @@ fn model_structure_initial_unknowns_and_derivatives() {
 }
 
 #[test]
+fn derivative_attribute_must_name_another_real_variable() {
+    for bad in [0, 5, 99] {
+        // 0 is no 1-based index, 5 is the Integer "count", 99 is out of range.
+        assert_problem(
+            |md| {
+                if let VariableKind::Real(r) = &mut find(md, "gain").kind {
+                    r.derivative = Some(bad);
+                }
+            },
+            Some("gain"),
+            "derivative=",
+        );
+    }
+}
+
+#[test]
 fn header_checks() {
     assert_problem(|md| md.fmi_version = "3.0".into(), None, "fmiVersion");
     assert_problem(|md| md.guid.clear(), None, "guid");
