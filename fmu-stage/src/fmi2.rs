@@ -194,20 +194,15 @@ impl Instance {
         if !(always || self.category_enabled(category)) {
             return;
         }
-        if let Some(logger) = self.logger {
-            let text = c_text(message);
-            // SAFETY: the logger is the environment's callback; "%s" consumes exactly one string.
-            unsafe {
-                logger(
-                    self.environment,
-                    self.name.as_ptr(),
-                    status,
-                    self.category_names[category as usize].as_ptr(),
-                    c"%s".as_ptr(),
-                    text.as_ptr(),
-                )
-            };
-        }
+        let category = &self.category_names[category as usize];
+        call_logger(
+            self.logger,
+            self.environment,
+            &self.name,
+            status,
+            category,
+            message,
+        );
     }
 
     /// Info-level message built only when `logAll` is on.
@@ -298,6 +293,32 @@ impl Instance {
 impl Drop for Instance {
     fn drop(&mut self) {
         self.free_snapshots();
+    }
+}
+
+/// The one call of the environment's logger: `logger(env, name, status, category, "%s", message)`,
+/// so the message is never interpreted as a format string. A NULL logger logs nothing.
+fn call_logger(
+    logger: Option<fmi2CallbackLogger>,
+    environment: fmi2ComponentEnvironment,
+    instance_name: &CStr,
+    status: fmi2Status,
+    category: &CStr,
+    message: &str,
+) {
+    if let Some(logger) = logger {
+        let text = c_text(message);
+        // SAFETY: the logger is the environment's callback; "%s" consumes exactly one string.
+        unsafe {
+            logger(
+                environment,
+                instance_name.as_ptr(),
+                status,
+                category.as_ptr(),
+                c"%s".as_ptr(),
+                text.as_ptr(),
+            )
+        };
     }
 }
 
@@ -537,17 +558,19 @@ pub unsafe extern "C" fn fmi2Instantiate(
         let functions = *functions;
         let name = c_str(instanceName).unwrap_or("");
         let report = |message: &str| {
-            if let Some(logger) = functions.logger {
-                let (name, text) = (c_text(name), c_text(&format!("fmi2Instantiate: {message}")));
-                logger(
-                    functions.componentEnvironment,
-                    name.as_ptr(),
-                    fmi2Error,
-                    c"logStatusError".as_ptr(),
-                    c"%s".as_ptr(),
-                    text.as_ptr(),
-                );
-            }
+            let (name, category) = (
+                c_text(name),
+                c_text(LOG_CATEGORIES[Category::Error as usize].0),
+            );
+            let message = format!("fmi2Instantiate: {message}");
+            call_logger(
+                functions.logger,
+                functions.componentEnvironment,
+                &name,
+                fmi2Error,
+                &category,
+                &message,
+            );
             std::ptr::null_mut()
         };
         if name.is_empty() {
