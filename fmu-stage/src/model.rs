@@ -447,6 +447,23 @@ impl Model {
         {
             *v = r.f64()?;
         }
+        let numbers = state
+            .q
+            .iter()
+            .flatten()
+            .chain(&state.controller_x)
+            .chain(&state.force_cmd_n);
+        let all_finite = numbers
+            .chain(&state.setpoint)
+            .chain(&state.force_ext_n)
+            .all(|x| x.is_finite())
+            && state.start_time_s.is_finite()
+            && state.time_s.is_finite();
+        let on_grid = (0.0..self.plan.sample_time_s).contains(&state.offset_s)
+            && (!state.tick_pending || state.offset_s == 0.0);
+        if !(all_finite && on_grid) {
+            return Err("the serialized FMU state holds non-finite or inconsistent values".into());
+        }
         if r.at != bytes.len() {
             return Err(format!(
                 "the serialized FMU state has {} trailing bytes",

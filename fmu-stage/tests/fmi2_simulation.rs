@@ -321,6 +321,19 @@ fn fmu_state_get_set_and_serialize_reproduce_the_trajectory_bit_for_bit() {
             fmi2DeSerializeFMUstate(bad_tag.c, tagged.as_ptr(), size, &mut s),
             fmi2Error
         );
+        // A NaN in the last number (an external force) is refused too.
+        let nan_state = Fmu::instantiate(&dp);
+        let mut poisoned = bytes.clone();
+        let nan = f64::NAN.to_le_bytes().map(|b| b as fmi2Byte);
+        poisoned[size - 8..].copy_from_slice(&nan);
+        assert_eq!(
+            fmi2DeSerializeFMUstate(nan_state.c, poisoned.as_ptr(), size, &mut s),
+            fmi2Error
+        );
+        assert!(nan_state
+            .messages()
+            .iter()
+            .any(|m| m.contains("non-finite")));
         // A freed state pointer is refused.
         let mut freed = null_mut();
         fmi2GetFMUstate(other.c, &mut freed);
