@@ -338,7 +338,8 @@ fn null_instance_and_null_arrays() {
 #[test]
 fn instantiation_failures_return_null_with_a_message() {
     let dp = design();
-    let (dir, good_guid) = resources(&dp);
+    let dir_res = resources(&dp);
+    let (dir, good_guid) = (dir_res.dir.clone(), dir_res.guid.clone());
     let uri = file_uri(&dir);
     let fail = |uri: &str, guid: &str, fmu_type: i32| {
         Fmu::instantiate_with(uri, guid, fmu_type)
@@ -379,7 +380,8 @@ fn instantiation_failures_return_null_with_a_message() {
     // A design file that fails validation: the message names the field.
     let mut broken = dp.clone();
     broken.sample_time_s = -1.0;
-    let (bad_dir, bad_guid) = resources(&broken);
+    let bad_dir_res = resources(&broken);
+    let (bad_dir, bad_guid) = (bad_dir_res.dir.clone(), bad_dir_res.guid.clone());
     has(
         fail(&file_uri(&bad_dir), &bad_guid, fmi2CoSimulation),
         "sample_time_s",
@@ -561,7 +563,8 @@ fn logging_honours_logging_on_and_categories_and_passes_percent_signs_verbatim()
 
     // An instance created with loggingOn = true traces its lifecycle; the resource path of the
     // tests contains "%" and a space, which must arrive unformatted (the FMU passes "%s", msg).
-    let (dir, g) = resources(&dp);
+    let dir_res = resources(&dp);
+    let (dir, g) = (dir_res.dir.clone(), dir_res.guid.clone());
     let log: Box<Log> = Box::default();
     let functions = callbacks(&log);
     let (name, g, u) = (

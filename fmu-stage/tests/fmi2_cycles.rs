@@ -17,7 +17,8 @@ fn resident_kib() -> usize {
 #[test]
 fn eleven_hundred_instantiate_free_cycles_do_not_grow_memory() {
     let dp = design();
-    let (dir, g) = resources(&dp);
+    let dir_res = resources(&dp);
+    let (dir, g) = (dir_res.dir.clone(), dir_res.guid.clone());
     let uri = file_uri(&dir);
     let cycle = || {
         let mut fmu = Fmu::instantiate_with(&uri, &g, fmi2CoSimulation).unwrap();

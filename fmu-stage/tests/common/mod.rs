@@ -136,8 +136,20 @@ pub fn design() -> DesignPoint {
     }
 }
 
-/// A fresh directory with `design.json` of `dp`; returns (directory, GUID).
-pub fn resources(dp: &DesignPoint) -> (PathBuf, String) {
+/// A fresh resource directory holding `design.json`; removed when dropped.
+pub struct Resources {
+    pub dir: PathBuf,
+    pub guid: String,
+}
+
+impl Drop for Resources {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
+/// Resources of `dp` in a directory whose name needs percent-encoding (space, '%').
+pub fn resources(dp: &DesignPoint) -> Resources {
     static COUNTER: AtomicUsize = AtomicUsize::new(0);
     let n = COUNTER.fetch_add(1, Ordering::Relaxed);
     let dir = std::env::temp_dir().join(format!(
@@ -146,7 +158,10 @@ pub fn resources(dp: &DesignPoint) -> (PathBuf, String) {
     ));
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join(DESIGN_FILE), dp.to_json()).unwrap();
-    (dir, guid(dp))
+    Resources {
+        dir,
+        guid: guid(dp),
+    }
 }
 
 /// `file:///...` URI of `dir`, percent-encoding everything but unreserved characters and '/'.
@@ -216,8 +231,10 @@ pub struct Fmu {
 
 impl Fmu {
     pub fn instantiate(dp: &DesignPoint) -> Fmu {
-        let (dir, guid) = resources(dp);
-        Fmu::instantiate_with(&file_uri(&dir), &guid, fmi2CoSimulation).expect("instantiates")
+        // The design is read once, at instantiation; the directory goes right after.
+        let res = resources(dp);
+        Fmu::instantiate_with(&file_uri(&res.dir), &res.guid, fmi2CoSimulation)
+            .expect("instantiates")
     }
 
     pub fn instantiate_with(uri: &str, guid: &str, fmu_type: i32) -> Result<Fmu, Vec<String>> {
