@@ -42,13 +42,16 @@ const FMI2_CS_FUNCTIONS: [&str; 34] = [
 ];
 
 fn library() -> PathBuf {
-    // target/<profile>/deps/exports-<hash> -> target/<profile>/libfmu_stage.so
+    // The test binary lives in target/<profile>/deps/; cargo builds the cdylib for this test run
+    // into that same folder (and uplifts it to target/<profile>/ only on `cargo build`, so the
+    // uplifted copy may be stale). Prefer the fresh one.
     let exe = std::env::current_exe().unwrap();
-    exe.parent()
-        .unwrap()
-        .parent()
-        .unwrap()
-        .join("libfmu_stage.so")
+    let deps = exe.parent().unwrap();
+    let fresh = deps.join("libfmu_stage.so");
+    if fresh.exists() {
+        return fresh;
+    }
+    deps.parent().unwrap().join("libfmu_stage.so")
 }
 
 fn u16_at(b: &[u8], at: usize) -> usize {
