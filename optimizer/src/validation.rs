@@ -1,1 +1,408 @@
-//! Validation of a design point by stepping its FMU against an independent continuous-time closed-loop computation.
+//! Validation of a design point: an independent continuous-time closed-loop reference, and the
+//! stepping check of the design point's FMU against it.
+//!
+//! The reference closes every channel at once on the full modal plant (all modes, off-diagonal
+//! coupling included) with the continuous controllers `controller::continuous`, builds one state
+//! matrix and propagates it exactly with the matrix exponential. The FMU runs the same loop
+//! digitally (Tustin controllers, zero-order-hold force commands, exact plant blocks), so the two
+//! agree to within the sample-and-hold effect, which shrinks linearly with the sample time.
+
+use anyhow::{bail, Context, Result};
+use fmu_stage::controller;
+use fmu_stage::design_point::DesignPoint;
+use nalgebra::{Complex, DMatrix, DVector};
+use serde::Serialize;
+
+/// Band around the final value that defines the settling time (2 %, the usual servo definition).
+pub const SETTLING_BAND: f64 = 0.02;
+
+/// The continuous closed loop x' = A x + B r, with r the channel references (channel units).
+///
+/// State order: plant modal coordinates q (n_modes), their rates (n_modes), then every channel's
+/// controller state in channel order.
+#[derive(Debug, Clone)]
+pub struct ClosedLoop {
+    pub a: DMatrix<f64>,
+    /// n_states x n_channels: the response to channel references.
+    pub b: DMatrix<f64>,
+    /// n_sensors x n_states: sensor readings C q.
+    pub sensors: DMatrix<f64>,
+    /// n_channels x n_states: decoupled channel positions in physical units, to_physical (T_y C q).
+    pub positions: DMatrix<f64>,
+    /// Channel coordinate -> physical unit, per channel (references are given in physical units).
+    pub to_physical: Vec<f64>,
+}
+
+fn matrix(rows: &[Vec<f64>]) -> DMatrix<f64> {
+    let n_cols = rows.first().map_or(0, Vec::len);
+    DMatrix::from_fn(rows.len(), n_cols, |i, j| rows[i][j])
+}
+
+impl ClosedLoop {
+    /// Closes all channels of `point` on its full modal plant.
+    pub fn new(point: &DesignPoint) -> Self {
+        let nm = point.n_modes();
+        let b_modal = matrix(&point.b);
+        let c_sensor = matrix(&point.c);
+        let t_u = matrix(&point.t_u);
+        let t_y = matrix(&point.t_y);
+        let ctrls: Vec<controller::SisoSs> = point
+            .channels
+            .iter()
+            .map(|ch| controller::continuous(&ch.controller))
+            .collect();
+        let nc_states: usize = ctrls.iter().map(controller::SisoSs::order).sum();
+        let n = 2 * nm + nc_states;
+        let n_ch = point.n_channels();
+
+        // Controller bank: block-diagonal x_c' = A_c x_c + B_c e, u = C_c x_c + D_c e.
+        let mut a_c = DMatrix::zeros(nc_states, nc_states);
+        let mut b_c = DMatrix::zeros(nc_states, n_ch);
+        let mut c_c = DMatrix::zeros(n_ch, nc_states);
+        let mut d_c = DMatrix::zeros(n_ch, n_ch);
+        let mut offset = 0;
+        for (k, ss) in ctrls.iter().enumerate() {
+            for i in 0..ss.order() {
+                for j in 0..ss.order() {
+                    a_c[(offset + i, offset + j)] = ss.a[i][j];
+                }
+                b_c[(offset + i, k)] = ss.b[i];
+                c_c[(k, offset + i)] = ss.c[i];
+            }
+            d_c[(k, k)] = ss.d;
+            offset += ss.order();
+        }
+
+        // Plant: x_p = [q; q'], q'' = -Omega^2 q - 2 Z Omega q' + B f, y = C q.
+        let mut a_p = DMatrix::zeros(2 * nm, 2 * nm);
+        for (i, m) in point.modes.iter().enumerate() {
+            a_p[(i, nm + i)] = 1.0;
+            a_p[(nm + i, i)] = -m.omega_rad_s * m.omega_rad_s;
+            a_p[(nm + i, nm + i)] = -2.0 * m.zeta * m.omega_rad_s;
+        }
+        let mut b_p = DMatrix::zeros(2 * nm, point.n_actuators());
+        b_p.view_mut((nm, 0), (nm, point.n_actuators()))
+            .copy_from(&b_modal);
+        let mut c_p = DMatrix::zeros(point.n_sensors(), 2 * nm);
+        c_p.view_mut((0, 0), (point.n_sensors(), nm))
+            .copy_from(&c_sensor);
+
+        // e = r - T_y y, u = C_c x_c + D_c e, f = T_u u.
+        let measured = &t_y * &c_p; // n_ch x 2nm: channel coordinates from the plant state
+        let drive = &b_p * &t_u; // 2nm x n_ch: plant input per channel command
+        let mut a = DMatrix::zeros(n, n);
+        a.view_mut((0, 0), (2 * nm, 2 * nm))
+            .copy_from(&(&a_p - &drive * &d_c * &measured));
+        a.view_mut((0, 2 * nm), (2 * nm, nc_states))
+            .copy_from(&(&drive * &c_c));
+        a.view_mut((2 * nm, 0), (nc_states, 2 * nm))
+            .copy_from(&(-&b_c * &measured));
+        a.view_mut((2 * nm, 2 * nm), (nc_states, nc_states))
+            .copy_from(&a_c);
+        let mut b = DMatrix::zeros(n, n_ch);
+        b.view_mut((0, 0), (2 * nm, n_ch))
+            .copy_from(&(&drive * &d_c));
+        b.view_mut((2 * nm, 0), (nc_states, n_ch)).copy_from(&b_c);
+
+        let mut sensors = DMatrix::zeros(point.n_sensors(), n);
+        sensors
+            .view_mut((0, 0), (point.n_sensors(), 2 * nm))
+            .copy_from(&c_p);
+        let to_physical: Vec<f64> = point.channels.iter().map(|ch| ch.to_physical).collect();
+        let mut positions = DMatrix::zeros(n_ch, n);
+        positions
+            .view_mut((0, 0), (n_ch, 2 * nm))
+            .copy_from(&(DMatrix::from_diagonal(&DVector::from_vec(to_physical.clone())) * &measured));
+        ClosedLoop {
+            a,
+            b,
+            sensors,
+            positions,
+            to_physical,
+        }
+    }
+
+    pub fn n_states(&self) -> usize {
+        self.a.nrows()
+    }
+
+    /// Closed-loop poles (eigenvalues of A), rad/s.
+    pub fn poles(&self) -> Vec<Complex<f64>> {
+        self.a.complex_eigenvalues().iter().copied().collect()
+    }
+
+    /// The largest real part of the closed-loop poles (negative = asymptotically stable).
+    pub fn spectral_abscissa(&self) -> f64 {
+        self.poles()
+            .iter()
+            .map(|p| p.re)
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// Response to a step of `amplitude` (physical units) in the reference of `channel`, applied
+    /// at t = 0 from rest, sampled at t = 0, h, ..., n_steps h. Exact: the augmented matrix
+    /// exp([[A, B r], [0, 0]] h) propagates the state with the constant reference.
+    pub fn step_response(
+        &self,
+        channel: usize,
+        amplitude: f64,
+        h_s: f64,
+        n_steps: usize,
+    ) -> StepResponse {
+        let n = self.n_states();
+        let reference = amplitude / self.to_physical[channel];
+        let mut augmented = DMatrix::zeros(n + 1, n + 1);
+        augmented.view_mut((0, 0), (n, n)).copy_from(&(&self.a * h_s));
+        augmented
+            .view_mut((0, n), (n, 1))
+            .copy_from(&(self.b.column(channel) * (reference * h_s)));
+        let phi = augmented.exp();
+        let transition = phi.view((0, 0), (n, n)).into_owned();
+        let forced = phi.view((0, n), (n, 1)).into_owned();
+        let mut x = DVector::zeros(n);
+        let mut response = StepResponse {
+            time_s: Vec::with_capacity(n_steps + 1),
+            positions: Vec::with_capacity(n_steps + 1),
+            sensors: Vec::with_capacity(n_steps + 1),
+        };
+        for k in 0..=n_steps {
+            response.time_s.push(k as f64 * h_s);
+            response
+                .positions
+                .push((&self.positions * &x).iter().copied().collect());
+            response
+                .sensors
+                .push((&self.sensors * &x).iter().copied().collect());
+            x = &transition * &x + &forced;
+        }
+        response
+    }
+
+    /// Steady-state channel positions (physical units) for a step of `amplitude` in `channel`:
+    /// x = -A^-1 B r. `None` when A is singular (then there is no unique steady state).
+    pub fn steady_positions(&self, channel: usize, amplitude: f64) -> Option<Vec<f64>> {
+        let reference = amplitude / self.to_physical[channel];
+        let rhs = -(self.b.column(channel) * reference);
+        let x = self.a.clone().lu().solve(&rhs)?;
+        Some((&self.positions * x).iter().copied().collect())
+    }
+}
+
+/// A sampled step response: per time, every channel position (physical) and every sensor.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepResponse {
+    pub time_s: Vec<f64>,
+    pub positions: Vec<Vec<f64>>,
+    pub sensors: Vec<Vec<f64>>,
+}
+
+/// Classical step-response figures of one signal.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct StepMetrics {
+    pub final_value: f64,
+    /// (peak - final) / final, percent (0 when the response never exceeds the final value).
+    pub overshoot_percent: f64,
+    /// The last time the signal is outside the +-2 % band around the final value; `None` if it
+    /// has not settled by the end of the record.
+    pub settling_time_s: Option<f64>,
+}
+
+/// Overshoot and 2 % settling time of `y(t)` towards `final_value`.
+pub fn step_metrics(time_s: &[f64], y: &[f64], final_value: f64) -> StepMetrics {
+    let band = SETTLING_BAND * final_value.abs();
+    let peak = y
+        .iter()
+        .map(|v| v * final_value.signum())
+        .fold(f64::NEG_INFINITY, f64::max);
+    let overshoot_percent = ((peak - final_value.abs()) / final_value.abs() * 100.0).max(0.0);
+    let last_outside = y.iter().rposition(|v| (v - final_value).abs() > band);
+    let settling_time_s = match last_outside {
+        None => Some(0.0),
+        Some(i) if i + 1 < y.len() => Some(time_s[i + 1]),
+        Some(_) => None,
+    };
+    StepMetrics {
+        final_value,
+        overshoot_percent,
+        settling_time_s,
+    }
+}
+
+/// The settings of the stepping check.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SteppingSettings {
+    /// Step of `setpoint.z`, metres.
+    pub step_z_m: f64,
+    /// Step of `setpoint.theta_x` / `setpoint.theta_y`, radians.
+    pub step_theta_rad: f64,
+    /// Simulated time per step test, seconds.
+    pub duration_s: f64,
+    /// Communication step of the FMU run (and sample spacing of the reference), seconds.
+    pub communication_step_s: f64,
+    /// Allowed max |y_fmu - y_ct| as a multiple of the sample-and-hold bound
+    /// `sample_time * max|dy_ct/dt|` (the error of a one-sample time shift of the reference).
+    pub hold_bound_factor: f64,
+}
+
+impl Default for SteppingSettings {
+    fn default() -> Self {
+        SteppingSettings {
+            step_z_m: 1e-6,
+            step_theta_rad: 1e-5,
+            duration_s: 0.05,
+            communication_step_s: 1e-4,
+            hold_bound_factor: 1.0,
+        }
+    }
+}
+
+impl SteppingSettings {
+    fn step_for(&self, channel_name: &str) -> f64 {
+        if channel_name == "z" {
+            self.step_z_m
+        } else {
+            self.step_theta_rad
+        }
+    }
+}
+
+/// The rigid channels a setpoint can step, in FMU variable order.
+pub const RIGID_CHANNELS: [&str; 3] = ["z", "theta_x", "theta_y"];
+
+/// The sample-and-hold bound on the deviation of the sampled loop from the continuous one:
+/// `sample_time * max|dy/dt|` over the reference response (a one-sample time shift of y).
+pub fn hold_bound(time_s: &[f64], y: &[f64], sample_time_s: f64) -> f64 {
+    let max_rate = time_s
+        .windows(2)
+        .zip(y.windows(2))
+        .map(|(t, v)| ((v[1] - v[0]) / (t[1] - t[0])).abs())
+        .fold(0.0, f64::max);
+    sample_time_s * max_rate
+}
+
+/// One rigid channel's step test: FMU against the continuous reference.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ChannelStep {
+    pub channel: String,
+    pub amplitude: f64,
+    /// max over time of |position_fmu - position_ct| (physical units).
+    pub max_abs_error: f64,
+    /// `max_abs_error / amplitude`.
+    pub relative_error: f64,
+    /// The allowed max |error|: hold_bound_factor * sample-and-hold bound.
+    pub allowed_abs_error: f64,
+    /// Largest |position| of the other rigid channels relative to the amplitude (cross-talk).
+    pub cross_talk: f64,
+    pub reference: StepMetrics,
+    pub fmu: StepMetrics,
+    pub passed: bool,
+}
+
+/// Result of stepping a design point's FMU against the continuous reference.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SteppingReport {
+    pub closed_loop_stable: bool,
+    /// Largest real part of the continuous closed-loop poles, 1/s.
+    pub spectral_abscissa: f64,
+    /// Smallest damping ratio among the closed-loop poles.
+    pub min_damping_ratio: f64,
+    pub sample_time_s: f64,
+    pub channels: Vec<ChannelStep>,
+}
+
+impl SteppingReport {
+    pub fn passed(&self) -> bool {
+        self.closed_loop_stable && self.channels.iter().all(|c| c.passed)
+    }
+}
+
+fn min_damping_ratio(poles: &[Complex<f64>]) -> f64 {
+    poles
+        .iter()
+        .map(|p| {
+            let magnitude = p.norm();
+            if magnitude == 0.0 {
+                0.0
+            } else {
+                -p.re / magnitude
+            }
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Steps each rigid channel of the FMU's setpoint and compares its positions with the continuous
+/// closed loop of `point` (the design point the FMU carries).
+pub fn stepping_check(
+    fmu: &crate::fmu::import::Fmu,
+    point: &DesignPoint,
+    settings: &SteppingSettings,
+) -> Result<SteppingReport> {
+    let closed_loop = ClosedLoop::new(point);
+    let poles = closed_loop.poles();
+    let spectral_abscissa = poles.iter().map(|p| p.re).fold(f64::NEG_INFINITY, f64::max);
+    let h = settings.communication_step_s;
+    let n_steps = (settings.duration_s / h).round() as usize;
+    if n_steps == 0 {
+        bail!("stepping check: duration {} s is shorter than one communication step {h} s", settings.duration_s);
+    }
+    let mut channels = Vec::new();
+    for (k, ch) in point.channels.iter().enumerate() {
+        if !RIGID_CHANNELS.contains(&ch.name.as_str()) {
+            continue;
+        }
+        let amplitude = settings.step_for(&ch.name);
+        let reference = closed_loop.step_response(k, amplitude, h, n_steps);
+        let fmu_run = crate::fmu::simulate::setpoint_step(fmu, &ch.name, amplitude, h, n_steps)
+            .with_context(|| format!("stepping the FMU's setpoint.{}", ch.name))?;
+        channels.push(compare_channel(point, &closed_loop, k, amplitude, &reference, &fmu_run, settings));
+    }
+    Ok(SteppingReport {
+        closed_loop_stable: spectral_abscissa < 0.0,
+        spectral_abscissa,
+        min_damping_ratio: min_damping_ratio(&poles),
+        sample_time_s: point.sample_time_s,
+        channels,
+    })
+}
+
+fn compare_channel(
+    point: &DesignPoint,
+    closed_loop: &ClosedLoop,
+    k: usize,
+    amplitude: f64,
+    reference: &StepResponse,
+    fmu_positions: &[Vec<f64>],
+    settings: &SteppingSettings,
+) -> ChannelStep {
+    let rigid: Vec<usize> = (0..point.n_channels())
+        .filter(|&j| RIGID_CHANNELS.contains(&point.channels[j].name.as_str()))
+        .collect();
+    let y_ref: Vec<f64> = reference.positions.iter().map(|p| p[k]).collect();
+    let y_fmu: Vec<f64> = fmu_positions.iter().map(|p| p[k]).collect();
+    let max_abs_error = y_ref
+        .iter()
+        .zip(&y_fmu)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    let cross_talk = fmu_positions
+        .iter()
+        .flat_map(|p| rigid.iter().filter(|&&j| j != k).map(move |&j| p[j].abs()))
+        .fold(0.0, f64::max)
+        / amplitude.abs();
+    let final_value = closed_loop
+        .steady_positions(k, amplitude)
+        .map_or(amplitude, |p| p[k]);
+    let allowed_abs_error = settings.hold_bound_factor
+        * hold_bound(&reference.time_s, &y_ref, point.sample_time_s);
+    ChannelStep {
+        channel: point.channels[k].name.clone(),
+        amplitude,
+        max_abs_error,
+        relative_error: max_abs_error / amplitude.abs(),
+        allowed_abs_error,
+        cross_talk,
+        reference: step_metrics(&reference.time_s, &y_ref, final_value),
+        fmu: step_metrics(&reference.time_s, &y_fmu, final_value),
+        passed: max_abs_error.is_finite() && max_abs_error <= allowed_abs_error,
+    }
+}
