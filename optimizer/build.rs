@@ -62,7 +62,10 @@ fn build_fmu_binary() -> Result<PathBuf, String> {
         .args(["build", "--release", "--lib", "-p", "fmu-stage", "--manifest-path"])
         .arg(workspace.join("Cargo.toml"))
         .arg("--target-dir")
-        .arg(&target_dir);
+        .arg(&target_dir)
+        // The FMU ships without debug info (it would triple the archive); the dynamic symbol
+        // table with the fmi2 functions is kept by "debuginfo" stripping.
+        .args(["--config", "profile.release.debug=false", "--config", "profile.release.strip=\"debuginfo\""]);
     // The outer build may be offline or locked; the nested one must follow.
     if env::var("CARGO_NET_OFFLINE").as_deref() == Ok("true") {
         command.arg("--offline");

@@ -21,6 +21,41 @@ enum Command {
     // ---- control ----
 
     // ---- FMU export / import / validation ----
+    /// Package a design point (JSON) as an FMI 2.0 Co-Simulation FMU.
+    ExportFmu {
+        /// The design point JSON.
+        design: std::path::PathBuf,
+        /// The FMU to write (must end in .fmu).
+        #[arg(short, long)]
+        output: std::path::PathBuf,
+    },
+    /// Simulate an FMU with fixed communication steps; prints every output as CSV.
+    Simulate {
+        fmu: std::path::PathBuf,
+        /// Stop time, seconds (the simulation starts at 0).
+        #[arg(long)]
+        stop_time: f64,
+        /// Communication step, seconds.
+        #[arg(long)]
+        step: f64,
+        /// Input table: header `time,<input names>`, piecewise constant; a repeated time is a step.
+        #[arg(long)]
+        input: Option<std::path::PathBuf>,
+        /// Output CSV (`time,<every output name>`); standard output if absent.
+        #[arg(long)]
+        output: Option<std::path::PathBuf>,
+        /// A parameter, `name=value` (e.g. internal_actuation=false); repeatable.
+        #[arg(long = "param", value_name = "NAME=VALUE")]
+        params: Vec<String>,
+    },
+    /// Check an FMU: archive, modelDescription, GUID, binary, and setpoint steps against the
+    /// continuous-time closed loop. Exits non-zero on failure.
+    ValidateFmu {
+        fmu: std::path::PathBuf,
+        /// Print the report as JSON.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 fn main() -> ExitCode {
@@ -43,5 +78,17 @@ fn run(command: Command) -> anyhow::Result<()> {
         // ---- control ----
 
         // ---- FMU export / import / validation ----
+        Command::ExportFmu { design, output } => optimizer::fmu::export::export_fmu(&design, &output),
+        Command::Simulate { fmu, stop_time, step, input, output, params } => {
+            optimizer::fmu::simulate::run_cli(&optimizer::fmu::simulate::CliArgs {
+                fmu,
+                stop_time_s: stop_time,
+                step_s: step,
+                input,
+                output,
+                params,
+            })
+        }
+        Command::ValidateFmu { fmu, json } => optimizer::validation::run_cli(&fmu, json),
     }
 }

@@ -7,6 +7,8 @@
 //! digitally (Tustin controllers, zero-order-hold force commands, exact plant blocks), so the two
 //! agree to within the sample-and-hold effect, which shrinks linearly with the sample time.
 
+use crate::fmu::import::Fmu;
+use crate::fmu::simulate::{setpoint_step, SimulationResult};
 use anyhow::{bail, Context, Result};
 use fmu_stage::controller;
 use fmu_stage::design_point::DesignPoint;
@@ -333,7 +335,7 @@ fn min_damping_ratio(poles: &[Complex<f64>]) -> f64 {
 /// Steps each rigid channel of the FMU's setpoint and compares its positions with the continuous
 /// closed loop of `point` (the design point the FMU carries).
 pub fn stepping_check(
-    fmu: &crate::fmu::import::Fmu,
+    fmu: &Fmu,
     point: &DesignPoint,
     settings: &SteppingSettings,
 ) -> Result<SteppingReport> {
@@ -352,9 +354,17 @@ pub fn stepping_check(
         }
         let amplitude = settings.step_for(&ch.name);
         let reference = closed_loop.step_response(k, amplitude, h, n_steps);
-        let fmu_run = crate::fmu::simulate::setpoint_step(fmu, &ch.name, amplitude, h, n_steps)
+        let fmu_run = setpoint_step(fmu, &ch.name, amplitude, h, n_steps)
             .with_context(|| format!("stepping the FMU's setpoint.{}", ch.name))?;
-        channels.push(compare_channel(point, &closed_loop, k, amplitude, &reference, &fmu_run, settings));
+        channels.push(compare_channel(
+            point,
+            &closed_loop,
+            k,
+            amplitude,
+            &reference,
+            &fmu_run,
+            settings,
+        )?);
     }
     Ok(SteppingReport {
         closed_loop_stable: spectral_abscissa < 0.0,
@@ -371,38 +381,325 @@ fn compare_channel(
     k: usize,
     amplitude: f64,
     reference: &StepResponse,
-    fmu_positions: &[Vec<f64>],
+    fmu_run: &SimulationResult,
     settings: &SteppingSettings,
-) -> ChannelStep {
-    let rigid: Vec<usize> = (0..point.n_channels())
-        .filter(|&j| RIGID_CHANNELS.contains(&point.channels[j].name.as_str()))
-        .collect();
+) -> Result<ChannelStep> {
+    let name = &point.channels[k].name;
     let y_ref: Vec<f64> = reference.positions.iter().map(|p| p[k]).collect();
-    let y_fmu: Vec<f64> = fmu_positions.iter().map(|p| p[k]).collect();
+    let y_fmu = fmu_run.column(&format!("position.{name}"))?;
+    if y_fmu.len() != y_ref.len() {
+        bail!("the FMU run has {} samples, the reference {}", y_fmu.len(), y_ref.len());
+    }
     let max_abs_error = y_ref
         .iter()
         .zip(&y_fmu)
         .map(|(a, b)| (a - b).abs())
         .fold(0.0, f64::max);
-    let cross_talk = fmu_positions
-        .iter()
-        .flat_map(|p| rigid.iter().filter(|&&j| j != k).map(move |&j| p[j].abs()))
-        .fold(0.0, f64::max)
-        / amplitude.abs();
+    let mut cross_talk: f64 = 0.0;
+    for other in RIGID_CHANNELS.iter().filter(|&&c| c != name.as_str()) {
+        if let Ok(column) = fmu_run.column(&format!("position.{other}")) {
+            cross_talk = column.iter().fold(cross_talk, |m, v| m.max(v.abs()));
+        }
+    }
     let final_value = closed_loop
         .steady_positions(k, amplitude)
         .map_or(amplitude, |p| p[k]);
-    let allowed_abs_error = settings.hold_bound_factor
-        * hold_bound(&reference.time_s, &y_ref, point.sample_time_s);
-    ChannelStep {
-        channel: point.channels[k].name.clone(),
+    let allowed_abs_error =
+        settings.hold_bound_factor * hold_bound(&reference.time_s, &y_ref, point.sample_time_s);
+    Ok(ChannelStep {
+        channel: name.clone(),
         amplitude,
         max_abs_error,
         relative_error: max_abs_error / amplitude.abs(),
         allowed_abs_error,
-        cross_talk,
+        cross_talk: cross_talk / amplitude.abs(),
         reference: step_metrics(&reference.time_s, &y_ref, final_value),
         fmu: step_metrics(&reference.time_s, &y_fmu, final_value),
         passed: max_abs_error.is_finite() && max_abs_error <= allowed_abs_error,
+    })
+}
+
+/// One named check of `validate-fmu`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Check {
+    pub name: &'static str,
+    pub passed: bool,
+    pub detail: String,
+}
+
+/// Everything `validate-fmu` found out about one FMU.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FmuReport {
+    pub fmu: String,
+    pub checks: Vec<Check>,
+    pub stepping: Option<SteppingReport>,
+}
+
+impl FmuReport {
+    pub fn passed(&self) -> bool {
+        self.checks.iter().all(|c| c.passed)
+    }
+
+    /// A readable report, one line per check, then the step table.
+    pub fn to_text(&self) -> String {
+        let mut text = format!("FMU {}\n", self.fmu);
+        for check in &self.checks {
+            let mark = if check.passed { "ok  " } else { "FAIL" };
+            text.push_str(&format!("  [{mark}] {:<18} {}\n", check.name, check.detail));
+        }
+        if let Some(stepping) = &self.stepping {
+            text.push_str(&format!(
+                "  closed loop: {} (max Re(pole) = {:.4e} 1/s, min damping ratio {:.3}), controller sample time {} s\n",
+                if stepping.closed_loop_stable { "stable" } else { "UNSTABLE" },
+                stepping.spectral_abscissa,
+                stepping.min_damping_ratio,
+                stepping.sample_time_s
+            ));
+            text.push_str("  channel   step       max|err|    allowed     rel.err   overshoot%  settling[ms]  cross-talk\n");
+            for c in &stepping.channels {
+                let settling = c.fmu.settling_time_s.map_or("not settled".into(), |t| format!("{:.2}", t * 1e3));
+                text.push_str(&format!(
+                    "  {:<9} {:<10.3e} {:<11.3e} {:<11.3e} {:<9.2e} {:<11.1} {:<13} {:.1e}\n",
+                    c.channel, c.amplitude, c.max_abs_error, c.allowed_abs_error, c.relative_error,
+                    c.fmu.overshoot_percent, settling, c.cross_talk
+                ));
+            }
+        }
+        text.push_str(if self.passed() { "result: PASSED\n" } else { "result: FAILED\n" });
+        text
+    }
+}
+
+/// Entries every FMU exported by this tool has (besides its binary).
+const REQUIRED_ENTRIES: [&str; 3] = [
+    crate::fmu::archive::MODEL_DESCRIPTION,
+    crate::fmu::archive::DESIGN_ENTRY,
+    "documentation/index.html",
+];
+
+/// The variables the stepping check drives and reads.
+const STEPPING_VARIABLES: [&str; 6] = [
+    "setpoint.z",
+    "setpoint.theta_x",
+    "setpoint.theta_y",
+    "position.z",
+    "position.theta_x",
+    "position.theta_y",
+];
+
+fn check(name: &'static str, result: Result<String>) -> Check {
+    match result {
+        Ok(detail) => Check { name, passed: true, detail },
+        Err(e) => Check { name, passed: false, detail: format!("{e:#}") },
+    }
+}
+
+/// Checks the FMU at `path`: archive structure, model description (parse + FMI 2.0 semantic
+/// rules), binary (loads, all 34 functions), design point and GUID, then the stepping check.
+/// Later checks that need an earlier one's result are skipped when it failed.
+pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuReport {
+    use crate::fmu::archive::{binary_entry, Archive, DESIGN_ENTRY};
+    let mut report = FmuReport { fmu: path.display().to_string(), checks: Vec::new(), stepping: None };
+    let mut archive = match Archive::open(path) {
+        Ok(a) => a,
+        Err(e) => {
+            report.checks.push(check("archive", Err(e)));
+            return report;
+        }
+    };
+    let description = crate::fmu::import::read_model_description(&mut archive);
+    let identifier = description
+        .as_ref()
+        .ok()
+        .and_then(|d| d.co_simulation.as_ref())
+        .map(|cs| cs.model_identifier.clone());
+    report.checks.push(check("archive", {
+        let mut required: Vec<String> = REQUIRED_ENTRIES.iter().map(|s| s.to_string()).collect();
+        if let Some(id) = &identifier {
+            required.push(binary_entry(id));
+        }
+        let missing: Vec<&String> = required.iter().filter(|e| !archive.contains(e)).collect();
+        if missing.is_empty() {
+            Ok(format!("{} entries, required ones present", archive.entry_names().len()))
+        } else {
+            Err(anyhow::anyhow!("missing {}", missing.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", ")))
+        }
+    }));
+    report.checks.push(check("modelDescription", match &description {
+        Err(e) => Err(anyhow::anyhow!("{e:#}")),
+        Ok(d) => match (d.validate(), &identifier) {
+            (Err(e), _) => Err(anyhow::anyhow!("{e}")),
+            (Ok(()), None) => Err(anyhow::anyhow!("no CoSimulation element (FMI 2.0 CS required)")),
+            (Ok(()), Some(id)) => Ok(format!(
+                "FMI {}, modelIdentifier {id}, {} variables, no problems",
+                d.fmi_version,
+                d.variables().len()
+            )),
+        },
+    }));
+    let point = archive
+        .read_text(DESIGN_ENTRY)
+        .and_then(|t| DesignPoint::from_json(&t).map_err(anyhow::Error::from));
+    report.checks.push(check("design point", point.as_ref().map(|p| format!("{:?}: {} modes, {} channels", p.name, p.n_modes(), p.n_channels())).map_err(|e| anyhow::anyhow!("{e:#}"))));
+    if let (Ok(d), Ok(p)) = (&description, &point) {
+        let expected = fmu_stage::guid(p);
+        report.checks.push(check("GUID", if d.guid == expected {
+            Ok(format!("{} matches resources/design.json", d.guid))
+        } else {
+            Err(anyhow::anyhow!("modelDescription has {} but resources/design.json gives {expected}", d.guid))
+        }));
+    }
+    if !report.passed() {
+        return report;
+    }
+    let fmu = match Fmu::open(path) {
+        Ok(fmu) => fmu,
+        Err(e) => {
+            report.checks.push(check("binary", Err(e)));
+            return report;
+        }
+    };
+    report.checks.push(check("binary", Ok(format!(
+        "{} loads, all {} FMI 2.0 CS functions present, fmi2GetVersion = {}",
+        binary_entry(fmu.model_identifier()),
+        crate::fmu::binary::FMI2_CS_FUNCTIONS.len(),
+        fmu.binary().version()
+    ))));
+    let missing: Vec<&str> = STEPPING_VARIABLES.iter().copied().filter(|n| fmu.variable(n).is_err()).collect();
+    if !missing.is_empty() {
+        report.checks.push(check("variables", Err(anyhow::anyhow!("missing {}", missing.join(", ")))));
+        return report;
+    }
+    let point = point.expect("checked above");
+    match stepping_check(&fmu, &point, settings) {
+        Ok(stepping) => {
+            report.checks.push(check("closed loop", if stepping.closed_loop_stable {
+                Ok(format!("stable, max Re(pole) = {:.4e} 1/s", stepping.spectral_abscissa))
+            } else {
+                Err(anyhow::anyhow!("unstable: max Re(pole) = {:.4e} 1/s", stepping.spectral_abscissa))
+            }));
+            let failed: Vec<&str> = stepping.channels.iter().filter(|c| !c.passed).map(|c| c.channel.as_str()).collect();
+            report.checks.push(check("stepping", if failed.is_empty() {
+                Ok(format!("{} setpoint steps agree with the continuous reference within the sample-and-hold bound", stepping.channels.len()))
+            } else {
+                Err(anyhow::anyhow!("channels {} deviate from the continuous reference beyond the sample-and-hold bound", failed.join(", ")))
+            }));
+            report.stepping = Some(stepping);
+        }
+        Err(e) => report.checks.push(check("stepping", Err(e))),
+    }
+    report
+}
+
+/// `optimizer validate-fmu`: prints the report (text or JSON); an error when a check failed.
+pub fn run_cli(path: &std::path::Path, json: bool) -> Result<()> {
+    let report = validate_fmu(path, &SteppingSettings::default());
+    if json {
+        println!("{}", serde_json::to_string_pretty(&report).context("serializing the report")?);
+    } else {
+        print!("{}", report.to_text());
+    }
+    if report.passed() {
+        Ok(())
+    } else {
+        bail!("{} failed validation", path.display())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fixture() -> DesignPoint {
+        DesignPoint::from_json(include_str!("../../tests/fixtures/design-point.json")).unwrap()
+    }
+
+    /// position_k(jw) / reference_k(jw) of the assembled closed loop, via (jw I - A) x = B e_k.
+    fn closed_loop_response(cl: &ClosedLoop, channel: usize, out: usize, w: f64) -> Complex<f64> {
+        let n = cl.n_states();
+        let m = DMatrix::from_fn(n, n, |i, j| {
+            let diagonal = if i == j { Complex::new(0.0, w) } else { Complex::new(0.0, 0.0) };
+            diagonal - Complex::new(cl.a[(i, j)], 0.0)
+        });
+        let rhs = DVector::from_fn(n, |i, _| Complex::new(cl.b[(i, channel)], 0.0));
+        let x = m.lu().solve(&rhs).unwrap();
+        let y: Complex<f64> = (0..n).map(|i| x[i] * cl.positions[(out, i)]).sum();
+        // positions are physical (to_physical * channel coordinate); the reference is in
+        // channel units.
+        y / cl.to_physical[out]
+    }
+
+    #[test]
+    fn assembled_loop_equals_the_decoupled_complementary_sensitivity() {
+        // Independent reference: with exact decoupling (T_y C = I, B T_u = I) each channel is
+        // T_k = G_k C_k / (1 + G_k C_k) with G_k = 1/(s^2 + 2 zeta w s + w^2) and C_k from the
+        // controller formula (controller::response), and the channels do not couple.
+        let point = fixture();
+        let cl = ClosedLoop::new(&point);
+        for (k, ch) in point.channels.iter().enumerate() {
+            let mode = &point.modes[ch.mode];
+            for w in [3.0, 60.0, 628.3, 2000.0, 2e4] {
+                let (c_re, c_im) = controller::response(&ch.controller, (0.0, w));
+                let c = Complex::new(c_re, c_im);
+                let g = Complex::new(1.0, 0.0)
+                    / Complex::new(
+                        mode.omega_rad_s * mode.omega_rad_s - w * w,
+                        2.0 * mode.zeta * mode.omega_rad_s * w,
+                    );
+                let t = g * c / (Complex::new(1.0, 0.0) + g * c);
+                let assembled = closed_loop_response(&cl, k, k, w);
+                assert!((assembled - t).norm() < 1e-9 * t.norm().max(1e-3), "channel {k}, w {w}: {assembled} vs {t}");
+                for other in (0..point.n_channels()).filter(|&j| j != k) {
+                    assert!(closed_loop_response(&cl, k, other, w).norm() < 1e-9, "coupling {k}->{other}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn fixture_loop_is_stable_and_tracks_steps_without_offset() {
+        let point = fixture();
+        let cl = ClosedLoop::new(&point);
+        // 4 modes x 2 + 4 controllers x 3 states.
+        assert_eq!(cl.n_states(), 20);
+        assert!(cl.spectral_abscissa() < 0.0, "max Re(pole) = {}", cl.spectral_abscissa());
+        // Integral action (wi > 0): unit DC gain, so the steady state equals the step.
+        let steady = cl.steady_positions(0, 1e-6).unwrap();
+        assert!((steady[0] - 1e-6).abs() < 1e-15);
+        let response = cl.step_response(0, 1e-6, 1e-4, 2000);
+        let last = response.positions.last().unwrap()[0];
+        assert!((last - 1e-6).abs() < 1e-9, "{last}");
+    }
+
+    #[test]
+    fn matrix_exponential_propagation_is_exact_at_any_spacing() {
+        // An exact propagator gives the same samples at common times for any spacing; a
+        // numerical integrator would differ by its truncation error.
+        let cl = ClosedLoop::new(&fixture());
+        let coarse = cl.step_response(1, 1e-5, 2e-4, 50);
+        let fine = cl.step_response(1, 1e-5, 1e-5, 1000);
+        for (k, p) in coarse.positions.iter().enumerate() {
+            let q = &fine.positions[20 * k];
+            assert!((p[1] - q[1]).abs() < 1e-12 * 1e-5, "t = {}", coarse.time_s[k]);
+        }
+    }
+
+    #[test]
+    fn step_metrics_match_the_second_order_closed_form() {
+        // y = 1 - e^{-z w t} (cos(w_d t) + z/sqrt(1-z^2) sin(w_d t)): overshoot
+        // exp(-pi z / sqrt(1 - z^2)) = 16.30 % for z = 0.5 (Ogata, Modern Control Engineering).
+        let (z, w) = (0.5_f64, 100.0_f64);
+        let wd = w * (1.0 - z * z).sqrt();
+        let t: Vec<f64> = (0..20000).map(|k| k as f64 * 1e-5).collect();
+        let y: Vec<f64> = t
+            .iter()
+            .map(|&t| 1.0 - (-z * w * t).exp() * ((wd * t).cos() + z / (1.0 - z * z).sqrt() * (wd * t).sin()))
+            .collect();
+        let m = step_metrics(&t, &y, 1.0);
+        assert!((m.overshoot_percent - 16.303).abs() < 0.01, "{}", m.overshoot_percent);
+        // 2 % settling: the envelope e^{-z w t}/sqrt(1-z^2) falls below 0.02 at t = 0.0811 s;
+        // the oscillation leaves the band for the last time somewhat before that.
+        let ts = m.settling_time_s.unwrap();
+        assert!(ts > 0.05 && ts <= 0.0812, "{ts}");
     }
 }

@@ -109,8 +109,9 @@ impl std::error::Error for CallError {}
 
 macro_rules! fmi2_api {
     ($( $field:ident : $symbol:literal => fn($($arg:ty),*) $(-> $ret:ty)? ;)*) => {
-        /// Every function of the FMI 2.0 CS API, resolved from the binary.
-        #[allow(non_snake_case)]
+        /// Every function of the FMI 2.0 CS API, resolved from the binary. All are resolved so
+        /// that a binary missing any is refused (as fmpy does), though not all are called.
+        #[allow(dead_code)]
         struct Api {
             $( $field: unsafe extern "C" fn($($arg),*) $(-> $ret)?, )*
         }

@@ -1,1 +1,7 @@
 //! FMU packaging (export), loading (libloading importer) and stepping of stage FMUs.
+
+pub mod archive;
+pub mod binary;
+pub mod import;
+pub mod simulate;
+pub mod export;
