@@ -70,8 +70,11 @@ impl InputTable {
     }
 
     /// The values in force at `time_s` (last row with time <= t; the first row before it).
+    /// A row within 1e-9 relative of t counts as reached, as in fmpy (`math.isclose`), so a
+    /// communication point k h that rounds just below an event time still sees the event.
     pub fn values_at(&self, time_s: f64) -> &[f64] {
-        let after = self.rows.partition_point(|(t, _)| *t <= time_s);
+        let reached = time_s + 1e-9 * time_s.abs();
+        let after = self.rows.partition_point(|(t, _)| *t <= reached);
         &self.rows[after.saturating_sub(1)].1
     }
 }

@@ -1,0 +1,67 @@
+#!/usr/bin/env python3
+"""External check of a stage FMU with fmpy (PyPI), the reference FMI importer.
+
+    fmpy_check.py simulate FMU --stop-time T --step H [--input IN.csv] --output OUT.csv
+
+runs fmpy's Co-Simulation master with communication step H (fmpy's `output_interval`) and writes
+`time,<every output>` in model-description order, floats in repr (round-trip) form, so the Rust
+importer's `optimizer simulate` output can be compared number by number.
+
+Input semantics: fmpy interpolates Real inputs linearly between rows and, at a repeated time
+(an event), applies the row after the event from that time on. A table whose values only change
+at repeated times is therefore piecewise constant in both importers; the callers write such tables.
+
+`fmpy validate FMU` (the other external check) is run as `python -m fmpy validate FMU`.
+"""
+import argparse
+import csv
+import sys
+
+import numpy as np
+from fmpy import read_model_description, simulate_fmu
+
+
+def read_input(path):
+    with open(path, newline="") as f:
+        rows = [r for r in csv.reader(f) if r]
+    header, data = rows[0], rows[1:]
+    dtype = [(name.strip(), np.float64) for name in header]
+    return np.array([tuple(float(v) for v in r) for r in data], dtype=dtype)
+
+
+def simulate(args):
+    md = read_model_description(args.fmu)
+    outputs = [v.name for v in md.modelVariables if v.causality == "output"]
+    signals = read_input(args.input) if args.input else None
+    result = simulate_fmu(
+        args.fmu,
+        fmi_type="CoSimulation",
+        start_time=0.0,
+        stop_time=args.stop_time,
+        output_interval=args.step,
+        input=signals,
+        output=outputs,
+    )
+    with open(args.output, "w", newline="") as f:
+        f.write(",".join(["time"] + outputs) + "\n")
+        for row in result:
+            f.write(",".join(repr(float(row[name])) for name in ["time"] + outputs) + "\n")
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True)
+    sim = sub.add_parser("simulate")
+    sim.add_argument("fmu")
+    sim.add_argument("--stop-time", type=float, required=True)
+    sim.add_argument("--step", type=float, required=True)
+    sim.add_argument("--input")
+    sim.add_argument("--output", required=True)
+    args = parser.parse_args()
+    if args.command == "simulate":
+        simulate(args)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

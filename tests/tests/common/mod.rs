@@ -1,0 +1,92 @@
+//! Helpers shared by the FMU tests: the hand-made fixture and FMUs exported from it.
+#![allow(dead_code)]
+
+use fmu_stage::design_point::DesignPoint;
+use optimizer::fmu::archive::{write_zip_atomically, TempDir};
+use optimizer::fmu::export::{fmu_binary, fmu_entries};
+use std::path::PathBuf;
+
+/// `tests/fixtures/design-point.json` (derived in tests/fixture.rs).
+pub fn fixture() -> DesignPoint {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/design-point.json");
+    DesignPoint::from_json(&std::fs::read_to_string(path).expect("fixture exists")).expect("fixture is valid")
+}
+
+/// A temporary directory holding FMUs of design points; removed on drop.
+pub struct Scratch {
+    pub dir: TempDir,
+}
+
+impl Scratch {
+    pub fn new() -> Scratch {
+        Scratch {
+            dir: TempDir::new("stage-fmu-test").expect("temporary directory"),
+        }
+    }
+
+    /// Exports `point` as `<name>.fmu` in the scratch directory.
+    pub fn export(&self, point: &DesignPoint, name: &str) -> PathBuf {
+        let entries = fmu_entries(point, &fmu_binary().expect("FMU binary available")).expect("export");
+        self.write(name, &entries)
+    }
+
+    /// Writes an archive of arbitrary entries (for corrupt-FMU tests).
+    pub fn write(&self, name: &str, entries: &[(String, Vec<u8>)]) -> PathBuf {
+        let path = self.dir.path().join(format!("{name}.fmu"));
+        write_zip_atomically(&path, entries).expect("write fmu");
+        path
+    }
+
+    /// The entries of the fixture's FMU, for tests that alter them.
+    pub fn fixture_entries() -> Vec<(String, Vec<u8>)> {
+        fmu_entries(&fixture(), &fmu_binary().expect("FMU binary available")).expect("export")
+    }
+}
+
+/// The fixture with another controller sample time (for convergence tests).
+pub fn fixture_with_sample_time(sample_time_s: f64) -> DesignPoint {
+    let mut point = fixture();
+    point.sample_time_s = sample_time_s;
+    point
+}
+
+use optimizer::fmu::binary::Instance;
+use optimizer::fmu::import::Fmu;
+
+/// Value references of `names`.
+pub fn references(fmu: &Fmu, names: &[&str]) -> Vec<u32> {
+    names.iter().map(|n| fmu.variable(n).expect("variable exists").value_reference).collect()
+}
+
+/// Every Real output's value reference, in model-description order.
+pub fn output_references(fmu: &Fmu) -> Vec<u32> {
+    fmu.variables_with(model_description::Causality::Output)
+        .iter()
+        .map(|v| v.value_reference)
+        .collect()
+}
+
+/// An initialized instance with `setpoint.<channel> = amplitude` (others 0).
+pub fn started(fmu: &Fmu, name: &str, channel: &str, amplitude: f64) -> Instance {
+    let mut instance = fmu.instantiate(name).expect("instantiate");
+    instance.enter_initialization(0.0, None).expect("enter initialization");
+    let setpoint = references(fmu, &[&format!("setpoint.{channel}")]);
+    instance.set_real(&setpoint, &[amplitude]).expect("set setpoint");
+    instance.exit_initialization().expect("exit initialization");
+    instance
+}
+
+/// Steps `instance` through the communication points `points` (starting at points[0]) and
+/// returns every output after each step.
+pub fn step_through(fmu: &Fmu, instance: &mut Instance, points: &[f64]) -> Vec<Vec<f64>> {
+    let outputs = output_references(fmu);
+    let mut values = vec![0.0; outputs.len()];
+    points
+        .windows(2)
+        .map(|w| {
+            instance.do_step(w[0], w[1] - w[0]).expect("do step");
+            instance.get_real(&outputs, &mut values).expect("get outputs");
+            values.clone()
+        })
+        .collect()
+}

@@ -1,0 +1,104 @@
+//! External checks with fmpy (PyPI), the reference FMI importer: `fmpy validate` accepts the FMU
+//! and fmpy's Co-Simulation of a setpoint step gives the same outputs as the Rust importer.
+//!
+//! fmpy runs in the Python named by `FMPY_PYTHON` (scripts/test.sh sets it to the venv that
+//! scripts/ensure-deps.sh creates). Without it these tests fail, unless `SKIP_FMPY=1` is set.
+
+mod common;
+
+use common::{fixture, Scratch};
+use optimizer::fmu::import::Fmu;
+use optimizer::fmu::simulate::{simulate, InputTable, SimulationSettings};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// The Python with fmpy, or `None` when the user explicitly skips (SKIP_FMPY=1).
+fn fmpy_python() -> Option<PathBuf> {
+    if std::env::var("SKIP_FMPY").as_deref() == Ok("1") {
+        eprintln!("SKIP_FMPY=1: fmpy checks skipped");
+        return None;
+    }
+    match std::env::var_os("FMPY_PYTHON") {
+        Some(python) => Some(PathBuf::from(python)),
+        None => panic!(
+            "FMPY_PYTHON is not set. Run `bash scripts/ensure-deps.sh` (creates .venv with fmpy) and \
+             `export FMPY_PYTHON=$PWD/.venv/bin/python`, or run scripts/test.sh; set SKIP_FMPY=1 to skip \
+             the fmpy checks deliberately"
+        ),
+    }
+}
+
+fn run(python: &Path, args: &[&str]) -> String {
+    let output = Command::new(python)
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {} (FMPY_PYTHON): {e}", python.display()));
+    let stdout = String::from_utf8_lossy(&output.stdout).into_owned();
+    assert!(
+        output.status.success(),
+        "{} {args:?} failed:\n{stdout}\n{}",
+        python.display(),
+        String::from_utf8_lossy(&output.stderr)
+    );
+    stdout
+}
+
+#[test]
+fn fmpy_validate_finds_no_problems() {
+    let Some(python) = fmpy_python() else { return };
+    let scratch = Scratch::new();
+    let path = scratch.export(&fixture(), "stage");
+    let stdout = run(&python, &["-m", "fmpy", "validate", path.to_str().unwrap()]);
+    assert!(stdout.contains("No problems found."), "fmpy validate said:\n{stdout}");
+}
+
+fn parse_csv(text: &str) -> (Vec<String>, Vec<Vec<f64>>) {
+    let mut lines = text.lines();
+    let header = lines.next().unwrap().split(',').map(str::to_string).collect();
+    let rows = lines
+        .filter(|l| !l.is_empty())
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    (header, rows)
+}
+
+#[test]
+fn fmpy_simulation_of_a_setpoint_step_equals_the_rust_importer() {
+    let Some(python) = fmpy_python() else { return };
+    let scratch = Scratch::new();
+    let path = scratch.export(&fixture(), "stage");
+    // A z step at 2 ms and a theta_x step at 5 ms, each a repeated time on the communication grid;
+    // values change only at repeated times, so fmpy's linear interpolation holds them constant
+    // and both importers feed identical inputs (see scripts/fmpy_check.py).
+    let input = "time,setpoint.z,setpoint.theta_x\n\
+                 0,0,0\n0.002,0,0\n0.002,1e-6,0\n0.005,1e-6,0\n0.005,1e-6,2e-5\n0.02,1e-6,2e-5\n";
+    let input_path = scratch.dir.path().join("input.csv");
+    std::fs::write(&input_path, input).unwrap();
+    let fmpy_out = scratch.dir.path().join("fmpy.csv");
+    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scripts/fmpy_check.py");
+    let (stop, step) = ("0.02", "0.0001");
+    run(&python, &[
+        script.to_str().unwrap(), "simulate", path.to_str().unwrap(), "--stop-time", stop, "--step", step,
+        "--input", input_path.to_str().unwrap(), "--output", fmpy_out.to_str().unwrap(),
+    ]);
+    let (fmpy_names, fmpy_rows) = parse_csv(&std::fs::read_to_string(&fmpy_out).unwrap());
+
+    let fmu = Fmu::open(&path).unwrap();
+    let settings = SimulationSettings { stop_time_s: 0.02, step_s: 1e-4, parameters: Vec::new() };
+    let ours = simulate(&fmu, &settings, Some(&InputTable::parse_csv(input).unwrap())).unwrap();
+    let (our_names, our_rows) = parse_csv(&ours.to_csv());
+
+    assert_eq!(fmpy_names, our_names, "same columns in the same order");
+    assert_eq!(fmpy_rows.len(), our_rows.len(), "same communication points");
+    let n_cols = our_names.len();
+    let scale: Vec<f64> = (0..n_cols)
+        .map(|j| our_rows.iter().fold(0.0_f64, |m, r| m.max(r[j].abs())))
+        .collect();
+    assert!(scale[our_names.iter().position(|n| n == "position.z").unwrap()] > 5e-7, "the step moved the stage");
+    for (a, b) in our_rows.iter().zip(&fmpy_rows) {
+        for j in 0..n_cols {
+            // Task requirement: equal to 1e-9 relative (to each signal's peak magnitude).
+            assert!((a[j] - b[j]).abs() <= 1e-9 * scale[j], "t = {}, {}: rust {} vs fmpy {}", a[0], our_names[j], a[j], b[j]);
+        }
+    }
+}
