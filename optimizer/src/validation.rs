@@ -40,9 +40,61 @@ fn matrix(rows: &[Vec<f64>]) -> DMatrix<f64> {
     DMatrix::from_fn(rows.len(), n_cols, |i, j| rows[i][j])
 }
 
+/// First-order Pade approximation of a delay of `delay_s`: (1 - s tau/2)/(1 + s tau/2), as
+/// x' = -(2/tau) x + (2/tau) u, y = 2 x - u.
+fn pade_delay(delay_s: f64) -> controller::SisoSs {
+    let rate = 2.0 / delay_s;
+    controller::SisoSs {
+        a: vec![vec![-rate]],
+        b: vec![rate],
+        c: vec![2.0],
+        d: -1.0,
+    }
+}
+
+/// The series connection `second(first(e))` of two SISO systems.
+fn series(first: &controller::SisoSs, second: &controller::SisoSs) -> controller::SisoSs {
+    let (n1, n2) = (first.order(), second.order());
+    let n = n1 + n2;
+    let mut a = vec![vec![0.0; n]; n];
+    for i in 0..n1 {
+        a[i][..n1].copy_from_slice(&first.a[i]);
+    }
+    for i in 0..n2 {
+        for j in 0..n1 {
+            a[n1 + i][j] = second.b[i] * first.c[j];
+        }
+        a[n1 + i][n1..].copy_from_slice(&second.a[i]);
+    }
+    let b = first
+        .b
+        .iter()
+        .copied()
+        .chain(second.b.iter().map(|b2| b2 * first.d))
+        .collect();
+    let c = first
+        .c
+        .iter()
+        .map(|c1| second.d * c1)
+        .chain(second.c.iter().copied())
+        .collect();
+    controller::SisoSs {
+        a,
+        b,
+        c,
+        d: second.d * first.d,
+    }
+}
+
 impl ClosedLoop {
     /// Closes all channels of `point` on its full modal plant.
     pub fn new(point: &DesignPoint) -> Self {
+        Self::with_loop_delay(point, 0.0)
+    }
+
+    /// As [`ClosedLoop::new`] with a delay of `delay_s` (first-order Pade) after every
+    /// controller: the continuous model of a zero-order hold is a delay of half its period.
+    pub fn with_loop_delay(point: &DesignPoint, delay_s: f64) -> Self {
         let nm = point.n_modes();
         let b_modal = matrix(&point.b);
         let c_sensor = matrix(&point.c);
@@ -51,7 +103,14 @@ impl ClosedLoop {
         let ctrls: Vec<controller::SisoSs> = point
             .channels
             .iter()
-            .map(|ch| controller::continuous(&ch.controller))
+            .map(|ch| {
+                let continuous = controller::continuous(&ch.controller);
+                if delay_s > 0.0 {
+                    series(&continuous, &pade_delay(delay_s))
+                } else {
+                    continuous
+                }
+            })
             .collect();
         let nc_states: usize = ctrls.iter().map(controller::SisoSs::order).sum();
         let n = 2 * nm + nc_states;
@@ -542,7 +601,7 @@ pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuR
         .and_then(|t| DesignPoint::from_json(&t).map_err(anyhow::Error::from));
     report.checks.push(check("design point", point.as_ref().map(|p| format!("{:?}: {} modes, {} channels", p.name, p.n_modes(), p.n_channels())).map_err(|e| anyhow::anyhow!("{e:#}"))));
     if let (Ok(d), Ok(p)) = (&description, &point) {
-        let expected = fmu_stage::guid(p);
+        let expected = fmu_stage::variables::guid(p);
         report.checks.push(check("GUID", if d.guid == expected {
             Ok(format!("{} matches resources/design.json", d.guid))
         } else {

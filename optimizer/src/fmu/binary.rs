@@ -1,7 +1,8 @@
 //! The FMI 2.0 Co-Simulation C API of a loaded FMU binary (libloading), and a safe wrapper around
 //! one instance of it that enforces the status rules of FMI 2.0 section 2.1.3:
-//! Warning -> logged, go on; Discard -> the step stops with an error (the instance stays usable);
-//! Error -> fmi2Terminate + fmi2FreeInstance at once; Fatal -> no further call, not even
+//! Warning -> logged, go on; Discard -> the step stops with an error (the instance stays usable
+//! and is terminated and freed on drop); Error -> fmi2FreeInstance at once (the FMI 2.0 state
+//! machine allows no fmi2Terminate in its error state); Fatal -> no further call, not even
 //! fmi2FreeInstance.
 
 use std::ffi::{c_char, c_int, c_uint, c_void, CStr, CString};
@@ -94,7 +95,7 @@ impl fmt::Display for CallError {
         write!(f, "{} returned {}", self.function, self.status.name())?;
         match self.status {
             Status::Discard => write!(f, " (the FMU refused the step; stepping stopped)")?,
-            Status::Error => write!(f, " (the instance was terminated and freed)")?,
+            Status::Error => write!(f, " (the instance was freed)")?,
             Status::Fatal => write!(f, " (the FMU is unusable; no further calls made)")?,
             _ => {}
         }
@@ -363,7 +364,7 @@ impl Instance {
             }),
             Status::Error => {
                 let messages = self.take_messages();
-                self.terminate_and_free();
+                self.free_after_error();
                 Err(CallError { function, status, messages })
             }
             Status::Fatal => {
@@ -375,6 +376,14 @@ impl Instance {
                 })
             }
         }
+    }
+
+    /// fmi2FreeInstance without fmi2Terminate, which the error state forbids.
+    fn free_after_error(&mut self) {
+        if matches!(self.phase, Phase::Initialization | Phase::Stepping) {
+            self.phase = Phase::Terminated;
+        }
+        self.terminate_and_free();
     }
 
     fn terminate_and_free(&mut self) {

@@ -41,7 +41,7 @@ fn embedded_binary() -> Result<Cow<'static, [u8]>> {
 
 /// Every entry of the FMU of `point`, in archive order.
 pub fn fmu_entries(point: &DesignPoint, binary: &[u8]) -> Result<Vec<(String, Vec<u8>)>> {
-    let description = fmu_stage::model_description(point);
+    let description = fmu_stage::variables::model_description(point);
     description
         .validate()
         .map_err(|e| anyhow!("the generated model description is invalid: {e}"))?;
