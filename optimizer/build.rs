@@ -40,7 +40,9 @@ fn main() {
 fn build_fmu_binary() -> Result<PathBuf, String> {
     let target = env::var("TARGET").unwrap_or_default();
     if target != "x86_64-unknown-linux-gnu" || env::var("HOST").ok() != Some(target.clone()) {
-        return Err(format!("FMUs ship binaries/linux64 only; target is {target}"));
+        return Err(format!(
+            "FMUs ship binaries/linux64 only; target is {target}"
+        ));
     }
     let manifest_dir = PathBuf::from(env::var("CARGO_MANIFEST_DIR").map_err(|e| e.to_string())?);
     let workspace = manifest_dir
@@ -48,24 +50,54 @@ fn build_fmu_binary() -> Result<PathBuf, String> {
         .ok_or("the optimizer crate has no parent directory")?;
     let fmu_crate = workspace.join("fmu-stage");
     if !fmu_crate.join("Cargo.toml").exists() {
-        return Err(format!("{} not found next to the optimizer crate", fmu_crate.display()));
+        return Err(format!(
+            "{} not found next to the optimizer crate",
+            fmu_crate.display()
+        ));
     }
-    for watched in ["fmu-stage/src", "fmu-stage/Cargo.toml", "modelDescription/src", "modelDescription/Cargo.toml", "Cargo.lock"] {
-        println!("cargo:rerun-if-changed={}", workspace.join(watched).display());
+    for watched in [
+        "fmu-stage/src",
+        "fmu-stage/Cargo.toml",
+        "modelDescription/src",
+        "modelDescription/Cargo.toml",
+        "Cargo.lock",
+    ] {
+        println!(
+            "cargo:rerun-if-changed={}",
+            workspace.join(watched).display()
+        );
     }
+    // One nested target directory per workspace target directory (not per OUT_DIR), so check,
+    // clippy, dev and test builds share a single release build of the FMU.
+    // OUT_DIR = <target>/[<triple>/]<profile>/build/optimizer-<hash>/out.
     let out_dir = PathBuf::from(env::var("OUT_DIR").map_err(|e| e.to_string())?);
-    let target_dir = out_dir.join("fmu-target");
+    let target_dir = out_dir.ancestors().nth(4).map_or_else(
+        || out_dir.join("fmu-target"),
+        |target| target.join("fmu-stage-embed"),
+    );
     let cargo = env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let mut command = Command::new(cargo);
     command
         .current_dir(workspace)
-        .args(["build", "--release", "--lib", "-p", "fmu-stage", "--manifest-path"])
+        .args([
+            "build",
+            "--release",
+            "--lib",
+            "-p",
+            "fmu-stage",
+            "--manifest-path",
+        ])
         .arg(workspace.join("Cargo.toml"))
         .arg("--target-dir")
         .arg(&target_dir)
         // The FMU ships without debug info (it would triple the archive); the dynamic symbol
         // table with the fmi2 functions is kept by "debuginfo" stripping.
-        .args(["--config", "profile.release.debug=false", "--config", "profile.release.strip=\"debuginfo\""]);
+        .args([
+            "--config",
+            "profile.release.debug=false",
+            "--config",
+            "profile.release.strip=\"debuginfo\"",
+        ]);
     // The outer build may be offline or locked; the nested one must follow.
     if env::var("CARGO_NET_OFFLINE").as_deref() == Ok("true") {
         command.arg("--offline");
@@ -78,11 +110,17 @@ fn build_fmu_binary() -> Result<PathBuf, String> {
         let stderr = String::from_utf8_lossy(&output.stderr);
         let tail: Vec<&str> = stderr.lines().rev().take(12).collect();
         let tail: Vec<&str> = tail.into_iter().rev().collect();
-        return Err(format!("nested `cargo build -p fmu-stage --release` failed: {}", tail.join(" | ")));
+        return Err(format!(
+            "nested `cargo build -p fmu-stage --release` failed: {}",
+            tail.join(" | ")
+        ));
     }
     let built = target_dir.join("release/libfmu_stage.so");
     if !built.exists() {
-        return Err(format!("the nested build did not produce {}", built.display()));
+        return Err(format!(
+            "the nested build did not produce {}",
+            built.display()
+        ));
     }
     Ok(built)
 }
@@ -90,11 +128,28 @@ fn build_fmu_binary() -> Result<PathBuf, String> {
 /// Cargo hands a build script variables meant for this crate's compilation; passed on, they would
 /// redirect or reconfigure the nested build (its target directory, flags, profile, features).
 fn scrub_cargo_environment(command: &mut Command) {
-    const KEEP: [&str; 4] = ["CARGO_HOME", "CARGO_NET_OFFLINE", "CARGO_MAKEFLAGS", "CARGO_REGISTRIES_CRATES_IO_PROTOCOL"];
+    const KEEP: [&str; 4] = [
+        "CARGO_HOME",
+        "CARGO_NET_OFFLINE",
+        "CARGO_MAKEFLAGS",
+        "CARGO_REGISTRIES_CRATES_IO_PROTOCOL",
+    ];
     for (key, _) in env::vars_os() {
         let Some(key) = key.to_str() else { continue };
         let cargo_var = key.starts_with("CARGO_") && !KEEP.contains(&key);
-        let flag_var = matches!(key, "RUSTFLAGS" | "RUSTDOCFLAGS" | "RUSTC_WORKSPACE_WRAPPER" | "DEBUG" | "OPT_LEVEL" | "PROFILE" | "TARGET" | "HOST" | "OUT_DIR" | "NUM_JOBS");
+        let flag_var = matches!(
+            key,
+            "RUSTFLAGS"
+                | "RUSTDOCFLAGS"
+                | "RUSTC_WORKSPACE_WRAPPER"
+                | "DEBUG"
+                | "OPT_LEVEL"
+                | "PROFILE"
+                | "TARGET"
+                | "HOST"
+                | "OUT_DIR"
+                | "NUM_JOBS"
+        );
         if cargo_var || flag_var || key.starts_with("DEP_") {
             command.env_remove(key);
         }

@@ -78,17 +78,24 @@ fn run(command: Command) -> anyhow::Result<()> {
         // ---- control ----
 
         // ---- FMU export / import / validation ----
-        Command::ExportFmu { design, output } => optimizer::fmu::export::export_fmu(&design, &output),
-        Command::Simulate { fmu, stop_time, step, input, output, params } => {
-            optimizer::fmu::simulate::run_cli(&optimizer::fmu::simulate::CliArgs {
-                fmu,
-                stop_time_s: stop_time,
-                step_s: step,
-                input,
-                output,
-                params,
-            })
+        Command::ExportFmu { design, output } => {
+            optimizer::fmu::export::export_fmu(&design, &output)
         }
+        Command::Simulate {
+            fmu,
+            stop_time,
+            step,
+            input,
+            output,
+            params,
+        } => optimizer::fmu::simulate::run_cli(&optimizer::fmu::simulate::CliArgs {
+            fmu,
+            stop_time_s: stop_time,
+            step_s: step,
+            input,
+            output,
+            params,
+        }),
         Command::ValidateFmu { fmu, json } => optimizer::validation::run_cli(&fmu, json),
     }
 }

@@ -57,14 +57,14 @@ fn series(first: &controller::SisoSs, second: &controller::SisoSs) -> controller
     let (n1, n2) = (first.order(), second.order());
     let n = n1 + n2;
     let mut a = vec![vec![0.0; n]; n];
-    for i in 0..n1 {
-        a[i][..n1].copy_from_slice(&first.a[i]);
+    for (row, first_row) in a.iter_mut().zip(&first.a) {
+        row[..n1].copy_from_slice(first_row);
     }
-    for i in 0..n2 {
-        for j in 0..n1 {
-            a[n1 + i][j] = second.b[i] * first.c[j];
+    for ((row, second_row), b2) in a[n1..].iter_mut().zip(&second.a).zip(&second.b) {
+        for (entry, c1) in row[..n1].iter_mut().zip(&first.c) {
+            *entry = b2 * c1;
         }
-        a[n1 + i][n1..].copy_from_slice(&second.a[i]);
+        row[n1..].copy_from_slice(second_row);
     }
     let b = first
         .b
@@ -171,9 +171,9 @@ impl ClosedLoop {
             .copy_from(&c_p);
         let to_physical: Vec<f64> = point.channels.iter().map(|ch| ch.to_physical).collect();
         let mut positions = DMatrix::zeros(n_ch, n);
-        positions
-            .view_mut((0, 0), (n_ch, 2 * nm))
-            .copy_from(&(DMatrix::from_diagonal(&DVector::from_vec(to_physical.clone())) * &measured));
+        positions.view_mut((0, 0), (n_ch, 2 * nm)).copy_from(
+            &(DMatrix::from_diagonal(&DVector::from_vec(to_physical.clone())) * &measured),
+        );
         ClosedLoop {
             a,
             b,
@@ -213,7 +213,9 @@ impl ClosedLoop {
         let n = self.n_states();
         let reference = amplitude / self.to_physical[channel];
         let mut augmented = DMatrix::zeros(n + 1, n + 1);
-        augmented.view_mut((0, 0), (n, n)).copy_from(&(&self.a * h_s));
+        augmented
+            .view_mut((0, 0), (n, n))
+            .copy_from(&(&self.a * h_s));
         augmented
             .view_mut((0, n), (n, 1))
             .copy_from(&(self.b.column(channel) * (reference * h_s)));
@@ -404,7 +406,10 @@ pub fn stepping_check(
     let h = settings.communication_step_s;
     let n_steps = (settings.duration_s / h).round() as usize;
     if n_steps == 0 {
-        bail!("stepping check: duration {} s is shorter than one communication step {h} s", settings.duration_s);
+        bail!(
+            "stepping check: duration {} s is shorter than one communication step {h} s",
+            settings.duration_s
+        );
     }
     let mut channels = Vec::new();
     for (k, ch) in point.channels.iter().enumerate() {
@@ -447,7 +452,11 @@ fn compare_channel(
     let y_ref: Vec<f64> = reference.positions.iter().map(|p| p[k]).collect();
     let y_fmu = fmu_run.column(&format!("position.{name}"))?;
     if y_fmu.len() != y_ref.len() {
-        bail!("the FMU run has {} samples, the reference {}", y_fmu.len(), y_ref.len());
+        bail!(
+            "the FMU run has {} samples, the reference {}",
+            y_fmu.len(),
+            y_ref.len()
+        );
     }
     let max_abs_error = y_ref
         .iter()
@@ -516,15 +525,28 @@ impl FmuReport {
             ));
             text.push_str("  channel   step       max|err|    allowed     rel.err   overshoot%  settling[ms]  cross-talk\n");
             for c in &stepping.channels {
-                let settling = c.fmu.settling_time_s.map_or("not settled".into(), |t| format!("{:.2}", t * 1e3));
+                let settling = c
+                    .fmu
+                    .settling_time_s
+                    .map_or("not settled".into(), |t| format!("{:.2}", t * 1e3));
                 text.push_str(&format!(
                     "  {:<9} {:<10.3e} {:<11.3e} {:<11.3e} {:<9.2e} {:<11.1} {:<13} {:.1e}\n",
-                    c.channel, c.amplitude, c.max_abs_error, c.allowed_abs_error, c.relative_error,
-                    c.fmu.overshoot_percent, settling, c.cross_talk
+                    c.channel,
+                    c.amplitude,
+                    c.max_abs_error,
+                    c.allowed_abs_error,
+                    c.relative_error,
+                    c.fmu.overshoot_percent,
+                    settling,
+                    c.cross_talk
                 ));
             }
         }
-        text.push_str(if self.passed() { "result: PASSED\n" } else { "result: FAILED\n" });
+        text.push_str(if self.passed() {
+            "result: PASSED\n"
+        } else {
+            "result: FAILED\n"
+        });
         text
     }
 }
@@ -548,8 +570,16 @@ const STEPPING_VARIABLES: [&str; 6] = [
 
 fn check(name: &'static str, result: Result<String>) -> Check {
     match result {
-        Ok(detail) => Check { name, passed: true, detail },
-        Err(e) => Check { name, passed: false, detail: format!("{e:#}") },
+        Ok(detail) => Check {
+            name,
+            passed: true,
+            detail,
+        },
+        Err(e) => Check {
+            name,
+            passed: false,
+            detail: format!("{e:#}"),
+        },
     }
 }
 
@@ -558,7 +588,11 @@ fn check(name: &'static str, result: Result<String>) -> Check {
 /// Later checks that need an earlier one's result are skipped when it failed.
 pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuReport {
     use crate::fmu::archive::{binary_entry, Archive, DESIGN_ENTRY};
-    let mut report = FmuReport { fmu: path.display().to_string(), checks: Vec::new(), stepping: None };
+    let mut report = FmuReport {
+        fmu: path.display().to_string(),
+        checks: Vec::new(),
+        stepping: None,
+    };
     let mut archive = match Archive::open(path) {
         Ok(a) => a,
         Err(e) => {
@@ -579,34 +613,68 @@ pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuR
         }
         let missing: Vec<&String> = required.iter().filter(|e| !archive.contains(e)).collect();
         if missing.is_empty() {
-            Ok(format!("{} entries, required ones present", archive.entry_names().len()))
+            Ok(format!(
+                "{} entries, required ones present",
+                archive.entry_names().len()
+            ))
         } else {
-            Err(anyhow::anyhow!("missing {}", missing.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", ")))
+            Err(anyhow::anyhow!(
+                "missing {}",
+                missing
+                    .iter()
+                    .map(|s| s.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ))
         }
     }));
-    report.checks.push(check("modelDescription", match &description {
-        Err(e) => Err(anyhow::anyhow!("{e:#}")),
-        Ok(d) => match (d.validate(), &identifier) {
-            (Err(e), _) => Err(anyhow::anyhow!("{e}")),
-            (Ok(()), None) => Err(anyhow::anyhow!("no CoSimulation element (FMI 2.0 CS required)")),
-            (Ok(()), Some(id)) => Ok(format!(
-                "FMI {}, modelIdentifier {id}, {} variables, no problems",
-                d.fmi_version,
-                d.variables().len()
-            )),
+    report.checks.push(check(
+        "modelDescription",
+        match &description {
+            Err(e) => Err(anyhow::anyhow!("{e:#}")),
+            Ok(d) => match (d.validate(), &identifier) {
+                (Err(e), _) => Err(anyhow::anyhow!("{e}")),
+                (Ok(()), None) => Err(anyhow::anyhow!(
+                    "no CoSimulation element (FMI 2.0 CS required)"
+                )),
+                (Ok(()), Some(id)) => Ok(format!(
+                    "FMI {}, modelIdentifier {id}, {} variables, no problems",
+                    d.fmi_version,
+                    d.variables().len()
+                )),
+            },
         },
-    }));
+    ));
     let point = archive
         .read_text(DESIGN_ENTRY)
         .and_then(|t| DesignPoint::from_json(&t).map_err(anyhow::Error::from));
-    report.checks.push(check("design point", point.as_ref().map(|p| format!("{:?}: {} modes, {} channels", p.name, p.n_modes(), p.n_channels())).map_err(|e| anyhow::anyhow!("{e:#}"))));
+    report.checks.push(check(
+        "design point",
+        point
+            .as_ref()
+            .map(|p| {
+                format!(
+                    "{:?}: {} modes, {} channels",
+                    p.name,
+                    p.n_modes(),
+                    p.n_channels()
+                )
+            })
+            .map_err(|e| anyhow::anyhow!("{e:#}")),
+    ));
     if let (Ok(d), Ok(p)) = (&description, &point) {
         let expected = fmu_stage::variables::guid(p);
-        report.checks.push(check("GUID", if d.guid == expected {
-            Ok(format!("{} matches resources/design.json", d.guid))
-        } else {
-            Err(anyhow::anyhow!("modelDescription has {} but resources/design.json gives {expected}", d.guid))
-        }));
+        report.checks.push(check(
+            "GUID",
+            if d.guid == expected {
+                Ok(format!("{} matches resources/design.json", d.guid))
+            } else {
+                Err(anyhow::anyhow!(
+                    "modelDescription has {} but resources/design.json gives {expected}",
+                    d.guid
+                ))
+            },
+        ));
     }
     if !report.passed() {
         return report;
@@ -618,26 +686,50 @@ pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuR
             return report;
         }
     };
-    report.checks.push(check("binary", Ok(format!(
-        "{} loads, all {} FMI 2.0 CS functions present, fmi2GetVersion = {}",
-        binary_entry(fmu.model_identifier()),
-        crate::fmu::binary::FMI2_CS_FUNCTIONS.len(),
-        fmu.binary().version()
-    ))));
-    let missing: Vec<&str> = STEPPING_VARIABLES.iter().copied().filter(|n| fmu.variable(n).is_err()).collect();
+    report.checks.push(check(
+        "binary",
+        Ok(format!(
+            "{} loads, all {} FMI 2.0 CS functions present, fmi2GetVersion = {}",
+            binary_entry(fmu.model_identifier()),
+            crate::fmu::binary::FMI2_CS_FUNCTIONS.len(),
+            fmu.binary().version()
+        )),
+    ));
+    let missing: Vec<&str> = STEPPING_VARIABLES
+        .iter()
+        .copied()
+        .filter(|n| fmu.variable(n).is_err())
+        .collect();
     if !missing.is_empty() {
-        report.checks.push(check("variables", Err(anyhow::anyhow!("missing {}", missing.join(", ")))));
+        report.checks.push(check(
+            "variables",
+            Err(anyhow::anyhow!("missing {}", missing.join(", "))),
+        ));
         return report;
     }
     let point = point.expect("checked above");
     match stepping_check(&fmu, &point, settings) {
         Ok(stepping) => {
-            report.checks.push(check("closed loop", if stepping.closed_loop_stable {
-                Ok(format!("stable, max Re(pole) = {:.4e} 1/s", stepping.spectral_abscissa))
-            } else {
-                Err(anyhow::anyhow!("unstable: max Re(pole) = {:.4e} 1/s", stepping.spectral_abscissa))
-            }));
-            let failed: Vec<&str> = stepping.channels.iter().filter(|c| !c.passed).map(|c| c.channel.as_str()).collect();
+            report.checks.push(check(
+                "closed loop",
+                if stepping.closed_loop_stable {
+                    Ok(format!(
+                        "stable, max Re(pole) = {:.4e} 1/s",
+                        stepping.spectral_abscissa
+                    ))
+                } else {
+                    Err(anyhow::anyhow!(
+                        "unstable: max Re(pole) = {:.4e} 1/s",
+                        stepping.spectral_abscissa
+                    ))
+                },
+            ));
+            let failed: Vec<&str> = stepping
+                .channels
+                .iter()
+                .filter(|c| !c.passed)
+                .map(|c| c.channel.as_str())
+                .collect();
             report.checks.push(check("stepping", if failed.is_empty() {
                 Ok(format!("{} setpoint steps agree with the continuous reference within the sample-and-hold bound", stepping.channels.len()))
             } else {
@@ -654,7 +746,10 @@ pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuR
 pub fn run_cli(path: &std::path::Path, json: bool) -> Result<()> {
     let report = validate_fmu(path, &SteppingSettings::default());
     if json {
-        println!("{}", serde_json::to_string_pretty(&report).context("serializing the report")?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&report).context("serializing the report")?
+        );
     } else {
         print!("{}", report.to_text());
     }
@@ -677,7 +772,11 @@ mod tests {
     fn closed_loop_response(cl: &ClosedLoop, channel: usize, out: usize, w: f64) -> Complex<f64> {
         let n = cl.n_states();
         let m = DMatrix::from_fn(n, n, |i, j| {
-            let diagonal = if i == j { Complex::new(0.0, w) } else { Complex::new(0.0, 0.0) };
+            let diagonal = if i == j {
+                Complex::new(0.0, w)
+            } else {
+                Complex::new(0.0, 0.0)
+            };
             diagonal - Complex::new(cl.a[(i, j)], 0.0)
         });
         let rhs = DVector::from_fn(n, |i, _| Complex::new(cl.b[(i, channel)], 0.0));
@@ -693,23 +792,34 @@ mod tests {
         // Independent reference: with exact decoupling (T_y C = I, B T_u = I) each channel is
         // T_k = G_k C_k / (1 + G_k C_k) with G_k = 1/(s^2 + 2 zeta w s + w^2) and C_k from the
         // controller formula (controller::response), and the channels do not couple.
+        // With a loop delay tau, C_k is followed by the Pade factor (1 - s tau/2)/(1 + s tau/2).
         let point = fixture();
-        let cl = ClosedLoop::new(&point);
-        for (k, ch) in point.channels.iter().enumerate() {
-            let mode = &point.modes[ch.mode];
-            for w in [3.0, 60.0, 628.3, 2000.0, 2e4] {
-                let (c_re, c_im) = controller::response(&ch.controller, (0.0, w));
-                let c = Complex::new(c_re, c_im);
-                let g = Complex::new(1.0, 0.0)
-                    / Complex::new(
-                        mode.omega_rad_s * mode.omega_rad_s - w * w,
-                        2.0 * mode.zeta * mode.omega_rad_s * w,
+        for delay_s in [0.0, 2.5e-5] {
+            let cl = ClosedLoop::with_loop_delay(&point, delay_s);
+            for (k, ch) in point.channels.iter().enumerate() {
+                let mode = &point.modes[ch.mode];
+                for w in [3.0, 60.0, 628.3, 2000.0, 2e4] {
+                    let (c_re, c_im) = controller::response(&ch.controller, (0.0, w));
+                    let pade = Complex::new(1.0, -w * delay_s / 2.0)
+                        / Complex::new(1.0, w * delay_s / 2.0);
+                    let c = Complex::new(c_re, c_im) * pade;
+                    let g = Complex::new(1.0, 0.0)
+                        / Complex::new(
+                            mode.omega_rad_s * mode.omega_rad_s - w * w,
+                            2.0 * mode.zeta * mode.omega_rad_s * w,
+                        );
+                    let t = g * c / (Complex::new(1.0, 0.0) + g * c);
+                    let assembled = closed_loop_response(&cl, k, k, w);
+                    assert!(
+                        (assembled - t).norm() < 1e-9 * t.norm().max(1e-3),
+                        "channel {k}, w {w}: {assembled} vs {t}"
                     );
-                let t = g * c / (Complex::new(1.0, 0.0) + g * c);
-                let assembled = closed_loop_response(&cl, k, k, w);
-                assert!((assembled - t).norm() < 1e-9 * t.norm().max(1e-3), "channel {k}, w {w}: {assembled} vs {t}");
-                for other in (0..point.n_channels()).filter(|&j| j != k) {
-                    assert!(closed_loop_response(&cl, k, other, w).norm() < 1e-9, "coupling {k}->{other}");
+                    for other in (0..point.n_channels()).filter(|&j| j != k) {
+                        assert!(
+                            closed_loop_response(&cl, k, other, w).norm() < 1e-9,
+                            "coupling {k}->{other}"
+                        );
+                    }
                 }
             }
         }
@@ -721,7 +831,11 @@ mod tests {
         let cl = ClosedLoop::new(&point);
         // 4 modes x 2 + 4 controllers x 3 states.
         assert_eq!(cl.n_states(), 20);
-        assert!(cl.spectral_abscissa() < 0.0, "max Re(pole) = {}", cl.spectral_abscissa());
+        assert!(
+            cl.spectral_abscissa() < 0.0,
+            "max Re(pole) = {}",
+            cl.spectral_abscissa()
+        );
         // Integral action (wi > 0): unit DC gain, so the steady state equals the step.
         let steady = cl.steady_positions(0, 1e-6).unwrap();
         assert!((steady[0] - 1e-6).abs() < 1e-15);
@@ -739,7 +853,11 @@ mod tests {
         let fine = cl.step_response(1, 1e-5, 1e-5, 1000);
         for (k, p) in coarse.positions.iter().enumerate() {
             let q = &fine.positions[20 * k];
-            assert!((p[1] - q[1]).abs() < 1e-12 * 1e-5, "t = {}", coarse.time_s[k]);
+            assert!(
+                (p[1] - q[1]).abs() < 1e-12 * 1e-5,
+                "t = {}",
+                coarse.time_s[k]
+            );
         }
     }
 
@@ -752,10 +870,17 @@ mod tests {
         let t: Vec<f64> = (0..20000).map(|k| k as f64 * 1e-5).collect();
         let y: Vec<f64> = t
             .iter()
-            .map(|&t| 1.0 - (-z * w * t).exp() * ((wd * t).cos() + z / (1.0 - z * z).sqrt() * (wd * t).sin()))
+            .map(|&t| {
+                1.0 - (-z * w * t).exp()
+                    * ((wd * t).cos() + z / (1.0 - z * z).sqrt() * (wd * t).sin())
+            })
             .collect();
         let m = step_metrics(&t, &y, 1.0);
-        assert!((m.overshoot_percent - 16.303).abs() < 0.01, "{}", m.overshoot_percent);
+        assert!(
+            (m.overshoot_percent - 16.303).abs() < 0.01,
+            "{}",
+            m.overshoot_percent
+        );
         // 2 % settling: the envelope e^{-z w t}/sqrt(1-z^2) falls below 0.02 at t = 0.0811 s;
         // the oscillation leaves the band for the last time somewhat before that.
         let ts = m.settling_time_s.unwrap();

@@ -19,10 +19,17 @@ fn main() {
     let path = dir.path().join("stage.fmu");
     write_zip_atomically(&path, &fmu_entries(&point, &fmu_binary().unwrap()).unwrap()).unwrap();
     let fmu = Fmu::open(&path).unwrap();
-    let outputs: Vec<u32> = fmu.variables_with(Causality::Output).iter().map(|v| v.value_reference).collect();
+    let outputs: Vec<u32> = fmu
+        .variables_with(Causality::Output)
+        .iter()
+        .map(|v| v.value_reference)
+        .collect();
     let setpoint = [fmu.variable("setpoint.z").unwrap().value_reference];
     let controller_step = point.sample_time_s;
-    println!("FMU closed loop, 1 s simulated, controller at {:.0} Hz", 1.0 / controller_step);
+    println!(
+        "FMU closed loop, 1 s simulated, controller at {:.0} Hz",
+        1.0 / controller_step
+    );
     for factor in [1usize, 10] {
         let h = controller_step * factor as f64;
         let n = (1.0 / h).round() as usize;

@@ -8,9 +8,7 @@
 //! DESIGN.md section 7 at w_bw = 2 pi 100 rad/s, controller sample time 50 us (20 kHz).
 
 use fmu_stage::controller;
-use fmu_stage::design_point::{
-    Channel, Controller, DesignPoint, Mode, Point, Provenance, SCHEMA,
-};
+use fmu_stage::design_point::{Channel, Controller, DesignPoint, Mode, Point, Provenance, SCHEMA};
 use std::f64::consts::PI;
 use std::path::PathBuf;
 
@@ -67,7 +65,10 @@ fn tune(omega_rad_s: f64, zeta: f64) -> Controller {
         zlp: ZLP,
     };
     let (c_re, c_im) = controller::response(&unit, (0.0, w_bw));
-    let (g_re, g_im) = (omega_rad_s * omega_rad_s - w_bw * w_bw, 2.0 * zeta * omega_rad_s * w_bw);
+    let (g_re, g_im) = (
+        omega_rad_s * omega_rad_s - w_bw * w_bw,
+        2.0 * zeta * omega_rad_s * w_bw,
+    );
     let plant_gain = 1.0 / g_re.hypot(g_im);
     Controller {
         kp: 1.0 / (plant_gain * c_re.hypot(c_im)),
@@ -98,7 +99,10 @@ fn invert(m: &[Vec<f64>]) -> Vec<Vec<f64>> {
             if row != col {
                 let f = a[row][col];
                 let pivot_row = a[col].clone();
-                a[row].iter_mut().zip(&pivot_row).for_each(|(v, pv)| *v -= f * pv);
+                a[row]
+                    .iter_mut()
+                    .zip(&pivot_row)
+                    .for_each(|(v, pv)| *v -= f * pv);
             }
         }
     }
@@ -172,7 +176,9 @@ fn hand_made_design_point() -> DesignPoint {
 #[test]
 fn committed_fixture_matches_its_derivation() {
     let generated = hand_made_design_point();
-    generated.validate().expect("the derivation gives a valid design point");
+    generated
+        .validate()
+        .expect("the derivation gives a valid design point");
     let path = fixture_path();
     if std::env::var_os("REGENERATE_FIXTURE").is_some() {
         std::fs::write(&path, generated.to_json() + "\n").expect("write the fixture");
@@ -188,7 +194,10 @@ fn rigid_channel_gain_matches_design_md_reference() {
     // DESIGN.md section 7: pure 1 kg rigid body at w_bw = 2 pi 100 -> K_p ~ 0.2868 m w_bw^2.
     let w_bw = 2.0 * PI * BANDWIDTH_HZ;
     let kp = tune(0.0, 0.0).kp;
-    assert!((kp / (MASS_KG * w_bw * w_bw) - 0.2868).abs() < 5e-4, "kp = {kp}");
+    assert!(
+        (kp / (MASS_KG * w_bw * w_bw) - 0.2868).abs() < 5e-4,
+        "kp = {kp}"
+    );
 }
 
 #[test]

@@ -49,12 +49,20 @@ fn fmpy_validate_finds_no_problems() {
     let scratch = Scratch::new();
     let path = scratch.export(&fixture(), "stage");
     let stdout = run(&python, &["-m", "fmpy", "validate", path.to_str().unwrap()]);
-    assert!(stdout.contains("No problems found."), "fmpy validate said:\n{stdout}");
+    assert!(
+        stdout.contains("No problems found."),
+        "fmpy validate said:\n{stdout}"
+    );
 }
 
 fn parse_csv(text: &str) -> (Vec<String>, Vec<Vec<f64>>) {
     let mut lines = text.lines();
-    let header = lines.next().unwrap().split(',').map(str::to_string).collect();
+    let header = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(str::to_string)
+        .collect();
     let rows = lines
         .filter(|l| !l.is_empty())
         .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
@@ -77,15 +85,36 @@ fn fmpy_simulation_of_a_setpoint_step_equals_the_rust_importer() {
     let fmpy_out = scratch.dir.path().join("fmpy.csv");
     let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scripts/fmpy_check.py");
     let (stop, step) = ("0.02", "0.0001");
-    run(&python, &[
-        script.to_str().unwrap(), "simulate", path.to_str().unwrap(), "--stop-time", stop, "--step", step,
-        "--input", input_path.to_str().unwrap(), "--output", fmpy_out.to_str().unwrap(),
-    ]);
+    run(
+        &python,
+        &[
+            script.to_str().unwrap(),
+            "simulate",
+            path.to_str().unwrap(),
+            "--stop-time",
+            stop,
+            "--step",
+            step,
+            "--input",
+            input_path.to_str().unwrap(),
+            "--output",
+            fmpy_out.to_str().unwrap(),
+        ],
+    );
     let (fmpy_names, fmpy_rows) = parse_csv(&std::fs::read_to_string(&fmpy_out).unwrap());
 
     let fmu = Fmu::open(&path).unwrap();
-    let settings = SimulationSettings { stop_time_s: 0.02, step_s: 1e-4, parameters: Vec::new() };
-    let ours = simulate(&fmu, &settings, Some(&InputTable::parse_csv(input).unwrap())).unwrap();
+    let settings = SimulationSettings {
+        stop_time_s: 0.02,
+        step_s: 1e-4,
+        parameters: Vec::new(),
+    };
+    let ours = simulate(
+        &fmu,
+        &settings,
+        Some(&InputTable::parse_csv(input).unwrap()),
+    )
+    .unwrap();
     let (our_names, our_rows) = parse_csv(&ours.to_csv());
 
     assert_eq!(fmpy_names, our_names, "same columns in the same order");
@@ -94,11 +123,21 @@ fn fmpy_simulation_of_a_setpoint_step_equals_the_rust_importer() {
     let scale: Vec<f64> = (0..n_cols)
         .map(|j| our_rows.iter().fold(0.0_f64, |m, r| m.max(r[j].abs())))
         .collect();
-    assert!(scale[our_names.iter().position(|n| n == "position.z").unwrap()] > 5e-7, "the step moved the stage");
+    assert!(
+        scale[our_names.iter().position(|n| n == "position.z").unwrap()] > 5e-7,
+        "the step moved the stage"
+    );
     for (a, b) in our_rows.iter().zip(&fmpy_rows) {
         for j in 0..n_cols {
             // Task requirement: equal to 1e-9 relative (to each signal's peak magnitude).
-            assert!((a[j] - b[j]).abs() <= 1e-9 * scale[j], "t = {}, {}: rust {} vs fmpy {}", a[0], our_names[j], a[j], b[j]);
+            assert!(
+                (a[j] - b[j]).abs() <= 1e-9 * scale[j],
+                "t = {}, {}: rust {} vs fmpy {}",
+                a[0],
+                our_names[j],
+                a[j],
+                b[j]
+            );
         }
     }
 }

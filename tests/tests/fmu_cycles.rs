@@ -17,12 +17,21 @@ fn resident_kib() -> u64 {
 fn load_instantiate_free_unload_cycles_do_not_leak() {
     let scratch = Scratch::new();
     let fmu = Fmu::open(&scratch.export(&fixture(), "stage")).unwrap();
-    let library = fmu.extracted_dir().join(optimizer::fmu::archive::binary_entry(fmu.model_identifier()));
+    let library = fmu
+        .extracted_dir()
+        .join(optimizer::fmu::archive::binary_entry(
+            fmu.model_identifier(),
+        ));
     let guid = fmu.description().guid.clone();
     let cycle = || {
         // dlopen ... dlclose of the binary around a full instance life.
         let binary = Binary::load(&library).unwrap();
-        let spec = InstanceSpec { instance_name: "cycle", guid: &guid, resource_uri: fmu.resource_uri(), logging_on: false };
+        let spec = InstanceSpec {
+            instance_name: "cycle",
+            guid: &guid,
+            resource_uri: fmu.resource_uri(),
+            logging_on: false,
+        };
         let mut instance = Instance::new(binary, &spec).unwrap();
         instance.enter_initialization(0.0, None).unwrap();
         instance.exit_initialization().unwrap();
@@ -40,7 +49,10 @@ fn load_instantiate_free_unload_cycles_do_not_leak() {
     let growth = resident_kib().saturating_sub(before);
     // One leaked instance (plant and controller state, buffers) or one unreleased mapping of the
     // binary would cost >= 1 KiB per cycle, i.e. >= 1 MiB over 1,000 cycles.
-    assert!(growth < 1024, "VmRSS grew by {growth} KiB over 1,000 cycles");
+    assert!(
+        growth < 1024,
+        "VmRSS grew by {growth} KiB over 1,000 cycles"
+    );
 }
 
 #[test]
@@ -55,5 +67,8 @@ fn reopening_the_fmu_cleans_up_its_temporary_directory() {
         assert!(rows[0].iter().all(|v| v.is_finite()));
         dirs.push(fmu.extracted_dir().to_path_buf());
     }
-    assert!(dirs.iter().all(|d| !d.exists()), "extracted directories are removed on drop");
+    assert!(
+        dirs.iter().all(|d| !d.exists()),
+        "extracted directories are removed on drop"
+    );
 }

@@ -43,16 +43,26 @@ fn missing_entries_are_named() {
     let scratch = Scratch::new();
     let entries = Scratch::fixture_entries();
     let no_md = scratch.write("no-md", &without(&entries, MODEL_DESCRIPTION));
-    assert!(open_error(&no_md).contains("has no modelDescription.xml"), "{}", open_error(&no_md));
+    assert!(
+        open_error(&no_md).contains("has no modelDescription.xml"),
+        "{}",
+        open_error(&no_md)
+    );
     let binary = binary_entry("stage");
     let no_binary = scratch.write("no-binary", &without(&entries, &binary));
     let message = open_error(&no_binary);
-    assert!(message.contains("has no binaries/linux64/") && message.contains(".so"), "{message}");
+    assert!(
+        message.contains("has no binaries/linux64/") && message.contains(".so"),
+        "{message}"
+    );
     let no_design = scratch.write("no-design", &without(&entries, DESIGN_ENTRY));
     let report = validate_fmu(&no_design, &SteppingSettings::default());
     assert!(!report.passed());
     let archive = report.checks.iter().find(|c| c.name == "archive").unwrap();
-    assert!(!archive.passed && archive.detail.contains(DESIGN_ENTRY), "{archive:?}");
+    assert!(
+        !archive.passed && archive.detail.contains(DESIGN_ENTRY),
+        "{archive:?}"
+    );
 }
 
 #[test]
@@ -69,7 +79,10 @@ fn a_guid_that_does_not_match_the_design_point_fails_validation() {
     let path = scratch.write("swapped-design", &entries);
     let report = validate_fmu(&path, &SteppingSettings::default());
     let guid = report.checks.iter().find(|c| c.name == "GUID").unwrap();
-    assert!(!guid.passed && guid.detail.contains("resources/design.json gives"), "{guid:?}");
+    assert!(
+        !guid.passed && guid.detail.contains("resources/design.json gives"),
+        "{guid:?}"
+    );
     assert!(!report.passed());
 }
 
@@ -77,15 +90,25 @@ fn a_guid_that_does_not_match_the_design_point_fails_validation() {
 fn a_wrong_guid_at_instantiation_is_refused_by_the_fmu() {
     let scratch = Scratch::new();
     let fmu = Fmu::open(&scratch.export(&fixture(), "stage")).unwrap();
-    let message = format!("{:#}", fmu.instantiate_with_guid("wrong", "{00000000-0000-0000-0000-000000000000}").err().unwrap());
+    let message = format!(
+        "{:#}",
+        fmu.instantiate_with_guid("wrong", "{00000000-0000-0000-0000-000000000000}")
+            .err()
+            .unwrap()
+    );
     assert!(message.contains("fmi2Instantiate"), "{message}");
 }
 
 #[test]
 fn a_binary_missing_an_fmi_function_is_refused_by_name() {
     // libm is a shared library without any fmi2 function.
-    let message = Binary::load(std::path::Path::new("libm.so.6")).err().unwrap();
-    assert!(message.contains("does not export fmi2GetTypesPlatform"), "{message}");
+    let message = Binary::load(std::path::Path::new("libm.so.6"))
+        .err()
+        .unwrap();
+    assert!(
+        message.contains("does not export fmi2GetTypesPlatform"),
+        "{message}"
+    );
 }
 
 #[test]
@@ -93,13 +116,26 @@ fn unknown_input_names_are_refused() {
     let scratch = Scratch::new();
     let fmu = Fmu::open(&scratch.export(&fixture(), "stage")).unwrap();
     let table = InputTable::parse_csv("time,setpoint.w\n0,1\n").unwrap();
-    let settings = SimulationSettings { stop_time_s: 1e-3, step_s: 1e-4, parameters: Vec::new() };
+    let settings = SimulationSettings {
+        stop_time_s: 1e-3,
+        step_s: 1e-4,
+        parameters: Vec::new(),
+    };
     let message = format!("{:#}", simulate(&fmu, &settings, Some(&table)).unwrap_err());
-    assert!(message.contains("setpoint.w") && message.contains("has no variable"), "{message}");
+    assert!(
+        message.contains("setpoint.w") && message.contains("has no variable"),
+        "{message}"
+    );
     let output_as_input = InputTable::parse_csv("time,position.z\n0,1\n").unwrap();
-    let message = format!("{:#}", simulate(&fmu, &settings, Some(&output_as_input)).unwrap_err());
+    let message = format!(
+        "{:#}",
+        simulate(&fmu, &settings, Some(&output_as_input)).unwrap_err()
+    );
     assert!(message.contains("is not a Real input"), "{message}");
-    let bad_param = SimulationSettings { parameters: vec![("internal_actuation".into(), "maybe".into())], ..settings };
+    let bad_param = SimulationSettings {
+        parameters: vec![("internal_actuation".into(), "maybe".into())],
+        ..settings
+    };
     let message = format!("{:#}", simulate(&fmu, &bad_param, None).unwrap_err());
     assert!(message.contains("use true/false"), "{message}");
 }

@@ -46,8 +46,20 @@ fn results_do_not_depend_on_the_communication_step() {
         for i in 0..a.len() {
             // The controller grid and the exact plant blocks make the trajectory independent of
             // the communication step; what remains is the rounding of splitting a hold interval.
-            assert!((a[i] - b[i]).abs() <= 1e-12 * scale, "t = {} ms, output {i}: {} vs {}", k + 1, a[i], b[i]);
-            assert!((a[i] - c[i]).abs() <= 1e-12 * scale, "t = {} ms, output {i}: {} vs {}", k + 1, a[i], c[i]);
+            assert!(
+                (a[i] - b[i]).abs() <= 1e-12 * scale,
+                "t = {} ms, output {i}: {} vs {}",
+                k + 1,
+                a[i],
+                b[i]
+            );
+            assert!(
+                (a[i] - c[i]).abs() <= 1e-12 * scale,
+                "t = {} ms, output {i}: {} vs {}",
+                k + 1,
+                a[i],
+                c[i]
+            );
         }
     }
 }
@@ -70,7 +82,10 @@ fn restoring_a_saved_state_reproduces_the_trajectory_bit_for_bit() {
     // Serialized state, restored into the same instance and into a fresh one.
     let restored = instance.deserialize_state(&bytes).unwrap();
     instance.set_state(&restored).unwrap();
-    assert_eq!(bits(&first), bits(&step_through(&fmu, &mut instance, &later)));
+    assert_eq!(
+        bits(&first),
+        bits(&step_through(&fmu, &mut instance, &later))
+    );
     let mut fresh = started(&fmu, "fresh", "z", 0.0);
     let in_fresh = fresh.deserialize_state(&bytes).unwrap();
     fresh.set_state(&in_fresh).unwrap();
@@ -81,7 +96,9 @@ fn restoring_a_saved_state_reproduces_the_trajectory_bit_for_bit() {
 }
 
 fn bits(rows: &[Vec<f64>]) -> Vec<Vec<u64>> {
-    rows.iter().map(|r| r.iter().map(|v| v.to_bits()).collect()).collect()
+    rows.iter()
+        .map(|r| r.iter().map(|v| v.to_bits()).collect())
+        .collect()
 }
 
 #[test]
@@ -102,6 +119,10 @@ fn two_instances_in_one_process_are_independent() {
         a_rows.extend(step_through(&fmu, &mut a, w));
         b_rows.extend(step_through(&fmu, &mut b, w));
     }
-    assert_eq!(bits(&alone), bits(&a_rows), "instance a is not affected by b");
+    assert_eq!(
+        bits(&alone),
+        bits(&a_rows),
+        "instance a is not affected by b"
+    );
     assert_eq!(max_abs(&b_rows), 0.0, "instance b stays at rest");
 }

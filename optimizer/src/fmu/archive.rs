@@ -52,11 +52,16 @@ fn sibling_temporary(path: &Path) -> PathBuf {
     let name = path
         .file_name()
         .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
-    path.with_file_name(format!(".{name}.tmp-{}-{}", std::process::id(), unique_counter()))
+    path.with_file_name(format!(
+        ".{name}.tmp-{}-{}",
+        std::process::id(),
+        unique_counter()
+    ))
 }
 
 fn write_zip(path: &Path, entries: &[(String, Vec<u8>)]) -> Result<()> {
-    let file = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+    let file =
+        std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
     let mut zip = zip::ZipWriter::new(std::io::BufWriter::new(file));
     let options = zip::write::SimpleFileOptions::default()
         .compression_method(zip::CompressionMethod::Deflated)
@@ -84,9 +89,14 @@ pub struct Archive {
 impl Archive {
     /// Opens `path` as a zip; a file that is not one gives an error naming it.
     pub fn open(path: &Path) -> Result<Self> {
-        let file = std::fs::File::open(path).with_context(|| format!("opening FMU {}", path.display()))?;
-        let zip = zip::ZipArchive::new(file)
-            .with_context(|| format!("{} is not an FMU: not a readable zip archive", path.display()))?;
+        let file =
+            std::fs::File::open(path).with_context(|| format!("opening FMU {}", path.display()))?;
+        let zip = zip::ZipArchive::new(file).with_context(|| {
+            format!(
+                "{} is not an FMU: not a readable zip archive",
+                path.display()
+            )
+        })?;
         Ok(Archive {
             zip,
             path: path.to_path_buf(),
@@ -120,7 +130,11 @@ impl Archive {
     }
 }
 
-fn read_entry<R: Read + Seek>(zip: &mut zip::ZipArchive<R>, name: &str, path: &Path) -> Result<Vec<u8>> {
+fn read_entry<R: Read + Seek>(
+    zip: &mut zip::ZipArchive<R>,
+    name: &str,
+    path: &Path,
+) -> Result<Vec<u8>> {
     let mut entry = match zip.by_name(name) {
         Ok(entry) => entry,
         Err(zip::result::ZipError::FileNotFound) => {
@@ -153,14 +167,21 @@ impl TempDir {
             let nanos = std::time::SystemTime::now()
                 .duration_since(std::time::UNIX_EPOCH)
                 .map_or(0, |d| d.subsec_nanos());
-            let path = base.join(format!("{prefix}-{}-{}-{nanos}", std::process::id(), unique_counter()));
+            let path = base.join(format!(
+                "{prefix}-{}-{}-{nanos}",
+                std::process::id(),
+                unique_counter()
+            ));
             match std::fs::create_dir(&path) {
                 Ok(()) => return Ok(TempDir { path }),
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
                 Err(e) => return Err(e).with_context(|| format!("creating {}", path.display())),
             }
         }
-        bail!("cannot create a temporary directory under {}", base.display())
+        bail!(
+            "cannot create a temporary directory under {}",
+            base.display()
+        )
     }
 
     pub fn path(&self) -> &Path {
@@ -178,7 +199,8 @@ impl Drop for TempDir {
 /// unreserved set and '/', with a trailing slash (FMI 2.0 section 2.1.5: the resources folder).
 pub fn file_uri(dir: &Path) -> Result<String> {
     use std::os::unix::ffi::OsStrExt;
-    let absolute = std::path::absolute(dir).with_context(|| format!("absolute path of {}", dir.display()))?;
+    let absolute =
+        std::path::absolute(dir).with_context(|| format!("absolute path of {}", dir.display()))?;
     let mut uri = String::from("file://");
     for &byte in absolute.as_os_str().as_bytes() {
         if byte.is_ascii_alphanumeric() || b"-._~/".contains(&byte) {

@@ -18,7 +18,14 @@ type FmuStatePtr = *mut c_void;
 /// fmi2CallbackFunctions (FMI 2.0 section 2.1.5); `logger` is the C shim.
 #[repr(C)]
 struct CallbackFunctions {
-    logger: unsafe extern "C" fn(*mut c_void, *const c_char, FmiStatus, *const c_char, *const c_char, ...),
+    logger: unsafe extern "C" fn(
+        *mut c_void,
+        *const c_char,
+        FmiStatus,
+        *const c_char,
+        *const c_char,
+        ...
+    ),
     allocate_memory: unsafe extern "C" fn(usize, usize) -> *mut c_void,
     free_memory: unsafe extern "C" fn(*mut c_void),
     step_finished: Option<unsafe extern "C" fn(*mut c_void, FmiStatus)>,
@@ -33,7 +40,14 @@ struct LogSink {
 }
 
 extern "C" {
-    fn stage_fmi2_logger(env: *mut c_void, instance: *const c_char, status: FmiStatus, category: *const c_char, message: *const c_char, ...);
+    fn stage_fmi2_logger(
+        env: *mut c_void,
+        instance: *const c_char,
+        status: FmiStatus,
+        category: *const c_char,
+        message: *const c_char,
+        ...
+    );
     fn stage_fmi2_allocate(n_objects: usize, size: usize) -> *mut c_void;
     fn stage_fmi2_free(object: *mut c_void);
 }
@@ -231,7 +245,13 @@ enum Phase {
 
 type SharedLog = Arc<Mutex<Vec<LogRecord>>>;
 
-extern "C" fn receive_log(context: *mut c_void, _instance: *const c_char, status: c_int, category: *const c_char, message: *const c_char) {
+extern "C" fn receive_log(
+    context: *mut c_void,
+    _instance: *const c_char,
+    status: c_int,
+    category: *const c_char,
+    message: *const c_char,
+) {
     // No panic may unwind into the FMU's C frames.
     let _ = std::panic::catch_unwind(|| {
         // SAFETY: `context` is the `SharedLog` the instance keeps alive for its whole life; the
@@ -292,12 +312,24 @@ impl Instance {
             component_environment: &*sink as *const LogSink as *mut c_void,
         });
         let text = |s: &str| CString::new(s).unwrap_or_default();
-        let (name, guid, uri) = (text(spec.instance_name), text(spec.guid), text(spec.resource_uri));
+        let (name, guid, uri) = (
+            text(spec.instance_name),
+            text(spec.guid),
+            text(spec.resource_uri),
+        );
         const CO_SIMULATION: c_int = 1;
         // SAFETY: every pointer is valid for the call; `callbacks` and `sink` live as long as the
         // instance (they are moved into it below).
         let component = unsafe {
-            (binary.api.instantiate)(name.as_ptr(), CO_SIMULATION, guid.as_ptr(), uri.as_ptr(), &*callbacks, 0, c_int::from(spec.logging_on))
+            (binary.api.instantiate)(
+                name.as_ptr(),
+                CO_SIMULATION,
+                guid.as_ptr(),
+                uri.as_ptr(),
+                &*callbacks,
+                0,
+                c_int::from(spec.logging_on),
+            )
         };
         let mut instance = Instance {
             binary,
@@ -339,7 +371,11 @@ impl Instance {
         match self.phase {
             Phase::Freed | Phase::Dead => Err(CallError {
                 function,
-                status: if self.phase == Phase::Dead { Status::Fatal } else { Status::Error },
+                status: if self.phase == Phase::Dead {
+                    Status::Fatal
+                } else {
+                    Status::Error
+                },
                 messages: vec!["the instance is no longer usable after an earlier failure".into()],
             }),
             _ => Ok(()),
@@ -365,7 +401,11 @@ impl Instance {
             Status::Error => {
                 let messages = self.take_messages();
                 self.free_after_error();
-                Err(CallError { function, status, messages })
+                Err(CallError {
+                    function,
+                    status,
+                    messages,
+                })
             }
             Status::Fatal => {
                 self.phase = Phase::Dead;
@@ -407,19 +447,40 @@ impl Instance {
     /// fmi2SetDebugLogging(loggingOn, categories).
     pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Result<(), CallError> {
         self.usable("fmi2SetDebugLogging")?;
-        let owned: Vec<CString> = categories.iter().map(|c| CString::new(*c).unwrap_or_default()).collect();
+        let owned: Vec<CString> = categories
+            .iter()
+            .map(|c| CString::new(*c).unwrap_or_default())
+            .collect();
         let pointers: Vec<*const c_char> = owned.iter().map(|c| c.as_ptr()).collect();
         // SAFETY: `pointers` holds `pointers.len()` valid C strings for the call.
-        let raw = unsafe { (self.binary.api.set_debug_logging)(self.component, c_int::from(on), pointers.len(), pointers.as_ptr()) };
+        let raw = unsafe {
+            (self.binary.api.set_debug_logging)(
+                self.component,
+                c_int::from(on),
+                pointers.len(),
+                pointers.as_ptr(),
+            )
+        };
         self.check("fmi2SetDebugLogging", raw)
     }
 
     /// fmi2SetupExperiment(no tolerance, start, optional stop) + fmi2EnterInitializationMode.
-    pub fn enter_initialization(&mut self, start_time_s: f64, stop_time_s: Option<f64>) -> Result<(), CallError> {
+    pub fn enter_initialization(
+        &mut self,
+        start_time_s: f64,
+        stop_time_s: Option<f64>,
+    ) -> Result<(), CallError> {
         self.usable("fmi2SetupExperiment")?;
         // SAFETY: live component.
         let raw = unsafe {
-            (self.binary.api.setup_experiment)(self.component, 0, 0.0, start_time_s, c_int::from(stop_time_s.is_some()), stop_time_s.unwrap_or(0.0))
+            (self.binary.api.setup_experiment)(
+                self.component,
+                0,
+                0.0,
+                start_time_s,
+                c_int::from(stop_time_s.is_some()),
+                stop_time_s.unwrap_or(0.0),
+            )
         };
         self.check("fmi2SetupExperiment", raw)?;
         // SAFETY: live component.
@@ -449,26 +510,63 @@ impl Instance {
 
     pub fn get_real(&mut self, references: &[u32], values: &mut [f64]) -> Result<(), CallError> {
         self.usable("fmi2GetReal")?;
-        assert_eq!(references.len(), values.len(), "one value per value reference");
+        assert_eq!(
+            references.len(),
+            values.len(),
+            "one value per value reference"
+        );
         // SAFETY: both buffers hold `references.len()` elements.
-        let raw = unsafe { (self.binary.api.get_real)(self.component, references.as_ptr(), references.len(), values.as_mut_ptr()) };
+        let raw = unsafe {
+            (self.binary.api.get_real)(
+                self.component,
+                references.as_ptr(),
+                references.len(),
+                values.as_mut_ptr(),
+            )
+        };
         self.check("fmi2GetReal", raw)
     }
 
     pub fn set_real(&mut self, references: &[u32], values: &[f64]) -> Result<(), CallError> {
         self.usable("fmi2SetReal")?;
-        assert_eq!(references.len(), values.len(), "one value per value reference");
+        assert_eq!(
+            references.len(),
+            values.len(),
+            "one value per value reference"
+        );
         // SAFETY: both buffers hold `references.len()` elements.
-        let raw = unsafe { (self.binary.api.set_real)(self.component, references.as_ptr(), references.len(), values.as_ptr()) };
+        let raw = unsafe {
+            (self.binary.api.set_real)(
+                self.component,
+                references.as_ptr(),
+                references.len(),
+                values.as_ptr(),
+            )
+        };
         self.check("fmi2SetReal", raw)
     }
 
-    pub fn get_boolean(&mut self, references: &[u32], values: &mut [bool]) -> Result<(), CallError> {
+    pub fn get_boolean(
+        &mut self,
+        references: &[u32],
+        values: &mut [bool],
+    ) -> Result<(), CallError> {
         self.usable("fmi2GetBoolean")?;
-        assert_eq!(references.len(), values.len(), "one value per value reference");
+        assert_eq!(
+            references.len(),
+            values.len(),
+            "one value per value reference"
+        );
         let mut raw_values = vec![0 as c_int; values.len()];
         // SAFETY: both buffers hold `references.len()` elements.
-        let raw = unsafe { (self.binary.api.get_boolean)(self.component, references.as_ptr(), references.len(), raw_values.as_mut_ptr()) };
+        let raw = unsafe {
+            (self.binary.api.get_boolean)(
+                self.component,
+                references.as_ptr(),
+                references.len(),
+                raw_values.as_mut_ptr(),
+            )
+        };
         self.check("fmi2GetBoolean", raw)?;
         for (v, r) in values.iter_mut().zip(raw_values) {
             *v = r != 0;
@@ -478,10 +576,21 @@ impl Instance {
 
     pub fn set_boolean(&mut self, references: &[u32], values: &[bool]) -> Result<(), CallError> {
         self.usable("fmi2SetBoolean")?;
-        assert_eq!(references.len(), values.len(), "one value per value reference");
+        assert_eq!(
+            references.len(),
+            values.len(),
+            "one value per value reference"
+        );
         let raw_values: Vec<c_int> = values.iter().map(|&v| c_int::from(v)).collect();
         // SAFETY: both buffers hold `references.len()` elements.
-        let raw = unsafe { (self.binary.api.set_boolean)(self.component, references.as_ptr(), references.len(), raw_values.as_ptr()) };
+        let raw = unsafe {
+            (self.binary.api.set_boolean)(
+                self.component,
+                references.as_ptr(),
+                references.len(),
+                raw_values.as_ptr(),
+            )
+        };
         self.check("fmi2SetBoolean", raw)
     }
 
@@ -532,11 +641,20 @@ impl Instance {
         }
         let mut size = 0usize;
         // SAFETY: live component and state; `size` is a valid out-parameter.
-        let raw = unsafe { (self.binary.api.serialized_fmu_state_size)(self.component, state.pointer, &mut size) };
+        let raw = unsafe {
+            (self.binary.api.serialized_fmu_state_size)(self.component, state.pointer, &mut size)
+        };
         self.check("fmi2SerializedFMUstateSize", raw)?;
         let mut bytes = vec![0u8; size];
         // SAFETY: `bytes` holds `size` bytes.
-        let raw = unsafe { (self.binary.api.serialize_fmu_state)(self.component, state.pointer, bytes.as_mut_ptr().cast(), size) };
+        let raw = unsafe {
+            (self.binary.api.serialize_fmu_state)(
+                self.component,
+                state.pointer,
+                bytes.as_mut_ptr().cast(),
+                size,
+            )
+        };
         self.check("fmi2SerializeFMUstate", raw)?;
         Ok(bytes)
     }
@@ -546,7 +664,14 @@ impl Instance {
         self.usable("fmi2DeSerializeFMUstate")?;
         let mut pointer: FmuStatePtr = std::ptr::null_mut();
         // SAFETY: `bytes` is valid for its length; `pointer` is a valid out-parameter.
-        let raw = unsafe { (self.binary.api.deserialize_fmu_state)(self.component, bytes.as_ptr().cast(), bytes.len(), &mut pointer) };
+        let raw = unsafe {
+            (self.binary.api.deserialize_fmu_state)(
+                self.component,
+                bytes.as_ptr().cast(),
+                bytes.len(),
+                &mut pointer,
+            )
+        };
         self.check("fmi2DeSerializeFMUstate", raw)?;
         self.live_states.push(pointer);
         Ok(FmuState { pointer })
@@ -578,7 +703,9 @@ impl Instance {
         const LAST_SUCCESSFUL_TIME: c_int = 2;
         let mut value = 0.0;
         // SAFETY: live component, valid out-parameter.
-        let raw = unsafe { (self.binary.api.get_real_status)(self.component, LAST_SUCCESSFUL_TIME, &mut value) };
+        let raw = unsafe {
+            (self.binary.api.get_real_status)(self.component, LAST_SUCCESSFUL_TIME, &mut value)
+        };
         self.check("fmi2GetRealStatus", raw)?;
         Ok(value)
     }
@@ -588,7 +715,10 @@ fn foreign_state(function: &'static str, state: &FmuState) -> CallError {
     CallError {
         function,
         status: Status::Error,
-        messages: vec![format!("the FMU state {:p} was not made by this instance or is already freed", state.pointer)],
+        messages: vec![format!(
+            "the FMU state {:p} was not made by this instance or is already freed",
+            state.pointer
+        )],
     }
 }
 

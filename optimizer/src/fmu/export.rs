@@ -27,7 +27,9 @@ pub fn fmu_binary() -> Result<Cow<'static, [u8]>> {
 
 #[cfg(embedded_fmu_binary)]
 fn embedded_binary() -> Result<Cow<'static, [u8]>> {
-    Ok(Cow::Borrowed(include_bytes!(env!("STAGE_FMU_EMBEDDED_PATH"))))
+    Ok(Cow::Borrowed(include_bytes!(env!(
+        "STAGE_FMU_EMBEDDED_PATH"
+    ))))
 }
 
 #[cfg(not(embedded_fmu_binary))]
@@ -54,8 +56,14 @@ pub fn fmu_entries(point: &DesignPoint, binary: &[u8]) -> Result<Vec<(String, Ve
     Ok(vec![
         (archive::MODEL_DESCRIPTION.to_string(), xml.into_bytes()),
         (archive::binary_entry(&model_identifier), binary.to_vec()),
-        (archive::DESIGN_ENTRY.to_string(), (point.to_json() + "\n").into_bytes()),
-        ("documentation/index.html".to_string(), documentation(point, &description).into_bytes()),
+        (
+            archive::DESIGN_ENTRY.to_string(),
+            (point.to_json() + "\n").into_bytes(),
+        ),
+        (
+            "documentation/index.html".to_string(),
+            documentation(point, &description).into_bytes(),
+        ),
     ])
 }
 
@@ -63,7 +71,8 @@ pub fn fmu_entries(point: &DesignPoint, binary: &[u8]) -> Result<Vec<(String, Ve
 pub fn export_fmu(design_path: &Path, out_path: &Path) -> Result<()> {
     let text = std::fs::read_to_string(design_path)
         .with_context(|| format!("reading design point {}", design_path.display()))?;
-    let point = DesignPoint::from_json(&text).with_context(|| format!("{}", design_path.display()))?;
+    let point =
+        DesignPoint::from_json(&text).with_context(|| format!("{}", design_path.display()))?;
     if out_path.extension().and_then(|e| e.to_str()) != Some("fmu") {
         bail!("the output {} must end in .fmu", out_path.display());
     }

@@ -38,10 +38,18 @@ impl Fmu {
             .co_simulation
             .as_ref()
             .map(|cs| cs.model_identifier.clone())
-            .ok_or_else(|| anyhow!("{} has no CoSimulation interface (FMI 2.0 CS required)", path.display()))?;
+            .ok_or_else(|| {
+                anyhow!(
+                    "{} has no CoSimulation interface (FMI 2.0 CS required)",
+                    path.display()
+                )
+            })?;
         let binary_entry = archive::binary_entry(&model_identifier);
         if !archive.contains(&binary_entry) {
-            bail!("{} has no {binary_entry} (the FMU has no binary for this platform)", path.display());
+            bail!(
+                "{} has no {binary_entry} (the FMU has no binary for this platform)",
+                path.display()
+            );
         }
         let dir = TempDir::new("stage-fmu")?;
         archive.extract(dir.path())?;
@@ -84,7 +92,8 @@ impl Fmu {
         let path = self.dir.path().join(archive::DESIGN_ENTRY);
         let text = std::fs::read_to_string(&path)
             .with_context(|| format!("{} has no {}", self.path.display(), archive::DESIGN_ENTRY))?;
-        DesignPoint::from_json(&text).with_context(|| format!("{} in {}", archive::DESIGN_ENTRY, self.path.display()))
+        DesignPoint::from_json(&text)
+            .with_context(|| format!("{} in {}", archive::DESIGN_ENTRY, self.path.display()))
     }
 
     /// fmi2Instantiate (Co-Simulation) with the model description's GUID.
@@ -111,8 +120,16 @@ impl Fmu {
             .iter()
             .find(|v| v.name == name)
             .ok_or_else(|| {
-                let known: Vec<&str> = self.description.variables().iter().map(|v| v.name.as_str()).collect();
-                anyhow!("the FMU has no variable {name:?} (it has: {})", known.join(", "))
+                let known: Vec<&str> = self
+                    .description
+                    .variables()
+                    .iter()
+                    .map(|v| v.name.as_str())
+                    .collect();
+                anyhow!(
+                    "the FMU has no variable {name:?} (it has: {})",
+                    known.join(", ")
+                )
             })
     }
 

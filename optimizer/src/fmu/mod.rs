@@ -2,6 +2,6 @@
 
 pub mod archive;
 pub mod binary;
+pub mod export;
 pub mod import;
 pub mod simulate;
-pub mod export;

@@ -29,10 +29,15 @@ impl InputTable {
             .lines()
             .enumerate()
             .filter(|(_, l)| !l.trim().is_empty());
-        let (_, header) = lines.next().ok_or_else(|| anyhow!("input CSV is empty (expected a header time,<input names>)"))?;
+        let (_, header) = lines
+            .next()
+            .ok_or_else(|| anyhow!("input CSV is empty (expected a header time,<input names>)"))?;
         let columns: Vec<&str> = header.split(',').map(str::trim).collect();
         if columns.first() != Some(&"time") {
-            bail!("input CSV line 1: the first column must be \"time\", got {:?}", columns.first().unwrap_or(&""));
+            bail!(
+                "input CSV line 1: the first column must be \"time\", got {:?}",
+                columns.first().unwrap_or(&"")
+            );
         }
         let names: Vec<String> = columns[1..].iter().map(|s| s.to_string()).collect();
         if names.is_empty() {
@@ -43,7 +48,11 @@ impl InputTable {
             let line_no = index + 1;
             let fields: Vec<&str> = line.split(',').map(str::trim).collect();
             if fields.len() != columns.len() {
-                bail!("input CSV line {line_no}: {} fields, the header has {}", fields.len(), columns.len());
+                bail!(
+                    "input CSV line {line_no}: {} fields, the header has {}",
+                    fields.len(),
+                    columns.len()
+                );
             }
             let numbers = fields
                 .iter()
@@ -52,7 +61,11 @@ impl InputTable {
                     f.parse::<f64>()
                         .ok()
                         .filter(|v| v.is_finite())
-                        .ok_or_else(|| anyhow!("input CSV line {line_no}: {column} = {f:?} is not a finite number"))
+                        .ok_or_else(|| {
+                            anyhow!(
+                                "input CSV line {line_no}: {column} = {f:?} is not a finite number"
+                            )
+                        })
                 })
                 .collect::<Result<Vec<f64>>>()?;
             let time = numbers[0];
@@ -109,7 +122,7 @@ impl SimulationResult {
         Ok(self.rows.iter().map(|r| r[index]).collect())
     }
 
-    /// CSV text: header `time,<output names>`, values in shortest round-trip form.
+    /// CSV text: header `time,<output names>`, values in shortest round-trip (scientific) form.
     pub fn to_csv(&self) -> String {
         let mut text = String::from("time");
         for name in &self.names {
@@ -120,7 +133,7 @@ impl SimulationResult {
         for (t, row) in self.time_s.iter().zip(&self.rows) {
             let _ = write!(text, "{t}");
             for v in row {
-                let _ = write!(text, ",{v}");
+                let _ = write!(text, ",{v:e}");
             }
             text.push('\n');
         }
@@ -140,7 +153,11 @@ pub fn communication_points(stop_time_s: f64, step_s: f64) -> Result<Vec<f64>> {
     let ratio = stop_time_s / step_s;
     let whole = ratio.round();
     // Within rounding of a whole number of steps: land on stop exactly with equal steps.
-    let n_full = if (ratio - whole).abs() <= 1e-9 * ratio.max(1.0) { whole as usize } else { ratio.floor() as usize };
+    let n_full = if (ratio - whole).abs() <= 1e-9 * ratio.max(1.0) {
+        whole as usize
+    } else {
+        ratio.floor() as usize
+    };
     if n_full > 100_000_000 {
         bail!("{n_full} communication steps are too many (stop time / step)");
     }
@@ -155,11 +172,18 @@ pub fn communication_points(stop_time_s: f64, step_s: f64) -> Result<Vec<f64>> {
 }
 
 /// Sets each `name=value` parameter through the matching fmi2Set function.
-fn set_parameters(fmu: &Fmu, instance: &mut Instance, parameters: &[(String, String)]) -> Result<()> {
+fn set_parameters(
+    fmu: &Fmu,
+    instance: &mut Instance,
+    parameters: &[(String, String)],
+) -> Result<()> {
     for (name, text) in parameters {
         let variable = fmu.variable(name)?;
         if !matches!(variable.causality, Causality::Parameter | Causality::Input) {
-            bail!("{name} is not a parameter or input of the FMU (causality {:?})", variable.causality);
+            bail!(
+                "{name} is not a parameter or input of the FMU (causality {:?})",
+                variable.causality
+            );
         }
         let reference = [variable.value_reference];
         match variable.kind.base_type() {
@@ -192,7 +216,8 @@ fn input_references(fmu: &Fmu, table: &InputTable) -> Result<Vec<u32>> {
             let variable = fmu
                 .variable(name)
                 .with_context(|| format!("input CSV column {name:?}"))?;
-            if variable.causality != Causality::Input || variable.kind.base_type() != BaseType::Real {
+            if variable.causality != Causality::Input || variable.kind.base_type() != BaseType::Real
+            {
                 bail!("input CSV column {name:?} is not a Real input of the FMU");
             }
             Ok(variable.value_reference)
@@ -202,7 +227,11 @@ fn input_references(fmu: &Fmu, table: &InputTable) -> Result<Vec<u32>> {
 
 /// Runs the FMU from 0 to `settings.stop_time_s`: inputs set at every communication point before
 /// fmi2DoStep, all outputs read after initialization and after every step.
-pub fn simulate(fmu: &Fmu, settings: &SimulationSettings, input: Option<&InputTable>) -> Result<SimulationResult> {
+pub fn simulate(
+    fmu: &Fmu,
+    settings: &SimulationSettings,
+    input: Option<&InputTable>,
+) -> Result<SimulationResult> {
     let points = communication_points(settings.stop_time_s, settings.step_s)?;
     let outputs = fmu.variables_with(Causality::Output);
     let output_names: Vec<String> = outputs.iter().map(|v| v.name.clone()).collect();
@@ -252,7 +281,13 @@ pub fn simulate(fmu: &Fmu, settings: &SimulationSettings, input: Option<&InputTa
 
 /// A step of `amplitude` in `setpoint.<channel>` at t = 0, `n_steps` communication steps of
 /// `step_s`: every output at every point.
-pub fn setpoint_step(fmu: &Fmu, channel: &str, amplitude: f64, step_s: f64, n_steps: usize) -> Result<SimulationResult> {
+pub fn setpoint_step(
+    fmu: &Fmu,
+    channel: &str,
+    amplitude: f64,
+    step_s: f64,
+    n_steps: usize,
+) -> Result<SimulationResult> {
     let table = InputTable {
         names: vec![format!("setpoint.{channel}")],
         rows: vec![(0.0, vec![amplitude])],

@@ -9,7 +9,8 @@ use std::path::PathBuf;
 /// `tests/fixtures/design-point.json` (derived in tests/fixture.rs).
 pub fn fixture() -> DesignPoint {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/design-point.json");
-    DesignPoint::from_json(&std::fs::read_to_string(path).expect("fixture exists")).expect("fixture is valid")
+    DesignPoint::from_json(&std::fs::read_to_string(path).expect("fixture exists"))
+        .expect("fixture is valid")
 }
 
 /// A temporary directory holding FMUs of design points; removed on drop.
@@ -26,7 +27,8 @@ impl Scratch {
 
     /// Exports `point` as `<name>.fmu` in the scratch directory.
     pub fn export(&self, point: &DesignPoint, name: &str) -> PathBuf {
-        let entries = fmu_entries(point, &fmu_binary().expect("FMU binary available")).expect("export");
+        let entries =
+            fmu_entries(point, &fmu_binary().expect("FMU binary available")).expect("export");
         self.write(name, &entries)
     }
 
@@ -55,7 +57,10 @@ use optimizer::fmu::import::Fmu;
 
 /// Value references of `names`.
 pub fn references(fmu: &Fmu, names: &[&str]) -> Vec<u32> {
-    names.iter().map(|n| fmu.variable(n).expect("variable exists").value_reference).collect()
+    names
+        .iter()
+        .map(|n| fmu.variable(n).expect("variable exists").value_reference)
+        .collect()
 }
 
 /// Every Real output's value reference, in model-description order.
@@ -69,9 +74,13 @@ pub fn output_references(fmu: &Fmu) -> Vec<u32> {
 /// An initialized instance with `setpoint.<channel> = amplitude` (others 0).
 pub fn started(fmu: &Fmu, name: &str, channel: &str, amplitude: f64) -> Instance {
     let mut instance = fmu.instantiate(name).expect("instantiate");
-    instance.enter_initialization(0.0, None).expect("enter initialization");
+    instance
+        .enter_initialization(0.0, None)
+        .expect("enter initialization");
     let setpoint = references(fmu, &[&format!("setpoint.{channel}")]);
-    instance.set_real(&setpoint, &[amplitude]).expect("set setpoint");
+    instance
+        .set_real(&setpoint, &[amplitude])
+        .expect("set setpoint");
     instance.exit_initialization().expect("exit initialization");
     instance
 }
@@ -85,7 +94,9 @@ pub fn step_through(fmu: &Fmu, instance: &mut Instance, points: &[f64]) -> Vec<V
         .windows(2)
         .map(|w| {
             instance.do_step(w[0], w[1] - w[0]).expect("do step");
-            instance.get_real(&outputs, &mut values).expect("get outputs");
+            instance
+                .get_real(&outputs, &mut values)
+                .expect("get outputs");
             values.clone()
         })
         .collect()
