@@ -510,11 +510,7 @@ impl Instance {
 
     pub fn get_real(&mut self, references: &[u32], values: &mut [f64]) -> Result<(), CallError> {
         self.usable("fmi2GetReal")?;
-        assert_eq!(
-            references.len(),
-            values.len(),
-            "one value per value reference"
-        );
+        same_length("fmi2GetReal", references.len(), values.len())?;
         // SAFETY: both buffers hold `references.len()` elements.
         let raw = unsafe {
             (self.binary.api.get_real)(
@@ -529,11 +525,7 @@ impl Instance {
 
     pub fn set_real(&mut self, references: &[u32], values: &[f64]) -> Result<(), CallError> {
         self.usable("fmi2SetReal")?;
-        assert_eq!(
-            references.len(),
-            values.len(),
-            "one value per value reference"
-        );
+        same_length("fmi2SetReal", references.len(), values.len())?;
         // SAFETY: both buffers hold `references.len()` elements.
         let raw = unsafe {
             (self.binary.api.set_real)(
@@ -552,11 +544,7 @@ impl Instance {
         values: &mut [bool],
     ) -> Result<(), CallError> {
         self.usable("fmi2GetBoolean")?;
-        assert_eq!(
-            references.len(),
-            values.len(),
-            "one value per value reference"
-        );
+        same_length("fmi2GetBoolean", references.len(), values.len())?;
         let mut raw_values = vec![0 as c_int; values.len()];
         // SAFETY: both buffers hold `references.len()` elements.
         let raw = unsafe {
@@ -576,11 +564,7 @@ impl Instance {
 
     pub fn set_boolean(&mut self, references: &[u32], values: &[bool]) -> Result<(), CallError> {
         self.usable("fmi2SetBoolean")?;
-        assert_eq!(
-            references.len(),
-            values.len(),
-            "one value per value reference"
-        );
+        same_length("fmi2SetBoolean", references.len(), values.len())?;
         let raw_values: Vec<c_int> = values.iter().map(|&v| c_int::from(v)).collect();
         // SAFETY: both buffers hold `references.len()` elements.
         let raw = unsafe {
@@ -708,6 +692,22 @@ impl Instance {
         };
         self.check("fmi2GetRealStatus", raw)?;
         Ok(value)
+    }
+}
+
+/// A value buffer that does not match its value references is the caller's mistake, reported
+/// as an error before the FMU is called.
+fn same_length(function: &'static str, references: usize, values: usize) -> Result<(), CallError> {
+    if references == values {
+        Ok(())
+    } else {
+        Err(CallError {
+            function,
+            status: Status::Error,
+            messages: vec![format!(
+                "{references} value references but {values} values (not called)"
+            )],
+        })
     }
 }
 
