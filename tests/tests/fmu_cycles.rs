@@ -16,20 +16,31 @@ fn resident_kib() -> u64 {
 #[test]
 fn load_instantiate_free_unload_cycles_do_not_leak() {
     let scratch = Scratch::new();
-    let fmu = Fmu::open(&scratch.export(&fixture(), "stage")).unwrap();
-    let library = fmu
-        .extracted_dir()
-        .join(optimizer::fmu::archive::binary_entry(
-            fmu.model_identifier(),
-        ));
-    let guid = fmu.description().guid.clone();
+    // A private copy of the binary and its resources, so no other handle keeps the library
+    // loaded: every cycle maps and unmaps it for real.
+    let library = scratch.dir.path().join("cycle_stage.so");
+    let guid = {
+        let fmu = Fmu::open(&scratch.export(&fixture(), "stage")).unwrap();
+        let entry = optimizer::fmu::archive::binary_entry(fmu.model_identifier());
+        std::fs::copy(fmu.extracted_dir().join(entry), &library).unwrap();
+        fmu.description().guid.clone()
+    };
+    let resources = scratch.dir.path().join("resources");
+    std::fs::create_dir_all(&resources).unwrap();
+    std::fs::write(resources.join("design.json"), fixture().to_json()).unwrap();
+    let resource_uri = optimizer::fmu::archive::file_uri(&resources).unwrap();
+    let is_mapped = || {
+        std::fs::read_to_string("/proc/self/maps")
+            .unwrap()
+            .contains("cycle_stage.so")
+    };
     let cycle = || {
         // dlopen ... dlclose of the binary around a full instance life.
         let binary = Binary::load(&library).unwrap();
         let spec = InstanceSpec {
             instance_name: "cycle",
             guid: &guid,
-            resource_uri: fmu.resource_uri(),
+            resource_uri: &resource_uri,
             logging_on: false,
         };
         let mut instance = Instance::new(binary, &spec).unwrap();
@@ -37,6 +48,7 @@ fn load_instantiate_free_unload_cycles_do_not_leak() {
         instance.exit_initialization().unwrap();
         instance.do_step(0.0, 1e-4).unwrap();
         instance.terminate().unwrap();
+        assert!(is_mapped());
     };
     // Warm up allocator pools and lazily initialized runtime state before measuring.
     for _ in 0..100 {
@@ -47,6 +59,12 @@ fn load_instantiate_free_unload_cycles_do_not_leak() {
         cycle();
     }
     let growth = resident_kib().saturating_sub(before);
+    eprintln!("VmRSS growth over 1,000 cycles: {growth} KiB");
+    // dlclose really unloaded the binary (it is not pinned in memory).
+    assert!(
+        !is_mapped(),
+        "the FMU binary stays mapped after its last handle was closed"
+    );
     // One leaked instance (plant and controller state, buffers) or one unreleased mapping of the
     // binary would cost >= 1 KiB per cycle, i.e. >= 1 MiB over 1,000 cycles.
     assert!(

@@ -139,3 +139,35 @@ fn unknown_input_names_are_refused() {
     let message = format!("{:#}", simulate(&fmu, &bad_param, None).unwrap_err());
     assert!(message.contains("use true/false"), "{message}");
 }
+
+#[test]
+fn export_and_validate_cli_report_failures() {
+    let scratch = Scratch::new();
+    let design = scratch.dir.path().join("design.json");
+    std::fs::write(&design, fixture().to_json()).unwrap();
+    let out = scratch.dir.path().join("stage.fmu");
+    optimizer::fmu::export::export_fmu(&design, &out).unwrap();
+    // validate-fmu: success returns Ok (exit 0), a broken FMU an error (exit 1).
+    optimizer::validation::run_cli(&out, true).unwrap();
+    let junk = scratch.dir.path().join("junk.fmu");
+    std::fs::write(&junk, b"junk").unwrap();
+    let message = format!(
+        "{:#}",
+        optimizer::validation::run_cli(&junk, false).unwrap_err()
+    );
+    assert!(message.contains("failed validation"), "{message}");
+    // export-fmu: the output must be a .fmu; a broken design point is named.
+    let message = format!(
+        "{:#}",
+        optimizer::fmu::export::export_fmu(&design, &scratch.dir.path().join("x.zip")).unwrap_err()
+    );
+    assert!(message.contains("must end in .fmu"), "{message}");
+    let mut broken = fixture();
+    broken.t_u.pop();
+    std::fs::write(&design, broken.to_json()).unwrap();
+    let message = format!(
+        "{:#}",
+        optimizer::fmu::export::export_fmu(&design, &out).unwrap_err()
+    );
+    assert!(message.contains("t_u"), "{message}");
+}
