@@ -10,6 +10,8 @@ importer's `optimizer simulate` output can be compared number by number.
 Input semantics: fmpy interpolates Real inputs linearly between rows and, at a repeated time
 (an event), applies the row after the event from that time on. A table whose values only change
 at repeated times is therefore piecewise constant in both importers; the callers write such tables.
+fmpy evaluates a held value as w0 v0 + w1 v1, which may differ from v by one ulp, so the two runs agree
+to about 1e-10 relative, not bit for bit.
 
 `fmpy validate FMU` (the other external check) is run as `python -m fmpy validate FMU`.
 """

@@ -129,7 +129,9 @@ fn fmpy_simulation_of_a_setpoint_step_equals_the_rust_importer() {
     );
     for (a, b) in our_rows.iter().zip(&fmpy_rows) {
         for j in 0..n_cols {
-            // Task requirement: equal to 1e-9 relative (to each signal's peak magnitude).
+            // Requirement (issue #3): equal to 1e-9 relative (to each signal's peak). Not bitwise:
+            // fmpy interpolates a held input as w0 v0 + w1 v1, which can be 1 ulp off v; measured
+            // max deviation 9e-17 on signals of 1e-6..1e-1 (about 1e-10 relative).
             assert!(
                 (a[j] - b[j]).abs() <= 1e-9 * scale[j],
                 "t = {}, {}: rust {} vs fmpy {}",
