@@ -369,6 +369,8 @@ pub struct SteppingReport {
     pub spectral_abscissa: f64,
     /// Smallest damping ratio among the closed-loop poles.
     pub min_damping_ratio: f64,
+    /// The continuous closed-loop poles as [re, im], 1/s.
+    pub poles: Vec<[f64; 2]>,
     pub sample_time_s: f64,
     pub channels: Vec<ChannelStep>,
 }
@@ -434,6 +436,7 @@ pub fn stepping_check(
         closed_loop_stable: spectral_abscissa < 0.0,
         spectral_abscissa,
         min_damping_ratio: min_damping_ratio(&poles),
+        poles: poles.iter().map(|p| [p.re, p.im]).collect(),
         sample_time_s: point.sample_time_s,
         channels,
     })
