@@ -15,7 +15,8 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     // ---- modal analysis ----
-
+    /// Free-free modes of a stage design (MITC4 shell model): mass, frequencies, mode shapes.
+    Modes(ModesArgs),
     // ---- placement ----
 
     // ---- control ----
@@ -58,6 +59,38 @@ enum Command {
     },
 }
 
+// ---- modal analysis ----
+#[derive(clap::Args)]
+struct ModesArgs {
+    /// Stage spec (TOML), e.g. optimizer/specs/case1-proposed.toml.
+    #[arg(long)]
+    spec: std::path::PathBuf,
+    /// Design t_b,w_e,s,w_i,h_r in mm (default: the spec's geometry.theta_p).
+    #[arg(long, allow_hyphen_values = true)]
+    theta: Option<String>,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    json: bool,
+    /// Write the mesh and every mode to this ParaView .vtu file.
+    #[arg(long)]
+    vtk: Option<std::path::PathBuf>,
+    /// Write PNG pictures of the first flexible mode shapes into this directory.
+    #[arg(long)]
+    plot: Option<std::path::PathBuf>,
+}
+
+impl From<ModesArgs> for optimizer::modes::ModesOptions {
+    fn from(a: ModesArgs) -> Self {
+        optimizer::modes::ModesOptions {
+            spec: a.spec,
+            theta: a.theta,
+            json: a.json,
+            vtk: a.vtk,
+            plot: a.plot,
+        }
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(cli.command) {
@@ -72,7 +105,10 @@ fn main() -> ExitCode {
 fn run(command: Command) -> anyhow::Result<()> {
     match command {
         // ---- modal analysis ----
-
+        Command::Modes(args) => {
+            print!("{}", optimizer::modes::run_modes(&args.into())?);
+            Ok(())
+        }
         // ---- placement ----
 
         // ---- control ----

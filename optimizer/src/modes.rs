@@ -13,7 +13,9 @@ use std::sync::Arc;
 use std::time::Instant;
 
 mod shape_plot;
+mod sparse;
 pub use shape_plot::plot_flexible_modes;
+pub use sparse::{run_modes, sparse_solver};
 
 /// A mode's vertical (z) displacement sampled on the top surface of the stage.
 ///

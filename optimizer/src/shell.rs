@@ -466,6 +466,22 @@ mod tests {
             .sum::<f64>()
     }
 
+    /// u^T K u equals the exact energy strain^T D strain x area of a constant strain state.
+    fn assert_energy_exact(
+        k: &ElementMatrix,
+        u: &[f64; 24],
+        d: &[[f64; 3]; 3],
+        strain: [f64; 3],
+        x: &[[f64; 3]; 4],
+    ) {
+        let exact: f64 = (0..3)
+            .map(|i| (0..3).map(|j| strain[i] * d[i][j] * strain[j]).sum::<f64>())
+            .sum::<f64>()
+            * crate::mesh::quad_area(x);
+        let fe = energy(k, u);
+        assert!((fe - exact).abs() < 1e-9 * exact, "fe {fe} exact {exact}");
+    }
+
     #[test]
     fn single_element_has_exactly_six_rigid_modes() {
         // A free element's stiffness has a 6-dimensional null space (rigid motions) and no other
@@ -524,13 +540,7 @@ mod tests {
             }
         }
         let d = plane_stress(&sec, sec.e_pa * sec.thickness_m);
-        let eps = [ex, ey, gxy];
-        let exact: f64 = (0..3)
-            .map(|i| (0..3).map(|j| eps[i] * d[i][j] * eps[j]).sum::<f64>())
-            .sum::<f64>()
-            * crate::mesh::quad_area(&x);
-        let fe = energy(&e.k, &u);
-        assert!((fe - exact).abs() < 1e-9 * exact, "fe {fe} exact {exact}");
+        assert_energy_exact(&e.k, &u, &d, [ex, ey, gxy], &x);
     }
 
     #[test]
@@ -556,12 +566,6 @@ mod tests {
             u[6 * a + 3] = -beta_y;
         }
         let d = plane_stress(&sec, sec.e_pa * sec.thickness_m.powi(3) / 12.0);
-        let kappa = [kx, ky, kxy];
-        let exact: f64 = (0..3)
-            .map(|i| (0..3).map(|j| kappa[i] * d[i][j] * kappa[j]).sum::<f64>())
-            .sum::<f64>()
-            * crate::mesh::quad_area(&x);
-        let fe = energy(&e.k, &u);
-        assert!((fe - exact).abs() < 1e-9 * exact, "fe {fe} exact {exact}");
+        assert_energy_exact(&e.k, &u, &d, [kx, ky, kxy], &x);
     }
 }

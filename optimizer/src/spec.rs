@@ -204,8 +204,10 @@ pub struct MeshSpec {
     pub min_rib_height_elements: usize,
 }
 
+/// 4 mm: about 0.45% discretization error on the 10th flexible mode of the case-1 stage
+/// (refinement study in tests/fe_stage.rs; 5 mm gives about 0.7%).
 fn default_element_size_mm() -> f64 {
-    5.0
+    4.0
 }
 
 fn default_rib_height_elements() -> usize {
@@ -354,7 +356,7 @@ mod tests {
     #[test]
     fn minimal_spec_parses_with_defaults() {
         let spec = Spec::from_toml_str(MINIMAL).unwrap();
-        assert_eq!(spec.mesh.element_size_mm, 5.0);
+        assert_eq!(spec.mesh.element_size_mm, 4.0);
         assert_eq!(spec.mesh.min_rib_height_elements, 6);
         assert_eq!(spec.modes.flexible_modes, 16);
         assert!(spec.magnets.is_none());

@@ -15,12 +15,7 @@ pub fn dense_modes(sys: &SystemMatrices, sigma: f64) -> (Vec<f64>, Mat<f64>) {
     let a = Mat::from_fn(n, n, |i, j| k[(i, j)] - sigma * m[(i, j)]);
     let llt = a.llt(Side::Lower).expect("K - sigma M positive definite");
     let l = llt.L();
-    let mut x = m.clone();
-    solve_lower_triangular_in_place(l, x.as_mut(), Par::Seq);
-    let mut c = x.transpose().to_owned();
-    solve_lower_triangular_in_place(l, c.as_mut(), Par::Seq);
-    let c = Mat::from_fn(n, n, |i, j| 0.5 * (c[(i, j)] + c[(j, i)]));
-    let evd = c.self_adjoint_eigen(Side::Lower).expect("eigen");
+    let evd = congruence_eigen(l, &m);
     let s = evd.S().column_vector();
     let u = evd.U();
     // Largest mu = 1 / (lambda - sigma) first.
@@ -96,12 +91,7 @@ fn small_generalized(k: &Mat<f64>, m: &Mat<f64>) -> (Vec<f64>, Mat<f64>) {
     let ms = Mat::from_fn(p, p, |i, j| 0.5 * (m[(i, j)] + m[(j, i)]));
     let llt = ms.llt(Side::Lower).expect("projected M positive definite");
     let l = llt.L();
-    let mut x = k.clone();
-    solve_lower_triangular_in_place(l, x.as_mut(), Par::Seq);
-    let mut c = x.transpose().to_owned();
-    solve_lower_triangular_in_place(l, c.as_mut(), Par::Seq);
-    let c = Mat::from_fn(p, p, |i, j| 0.5 * (c[(i, j)] + c[(j, i)]));
-    let evd = c.self_adjoint_eigen(Side::Lower).unwrap();
+    let evd = congruence_eigen(l, k);
     let s = evd.S().column_vector();
     let mut z = evd.U().to_owned();
     faer::linalg::triangular_solve::solve_upper_triangular_in_place(
@@ -139,4 +129,19 @@ pub fn reference_factory(
     _: usize,
 ) -> anyhow::Result<ReferenceSolver> {
     Ok(ReferenceSolver)
+}
+
+/// Eigen-decomposition of L^-1 A L^-T (symmetrized).
+fn congruence_eigen(
+    l: faer::MatRef<'_, f64>,
+    a: &Mat<f64>,
+) -> faer::linalg::solvers::SelfAdjointEigen<f64> {
+    let n = a.nrows();
+    let mut x = a.clone();
+    solve_lower_triangular_in_place(l, x.as_mut(), Par::Seq);
+    let mut c = x.transpose().to_owned();
+    solve_lower_triangular_in_place(l, c.as_mut(), Par::Seq);
+    let c = Mat::from_fn(n, n, |i, j| 0.5 * (c[(i, j)] + c[(j, i)]));
+    c.self_adjoint_eigen(Side::Lower)
+        .expect("symmetric eigen-decomposition")
 }

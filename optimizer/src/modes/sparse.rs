@@ -1,0 +1,54 @@
+//! The production eigen step: the sparse shift-invert block Lanczos solver of `crate::eigen`, one
+//! instance (symbolic Cholesky) per assembly pattern.
+
+use super::{EigenSolution, EigenStep, ModalAnalyzer, ModesOptions};
+use crate::assembly::{AssemblyPattern, SystemMatrices};
+use crate::eigen::{EigenSettings, SparseEigenSolver};
+use crate::spec::Spec;
+use anyhow::{anyhow, Result};
+use faer::MatRef;
+
+impl EigenStep for SparseEigenSolver {
+    fn solve(
+        &mut self,
+        system: &SystemMatrices,
+        _n_modes: usize,
+        rigid_basis: MatRef<'_, f64>,
+        warm_start: Option<MatRef<'_, f64>>,
+    ) -> Result<EigenSolution> {
+        let pairs = SparseEigenSolver::solve(
+            self,
+            system.k.as_ref(),
+            system.m.as_ref(),
+            Some(rigid_basis),
+            warm_start,
+        )
+        .map_err(|e| anyhow!("eigen-solver: {e}"))?;
+        Ok(EigenSolution {
+            eigenvalues: pairs.eigenvalues,
+            vectors: pairs.vectors,
+            factorization_s: pairs.stats.factorization_seconds,
+        })
+    }
+}
+
+/// A sparse eigen-solver for `pattern` computing `n_modes` modes (rigid ones included).
+pub fn sparse_solver(pattern: &AssemblyPattern, n_modes: usize) -> Result<SparseEigenSolver> {
+    SparseEigenSolver::new(
+        pattern.symbolic().as_ref(),
+        EigenSettings::default().n_modes(n_modes),
+    )
+    .map_err(|e| anyhow!("eigen-solver set-up: {e}"))
+}
+
+impl ModalAnalyzer<SparseEigenSolver> {
+    /// The production analyzer (sparse shift-invert eigen-solver).
+    pub fn new(spec: &Spec) -> Self {
+        ModalAnalyzer::with_solver(spec, sparse_solver)
+    }
+}
+
+/// Runs `optimizer modes`; returns what goes to stdout.
+pub fn run_modes(opts: &ModesOptions) -> Result<String> {
+    super::run_modes_with(opts, sparse_solver)
+}
