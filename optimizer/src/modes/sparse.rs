@@ -24,6 +24,14 @@ impl EigenStep for SparseEigenSolver {
             warm_start,
         )
         .map_err(|e| anyhow!("eigen-solver: {e}"))?;
+        if std::env::var_os("FE_EIGEN_STATS").is_some() {
+            eprintln!(
+                "eigen: {} block steps, factor nnz {}, {:?}",
+                pairs.iterations,
+                self.factor_nnz(),
+                pairs.stats
+            );
+        }
         Ok(EigenSolution {
             eigenvalues: pairs.eigenvalues,
             vectors: pairs.vectors,
