@@ -6,6 +6,7 @@
 
 pub mod assembly;
 pub mod control;
+pub mod design;
 pub mod eigen;
 pub mod fmu;
 pub mod geometry;

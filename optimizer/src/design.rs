@@ -1,0 +1,91 @@
+//! Design-point assembly: the reduced model's modal part + the channel controllers + the sample
+//! time + provenance -> a validated [`DesignPoint`] (DESIGN.md section 8), the document the FMU
+//! runs. Kept apart from `control` so control design stays a pure computation and this module is
+//! the one place that knows the design-point layout.
+
+use crate::reduced::{matrix_to_rows, ReducedModel};
+use anyhow::Context;
+use fmu_stage::design_point::{Controller, DesignPoint, Provenance, SCHEMA};
+
+/// The default controller sample time of the FMU (20 kHz).
+pub const DEFAULT_SAMPLE_TIME_S: f64 = 5e-5;
+
+/// Assembles and validates the design point of a reduced model with one controller per channel
+/// (channel order).
+pub fn design_point(
+    name: &str,
+    model: &ReducedModel,
+    controllers: &[Controller],
+    sample_time_s: f64,
+    provenance: Provenance,
+) -> anyhow::Result<DesignPoint> {
+    let point = DesignPoint {
+        schema: SCHEMA.to_string(),
+        name: name.to_string(),
+        modes: model.design_modes(),
+        actuators: model.actuators.clone(),
+        sensors: model.sensors.clone(),
+        b: matrix_to_rows(&model.b),
+        c: matrix_to_rows(&model.c),
+        t_u: matrix_to_rows(&model.t_u),
+        t_y: matrix_to_rows(&model.t_y),
+        channels: model.design_channels(controllers)?,
+        sample_time_s,
+        provenance,
+    };
+    point
+        .validate()
+        .with_context(|| format!("design point {name:?}"))?;
+    Ok(point)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::{design_controllers, evaluate_design_point, ControlSettings};
+    use crate::reduced::tests::synthetic_model;
+
+    #[test]
+    fn designed_point_validates_round_trips_and_re_evaluates_identically() {
+        let model = synthetic_model();
+        let settings = ControlSettings::default();
+        let design = design_controllers(&model, &[100.0; 4], &settings).unwrap();
+        let provenance = Provenance {
+            spec: "synthetic".into(),
+            mass_kg: 1.0,
+            tool_version: env!("CARGO_PKG_VERSION").into(),
+            ..Provenance::default()
+        };
+        let point = design_point(
+            "synthetic",
+            &model,
+            &design.controllers,
+            DEFAULT_SAMPLE_TIME_S,
+            provenance,
+        )
+        .unwrap();
+        let parsed = DesignPoint::from_json(&point.to_json()).unwrap();
+        assert_eq!(parsed, point);
+        assert_eq!(parsed.channels[3].name, "q1");
+        assert!(parsed.modes[3].controlled && !parsed.modes[4].controlled);
+        // The design point's own plant (T_y C H B T_u rebuilt from its JSON) gives the same
+        // evaluation as the design, which used the reduced model directly.
+        let again = evaluate_design_point(&parsed, &settings).unwrap();
+        for (name, ch) in &design.report.channels {
+            let other = &again.channels[name];
+            assert!((ch.max_sensitivity - other.max_sensitivity).abs() < 1e-9 * ch.max_sensitivity);
+            assert_eq!(ch.stable, other.stable);
+            assert!((ch.bandwidth_hz - other.bandwidth_hz).abs() < 1e-9 * ch.bandwidth_hz);
+        }
+        assert!((design.report.mimo_max_sensitivity - again.mimo_max_sensitivity).abs() < 1e-9);
+        // A controller list of the wrong length is an error, not a panic.
+        assert!(design_point(
+            "bad",
+            &model,
+            &design.controllers[..2],
+            5e-5,
+            Provenance::default()
+        )
+        .is_err());
+    }
+}
