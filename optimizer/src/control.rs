@@ -335,6 +335,33 @@ fn bisect_root(f: &dyn Fn(f64) -> f64, a: f64, b: f64) -> f64 {
     (0.5 * (lo + hi)).exp()
 }
 
+/// Frequency responses of one SISO loop: loop gain L = G C, sensitivity S = 1/(1 + L) and
+/// complementary sensitivity T = L/(1 + L) at the grid frequencies.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoopResponse {
+    pub f_hz: Vec<f64>,
+    pub l: Vec<Complex<f64>>,
+    pub s: Vec<Complex<f64>>,
+    pub t: Vec<Complex<f64>>,
+}
+
+/// L, S and T of a SISO channel plant with its controller on `grid_rad_s` (e.g. a
+/// [`frequency_grid`]).
+pub fn loop_response(plant: &ModalPlant, ctrl: &Controller, grid_rad_s: &[f64]) -> LoopResponse {
+    let l: Vec<Complex<f64>> = grid_rad_s
+        .iter()
+        .map(|&w| plant.response(Complex::new(0.0, w))[(0, 0)] * controller_response(ctrl, w))
+        .collect();
+    let s: Vec<Complex<f64>> = l.iter().map(|v| (v + 1.0).inv()).collect();
+    let t = l.iter().zip(&s).map(|(l, s)| l * s).collect();
+    LoopResponse {
+        f_hz: grid_rad_s.iter().copied().map(hz).collect(),
+        l,
+        s,
+        t,
+    }
+}
+
 /// Crossover, phase and gain margins, and ||S||_inf of a loop gain on a grid.
 pub fn loop_margins(loop_gain: &dyn Fn(f64) -> Complex<f64>, grid: &[f64]) -> LoopMargins {
     let l: Vec<Complex<f64>> = grid.iter().map(|&w| loop_gain(w)).collect();
@@ -660,8 +687,8 @@ pub fn discrete_controller(ctrl: &Controller, dt_s: f64, computation_delay: bool
     }
     let n = d.order();
     let mut a = vec![vec![0.0; n + 1]; n + 1];
-    for i in 0..n {
-        a[i][..n].copy_from_slice(&d.a[i]);
+    for (row, source) in a.iter_mut().zip(&d.a) {
+        row[..n].copy_from_slice(source);
     }
     a[n][..n].copy_from_slice(&d.c);
     let mut b = d.b.clone();
@@ -1144,36 +1171,15 @@ pub fn plot_loop_gains(designs: &[(&str, &DesignPoint)], path: &Path) -> anyhow:
         let mut phase = Vec::new();
         let mut sensitivity = Vec::new();
         for (series, label, _, plant, ctrl) in loops.iter().filter(|l| l.2 == name) {
-            let l: Vec<Complex<f64>> = grid
-                .iter()
-                .map(|&w| {
-                    plant.response(Complex::new(0.0, w))[(0, 0)] * controller_response(ctrl, w)
-                })
-                .collect();
-            let curve = |points: Vec<(f64, f64)>| Curve {
+            let response = loop_response(plant, ctrl, &grid);
+            let curve = |values: Vec<f64>| Curve {
                 label: label.to_string(),
                 series: *series,
-                points,
+                points: response.f_hz.iter().copied().zip(values).collect(),
             };
-            magnitude.push(curve(
-                grid.iter()
-                    .zip(&l)
-                    .map(|(&w, v)| (hz(w), db(v.norm())))
-                    .collect(),
-            ));
-            phase.push(curve(
-                grid.iter()
-                    .copied()
-                    .map(hz)
-                    .zip(unwrapped_phase_deg(&l))
-                    .collect(),
-            ));
-            sensitivity.push(curve(
-                grid.iter()
-                    .zip(&l)
-                    .map(|(&w, v)| (hz(w), db(1.0 / (v + 1.0).norm())))
-                    .collect(),
-            ));
+            magnitude.push(curve(response.l.iter().map(|v| db(v.norm())).collect()));
+            phase.push(curve(unwrapped_phase_deg(&response.l)));
+            sensitivity.push(curve(response.s.iter().map(|v| db(v.norm())).collect()));
         }
         rows.push(vec![
             Panel {
