@@ -23,13 +23,9 @@ impl SisoSs {
     }
 }
 
-/// Cascade realization of C(s), scaled so every entry is O(w_lp) or a gain: the PI part
-/// (x0' = wi e, v = e + x0) feeds the lead-lowpass (x1' = wlp x2, x2' = -wlp x1 - 2 zlp wlp x2 +
-/// wlp v, u = kp (x1 + (wlp/wd) x2)). A controllable canonical form has coefficients up to
-/// kp wlp^2 wi (~1e15 at a few hundred Hz), which made closed-loop eigenvalues wrong by O(1) and
-/// poles near z = 1 after discretization ill-determined. With `wi_rad_s > 0` the order is 3; with
-/// `wi_rad_s == 0` the PI part is 1 and the order is 2, so no uncontrollable pole at 0 is left for
-/// a closed-loop stability check to trip over.
+/// Controllable canonical form of C(s). With `wi_rad_s > 0` the order is 3 (integrator + lowpass);
+/// with `wi_rad_s == 0` the integrator cancels and the order is 2, so no uncontrollable pole at 0
+/// is left for a closed-loop stability check to trip over.
 pub fn continuous(ctrl: &Controller) -> SisoSs {
     let Controller {
         kp,
@@ -38,24 +34,28 @@ pub fn continuous(ctrl: &Controller) -> SisoSs {
         wlp_rad_s: wlp,
         zlp,
     } = *ctrl;
-    let lowpass_a = [[0.0, wlp], [-wlp, -2.0 * zlp * wlp]];
-    let output = [kp, kp * wlp / wd];
+    let gain = kp * wlp * wlp;
     if wi > 0.0 {
+        // num = gain (s + wi)(s/wd + 1) = b2 s^2 + b1 s + b0 ; den = s^3 + 2 zlp wlp s^2 + wlp^2 s.
+        let (b2, b1, b0) = (gain / wd, gain * (1.0 + wi / wd), gain * wi);
+        let (a2, a1, a0) = (2.0 * zlp * wlp, wlp * wlp, 0.0);
         SisoSs {
             a: vec![
-                vec![0.0, 0.0, 0.0],
-                vec![0.0, lowpass_a[0][0], lowpass_a[0][1]],
-                vec![wlp, lowpass_a[1][0], lowpass_a[1][1]],
+                vec![0.0, 1.0, 0.0],
+                vec![0.0, 0.0, 1.0],
+                vec![-a0, -a1, -a2],
             ],
-            b: vec![wi, 0.0, wlp],
-            c: vec![0.0, output[0], output[1]],
+            b: vec![0.0, 0.0, 1.0],
+            c: vec![b0, b1, b2],
             d: 0.0,
         }
     } else {
+        // num = gain (s/wd + 1) ; den = s^2 + 2 zlp wlp s + wlp^2.
+        let (b1, b0) = (gain / wd, gain);
         SisoSs {
-            a: vec![lowpass_a[0].to_vec(), lowpass_a[1].to_vec()],
-            b: vec![0.0, wlp],
-            c: output.to_vec(),
+            a: vec![vec![0.0, 1.0], vec![-wlp * wlp, -2.0 * zlp * wlp]],
+            b: vec![0.0, 1.0],
+            c: vec![b0, b1],
             d: 0.0,
         }
     }

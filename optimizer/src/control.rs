@@ -1751,4 +1751,30 @@ mod tests {
             std::fs::remove_dir_all(&dir).unwrap();
         }
     }
+
+    #[test]
+    fn closed_loop_poles_scale_exactly_with_the_bandwidth() {
+        // 1/s^2 with this controller family is scale invariant: the closed-loop poles at w_bw are
+        // (w_bw / w_ref) times those at w_ref. The controller's canonical realization has
+        // coefficients ~ kp w_lp^2 w_i ~ 1e18 at 1 kHz; without (correct) balancing of the
+        // closed-loop matrix the eigenvalues were wrong by O(1) there.
+        let plant = rigid_body(1.0);
+        let settings = ControlSettings::default();
+        let poles_at = |f_hz: f64| {
+            let ctrl = tune_channel(&plant, TWO_PI * f_hz, &settings).unwrap();
+            let mut poles = analyze_channel(&plant, &ctrl, &settings).unwrap().poles;
+            poles.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im)));
+            poles
+        };
+        let reference = poles_at(1.0);
+        for f_hz in [100.0, 1000.0, 5000.0] {
+            for (p, r) in poles_at(f_hz).iter().zip(&reference) {
+                let scaled = r * f_hz;
+                assert!(
+                    (p - scaled).norm() < 1e-8 * scaled.norm(),
+                    "{f_hz} Hz: {p} vs {scaled}"
+                );
+            }
+        }
+    }
 }
