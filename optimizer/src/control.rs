@@ -799,7 +799,14 @@ pub fn is_robust(
     w_bw_rad_s: f64,
     settings: &ControlSettings,
 ) -> anyhow::Result<bool> {
-    let ctrl = tune_channel(plant, w_bw_rad_s, settings)?;
+    ensure!(
+        plant.n_inputs() == 1 && plant.n_outputs() == 1,
+        "is_robust needs a SISO plant"
+    );
+    // No finite non-zero plant gain at w_bw (an exact antiresonance): no loop can be tuned there.
+    let Ok(ctrl) = tune_channel(plant, w_bw_rad_s, settings) else {
+        return Ok(false);
+    };
     let a = closed_loop_matrix(&plant.state_space(), &[realization::continuous(&ctrl)]);
     if !continuous_stable(&eigenvalues(&a)?) {
         return Ok(false);
@@ -1023,6 +1030,7 @@ pub fn evaluate_design_point(
 ) -> anyhow::Result<ControlReport> {
     let plant = ModalPlant::from_design_point(point)?;
     let settings = settings.clone().with_sample_time_s(point.sample_time_s);
+    settings.check()?;
     let layout = LoopLayout {
         channel_names: point.channels.iter().map(|c| c.name.as_str()).collect(),
         channel_modes: point.channels.iter().map(|c| c.mode).collect(),
