@@ -851,10 +851,17 @@ pub fn max_bandwidth(
         "target bandwidth {:.3} Hz is below the scan range",
         hz(target_rad_s)
     );
-    let capped = highest_robust(plant, lo, target_rad_s.min(hi), settings)?;
     let uncapped = highest_robust(plant, lo, hi, settings)?;
+    let cap = target_rad_s.min(hi);
+    // The capped answer follows from the uncapped one unless that lies above the cap.
+    let capped = match uncapped {
+        None => None,
+        Some((w, _)) if w <= cap => Some(w),
+        Some(_) if is_robust(plant, cap, settings)? => Some(cap),
+        Some(_) => highest_robust(plant, lo, cap, settings)?.map(|(w, _)| w),
+    };
     Ok(BandwidthSearch {
-        capped_rad_s: capped.map(|(w, _)| w),
+        capped_rad_s: capped,
         uncapped_rad_s: uncapped.map(|(w, _)| w),
         uncapped_at_scan_limit: uncapped.is_some_and(|(_, at_top)| at_top),
     })
@@ -1784,5 +1791,23 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn tracked_closed_loop_pole_solves_the_characteristic_equation() {
+        // Closed-loop poles are the roots of 1 + G(s) C(s) = 0; check the state-space/root-locus
+        // answer against the transfer-function formulas at the complex pole itself.
+        let w_f = TWO_PI * 38.0;
+        let plant = siso(&[(w_f, 0.01, 1.0)]);
+        let settings = ControlSettings::default();
+        let ctrl = tune_channel(&plant, TWO_PI * 100.0, &settings).unwrap();
+        let p = track_closed_loop_mode(&plant.state_space(), &[ctrl], w_f, 0.01).unwrap();
+        let (re, im) = realization::response(&ctrl, (p.re, p.im));
+        let l = plant.response(p)[(0, 0)] * Complex::new(re, im);
+        assert!((l + 1.0).norm() < 1e-6 * l.norm(), "1 + L(p) = {}", l + 1.0);
+        // The mode moves up and gets well damped (0.60 at 83 Hz for this 38 Hz mode under a
+        // 100 Hz loop; the paper reports 0.37 for its case 1 without defining the measure).
+        let (damping, f_hz) = pole_damping(p);
+        assert!(damping > 0.3 && f_hz > 38.0, "{damping} at {f_hz} Hz");
     }
 }
