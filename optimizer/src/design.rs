@@ -3,9 +3,11 @@
 //! runs. Kept apart from `control` so control design stays a pure computation and this module is
 //! the one place that knows the design-point layout.
 
+use crate::control::ControlReport;
 use crate::reduced::{matrix_to_rows, ReducedModel};
 use anyhow::Context;
 use fmu_stage::design_point::{Controller, DesignPoint, Provenance, SCHEMA};
+use std::path::Path;
 
 /// The default controller sample time of the FMU (20 kHz).
 pub const DEFAULT_SAMPLE_TIME_S: f64 = 5e-5;
@@ -37,6 +39,28 @@ pub fn design_point(
         .validate()
         .with_context(|| format!("design point {name:?}"))?;
     Ok(point)
+}
+
+/// Writes `dir/design-point.json` and `dir/control.json` (the outputs of `optimizer control`),
+/// each atomically; creates `dir` if needed.
+pub fn write_control_outputs(
+    dir: &Path,
+    point: &DesignPoint,
+    report: &ControlReport,
+) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    write_atomic(&dir.join("design-point.json"), point.to_json().as_bytes())?;
+    write_atomic(&dir.join("control.json"), report.to_json().as_bytes())
+}
+
+/// Writes a file via a temporary sibling and a rename, so readers never see a partial file.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    let file_name = path
+        .file_name()
+        .with_context(|| format!("{} is not a file path", path.display()))?;
+    let tmp = path.with_file_name(format!(".{}.tmp", file_name.to_string_lossy()));
+    std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("renaming to {}", path.display()))
 }
 
 #[cfg(test)]
@@ -78,6 +102,20 @@ mod tests {
             assert!((ch.bandwidth_hz - other.bandwidth_hz).abs() < 1e-9 * ch.bandwidth_hz);
         }
         assert!((design.report.mimo_max_sensitivity - again.mimo_max_sensitivity).abs() < 1e-9);
+        let dir = std::env::temp_dir().join(format!("optimizer-design-{}", std::process::id()));
+        write_control_outputs(&dir, &point, &design.report).unwrap();
+        let text = std::fs::read_to_string(dir.join("design-point.json")).unwrap();
+        assert_eq!(DesignPoint::from_json(&text).unwrap(), point);
+        let control: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("control.json")).unwrap())
+                .unwrap();
+        for key in ["bandwidth_hz", "max_sensitivity", "stable"] {
+            assert!(control["channels"]["q1"].get(key).is_some(), "{key}");
+        }
+        for key in ["mimo_stable", "mimo_max_sensitivity", "flexible_damping"] {
+            assert!(control.get(key).is_some(), "{key}");
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
         // A controller list of the wrong length is an error, not a panic.
         assert!(design_point(
             "bad",
