@@ -1810,4 +1810,35 @@ mod tests {
         let (damping, f_hz) = pole_damping(p);
         assert!(damping > 0.3 && f_hz > 38.0, "{damping} at {f_hz} Hz");
     }
+
+    #[test]
+    fn sampled_loop_pieces_match_their_closed_forms() {
+        // ZOH equivalent of 1/s^2: G(z) = T^2 (z + 1) / (2 (z - 1)^2) (Franklin, Powell &
+        // Workman, Digital Control, table of ZOH equivalents). Tustin maps C(s) to
+        // C_d(z) = C(s) at s = (2/T)(z - 1)/(z + 1) exactly; with one sample of delay it is
+        // multiplied by z^-1.
+        let dt = 2e-4;
+        let plant = rigid_body(1.0);
+        let plant_d = zoh_plant(&plant, dt);
+        let ctrl = tune_channel(&plant, TWO_PI * 100.0, &ControlSettings::default()).unwrap();
+        for w in [10.0, 600.0, 4000.0] {
+            let z = Complex::new(0.0, w * dt).exp();
+            let g = modal_discrete_response(&plant_d, 0, 0, z);
+            let g_ref = (z + 1.0) * (dt * dt) / ((z - 1.0) * (z - 1.0) * 2.0);
+            assert!(
+                (g - g_ref).norm() < 1e-9 * g_ref.norm(),
+                "w {w}: {g} vs {g_ref}"
+            );
+            let s = (z - 1.0) / (z + 1.0) * (2.0 / dt);
+            let (re, im) = realization::response(&ctrl, (s.re, s.im));
+            let c_ref = Complex::new(re, im);
+            let c = siso_response(&discrete_controller(&ctrl, dt, false), z);
+            assert!(
+                (c - c_ref).norm() < 1e-9 * c_ref.norm(),
+                "w {w}: {c} vs {c_ref}"
+            );
+            let delayed = siso_response(&discrete_controller(&ctrl, dt, true), z);
+            assert!((delayed - c_ref / z).norm() < 1e-9 * c_ref.norm());
+        }
+    }
 }
