@@ -69,7 +69,7 @@ impl Default for ControlSettings {
             bandwidth_max_hz: 1000.0,
             bandwidth_scan_per_decade: 40,
             bandwidth_rel_tol: 1e-4,
-            sample_time_s: 5e-5,
+            sample_time_s: crate::design::DEFAULT_SAMPLE_TIME_S,
             computation_delay: false,
         }
     }
