@@ -55,6 +55,9 @@ pub struct ControlSettings {
     pub sample_time_s: f64,
     /// One sample of computation delay between measurement and actuation.
     pub computation_delay: bool,
+    /// Also require the sampled loop (what the FMU runs) to be stable with ||S||_inf <= the limit
+    /// during the bandwidth search (the paper's criterion is the continuous loop only).
+    pub sampled_robustness: bool,
 }
 
 impl Default for ControlSettings {
@@ -71,6 +74,7 @@ impl Default for ControlSettings {
             bandwidth_rel_tol: 1e-4,
             sample_time_s: crate::design::DEFAULT_SAMPLE_TIME_S,
             computation_delay: false,
+            sampled_robustness: false,
         }
     }
 }
@@ -111,6 +115,10 @@ impl ControlSettings {
     }
     pub fn with_computation_delay(mut self, delay: bool) -> Self {
         self.computation_delay = delay;
+        self
+    }
+    pub fn with_sampled_robustness(mut self, required: bool) -> Self {
+        self.sampled_robustness = required;
         self
     }
 
@@ -793,7 +801,8 @@ pub fn sampled_mimo_stable(
 // Bandwidth search
 // ------------------------------------------------------------------------------------------------
 
-/// Whether the loop tuned for `w_bw` is robust: stable closed loop and ||S||_inf <= limit.
+/// Whether the loop tuned for `w_bw` is robust: stable closed loop and ||S||_inf <= limit (and
+/// the same for the sampled loop with `sampled_robustness`).
 pub fn is_robust(
     plant: &ModalPlant,
     w_bw_rad_s: f64,
@@ -816,7 +825,14 @@ pub fn is_robust(
         let l = plant.response(Complex::new(0.0, w))[(0, 0)] * controller_response(&ctrl, w);
         1.0 / (l + 1.0).norm()
     };
-    Ok(refined_peak(&sensitivity, &grid).1 <= settings.max_sensitivity)
+    if refined_peak(&sensitivity, &grid).1 > settings.max_sensitivity {
+        return Ok(false);
+    }
+    if settings.sampled_robustness {
+        let sampled = analyze_sampled_channel(plant, &ctrl, settings)?;
+        return Ok(sampled.stable && sampled.margins.max_sensitivity <= settings.max_sensitivity);
+    }
+    Ok(true)
 }
 
 /// The result of the bandwidth search of one channel.
@@ -922,7 +938,7 @@ pub struct ChannelReport {
     pub target_bandwidth_hz: Option<f64>,
     pub uncapped_bandwidth_hz: Option<f64>,
     pub uncapped_at_scan_limit: bool,
-    /// Stable and ||S||_inf <= the limit.
+    /// Stable and ||S||_inf <= the limit (for the sampled loop too with `sampled_robustness`).
     pub robust: bool,
     /// Continuous loop: stability from the closed-loop poles, ||S||_inf, margins.
     pub stable: bool,
@@ -1069,7 +1085,11 @@ fn evaluate_loops(
                 target_bandwidth_hz: None,
                 uncapped_bandwidth_hz: None,
                 uncapped_at_scan_limit: false,
-                robust: continuous.stable && m.max_sensitivity <= settings.max_sensitivity,
+                robust: continuous.stable
+                    && m.max_sensitivity <= settings.max_sensitivity
+                    && (!settings.sampled_robustness
+                        || (sampled.stable
+                            && sampled.margins.max_sensitivity <= settings.max_sensitivity)),
                 stable: continuous.stable,
                 max_sensitivity: m.max_sensitivity,
                 max_sensitivity_hz: m.max_sensitivity_hz,
