@@ -18,7 +18,8 @@ use crate::reduced::{ModalPlant, ReducedModel, StateSpace};
 use anyhow::{bail, ensure, Context};
 use fmu_stage::controller::{self as realization, SisoSs};
 use fmu_stage::design_point::{Controller, DesignPoint};
-use nalgebra::{Complex, DMatrix, Matrix3};
+use fmu_stage::plant::discretize_mode;
+use nalgebra::{Complex, DMatrix};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::f64::consts::PI;
@@ -656,27 +657,25 @@ fn pole_damping(p: Complex<f64>) -> (f64, f64) {
 // Sampled-data evaluation
 // ------------------------------------------------------------------------------------------------
 
-/// Exact zero-order-hold discretization of the modal plant (block by block, each 2x2 mode from
-/// the matrix exponential of its augmented 3x3 matrix [[A_i, b_i], [0, 0]] dt), in the scaled
-/// states of [`ModalPlant::state_space`].
+/// Exact zero-order-hold discretization of the modal plant, mode by mode with the FMU's own
+/// `fmu_stage::plant::discretize_mode` (the plant the FMU steps), transformed to the scaled states
+/// (position_scale q, q') of [`ModalPlant::state_space`].
 pub fn zoh_plant(plant: &ModalPlant, dt_s: f64) -> StateSpace {
     let continuous = plant.state_space();
     let mut a = DMatrix::zeros(continuous.a.nrows(), continuous.a.ncols());
     let mut b = DMatrix::zeros(continuous.b.nrows(), continuous.b.ncols());
     for i in 0..plant.n_modes() {
         let (p, v) = (2 * i, 2 * i + 1);
-        let mut m = Matrix3::zeros();
-        m[(0, 1)] = continuous.a[(p, v)];
-        m[(1, 0)] = continuous.a[(v, p)];
-        m[(1, 1)] = continuous.a[(v, v)];
-        m[(1, 2)] = 1.0; // unit modal force enters the velocity state
-        let e = (m * dt_s).exp();
-        for (r, row) in [p, v].into_iter().enumerate() {
-            a[(row, p)] = e[(r, 0)];
-            a[(row, v)] = e[(r, 1)];
-            for k in 0..plant.n_inputs() {
-                b[(row, k)] = e[(r, 2)] * plant.input[(i, k)];
-            }
+        let step = discretize_mode(plant.omega_rad_s[i], plant.zeta[i], dt_s);
+        // Scaled position state x1 = scale q: Phi_s = S Phi S^-1, Gamma_s = S Gamma, S = diag(scale, 1).
+        let scale = plant.position_scale(i);
+        a[(p, p)] = step.phi[0][0];
+        a[(p, v)] = scale * step.phi[0][1];
+        a[(v, p)] = step.phi[1][0] / scale;
+        a[(v, v)] = step.phi[1][1];
+        for k in 0..plant.n_inputs() {
+            b[(p, k)] = scale * step.gamma[0] * plant.input[(i, k)];
+            b[(v, k)] = step.gamma[1] * plant.input[(i, k)];
         }
     }
     StateSpace {

@@ -395,6 +395,17 @@ impl ModalPlant {
         }
     }
 
+    /// The factor of mode i's position state in [`Self::state_space`]: omega for flexible modes,
+    /// 1 for rigid modes.
+    pub fn position_scale(&self, i: usize) -> f64 {
+        let w = self.omega_rad_s[i];
+        if w > 0.0 {
+            w
+        } else {
+            1.0
+        }
+    }
+
     /// Continuous state space with two states per mode. Flexible modes use the scaled states
     /// (omega q, q'), so their block [[0, omega], [-omega, -2 zeta omega]] has norm ~omega instead
     /// of omega^2 and the closed-loop eigenvalues stay accurate; rigid modes use (q, q').
@@ -406,7 +417,7 @@ impl ModalPlant {
         for i in 0..n {
             let (w, z) = (self.omega_rad_s[i], self.zeta[i]);
             let (p, v) = (2 * i, 2 * i + 1);
-            let position_scale = if w > 0.0 { w } else { 1.0 };
+            let position_scale = self.position_scale(i);
             a[(p, v)] = position_scale;
             a[(v, p)] = -w * w / position_scale;
             a[(v, v)] = -2.0 * z * w;
