@@ -1860,4 +1860,29 @@ mod tests {
             assert!((delayed - c_ref / z).norm() < 1e-9 * c_ref.norm());
         }
     }
+
+    #[test]
+    fn sensitivity_peak_is_resolved_at_a_lightly_damped_resonance() {
+        // Reference: a brute-force scan with 2e5 points across the resonance band. The refined
+        // peak must match it to 1e-6; a plain 50-points-per-decade grid misses part of the zeta = 0.01
+        // peak (the assert on `plain` shows the refinement is doing the work).
+        let w_f = TWO_PI * 2003.0;
+        let plant = siso(&[(0.0, 0.0, 1.0), (w_f, 0.01, 10.0)]);
+        let ctrl = tune_channel(&plant, TWO_PI * 90.0, &ControlSettings::default()).unwrap();
+        let sensitivity = |w: f64| {
+            let l = plant.response(Complex::new(0.0, w))[(0, 0)] * controller_response(&ctrl, w);
+            1.0 / (l + 1.0).norm()
+        };
+        let brute = (0..200_000)
+            .map(|i| sensitivity(w_f * (0.9 + 0.2 * i as f64 / 200_000.0)))
+            .fold(0.0, f64::max);
+        let grid = frequency_grid(&plant, TWO_PI * 90.0, None, 200);
+        let (_, refined) = refined_peak(&sensitivity, &grid);
+        assert!((refined / brute - 1.0).abs() < 1e-6, "{refined} vs {brute}");
+        let plain = log_grid(TWO_PI * 0.09, TWO_PI * 9000.0, 50)
+            .into_iter()
+            .map(sensitivity)
+            .fold(0.0, f64::max);
+        assert!(plain < 0.99 * brute, "plain grid {plain} vs {brute}");
+    }
 }
