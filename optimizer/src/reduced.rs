@@ -198,6 +198,22 @@ impl ReducedModel {
             na == nc && ns == nc,
             "decoupling needs as many actuators and sensors as channels: {na} actuators, {ns} sensors, {nc} channels"
         );
+        ensure!(
+            b.iter().chain(c.iter()).all(|v| v.is_finite()),
+            "B or C has a non-finite entry (mode shapes must be finite)"
+        );
+        for (i, m) in modes.iter().enumerate() {
+            ensure!(
+                m.omega_rad_s.is_finite()
+                    && m.omega_rad_s >= 0.0
+                    && m.zeta.is_finite()
+                    && m.zeta >= 0.0,
+                "mode {i} ({}) has omega {} rad/s and zeta {}; both must be finite and >= 0",
+                m.label,
+                m.omega_rad_s,
+                m.zeta
+            );
+        }
         for ch in &channels {
             ensure!(
                 ch.mode < nm,
