@@ -254,4 +254,66 @@ mod tests {
         }
         std::fs::remove_dir_all(&dir).unwrap();
     }
+
+    #[test]
+    fn sampled_loop_model_reproduces_the_fmu_step_response() {
+        // The sampled-data analysis claims to be the loop the FMU runs: simulate the discrete
+        // closed loop it analyses (ZOH plant + Tustin controllers, same tick order: sample,
+        // command, hold) for a z setpoint step and compare with the FMU model stepped tick by tick.
+        use crate::control::{discrete_controller, zoh_plant};
+        use crate::reduced::ModalPlant;
+        use nalgebra::DVector;
+        let model = synthetic_model();
+        let design = design_controllers(&model, &[100.0; 4], &ControlSettings::default()).unwrap();
+        let point = design_point(
+            "x",
+            &model,
+            &design.controllers,
+            DEFAULT_SAMPLE_TIME_S,
+            Provenance::default(),
+        )
+        .unwrap();
+        let ts = point.sample_time_s;
+        let step_m = 1e-6;
+
+        let mut fmu = fmu_stage::model::Model::new(&point);
+        let setpoint = fmu.variables().real_vr("setpoint.z").unwrap();
+        let position = fmu.variables().real_vr("position.z").unwrap();
+        fmu.set_real(setpoint, step_m).unwrap();
+
+        let plant = zoh_plant(&ModalPlant::from_design_point(&point).unwrap(), ts);
+        let controllers: Vec<_> = point
+            .channels
+            .iter()
+            .map(|ch| discrete_controller(&ch.controller, ts, false))
+            .collect();
+        let mut x = DVector::<f64>::zeros(plant.a.nrows());
+        let mut xc: Vec<Vec<f64>> = controllers.iter().map(|c| vec![0.0; c.order()]).collect();
+        let reference = [step_m / point.channels[0].to_physical, 0.0, 0.0, 0.0];
+        let mut worst = 0.0f64;
+        for k in 1..=600 {
+            // One tick of the analysed loop: y[k-1] -> u[k-1] -> x[k].
+            let y = &plant.c * &x;
+            let mut u = DVector::<f64>::zeros(controllers.len());
+            for (ch, c) in controllers.iter().enumerate() {
+                let e = reference[ch] - y[ch];
+                u[ch] = c.c.iter().zip(&xc[ch]).map(|(a, b)| a * b).sum::<f64>() + c.d * e;
+                let next: Vec<f64> = (0..c.order())
+                    .map(|i| {
+                        c.a[i].iter().zip(&xc[ch]).map(|(a, b)| a * b).sum::<f64>() + c.b[i] * e
+                    })
+                    .collect();
+                xc[ch] = next;
+            }
+            x = &plant.a * &x + &plant.b * u;
+            fmu.do_step(k as f64 * ts).unwrap();
+            let ours = (&plant.c * &x)[0] * point.channels[0].to_physical;
+            let theirs = fmu.get_real(position).unwrap();
+            worst = worst.max((ours - theirs).abs());
+        }
+        assert!(
+            worst < 1e-9 * step_m,
+            "largest difference {worst} m for a {step_m} m step"
+        );
+    }
 }
