@@ -196,10 +196,7 @@ pub fn tune_channel(
     w_bw_rad_s: f64,
     settings: &ControlSettings,
 ) -> anyhow::Result<Controller> {
-    ensure!(
-        plant.n_inputs() == 1 && plant.n_outputs() == 1,
-        "tune_channel needs a SISO plant"
-    );
+    plant.ensure_siso("tune_channel")?;
     let mut ctrl = controller_shape(w_bw_rad_s, settings);
     let g = plant.response(Complex::new(0.0, w_bw_rad_s))[(0, 0)];
     let loop_magnitude = (g * controller_response(&ctrl, w_bw_rad_s)).norm();
@@ -528,6 +525,7 @@ pub fn analyze_channel(
     ctrl: &Controller,
     settings: &ControlSettings,
 ) -> anyhow::Result<LoopAnalysis> {
+    plant.ensure_siso("analyze_channel")?;
     let a = closed_loop_matrix(&plant.state_space(), &[realization::continuous(ctrl)]);
     let poles = eigenvalues(&a)?;
     let stable = continuous_stable(&poles);
@@ -758,6 +756,7 @@ pub fn analyze_sampled_channel(
     ctrl: &Controller,
     settings: &ControlSettings,
 ) -> anyhow::Result<LoopAnalysis> {
+    plant.ensure_siso("analyze_sampled_channel")?;
     let dt = settings.sample_time_s;
     let plant_d = zoh_plant(plant, dt);
     let ctrl_d = discrete_controller(ctrl, dt, settings.computation_delay);
@@ -807,10 +806,7 @@ pub fn is_robust(
     w_bw_rad_s: f64,
     settings: &ControlSettings,
 ) -> anyhow::Result<bool> {
-    ensure!(
-        plant.n_inputs() == 1 && plant.n_outputs() == 1,
-        "is_robust needs a SISO plant"
-    );
+    plant.ensure_siso("is_robust")?;
     // No finite non-zero plant gain at w_bw (an exact antiresonance): no loop can be tuned there.
     let Ok(ctrl) = tune_channel(plant, w_bw_rad_s, settings) else {
         return Ok(false);

@@ -368,6 +368,17 @@ impl ModalPlant {
         self.output.nrows()
     }
 
+    /// An error naming `user` unless this is a SISO plant (one channel).
+    pub fn ensure_siso(&self, user: &str) -> anyhow::Result<()> {
+        ensure!(
+            self.n_inputs() == 1 && self.n_outputs() == 1,
+            "{user} needs a SISO channel plant, got {} outputs x {} inputs",
+            self.n_outputs(),
+            self.n_inputs()
+        );
+        Ok(())
+    }
+
     /// G(s), n_outputs x n_inputs.
     pub fn response(&self, s: Complex<f64>) -> DMatrix<Complex<f64>> {
         self.response_of_modes(s, |_| true)
