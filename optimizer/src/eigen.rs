@@ -248,6 +248,8 @@ pub struct SolveStats {
     /// Lanczos iteration, Rayleigh-Ritz and residual checks.
     pub iteration_seconds: f64,
     pub total_seconds: f64,
+    /// Part of `iteration_seconds` spent in the triangular solves.
+    pub triangular_solve_seconds: f64,
     pub restarts: usize,
     /// Columns passed through the triangular solves.
     pub solved_columns: usize,
@@ -850,8 +852,8 @@ impl LanczosRun<'_, '_> {
             .as_mut()
             .subcols_mut(0, used)
             .copy_from(start.subcols(0, used));
-        let reference = block_norm(first.as_ref());
-        let m_first = orthonormalize_against(&basis, 0, &mut first, reference, problem, rng, work)?;
+        let m_first =
+            orthonormalize_against(&basis, 0, &mut first, &vec![0.0; block], problem, rng, work)?;
         basis.write(0, first.as_ref(), m_first.as_ref());
         basis.filled = block;
 
@@ -873,7 +875,7 @@ impl LanczosRun<'_, '_> {
                     tol: settings.tol,
                 });
             }
-            expand(&mut basis, problem, &mut solve_stack, rng, work)?;
+            expand(&mut basis, problem, &mut solve_stack, rng, work, stats)?;
             *iterations += 1;
             stats.solved_columns += block;
             if basis.complete < wanted {
@@ -946,17 +948,12 @@ impl LanczosRun<'_, '_> {
 /// (their `theta = 1 / |sigma|` is far above the rest), so this is cheap to reach.
 const ZERO_MODE_TOL: f64 = 1e-12;
 
-/// Frobenius norm / sqrt(columns): the typical column norm (Euclidean) of a block.
-fn block_norm(x: MatRef<'_, f64>) -> f64 {
-    x.norm_l2() / (x.ncols().max(1) as f64).sqrt()
-}
-
 /// M-orthonormalizes `w` against the locked vectors and the Lanczos columns `0..to`.
 fn orthonormalize_against(
     basis: &Basis,
     to: usize,
     w: &mut Mat<f64>,
-    reference_norm: f64,
+    removed_norm2: &[f64],
     problem: &Problem<'_>,
     rng: &mut SplitMix64,
     work: &mut SpmmWork,
@@ -968,7 +965,7 @@ fn orthonormalize_against(
         m: problem.m,
         par: problem.par,
     };
-    m_orthonormalize(w, reference_norm, &ctx, rng, work).map_err(|_| {
+    m_orthonormalize(w, removed_norm2, &ctx, rng, work).map_err(|_| {
         EigenError::Numerical("M-orthonormalization of a Lanczos block broke down".into())
     })
 }
@@ -981,24 +978,28 @@ fn expand(
     solve_stack: &mut MemBuffer,
     rng: &mut SplitMix64,
     work: &mut SpmmWork,
+    stats: &mut SolveStats,
 ) -> Result<(), EigenError> {
     let (a0, a1) = (basis.complete, basis.filled);
     let par = problem.par;
     let mut w = basis.cols(a0, a1).1.to_owned();
+    let solve_start = Instant::now();
     problem.solve_in_place(&mut w, solve_stack);
-    let reference = block_norm(w.as_ref());
+    stats.triangular_solve_seconds += solve_start.elapsed().as_secs_f64();
     let (v, mv) = basis.prefix(a1);
-    // Coefficients of OP V_active on the existing basis: this is the new column block of T.
+    // Coefficients of OP V_active on the existing basis: the new column block of T. The second
+    // Gram-Schmidt pass ("twice is enough") happens inside the orthonormalization.
     let coeffs = project_out(w.as_mut(), None, v, mv, par);
-    let second = project_out(w.as_mut(), None, v, mv, par);
-    let coeffs = &coeffs + &second;
     let lanczos_coeffs = coeffs.as_ref().subrows(basis.locked, a1);
     let diag = kernels::symmetric_part(lanczos_coeffs.subrows(a0, a1 - a0));
     let upper = lanczos_coeffs.subrows(0, a0).to_owned();
     basis.set_t(0, a0, upper.as_ref());
     basis.set_t(a0, a0, diag.as_ref());
     let remainder = w.clone();
-    let mw = orthonormalize_against(basis, a1, &mut w, reference, problem, rng, work)?;
+    let removed_norm2: Vec<f64> = (0..coeffs.ncols())
+        .map(|j| (0..coeffs.nrows()).map(|i| coeffs[(i, j)].powi(2)).sum())
+        .collect();
+    let mw = orthonormalize_against(basis, a1, &mut w, &removed_norm2, problem, rng, work)?;
     // Coupling of the new block: Q^T M W_remainder (W = V C + Q B exactly, up to rounding).
     let coupling = gram_of(mw.as_ref(), remainder.as_ref(), par);
     basis.write(a1, w.as_ref(), mw.as_ref());

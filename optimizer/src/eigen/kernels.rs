@@ -208,24 +208,24 @@ pub struct OrthoContext<'a> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OrthoFailure;
 
-const MAX_ORTHO_ROUNDS: usize = 5;
+const MAX_ORTHO_ROUNDS: usize = 6;
 /// Orthogonality accepted (absolute, in the M inner product of unit vectors).
 const ORTHO_TOL: f64 = 1e-13;
-/// A direction whose M-norm fell below this fraction of the block's reference norm is numerical
-/// noise: it is replaced by a random direction.
-const DEPENDENCE_TOL: f64 = 1e-12;
+/// A direction whose M-norm fell below this fraction of the block's norm before projection lies
+/// (numerically) in the basis already: it is replaced by a random direction.
+const DEPENDENCE_TOL: f64 = 1e-8;
 
 /// Makes the columns of `w` M-orthonormal and M-orthogonal to `ctx.basis`, returning `M w` too.
 ///
 /// SVQB (Stathopoulos & Wu, SIAM J. Sci. Comput. 23 (2002) 2165): Gram matrix `G = w^T M w = U D
 /// U^T`, `w <- w U D^{-1/2}`, repeated with a Gram-Schmidt pass against the basis until both
-/// orthogonality errors are below 1e-13. Numerically dependent directions (`sqrt(D_i)` below 1e-12
-/// of `reference_norm`, the M-norm scale of the vectors the block was computed from) are replaced
-/// by random ones, so the block keeps its size. `ctx.basis` must leave room (fewer than n - ncols
+/// orthogonality errors are below 1e-13. Numerically dependent directions (`sqrt(D_i)` below 1e-8
+/// of the largest column's M-norm before projection; `removed_norm2[j]` is what the caller already
+/// projected out of column `j`) are replaced by random ones, so the block keeps its size. `ctx.basis` must leave room (fewer than n - ncols
 /// columns).
 pub fn m_orthonormalize(
     w: &mut Mat<f64>,
-    reference_norm: f64,
+    removed_norm2: &[f64],
     ctx: &OrthoContext<'_>,
     rng: &mut SplitMix64,
     work: &mut SpmmWork,
@@ -260,12 +260,15 @@ pub fn m_orthonormalize(
         if !d_max.is_finite() || d_max <= 0.0 {
             return Err(OrthoFailure);
         }
-        let scale = if round == 0 {
-            reference_norm.max(d_max.sqrt())
-        } else {
-            1.0
-        };
-        let threshold = (DEPENDENCE_TOL * scale).powi(2);
+        // Squared M-norm of the largest column before any projection of this call.
+        let input_norm2 = (0..b)
+            .map(|j| {
+                let removed_now: f64 = (0..e.nrows()).map(|i| e[(i, j)].powi(2)).sum();
+                let removed_before = if round == 0 { removed_norm2[j] } else { 0.0 };
+                removed_before + removed_now + g[(j, j)]
+            })
+            .fold(0.0f64, f64::max);
+        let threshold = DEPENDENCE_TOL.powi(2) * input_norm2;
         let kept = |j: usize| d[j] > threshold;
         let transform = Mat::from_fn(b, b, |i, j| {
             if kept(j) {
@@ -281,6 +284,15 @@ pub fn m_orthonormalize(
             .fold(d_max, f64::min);
         *w = product(w.as_ref(), transform.as_ref(), ctx.par);
         mw = product(mw.as_ref(), transform.as_ref(), ctx.par);
+        // Kahan's "twice is enough": after the caller's pass and this one, a pass that removed
+        // little (no cancellation) followed by a well-conditioned SVQB is orthogonal to rounding.
+        let removed_little = (0..b).all(|j| {
+            let removed = (0..e.nrows()).map(|i| e[(i, j)].powi(2)).sum::<f64>();
+            removed <= 0.01 * g[(j, j)]
+        });
+        if round == 0 && dropped.is_empty() && removed_little && d_max <= 1e2 * d_min_kept {
+            return Ok(mw);
+        }
         // An ill-conditioned transform amplifies the rounding in the linearly updated `M w` by
         // its condition number: recompute the product instead.
         recompute_mw = d_max > 1e4 * d_min_kept;

@@ -341,3 +341,28 @@ fn grid_laplacian_50k_smoke() {
         assert!(err < 1e-9, "mode {j}: rel {err:e}");
     }
 }
+
+#[test]
+fn warm_start_with_rigid_basis_and_rigid_columns() {
+    let (ex, ey, dofs) = (14, 11, 6);
+    let p = q1_vector_laplacian(ex, ey, 0.3, 0.25, dofs);
+    let p2 = q1_vector_laplacian(ex, ey, 0.303, 0.25, dofs);
+    let rigid = q1_vector_null_space(ex, ey, dofs);
+    let settings = EigenSettings::default().n_modes(22).block_size(16);
+    let mut solver = solver_for(&p.k, settings);
+    let first = solver
+        .solve(p.k.as_ref(), p.m.as_ref(), Some(rigid.as_ref()), None)
+        .unwrap();
+    // The previous result's vectors include the rigid columns: they are deflated from the start.
+    let warm = solver
+        .solve(
+            p2.k.as_ref(),
+            p2.m.as_ref(),
+            Some(rigid.as_ref()),
+            Some(first.vectors.as_ref()),
+        )
+        .unwrap();
+    for j in dofs..22 {
+        assert!(relative_error(warm.eigenvalues[j], p2.exact_eigenvalues[j]) < 1e-10);
+    }
+}
