@@ -3,7 +3,7 @@
 //! and warm-started after a small design change (plate 1% longer), with and without the rigid
 //! basis. Eigenvalue errors are against the closed form (`pencils::q1_vector_laplacian`).
 //!
-//! `cargo bench -p optimizer --bench eigen [-- BLOCK_SIZE [THREADS]]`
+//! `cargo bench -p optimizer --bench eigen [-- BLOCK_SIZE [THREADS [MAX_BASIS]]]`
 
 use std::time::Instant;
 
@@ -39,7 +39,8 @@ fn main() {
         .first()
         .and_then(|a| a.parse().ok())
         .unwrap_or(defaults.block_size);
-    let threads: usize = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(2);
+    let threads: usize = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(1);
+    let max_basis: usize = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(0);
     let par = if threads <= 1 {
         Par::Seq
     } else {
@@ -62,6 +63,7 @@ fn main() {
     let settings = EigenSettings::default()
         .n_modes(22)
         .block_size(block)
+        .max_basis(max_basis)
         .par(par);
     let mut solver = SparseEigenSolver::new(p.k.symbolic(), settings).expect("symbolic");
     println!(

@@ -63,15 +63,16 @@ pub struct EigenSettings {
     pub shift: Shift,
     /// Vectors per block (one multi-right-hand-side solve per block step).
     pub block_size: usize,
-    /// Largest Krylov basis before a thick restart; 0 picks `max(2 n_wanted, n_wanted + 2 block_size)
-    /// + block_size`, rounded up to whole blocks.
+    /// Largest Krylov basis before a thick restart; 0 picks `n_wanted + 5 block_size`, rounded up
+    /// to whole blocks (`n_wanted` excludes the rigid basis).
     pub max_basis: usize,
     /// Relative residual `||K x - lambda M x|| / (||K x|| + (|lambda| + |sigma|) ||M x||)` every
     /// returned eigenpair must reach.
     pub tol: f64,
     /// Most block steps (multi-right-hand-side solves) before [`EigenError::NoConvergence`].
     pub max_iterations: usize,
-    /// Threads for the factorization, solves and block products.
+    /// Threads for the factorization, solves and block products. Sequential by default: on the
+    /// shared 2-core test machine `Par::rayon(2)` was slower (see README, "Eigen-solver").
     pub par: Par,
     /// Seed of the random part of the starting block (runs are reproducible).
     pub seed: u64,
@@ -82,11 +83,11 @@ impl Default for EigenSettings {
         Self {
             n_modes: 22,
             shift: Shift::Auto,
-            block_size: 24,
+            block_size: 16,
             max_basis: 0,
             tol: 1e-8,
             max_iterations: 60,
-            par: Par::rayon(2),
+            par: Par::Seq,
             seed: 0x5EED_E16E,
         }
     }
@@ -724,7 +725,7 @@ fn basis_layout(
 ) -> (usize, usize, usize) {
     let mut block = settings.block_size.max(warm.min(available / 3)).max(1);
     block = block.min(((available - wanted) / 2).max(1));
-    let auto_basis = ((2 * wanted).max(wanted + 2 * block) + block).div_ceil(block) * block;
+    let auto_basis = (wanted + 5 * block).div_ceil(block) * block;
     let max_basis = if settings.max_basis == 0 {
         auto_basis
     } else {
