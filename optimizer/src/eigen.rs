@@ -732,7 +732,7 @@ fn basis_layout(
         settings.max_basis.max(wanted + 2 * block)
     };
     let max_basis = max_basis.min(available);
-    let keep = (max_basis - 2 * block).max(wanted);
+    let keep = (max_basis - 2 * block).min(wanted + block).max(wanted);
     (block, max_basis, keep)
 }
 
