@@ -833,6 +833,7 @@ impl LanczosRun<'_, '_> {
         let par = problem.par;
         let locked = self.locked.map_or(0, |r| r.x.ncols());
         let wanted = settings.n_modes - locked;
+        let start = self.outside_locked_span(start, work);
         let (block, max_basis, keep) = basis_layout(settings, wanted, n - locked, start.ncols());
         let mut basis = Basis {
             v: Mat::zeros(n, locked + max_basis),
@@ -852,7 +853,7 @@ impl LanczosRun<'_, '_> {
         first
             .as_mut()
             .subcols_mut(0, used)
-            .copy_from(start.subcols(0, used));
+            .copy_from(start.as_ref().subcols(0, used));
         let m_first =
             orthonormalize_against(&basis, 0, &mut first, &vec![0.0; block], problem, rng, work)?;
         basis.write(0, first.as_ref(), m_first.as_ref());
@@ -913,6 +914,31 @@ impl LanczosRun<'_, '_> {
                 stats.restarts += 1;
             }
         }
+    }
+
+    /// The start columns that are not (numerically) in the span of the locked vectors: a warm start
+    /// taken from a previous result carries its rigid columns, which would only be projected away.
+    fn outside_locked_span(&self, start: MatRef<'_, f64>, work: &mut SpmmWork) -> Mat<f64> {
+        let Some(lock) = self.locked else {
+            return start.to_owned();
+        };
+        if start.ncols() == 0 {
+            return start.to_owned();
+        }
+        let par = self.problem.par;
+        let mut m_start = Mat::zeros(start.nrows(), start.ncols());
+        sym_spmm(self.problem.m, start, m_start.as_mut(), par, work);
+        let along_locked = gram_of(lock.mx.as_ref(), start, par);
+        let kept: Vec<usize> = (0..start.ncols())
+            .filter(|&j| {
+                let norm2 = start.col(j).transpose() * m_start.col(j);
+                let locked2: f64 = (0..along_locked.nrows())
+                    .map(|i| along_locked[(i, j)].powi(2))
+                    .sum();
+                norm2 - locked2 > 1e-6 * norm2
+            })
+            .collect();
+        Mat::from_fn(start.nrows(), kept.len(), |i, j| start[(i, kept[j])])
     }
 
     /// Zero modes: Ritz values `theta > 1 / (2 |sigma|)`, i.e. `|lambda| < |sigma|`.
