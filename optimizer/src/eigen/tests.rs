@@ -366,3 +366,21 @@ fn warm_start_with_rigid_basis_and_rigid_columns() {
         assert!(relative_error(warm.eigenvalues[j], p2.exact_eigenvalues[j]) < 1e-10);
     }
 }
+
+#[test]
+fn two_threads_give_the_same_pairs() {
+    // Reference: the sequential solve (same algorithm; only the summation order may differ).
+    let p = q1_vector_laplacian(30, 24, 0.3, 0.25, 6);
+    let seq = solve_cold(&p.k, &p.m, EigenSettings::default().n_modes(22));
+    let par = solve_cold(
+        &p.k,
+        &p.m,
+        EigenSettings::default()
+            .n_modes(22)
+            .par(faer::Par::rayon(2)),
+    );
+    for j in 6..22 {
+        assert!(relative_error(par.eigenvalues[j], seq.eigenvalues[j]) < 1e-11);
+    }
+    assert!(m_orthonormality_error(&p.m, par.vectors.as_ref()) < 1e-10);
+}
