@@ -63,15 +63,16 @@ pub struct EigenSettings {
     pub shift: Shift,
     /// Vectors per block (one multi-right-hand-side solve per block step).
     pub block_size: usize,
-    /// Largest Krylov basis before a thick restart; 0 picks `max(2 n_wanted, n_wanted + 2 block_size)
-    /// + block_size`, rounded up to whole blocks.
+    /// Largest Krylov basis before a thick restart; 0 picks `n_wanted + 5 block_size`, rounded up
+    /// to whole blocks (`n_wanted` excludes the rigid basis).
     pub max_basis: usize,
     /// Relative residual `||K x - lambda M x|| / (||K x|| + (|lambda| + |sigma|) ||M x||)` every
     /// returned eigenpair must reach.
     pub tol: f64,
     /// Most block steps (multi-right-hand-side solves) before [`EigenError::NoConvergence`].
     pub max_iterations: usize,
-    /// Threads for the factorization, solves and block products.
+    /// Threads for the factorization, solves and block products. Sequential by default: on the
+    /// shared 2-core test machine `Par::rayon(2)` was slower (see README, "Eigen-solver").
     pub par: Par,
     /// Seed of the random part of the starting block (runs are reproducible).
     pub seed: u64,
@@ -82,11 +83,11 @@ impl Default for EigenSettings {
         Self {
             n_modes: 22,
             shift: Shift::Auto,
-            block_size: 24,
+            block_size: 16,
             max_basis: 0,
             tol: 1e-8,
             max_iterations: 60,
-            par: Par::rayon(2),
+            par: Par::Seq,
             seed: 0x5EED_E16E,
         }
     }
@@ -248,6 +249,8 @@ pub struct SolveStats {
     /// Lanczos iteration, Rayleigh-Ritz and residual checks.
     pub iteration_seconds: f64,
     pub total_seconds: f64,
+    /// Part of `iteration_seconds` spent in the triangular solves.
+    pub triangular_solve_seconds: f64,
     pub restarts: usize,
     /// Columns passed through the triangular solves.
     pub solved_columns: usize,
@@ -722,14 +725,14 @@ fn basis_layout(
 ) -> (usize, usize, usize) {
     let mut block = settings.block_size.max(warm.min(available / 3)).max(1);
     block = block.min(((available - wanted) / 2).max(1));
-    let auto_basis = ((2 * wanted).max(wanted + 2 * block) + block).div_ceil(block) * block;
+    let auto_basis = (wanted + 5 * block).div_ceil(block) * block;
     let max_basis = if settings.max_basis == 0 {
         auto_basis
     } else {
         settings.max_basis.max(wanted + 2 * block)
     };
     let max_basis = max_basis.min(available);
-    let keep = (max_basis - 2 * block).max(wanted);
+    let keep = (max_basis - 2 * block).min(wanted + block).max(wanted);
     (block, max_basis, keep)
 }
 
@@ -830,6 +833,7 @@ impl LanczosRun<'_, '_> {
         let par = problem.par;
         let locked = self.locked.map_or(0, |r| r.x.ncols());
         let wanted = settings.n_modes - locked;
+        let start = self.outside_locked_span(start, work);
         let (block, max_basis, keep) = basis_layout(settings, wanted, n - locked, start.ncols());
         let mut basis = Basis {
             v: Mat::zeros(n, locked + max_basis),
@@ -849,9 +853,9 @@ impl LanczosRun<'_, '_> {
         first
             .as_mut()
             .subcols_mut(0, used)
-            .copy_from(start.subcols(0, used));
-        let reference = block_norm(first.as_ref());
-        let m_first = orthonormalize_against(&basis, 0, &mut first, reference, problem, rng, work)?;
+            .copy_from(start.as_ref().subcols(0, used));
+        let m_first =
+            orthonormalize_against(&basis, 0, &mut first, &vec![0.0; block], problem, rng, work)?;
         basis.write(0, first.as_ref(), m_first.as_ref());
         basis.filled = block;
 
@@ -873,7 +877,7 @@ impl LanczosRun<'_, '_> {
                     tol: settings.tol,
                 });
             }
-            expand(&mut basis, problem, &mut solve_stack, rng, work)?;
+            expand(&mut basis, problem, &mut solve_stack, rng, work, stats)?;
             *iterations += 1;
             stats.solved_columns += block;
             if basis.complete < wanted {
@@ -912,6 +916,31 @@ impl LanczosRun<'_, '_> {
         }
     }
 
+    /// The start columns that are not (numerically) in the span of the locked vectors: a warm start
+    /// taken from a previous result carries its rigid columns, which would only be projected away.
+    fn outside_locked_span(&self, start: MatRef<'_, f64>, work: &mut SpmmWork) -> Mat<f64> {
+        let Some(lock) = self.locked else {
+            return start.to_owned();
+        };
+        if start.ncols() == 0 {
+            return start.to_owned();
+        }
+        let par = self.problem.par;
+        let mut m_start = Mat::zeros(start.nrows(), start.ncols());
+        sym_spmm(self.problem.m, start, m_start.as_mut(), par, work);
+        let along_locked = gram_of(lock.mx.as_ref(), start, par);
+        let kept: Vec<usize> = (0..start.ncols())
+            .filter(|&j| {
+                let norm2 = start.col(j).transpose() * m_start.col(j);
+                let locked2: f64 = (0..along_locked.nrows())
+                    .map(|i| along_locked[(i, j)].powi(2))
+                    .sum();
+                norm2 - locked2 > 1e-6 * norm2
+            })
+            .collect();
+        Mat::from_fn(start.nrows(), kept.len(), |i, j| start[(i, kept[j])])
+    }
+
     /// Zero modes: Ritz values `theta > 1 / (2 |sigma|)`, i.e. `|lambda| < |sigma|`.
     fn lock_zero_modes(
         &self,
@@ -946,17 +975,12 @@ impl LanczosRun<'_, '_> {
 /// (their `theta = 1 / |sigma|` is far above the rest), so this is cheap to reach.
 const ZERO_MODE_TOL: f64 = 1e-12;
 
-/// Frobenius norm / sqrt(columns): the typical column norm (Euclidean) of a block.
-fn block_norm(x: MatRef<'_, f64>) -> f64 {
-    x.norm_l2() / (x.ncols().max(1) as f64).sqrt()
-}
-
 /// M-orthonormalizes `w` against the locked vectors and the Lanczos columns `0..to`.
 fn orthonormalize_against(
     basis: &Basis,
     to: usize,
     w: &mut Mat<f64>,
-    reference_norm: f64,
+    removed_norm2: &[f64],
     problem: &Problem<'_>,
     rng: &mut SplitMix64,
     work: &mut SpmmWork,
@@ -968,7 +992,7 @@ fn orthonormalize_against(
         m: problem.m,
         par: problem.par,
     };
-    m_orthonormalize(w, reference_norm, &ctx, rng, work).map_err(|_| {
+    m_orthonormalize(w, removed_norm2, &ctx, rng, work).map_err(|_| {
         EigenError::Numerical("M-orthonormalization of a Lanczos block broke down".into())
     })
 }
@@ -981,24 +1005,28 @@ fn expand(
     solve_stack: &mut MemBuffer,
     rng: &mut SplitMix64,
     work: &mut SpmmWork,
+    stats: &mut SolveStats,
 ) -> Result<(), EigenError> {
     let (a0, a1) = (basis.complete, basis.filled);
     let par = problem.par;
     let mut w = basis.cols(a0, a1).1.to_owned();
+    let solve_start = Instant::now();
     problem.solve_in_place(&mut w, solve_stack);
-    let reference = block_norm(w.as_ref());
+    stats.triangular_solve_seconds += solve_start.elapsed().as_secs_f64();
     let (v, mv) = basis.prefix(a1);
-    // Coefficients of OP V_active on the existing basis: this is the new column block of T.
+    // Coefficients of OP V_active on the existing basis: the new column block of T. The second
+    // Gram-Schmidt pass ("twice is enough") happens inside the orthonormalization.
     let coeffs = project_out(w.as_mut(), None, v, mv, par);
-    let second = project_out(w.as_mut(), None, v, mv, par);
-    let coeffs = &coeffs + &second;
     let lanczos_coeffs = coeffs.as_ref().subrows(basis.locked, a1);
     let diag = kernels::symmetric_part(lanczos_coeffs.subrows(a0, a1 - a0));
     let upper = lanczos_coeffs.subrows(0, a0).to_owned();
     basis.set_t(0, a0, upper.as_ref());
     basis.set_t(a0, a0, diag.as_ref());
     let remainder = w.clone();
-    let mw = orthonormalize_against(basis, a1, &mut w, reference, problem, rng, work)?;
+    let removed_norm2: Vec<f64> = (0..coeffs.ncols())
+        .map(|j| (0..coeffs.nrows()).map(|i| coeffs[(i, j)].powi(2)).sum())
+        .collect();
+    let mw = orthonormalize_against(basis, a1, &mut w, &removed_norm2, problem, rng, work)?;
     // Coupling of the new block: Q^T M W_remainder (W = V C + Q B exactly, up to rounding).
     let coupling = gram_of(mw.as_ref(), remainder.as_ref(), par);
     basis.write(a1, w.as_ref(), mw.as_ref());
