@@ -11,6 +11,7 @@ pub mod fmu;
 pub mod geometry;
 pub mod mesh;
 pub mod modes;
+pub mod optimize;
 pub mod placement;
 pub mod plot;
 pub mod reduced;

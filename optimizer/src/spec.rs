@@ -25,6 +25,9 @@ pub struct Spec {
     pub mesh: MeshSpec,
     #[serde(default)]
     pub modes: ModesSpec,
+    /// The geometry optimization's constraints and method (`[optimization]`, see `optimize`).
+    #[serde(default)]
+    pub optimization: Option<crate::optimize::OptimizationSpec>,
 }
 
 /// The stage's geometry family and design vector.
