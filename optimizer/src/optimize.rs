@@ -324,7 +324,10 @@ impl<S: EigenStep> Evaluator<S> {
             }
         }
         if self.evaluations >= self.max_evaluations {
-            bail!("the budget of {} FE evaluations is used up", self.max_evaluations);
+            bail!(
+                "the budget of {} FE evaluations is used up",
+                self.max_evaluations
+            );
         }
         let theta = self.theta(&x);
         let geometry = StageGeometry::new(&self.spec, &theta)?;
@@ -389,7 +392,10 @@ impl<S: EigenStep> Evaluator<S> {
     /// Gradients of the margins in scaled variables at the last evaluated design.
     fn margin_gradients(&mut self, step: f64) -> Result<Vec<[f64; 5]>> {
         let (_, analysis, _) = self.last.as_ref().ok_or_else(|| anyhow!("no design"))?;
-        let topology = self.topology.as_ref().ok_or_else(|| anyhow!("no topology"))?;
+        let topology = self
+            .topology
+            .as_ref()
+            .ok_or_else(|| anyhow!("no topology"))?;
         let modes: Vec<usize> = self.bounds.iter().map(|b| b.mode).collect();
         let step_mm: Vec<f64> = (0..5)
             .map(|k| step * (self.upper[k] - self.lower[k]))
@@ -519,10 +525,9 @@ pub fn optimize_geometry<S: EigenStep>(
     factory: EigenStepFactory<S>,
     settings: &OptimizeSettings,
 ) -> Result<OptimizationResult> {
-    let opt = spec
-        .optimization
-        .as_ref()
-        .ok_or_else(|| anyhow!("the spec has no [optimization] table (the constraints of eq. 2)"))?;
+    let opt = spec.optimization.as_ref().ok_or_else(|| {
+        anyhow!("the spec has no [optimization] table (the constraints of eq. 2)")
+    })?;
     opt.validate(spec.modes.flexible_modes)?;
     let start = Instant::now();
     let bounds = spec.geometry.bounds;
@@ -683,7 +688,6 @@ fn run_cobyla<S: EigenStep>(
     Ok((ev.evaluations, status))
 }
 
-
 /// Weight of the constraint violation in the SLP merit function mass/mass_0 + w * sum(max(0, -c)):
 /// larger than any Lagrange multiplier of the scaled problem (O(1)), so the merit is exact.
 const SLP_PENALTY: f64 = 20.0;
@@ -822,8 +826,14 @@ fn lp_step(
         .map_err(|e| anyhow!("clarabel set-up of the SLP step: {e:?}"))?;
     solver.solve();
     let sol = &solver.solution;
-    if !matches!(sol.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
-        bail!("the SLP step subproblem failed: clarabel status {:?}", sol.status);
+    if !matches!(
+        sol.status,
+        SolverStatus::Solved | SolverStatus::AlmostSolved
+    ) {
+        bail!(
+            "the SLP step subproblem failed: clarabel status {:?}",
+            sol.status
+        );
     }
     let d = sol.x[..n].to_vec();
     let model_violation: f64 = (0..m)
