@@ -19,6 +19,21 @@ enum Command {
     // ---- placement ----
 
     // ---- control ----
+    /// Geometry optimization (paper eq. 2): minimum mass under the spec's frequency bounds.
+    Optimize {
+        /// Stage spec with an [optimization] table, e.g. optimizer/specs/case1-proposed.toml.
+        #[arg(long)]
+        spec: std::path::PathBuf,
+        /// slp (sensitivity-based, default) or cobyla; overrides optimization.method.
+        #[arg(long)]
+        method: Option<optimizer::optimize::Method>,
+        /// Budget of FE evaluations; overrides optimization.max_evaluations.
+        #[arg(long)]
+        max_evaluations: Option<usize>,
+        /// Print one JSON object instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
 
     // ---- FMU export / import / validation ----
     /// Package a design point (JSON) as an FMI 2.0 Co-Simulation FMU.
@@ -76,6 +91,21 @@ fn run(command: Command) -> anyhow::Result<()> {
         // ---- placement ----
 
         // ---- control ----
+        Command::Optimize {
+            spec,
+            method,
+            max_evaluations,
+            json,
+        } => {
+            let opts = optimizer::optimize::OptimizeOptions {
+                spec,
+                method,
+                max_evaluations,
+                json,
+            };
+            print!("{}", optimizer::optimize::run_optimize(&opts)?);
+            Ok(())
+        }
 
         // ---- FMU export / import / validation ----
         Command::ExportFmu { design, output } => {

@@ -846,3 +846,125 @@ fn lp_step(
         (0..n).map(|k| gradient[k] * d[k]).sum::<f64>() + SLP_PENALTY * model_violation;
     Ok(LpStep { d, model_change })
 }
+
+/// The production eigen step of the optimizer: the sparse shift-invert Lanczos solver of
+/// `crate::eigen` (symbolic Cholesky once per assembly pattern, warm-started from the previous
+/// design's modes).
+pub struct SparseStep(crate::eigen::SparseEigenSolver);
+
+/// An [`EigenStepFactory`] for [`SparseStep`].
+pub fn sparse_step(
+    pattern: &crate::assembly::AssemblyPattern,
+    n_modes: usize,
+) -> Result<SparseStep> {
+    let settings = crate::eigen::EigenSettings::default().n_modes(n_modes);
+    crate::eigen::SparseEigenSolver::new(pattern.symbolic().as_ref(), settings)
+        .map(SparseStep)
+        .map_err(|e| anyhow!("eigen-solver set-up: {e}"))
+}
+
+impl EigenStep for SparseStep {
+    fn solve(
+        &mut self,
+        system: &crate::assembly::SystemMatrices,
+        _n_modes: usize,
+        rigid_basis: faer::MatRef<'_, f64>,
+        warm_start: Option<faer::MatRef<'_, f64>>,
+    ) -> Result<crate::modes::EigenSolution> {
+        let pairs = self
+            .0
+            .solve(
+                system.k.as_ref(),
+                system.m.as_ref(),
+                Some(rigid_basis),
+                warm_start,
+            )
+            .map_err(|e| anyhow!("eigen-solver: {e}"))?;
+        Ok(crate::modes::EigenSolution {
+            eigenvalues: pairs.eigenvalues,
+            vectors: pairs.vectors,
+            factorization_s: pairs.stats.factorization_seconds,
+        })
+    }
+}
+
+/// Options of `optimizer optimize`.
+#[derive(Debug, Clone, Default)]
+pub struct OptimizeOptions {
+    pub spec: std::path::PathBuf,
+    /// Overrides the spec's `optimization.method`.
+    pub method: Option<Method>,
+    pub max_evaluations: Option<usize>,
+    pub json: bool,
+}
+
+/// Runs `optimizer optimize`; returns what goes to stdout (progress goes to stderr).
+pub fn run_optimize(opts: &OptimizeOptions) -> Result<String> {
+    let spec = Spec::load(&opts.spec)?;
+    let table = spec.optimization.as_ref().ok_or_else(|| {
+        anyhow!(
+            "spec {} has no [optimization] table (the constraints of eq. 2)",
+            opts.spec.display()
+        )
+    })?;
+    let mut settings = OptimizeSettings::from_spec(table).progress(!opts.json);
+    if let Some(m) = opts.method {
+        settings = settings.method(m);
+    }
+    if let Some(n) = opts.max_evaluations {
+        settings = settings.max_evaluations(n);
+    }
+    let result = optimize_geometry(&spec, sparse_step, &settings)?;
+    if opts.json {
+        return Ok(serde_json::to_string(&result)? + "\n");
+    }
+    Ok(result_table(&spec.name, &result))
+}
+
+/// The human-readable report of `optimizer optimize`.
+fn result_table(name: &str, r: &OptimizationResult) -> String {
+    use std::fmt::Write as _;
+    let mut out = String::new();
+    let t = r.optimum.theta_mm;
+    let _ = writeln!(out, "spec {name}: {:?}, {}", r.method, r.status);
+    let _ = writeln!(
+        out,
+        "{} FE evaluations, {} sensitivity assemblies, {} iterations, {:.2} s",
+        r.fe_evaluations, r.sensitivity_assemblies, r.iterations, r.seconds
+    );
+    let _ = writeln!(
+        out,
+        "theta_p [mm]: t_b {:.3} w_e {:.3} s {:.3} w_i {:.3} h_r {:.3}",
+        t[0], t[1], t[2], t[3], t[4]
+    );
+    let _ = writeln!(
+        out,
+        "mass {:.4} kg (initial design {:.4} kg)",
+        r.optimum.mass_kg, r.initial.mass_kg
+    );
+    for (c, m) in r.constraints.iter().zip(&r.optimum.margins) {
+        let _ = writeln!(out, "  {c:<18} margin {:+.4}", m);
+    }
+    let shown = r.optimum.flexible_hz.len().min(6);
+    let _ = writeln!(
+        out,
+        "flexible modes [Hz]: {}",
+        r.optimum.flexible_hz[..shown]
+            .iter()
+            .map(|f| format!("{f:.1}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
+    if !r.active_bounds.is_empty() {
+        let _ = writeln!(
+            out,
+            "at bounds: {}",
+            r.active_bounds
+                .iter()
+                .map(|(n, s)| format!("{n} ({s})"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    out
+}
