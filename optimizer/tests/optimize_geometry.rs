@@ -1,20 +1,11 @@
-//! Geometry optimization (paper eq. 2, DESIGN.md section 9) on a coarse mesh with the independent
-//! reference eigen-solver of the FE tests.
+//! Geometry optimization (paper eq. 2, DESIGN.md section 9) on a coarse mesh with the
+//! production sparse eigen-solver (the sensitivities are checked against its full re-analyses).
 
-mod fe_support;
-
-use faer::linalg::solvers::Solve;
-use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
-use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
-use faer::sparse::SparseColMat;
-use faer::{Mat, MatRef, Par, Side};
-use optimizer::assembly::{AssemblyPattern, SystemMatrices};
 use optimizer::geometry::StageGeometry;
 use optimizer::mesh::MeshTopology;
 use optimizer::modes::ModalAnalyzer;
-use optimizer::modes::{EigenSolution, EigenStep};
 use optimizer::optimize::{
-    eigenvalue_sensitivities_with, optimize_geometry, Method, OptimizeSettings,
+    eigenvalue_sensitivities_with, optimize_geometry, sparse_step, Method, OptimizeSettings,
 };
 use optimizer::spec::{Spec, ThetaP};
 
@@ -31,90 +22,13 @@ fn settings(s: &Spec, method: Method) -> OptimizeSettings {
     OptimizeSettings::from_spec(s.optimization.as_ref().unwrap()).method(method)
 }
 
-/// A warm-started shift-invert subspace iteration: the optimizer's successive designs differ
-/// little, so the previous modes converge in a few sweeps (the FE tests' reference solver starts
-/// cold every time).
-struct WarmSubspace {
-    symbolic: SymbolicLlt<usize>,
-}
-
-fn warm_factory(pattern: &AssemblyPattern, _: usize) -> anyhow::Result<WarmSubspace> {
-    Ok(WarmSubspace {
-        symbolic: SymbolicLlt::try_new(pattern.symbolic().as_ref(), Side::Lower)?,
-    })
-}
-
-impl EigenStep for WarmSubspace {
-    fn solve(
-        &mut self,
-        system: &SystemMatrices,
-        n_modes: usize,
-        _rigid: MatRef<'_, f64>,
-        warm: Option<MatRef<'_, f64>>,
-    ) -> anyhow::Result<EigenSolution> {
-        // Shift at about -(2 pi 1 Hz)^2 keeps K - sigma M positive definite.
-        let sigma = -40.0;
-        let n = system.k.nrows();
-        let (sym, kv) = system.k.parts();
-        let vals: Vec<f64> = kv
-            .iter()
-            .zip(system.m.val())
-            .map(|(k, m)| k - sigma * m)
-            .collect();
-        let a = SparseColMat::new(sym.to_owned()?, vals);
-        let llt = Llt::try_new_with_symbolic(self.symbolic.clone(), a.as_ref(), Side::Lower)?;
-        let p = (n_modes + 8).min(n);
-        let mut q = Mat::from_fn(n, p, |i, j| {
-            ((i * (j + 1)) as f64 * 0.618_033_988_7).sin() + 0.1 * ((i + j) as f64).cos()
-        });
-        if let Some(w) = warm {
-            for j in 0..w.ncols().min(p) {
-                for i in 0..n {
-                    q[(i, j)] = w[(i, j)];
-                }
-            }
-        }
-        let mut last = vec![0.0; n_modes];
-        for _ in 0..300 {
-            let mut y = &system.m * &q;
-            llt.solve_in_place(y.as_mut());
-            let y = y.qr().compute_thin_Q();
-            // M-orthonormalize, then Rayleigh-Ritz is a standard symmetric eigenproblem.
-            let g = y.transpose() * (&system.m * &y);
-            let g = Mat::from_fn(p, p, |i, j| 0.5 * (g[(i, j)] + g[(j, i)]));
-            let l = g.llt(Side::Lower).map_err(|e| anyhow::anyhow!("{e:?}"))?;
-            let mut yt = y.transpose().to_owned();
-            solve_lower_triangular_in_place(l.L(), yt.as_mut(), Par::Seq);
-            let y = yt.transpose().to_owned();
-            let kr = y.transpose() * (&system.k * &y);
-            let kr = Mat::from_fn(p, p, |i, j| 0.5 * (kr[(i, j)] + kr[(j, i)]));
-            let evd = kr
-                .self_adjoint_eigen(Side::Lower)
-                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-            q = &y * evd.U();
-            let lambdas: Vec<f64> = (0..p).map(|i| evd.S().column_vector()[i]).collect();
-            let top = lambdas[n_modes - 1].abs();
-            let done = (0..n_modes).all(|i| (lambdas[i] - last[i]).abs() <= 1e-9 * top);
-            last.copy_from_slice(&lambdas[..n_modes]);
-            if done {
-                return Ok(EigenSolution {
-                    eigenvalues: last,
-                    vectors: q.subcols(0, n_modes).to_owned(),
-                    factorization_s: 0.0,
-                });
-            }
-        }
-        anyhow::bail!("subspace iteration did not converge")
-    }
-}
-
 /// The semi-analytic sensitivities (assembled-matrix central differences, no re-solve) against
 /// central finite differences of full re-analyses (independent: two eigen-solves per variable).
 #[test]
 fn eigenvalue_sensitivities_match_finite_differences_of_reanalysis() {
     let s = coarse_spec("case1-proposed");
     let theta = ThetaP::from_array([2.0, 2.0, 70.0, 2.0, 15.0]);
-    let mut an = ModalAnalyzer::with_solver(&s, warm_factory);
+    let mut an = ModalAnalyzer::with_solver(&s, sparse_step);
     let base = an.analyze(&theta, None).unwrap();
     let topology = MeshTopology::new(&StageGeometry::new(&s, &theta).unwrap(), &s.mesh);
     let modes = [0, 1, 2];
@@ -147,14 +61,14 @@ fn eigenvalue_sensitivities_match_finite_differences_of_reanalysis() {
 #[test]
 fn slp_optimum_is_feasible_locally_optimal_and_matches_cobyla() {
     let s = coarse_spec("case1-proposed");
-    let slp = optimize_geometry(&s, warm_factory, &settings(&s, Method::Slp)).unwrap();
+    let slp = optimize_geometry(&s, sparse_step, &settings(&s, Method::Slp)).unwrap();
     let tol = 1e-3;
     assert!(slp.optimum.is_feasible(tol), "{:?}", slp.optimum.margins);
     // Mass does not depend on s (the inner ribs span the plate whatever their offset), and falls
     // with every other variable; t_b, w_e, w_i sit at their lower bounds, so the mass-reducing
     // directions left are -h_r, alone or with a change of s. Each must break a constraint.
     let [lo, hi] = [s.geometry.bounds.lower(), s.geometry.bounds.upper()];
-    let mut an = ModalAnalyzer::with_solver(&s, warm_factory);
+    let mut an = ModalAnalyzer::with_solver(&s, sparse_step);
     for ds in [0.0, 1.0, -1.0] {
         let mut t = slp.optimum.theta_mm;
         t[4] -= 0.02 * (hi[4] - lo[4]);
@@ -168,7 +82,7 @@ fn slp_optimum_is_feasible_locally_optimal_and_matches_cobyla() {
             &a.flexible_hz[..3]
         );
     }
-    let cobyla = optimize_geometry(&s, warm_factory, &settings(&s, Method::Cobyla)).unwrap();
+    let cobyla = optimize_geometry(&s, sparse_step, &settings(&s, Method::Cobyla)).unwrap();
     assert!(
         cobyla.optimum.is_feasible(tol),
         "{:?}",
@@ -203,7 +117,7 @@ fn infeasible_spec_names_the_violated_constraint() {
     let opt = s.optimization.as_mut().unwrap();
     opt.f_high_hz = 20000.0;
     opt.max_evaluations = 6;
-    let err = optimize_geometry(&s, warm_factory, &settings(&s, Method::Slp))
+    let err = optimize_geometry(&s, sparse_step, &settings(&s, Method::Slp))
         .unwrap_err()
         .to_string();
     assert!(
@@ -217,13 +131,13 @@ fn infeasible_spec_names_the_violated_constraint() {
 fn optimization_table_is_validated() {
     let mut s = coarse_spec("case1-proposed");
     s.optimization.as_mut().unwrap().f_low_hz = Some(600.0);
-    let err = optimize_geometry(&s, warm_factory, &settings(&s, Method::Slp))
+    let err = optimize_geometry(&s, sparse_step, &settings(&s, Method::Slp))
         .unwrap_err()
         .to_string();
     assert!(err.contains("optimization.f_low_hz"), "{err}");
     let mut s = coarse_spec("case1-proposed");
     let settings = settings(&s, Method::Slp);
     s.optimization = None;
-    let err = optimize_geometry(&s, warm_factory, &settings);
+    let err = optimize_geometry(&s, sparse_step, &settings);
     assert!(err.unwrap_err().to_string().contains("[optimization]"));
 }
