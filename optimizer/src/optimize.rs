@@ -631,51 +631,51 @@ fn run_cobyla<S: EigenStep>(
     settings: &OptimizeSettings,
 ) -> Result<(usize, String)> {
     let n_cons = ev.bounds.len();
-    let cell = RefCell::new(&mut *ev);
-    let value = |x: &[f64], which: Option<usize>| -> f64 {
-        let mut e = cell.borrow_mut();
-        if e.error.is_some() {
-            return if which.is_some() { -1e3 } else { 1e3 };
-        }
-        match e.evaluate(x) {
-            Ok(d) => match which {
-                None => d.mass_kg / e.mass_ref_kg,
-                Some(i) => d.margins[i],
-            },
-            Err(err) => {
-                e.error = Some(err);
-                if which.is_some() {
-                    -1e3
-                } else {
-                    1e3
+    let outcome = {
+        let cell = RefCell::new(&mut *ev);
+        let value = |x: &[f64], which: Option<usize>| -> f64 {
+            let mut e = cell.borrow_mut();
+            if e.error.is_some() {
+                return if which.is_some() { -1e3 } else { 1e3 };
+            }
+            match e.evaluate(x) {
+                Ok(d) => match which {
+                    None => d.mass_kg / e.mass_ref_kg,
+                    Some(i) => d.margins[i],
+                },
+                Err(err) => {
+                    e.error = Some(err);
+                    if which.is_some() {
+                        -1e3
+                    } else {
+                        1e3
+                    }
                 }
             }
-        }
+        };
+        let objective = |x: &[f64], _: &mut ()| value(x, None);
+        let cons: Vec<_> = (0..n_cons)
+            .map(|i| {
+                let value = &value;
+                move |x: &[f64], _: &mut ()| value(x, Some(i))
+            })
+            .collect();
+        let stop = cobyla::StopTols {
+            ftol_rel: 1e-7,
+            xtol_abs: vec![settings.x_tol * 0.1; 5],
+            ..cobyla::StopTols::default()
+        };
+        cobyla::minimize(
+            objective,
+            x0,
+            &[(0.0, 1.0); 5],
+            &cons,
+            (),
+            settings.max_evaluations.saturating_sub(2).max(1),
+            cobyla::RhoBeg::All(0.1),
+            Some(stop),
+        )
     };
-    let objective = |x: &[f64], _: &mut ()| value(x, None);
-    let cons: Vec<_> = (0..n_cons)
-        .map(|i| {
-            let value = &value;
-            move |x: &[f64], _: &mut ()| value(x, Some(i))
-        })
-        .collect();
-    let stop = cobyla::StopTols {
-        ftol_rel: 1e-7,
-        xtol_abs: vec![settings.x_tol * 0.1; 5],
-        ..cobyla::StopTols::default()
-    };
-    let outcome = cobyla::minimize(
-        objective,
-        x0,
-        &[(0.0, 1.0); 5],
-        &cons,
-        (),
-        settings.max_evaluations.saturating_sub(2).max(1),
-        cobyla::RhoBeg::All(0.1),
-        Some(stop),
-    );
-    drop(cons);
-    drop(cell);
     if let Some(err) = ev.error.take() {
         if !err.to_string().contains("budget") {
             return Err(err);
