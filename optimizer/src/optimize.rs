@@ -324,10 +324,7 @@ impl<S: EigenStep> Evaluator<S> {
             }
         }
         if self.evaluations >= self.max_evaluations {
-            bail!(
-                "the budget of {} FE evaluations is used up",
-                self.max_evaluations
-            );
+            return Err(BudgetExhausted(self.max_evaluations).into());
         }
         let theta = self.theta(&x);
         let geometry = StageGeometry::new(&self.spec, &theta)?;
@@ -421,6 +418,18 @@ impl<S: EigenStep> Evaluator<S> {
             .collect())
     }
 }
+
+/// The evaluator's FE budget is used up: the methods stop and report their best design.
+#[derive(Debug)]
+struct BudgetExhausted(usize);
+
+impl std::fmt::Display for BudgetExhausted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "the budget of {} FE evaluations is used up", self.0)
+    }
+}
+
+impl std::error::Error for BudgetExhausted {}
 
 /// Relative gap below which neighbouring eigenvalues form one cluster (a double mode).
 const CLUSTER_REL_GAP: f64 = 1e-3;
@@ -677,7 +686,7 @@ fn run_cobyla<S: EigenStep>(
         )
     };
     if let Some(err) = ev.error.take() {
-        if !err.to_string().contains("budget") {
+        if !err.is::<BudgetExhausted>() {
             return Err(err);
         }
     }
@@ -731,8 +740,7 @@ fn run_slp<S: EigenStep>(
             .collect();
         let trial = match ev.evaluate(&trial_x) {
             Ok(d) => d,
-            Err(e) if ev.evaluations >= ev.max_evaluations => {
-                let _ = e;
+            Err(e) if e.is::<BudgetExhausted>() => {
                 return Ok((iteration, "FE evaluation budget used up".into()));
             }
             Err(e) => return Err(e),
