@@ -855,47 +855,6 @@ fn lp_step(
     Ok(LpStep { d, model_change })
 }
 
-/// The production eigen step of the optimizer: the sparse shift-invert Lanczos solver of
-/// `crate::eigen` (symbolic Cholesky once per assembly pattern, warm-started from the previous
-/// design's modes).
-pub struct SparseStep(crate::eigen::SparseEigenSolver);
-
-/// An [`EigenStepFactory`] for [`SparseStep`].
-pub fn sparse_step(
-    pattern: &crate::assembly::AssemblyPattern,
-    n_modes: usize,
-) -> Result<SparseStep> {
-    let settings = crate::eigen::EigenSettings::default().n_modes(n_modes);
-    crate::eigen::SparseEigenSolver::new(pattern.symbolic().as_ref(), settings)
-        .map(SparseStep)
-        .map_err(|e| anyhow!("eigen-solver set-up: {e}"))
-}
-
-impl EigenStep for SparseStep {
-    fn solve(
-        &mut self,
-        system: &crate::assembly::SystemMatrices,
-        _n_modes: usize,
-        rigid_basis: faer::MatRef<'_, f64>,
-        warm_start: Option<faer::MatRef<'_, f64>>,
-    ) -> Result<crate::modes::EigenSolution> {
-        let pairs = self
-            .0
-            .solve(
-                system.k.as_ref(),
-                system.m.as_ref(),
-                Some(rigid_basis),
-                warm_start,
-            )
-            .map_err(|e| anyhow!("eigen-solver: {e}"))?;
-        Ok(crate::modes::EigenSolution {
-            eigenvalues: pairs.eigenvalues,
-            vectors: pairs.vectors,
-            factorization_s: pairs.stats.factorization_seconds,
-        })
-    }
-}
-
 /// Options of `optimizer optimize`.
 #[derive(Debug, Clone, Default)]
 pub struct OptimizeOptions {
@@ -922,7 +881,7 @@ pub fn run_optimize(opts: &OptimizeOptions) -> Result<String> {
     if let Some(n) = opts.max_evaluations {
         settings = settings.max_evaluations(n);
     }
-    let result = optimize_geometry(&spec, sparse_step, &settings)?;
+    let result = optimize_geometry(&spec, crate::modes::sparse_solver, &settings)?;
     if opts.json {
         return Ok(serde_json::to_string(&result)? + "\n");
     }

@@ -3,9 +3,9 @@
 
 use optimizer::geometry::StageGeometry;
 use optimizer::mesh::MeshTopology;
-use optimizer::modes::ModalAnalyzer;
+use optimizer::modes::{sparse_solver, ModalAnalyzer};
 use optimizer::optimize::{
-    eigenvalue_sensitivities_with, optimize_geometry, sparse_step, Method, OptimizeSettings,
+    eigenvalue_sensitivities_with, optimize_geometry, Method, OptimizeSettings,
 };
 use optimizer::spec::{Spec, ThetaP};
 
@@ -28,7 +28,7 @@ fn settings(s: &Spec, method: Method) -> OptimizeSettings {
 fn eigenvalue_sensitivities_match_finite_differences_of_reanalysis() {
     let s = coarse_spec("case1-proposed");
     let theta = ThetaP::from_array([2.0, 2.0, 70.0, 2.0, 15.0]);
-    let mut an = ModalAnalyzer::with_solver(&s, sparse_step);
+    let mut an = ModalAnalyzer::with_solver(&s, sparse_solver);
     let base = an.analyze(&theta, None).unwrap();
     let topology = MeshTopology::new(&StageGeometry::new(&s, &theta).unwrap(), &s.mesh);
     let modes = [0, 1, 2];
@@ -61,14 +61,14 @@ fn eigenvalue_sensitivities_match_finite_differences_of_reanalysis() {
 #[test]
 fn slp_optimum_is_feasible_locally_optimal_and_matches_cobyla() {
     let s = coarse_spec("case1-proposed");
-    let slp = optimize_geometry(&s, sparse_step, &settings(&s, Method::Slp)).unwrap();
+    let slp = optimize_geometry(&s, sparse_solver, &settings(&s, Method::Slp)).unwrap();
     let tol = 1e-3;
     assert!(slp.optimum.is_feasible(tol), "{:?}", slp.optimum.margins);
     // Mass does not depend on s (the inner ribs span the plate whatever their offset), and falls
     // with every other variable; t_b, w_e, w_i sit at their lower bounds, so the mass-reducing
     // directions left are -h_r, alone or with a change of s. Each must break a constraint.
     let [lo, hi] = [s.geometry.bounds.lower(), s.geometry.bounds.upper()];
-    let mut an = ModalAnalyzer::with_solver(&s, sparse_step);
+    let mut an = ModalAnalyzer::with_solver(&s, sparse_solver);
     for ds in [0.0, 1.0, -1.0] {
         let mut t = slp.optimum.theta_mm;
         t[4] -= 0.02 * (hi[4] - lo[4]);
@@ -82,7 +82,7 @@ fn slp_optimum_is_feasible_locally_optimal_and_matches_cobyla() {
             &a.flexible_hz[..3]
         );
     }
-    let cobyla = optimize_geometry(&s, sparse_step, &settings(&s, Method::Cobyla)).unwrap();
+    let cobyla = optimize_geometry(&s, sparse_solver, &settings(&s, Method::Cobyla)).unwrap();
     assert!(
         cobyla.optimum.is_feasible(tol),
         "{:?}",
@@ -117,7 +117,7 @@ fn infeasible_spec_names_the_violated_constraint() {
     let opt = s.optimization.as_mut().unwrap();
     opt.f_high_hz = 20000.0;
     opt.max_evaluations = 6;
-    let err = optimize_geometry(&s, sparse_step, &settings(&s, Method::Slp))
+    let err = optimize_geometry(&s, sparse_solver, &settings(&s, Method::Slp))
         .unwrap_err()
         .to_string();
     assert!(
@@ -131,13 +131,13 @@ fn infeasible_spec_names_the_violated_constraint() {
 fn optimization_table_is_validated() {
     let mut s = coarse_spec("case1-proposed");
     s.optimization.as_mut().unwrap().f_low_hz = Some(600.0);
-    let err = optimize_geometry(&s, sparse_step, &settings(&s, Method::Slp))
+    let err = optimize_geometry(&s, sparse_solver, &settings(&s, Method::Slp))
         .unwrap_err()
         .to_string();
     assert!(err.contains("optimization.f_low_hz"), "{err}");
     let mut s = coarse_spec("case1-proposed");
     let settings = settings(&s, Method::Slp);
     s.optimization = None;
-    let err = optimize_geometry(&s, sparse_step, &settings);
+    let err = optimize_geometry(&s, sparse_solver, &settings);
     assert!(err.unwrap_err().to_string().contains("[optimization]"));
 }
