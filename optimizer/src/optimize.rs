@@ -233,6 +233,9 @@ pub struct OptimizationResult {
     pub method: Method,
     /// The optimum, re-analyzed with a fresh mesh topology for this design (what later stages see).
     pub optimum: EvaluatedDesign,
+    /// The optimum as the optimizer saw it (its mesh morphed from the initial design's topology);
+    /// feasibility is judged on this one.
+    pub optimizer_view: EvaluatedDesign,
     /// The initial design.
     pub initial: EvaluatedDesign,
     /// The constraints, e.g. "f_1 <= 50 Hz".
@@ -582,7 +585,10 @@ pub fn optimize_geometry<S: EigenStep>(
     let analysis = fresh.analyze(&ThetaP::from_array(best.theta_mm), None)?;
     let optimum = ev.design_of(&analysis);
     let constraints: Vec<String> = ev.bounds.iter().map(|b| b.describe()).collect();
-    if let Some((i, m)) = optimum
+    // Feasibility is judged on the optimizer's own analyses (the mesh it optimized on); the
+    // re-analysis on the optimum's own topology may shift the frequencies by the discretization
+    // difference, which `optimum.margins` shows.
+    if let Some((i, m)) = best
         .margins
         .iter()
         .enumerate()
@@ -593,18 +599,19 @@ pub fn optimize_geometry<S: EigenStep>(
             "infeasible: no design satisfies {} (best design theta_p = {:?} mm, mass {:.4} kg, \
              f_{} = {:.2} Hz, relative margin {:.4}; flexible modes {:?} Hz)",
             constraints[i],
-            optimum.theta_mm,
-            optimum.mass_kg,
+            best.theta_mm,
+            best.mass_kg,
             b.mode + 1,
-            optimum.flexible_hz[b.mode],
+            best.flexible_hz[b.mode],
             m,
-            &optimum.flexible_hz[..(opt.low_modes + opt.high_modes + 1)]
+            &best.flexible_hz[..(opt.low_modes + opt.high_modes + 1)]
         );
     }
     let active_bounds = active_bounds(&ev, &optimum.theta_mm);
     Ok(OptimizationResult {
         method: settings.method,
         optimum,
+        optimizer_view: best,
         initial,
         constraints,
         active_bounds,
