@@ -68,7 +68,8 @@ pub fn response(ctrl: &Controller, s: (f64, f64)) -> (f64, f64) {
     let wlp2 = ctrl.wlp_rad_s * ctrl.wlp_rad_s;
     let pi = (c + Complex(ctrl.wi_rad_s, 0.0)) / c;
     let lead = c.scale(1.0 / ctrl.wd_rad_s) + one;
-    let lowpass = Complex(wlp2, 0.0) / (c * c + c.scale(2.0 * ctrl.zlp * ctrl.wlp_rad_s) + Complex(wlp2, 0.0));
+    let lowpass = Complex(wlp2, 0.0)
+        / (c * c + c.scale(2.0 * ctrl.zlp * ctrl.wlp_rad_s) + Complex(wlp2, 0.0));
     let r = (pi * lead * lowpass).scale(ctrl.kp);
     (r.0, r.1)
 }
@@ -87,8 +88,12 @@ pub fn tustin(ss: &SisoSs, dt_s: f64) -> SisoSs {
         .map(|i| (0..n).map(|j| identity(i, j) + h * ss.a[i][j]).collect())
         .collect();
     let a = matmul(&inv, &plus);
-    let inv_b: Vec<f64> = (0..n).map(|i| (0..n).map(|j| inv[i][j] * ss.b[j]).sum()).collect();
-    let c: Vec<f64> = (0..n).map(|j| (0..n).map(|i| ss.c[i] * inv[i][j]).sum()).collect();
+    let inv_b: Vec<f64> = (0..n)
+        .map(|i| (0..n).map(|j| inv[i][j] * ss.b[j]).sum())
+        .collect();
+    let c: Vec<f64> = (0..n)
+        .map(|j| (0..n).map(|i| ss.c[i] * inv[i][j]).sum())
+        .collect();
     let d = ss.d + h * (0..n).map(|i| ss.c[i] * inv_b[i]).sum::<f64>();
     SisoSs {
         a,
@@ -109,7 +114,11 @@ fn identity(i: usize, j: usize) -> f64 {
 fn matmul(x: &[Vec<f64>], y: &[Vec<f64>]) -> Vec<Vec<f64>> {
     let n = x.len();
     (0..n)
-        .map(|i| (0..n).map(|j| (0..n).map(|k| x[i][k] * y[k][j]).sum()).collect())
+        .map(|i| {
+            (0..n)
+                .map(|j| (0..n).map(|k| x[i][k] * y[k][j]).sum())
+                .collect()
+        })
         .collect()
 }
 
@@ -117,7 +126,9 @@ fn matmul(x: &[Vec<f64>], y: &[Vec<f64>]) -> Vec<Vec<f64>> {
 fn invert(m: &[Vec<f64>]) -> Vec<Vec<f64>> {
     let n = m.len();
     let mut a: Vec<Vec<f64>> = m.to_vec();
-    let mut inv: Vec<Vec<f64>> = (0..n).map(|i| (0..n).map(|j| identity(i, j)).collect()).collect();
+    let mut inv: Vec<Vec<f64>> = (0..n)
+        .map(|i| (0..n).map(|j| identity(i, j)).collect())
+        .collect();
     for col in 0..n {
         let pivot = (col..n)
             .max_by(|&p, &q| a[p][col].abs().total_cmp(&a[q][col].abs()))
@@ -169,7 +180,10 @@ impl std::ops::Div for Complex {
     type Output = Self;
     fn div(self, o: Self) -> Self {
         let d = o.0 * o.0 + o.1 * o.1;
-        Complex((self.0 * o.0 + self.1 * o.1) / d, (self.1 * o.0 - self.0 * o.1) / d)
+        Complex(
+            (self.0 * o.0 + self.1 * o.1) / d,
+            (self.1 * o.0 - self.0 * o.1) / d,
+        )
     }
 }
 
@@ -201,8 +215,14 @@ mod tests {
             m[n + i][i] = w;
         }
         let inv = invert(&m);
-        let rhs: Vec<f64> = ss.b.iter().copied().chain(std::iter::repeat_n(0.0, n)).collect();
-        let x: Vec<f64> = (0..2 * n).map(|i| (0..2 * n).map(|j| inv[i][j] * rhs[j]).sum()).collect();
+        let rhs: Vec<f64> =
+            ss.b.iter()
+                .copied()
+                .chain(std::iter::repeat_n(0.0, n))
+                .collect();
+        let x: Vec<f64> = (0..2 * n)
+            .map(|i| (0..2 * n).map(|j| inv[i][j] * rhs[j]).sum())
+            .collect();
         let re: f64 = (0..n).map(|i| ss.c[i] * x[i]).sum::<f64>() + ss.d;
         let im: f64 = (0..n).map(|i| ss.c[i] * x[n + i]).sum();
         (re, im)
@@ -217,7 +237,10 @@ mod tests {
                 let (r1, i1) = response(&c, (0.0, w));
                 let (r2, i2) = ss_response(&ss, w);
                 let mag = (r1 * r1 + i1 * i1).sqrt();
-                assert!(((r1 - r2).powi(2) + (i1 - i2).powi(2)).sqrt() < 1e-9 * mag, "w={w}");
+                assert!(
+                    ((r1 - r2).powi(2) + (i1 - i2).powi(2)).sqrt() < 1e-9 * mag,
+                    "w={w}"
+                );
             }
         }
     }
@@ -229,8 +252,9 @@ mod tests {
         let c = ctrl(0.0);
         let d = tustin(&continuous(&c), 1e-4);
         let n = d.order();
-        let minus: Vec<Vec<f64>> =
-            (0..n).map(|i| (0..n).map(|j| identity(i, j) - d.a[i][j]).collect()).collect();
+        let minus: Vec<Vec<f64>> = (0..n)
+            .map(|i| (0..n).map(|j| identity(i, j) - d.a[i][j]).collect())
+            .collect();
         let inv = invert(&minus);
         let dc: f64 = (0..n)
             .map(|i| d.c[i] * (0..n).map(|j| inv[i][j] * d.b[j]).sum::<f64>())

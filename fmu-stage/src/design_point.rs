@@ -264,10 +264,7 @@ fn check_matrix(
     cols: usize,
 ) -> Result<(), DesignPointError> {
     if m.len() != rows {
-        return invalid(format!(
-            "{field} has {} rows, expected {rows}",
-            m.len()
-        ));
+        return invalid(format!("{field} has {} rows, expected {rows}", m.len()));
     }
     for (i, row) in m.iter().enumerate() {
         if row.len() != cols {

@@ -124,7 +124,11 @@ mod tests {
             .iter()
             .flat_map(|&y| x_m.iter().map(move |&x| f(x, y)))
             .collect();
-        let mode = SurfaceMode { label: "t".into(), omega_rad_s: 1.0, w };
+        let mode = SurfaceMode {
+            label: "t".into(),
+            omega_rad_s: 1.0,
+            w,
+        };
         let s = SurfaceModes {
             x_m,
             y_m,
