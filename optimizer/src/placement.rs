@@ -11,7 +11,8 @@
 //! candidate), and a general k-of-N selection (exhaustive when small, greedy + 1-exchange otherwise)
 //! with an upper bound from a Boolean relaxation solved by clarabel ([`relaxation`]).
 
-//FIG pub mod figures;
+pub mod command;
+pub mod figures;
 pub mod relaxation;
 #[cfg(test)]
 mod synthetic;
@@ -545,6 +546,40 @@ pub struct Placement {
     pub objective: f64,
     /// Whether actuators and sensors ended at the same points (paper Remark 2).
     pub collocated: bool,
+}
+
+impl Placement {
+    /// Upper bound on J_a + J_o when every searched side carries a certificate (general search);
+    /// a fixed side contributes its own objective.
+    pub fn bound(&self) -> Option<f64> {
+        let side = |s: &Side| match (&s.certificate, s.fixed) {
+            (Some(c), _) => Some(c.bound),
+            (None, true) => Some(s.selection.objective),
+            (None, false) => None,
+        };
+        Some(side(&self.actuators)? + side(&self.sensors)?)
+    }
+}
+
+/// Placements for each gamma, the other settings as given (the paper's case-1 sweep).
+pub fn gamma_sweep(
+    modes: &SurfaceModes,
+    settings: &PlacementSettings,
+    gammas: &[f64],
+) -> Result<Vec<Placement>> {
+    gammas
+        .iter()
+        .map(|&gamma| {
+            place(
+                modes,
+                &PlacementSettings {
+                    gamma,
+                    ..settings.clone()
+                },
+            )
+            .with_context(|| format!("placement at gamma = {gamma}"))
+        })
+        .collect()
 }
 
 /// Places actuators and sensors for a modal result with the given settings.

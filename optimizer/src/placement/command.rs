@@ -1,0 +1,221 @@
+//! The `optimizer place` command: load a modal result, place actuators and sensors, report
+//! (text or one JSON object), and optionally write the result and the gamma-sweep picture.
+
+use super::{figures, gamma_sweep, place, Placement, PlacementSettings, Search};
+use crate::modes::SurfaceModes;
+use anyhow::{ensure, Context, Result};
+use fmu_stage::design_point::Point;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// What the command line asks for.
+#[derive(Debug, Clone, Default)]
+pub struct PlaceRequest {
+    /// A modal result (`SurfaceModes` as JSON).
+    pub modes: PathBuf,
+    /// Placement settings; the command-line overrides below are applied on top.
+    pub settings: PlacementSettings,
+    pub gamma: Option<f64>,
+    pub general: bool,
+    /// Gammas of a sweep (picture `gamma_sweep.png` in `out`).
+    pub sweep: Vec<f64>,
+    pub json: bool,
+    pub out: Option<PathBuf>,
+}
+
+/// The JSON the command prints: the contract `actuators`, `sensors`, `objective` (+ `bound`, `gap`
+/// with the general search), then the details.
+#[derive(Debug, Clone, Serialize)]
+pub struct PlaceReport {
+    pub actuators: Vec<Point>,
+    pub sensors: Vec<Point>,
+    /// J_a + J_o.
+    pub objective: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bound: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gap: Option<f64>,
+    pub placement: Placement,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub sweep: Vec<Placement>,
+}
+
+impl PlaceReport {
+    fn new(placement: Placement, sweep: Vec<Placement>) -> Self {
+        let bound = placement.bound();
+        Self {
+            actuators: placement.actuators.selection.points.clone(),
+            sensors: placement.sensors.selection.points.clone(),
+            objective: placement.objective,
+            gap: bound.map(|b| (b - placement.objective).max(0.0)),
+            bound,
+            placement,
+            sweep,
+        }
+    }
+}
+
+/// Runs the command.
+pub fn run(req: &PlaceRequest) -> Result<()> {
+    let modes = &load_modes(&req.modes)?;
+    let mut settings = req.settings.clone();
+    if let Some(g) = req.gamma {
+        settings.gamma = g;
+    }
+    if req.general {
+        settings.search = Search::General;
+    }
+    let placement = place(modes, &settings)?;
+    let sweep = gamma_sweep(modes, &settings, &req.sweep)?;
+    let report = PlaceReport::new(placement, sweep);
+    if let Some(dir) = &req.out {
+        write_outputs(dir, modes, &settings, &report)?;
+    }
+    if req.json {
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        print_text(&report);
+    }
+    Ok(())
+}
+
+/// Loads a modal result written as JSON.
+fn load_modes(path: &Path) -> Result<SurfaceModes> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| {
+        format!(
+            "{} is not a modal result (SurfaceModes JSON)",
+            path.display()
+        )
+    })
+}
+
+fn write_outputs(
+    dir: &Path,
+    modes: &SurfaceModes,
+    settings: &PlacementSettings,
+    report: &PlaceReport,
+) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    write_atomic(
+        &dir.join("placement.json"),
+        serde_json::to_string_pretty(report)?.as_bytes(),
+    )?;
+    let panels = if report.sweep.is_empty() {
+        std::slice::from_ref(&report.placement)
+    } else {
+        &report.sweep[..]
+    };
+    let name = if report.sweep.is_empty() {
+        "placement.png"
+    } else {
+        "gamma_sweep.png"
+    };
+    figures::plot_gamma_sweep(modes, settings, panels, &dir.join(name))
+}
+
+/// Writes via a temporary file in the same directory and a rename, so readers never see half a file.
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))
+}
+
+fn print_text(r: &PlaceReport) {
+    let p = &r.placement;
+    for (name, side) in [("actuators", &p.actuators), ("sensors", &p.sensors)] {
+        let how = if side.fixed { " (fixed)" } else { "" };
+        println!(
+            "{name}{how}: J = {:.6e}, cond = {:.3}",
+            side.selection.objective, side.selection.condition
+        );
+        for q in &side.selection.points {
+            println!("  ({:+.4} m, {:+.4} m)", q.x_m, q.y_m);
+        }
+        if let Some(c) = &side.certificate {
+            println!(
+                "  {:?} over {} candidates; bound {:.6e}, gap {:.3e}",
+                c.method, c.candidates, c.bound, c.gap
+            );
+        }
+    }
+    println!(
+        "gamma = {}, J_a + J_o = {:.6e}, collocated: {}",
+        p.gamma, p.objective, p.collocated
+    );
+    if let (Some(b), Some(g)) = (r.bound, r.gap) {
+        println!("bound = {b:.6e}, certified gap = {g:.3e}");
+    }
+    for s in &r.sweep {
+        let q = s.actuators.selection.points[0];
+        println!(
+            "sweep gamma = {:>6}: first actuator ({:+.4}, {:+.4}) m, J = {:.6e}",
+            s.gamma, q.x_m, q.y_m, s.objective
+        );
+    }
+}
+
+/// Parses "0,1,5" into gammas.
+pub fn parse_gammas(text: &str) -> Result<Vec<f64>> {
+    let g: Vec<f64> = text
+        .split(',')
+        .map(|t| {
+            t.trim()
+                .parse::<f64>()
+                .with_context(|| format!("bad gamma {t:?}"))
+        })
+        .collect::<Result<_>>()?;
+    ensure!(!g.is_empty(), "empty gamma list");
+    Ok(g)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::placement::synthetic::plate_modes;
+
+    /// The output contract of `place --json --general` (issue #4 item 6): actuators, sensors as
+    /// {x_m, y_m} lists, objective = J_a + J_o, bound >= objective, gap = bound - objective.
+    #[test]
+    fn general_run_writes_the_json_contract() {
+        let dir = std::env::temp_dir().join(format!("place-cmd-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let modes_path = dir.join("modes.json");
+        std::fs::write(
+            &modes_path,
+            serde_json::to_string(&plate_modes(9, 0.3, 0.34, 0.0)).unwrap(),
+        )
+        .unwrap();
+        let req = PlaceRequest {
+            modes: modes_path,
+            general: true,
+            sweep: vec![0.0, 50.0],
+            out: Some(dir.clone()),
+            ..Default::default()
+        };
+        run(&req).unwrap();
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("placement.json")).unwrap())
+                .unwrap();
+        for side in ["actuators", "sensors"] {
+            let pts = v[side].as_array().unwrap();
+            assert_eq!(pts.len(), 4);
+            assert!(pts.iter().all(|p| p["x_m"].is_f64() && p["y_m"].is_f64()));
+        }
+        let (j, b, g) = (
+            v["objective"].as_f64().unwrap(),
+            v["bound"].as_f64().unwrap(),
+            v["gap"].as_f64().unwrap(),
+        );
+        assert!(b >= j && (g - (b - j)).abs() <= 1e-12 * b.abs());
+        assert!(dir.join("gamma_sweep.png").exists());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn gamma_lists_parse_and_reject_garbage() {
+        assert_eq!(parse_gammas("0, 1,50").unwrap(), vec![0.0, 1.0, 50.0]);
+        assert!(parse_gammas("1,x").is_err());
+    }
+}
