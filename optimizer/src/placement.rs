@@ -179,7 +179,10 @@ fn mode_roles<'a>(modes: &'a SurfaceModes, settings: &PlacementSettings) -> Resu
             (mode, weight)
         })
         .collect();
-    if let Some((mode, _)) = flexible.iter().find(|(m, _)| !(m.omega_rad_s > 0.0)) {
+    if let Some((mode, _)) = flexible
+        .iter()
+        .find(|(m, _)| m.omega_rad_s.is_nan() || m.omega_rad_s <= 0.0)
+    {
         bail!(
             "flexible mode {} has omega = {} rad/s (must be > 0)",
             mode.label,
