@@ -167,9 +167,9 @@ fn equal_domains_give_collocated_actuators_and_sensors() {
 /// find it.
 #[test]
 fn bound_dominates_brute_force_and_searches_find_the_optimum() {
-    // A 5 x 5 grid with a skew (no symmetry): N = 16 after dropping the 9 inner-most... keep the
-    // outer ring (16 nodes) plus nothing else.
+    // The outer ring (16 nodes) of a skewed (asymmetric) 5 x 5 grid.
     let modes = plate_modes(5, 0.3, 0.34, 0.3);
+    let mut binding = false;
     for (gamma, flex, k) in [(0.0, 1, 4), (50.0, 1, 4), (5.0, 0, 3), (20.0, 1, 5)] {
         let s = PlacementSettings {
             gamma,
@@ -199,6 +199,9 @@ fn bound_dominates_brute_force_and_searches_find_the_optimum() {
             "greedy + swap, gamma {gamma}"
         );
         let bound = upper_bound(&c, k, s.max_condition).unwrap();
+        let mut sorted = c.score.clone();
+        sorted.sort_by(|a, b| b.total_cmp(a));
+        binding |= brute < sorted[..k].iter().sum::<f64>() - 1e-9 * brute.abs();
         assert!(
             bound.bound >= brute - tol,
             "bound {} < optimum {brute}",
@@ -209,6 +212,10 @@ fn bound_dominates_brute_force_and_searches_find_the_optimum() {
         let scale = bound.bound.abs().max(1e-300);
         assert!((bound.bound - bound.relaxed_objective).abs() <= 1e-6 * scale);
     }
+    assert!(
+        binding,
+        "at least one instance (gamma 50) must have the condition limit active"
+    );
 }
 
 /// Every k-subset, feasibility by the condition limit; plain recursion.
