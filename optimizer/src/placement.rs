@@ -81,8 +81,14 @@ pub struct PlacementSettings {
     pub actuator_domain: Option<Rect>,
     /// Where sensors may go; `None`: the whole top surface.
     pub sensor_domain: Option<Rect>,
-    /// Fixed actuator points (case 2: the magnet centres); only the sensors are searched then.
+    /// Fixed actuator points; only the sensors are searched then.
     pub fixed_actuators: Option<Vec<Point>>,
+    /// Fix the actuators at the magnet centres of the spec (case 2); resolved by the command from
+    /// the stage geometry into `fixed_actuators`.
+    pub actuators_at_magnets: bool,
+    /// Put the sensors at the actuator points instead of searching them (they must lie in the sensor
+    /// domain). With equal domains the searches give this anyway (paper Remark 2).
+    pub collocated: bool,
     pub search: Search,
     /// The general search enumerates all C(N, k) subsets up to this many, else greedy + swap.
     pub exhaustive_limit: u64,
@@ -99,6 +105,8 @@ impl Default for PlacementSettings {
             actuator_domain: None,
             sensor_domain: None,
             fixed_actuators: None,
+            actuators_at_magnets: false,
+            collocated: false,
             search: Search::Symmetric,
             exhaustive_limit: 200_000,
         }
@@ -592,8 +600,11 @@ pub fn place(modes: &SurfaceModes, settings: &PlacementSettings) -> Result<Place
         None => search_side(modes, settings, settings.actuator_domain.as_ref())
             .context("actuator placement")?,
     };
-    let sensors = search_side(modes, settings, settings.sensor_domain.as_ref())
-        .context("sensor placement")?;
+    let sensors = if settings.collocated {
+        collocated_side(modes, settings, &actuators)?
+    } else {
+        search_side(modes, settings, settings.sensor_domain.as_ref()).context("sensor placement")?
+    };
     let collocated = same_points(&actuators.selection.points, &sensors.selection.points);
     Ok(Placement {
         gamma: settings.gamma,
@@ -601,6 +612,32 @@ pub fn place(modes: &SurfaceModes, settings: &PlacementSettings) -> Result<Place
         actuators,
         sensors,
         collocated,
+    })
+}
+
+/// Sensors at the actuator points, no search. The per-point score of a sensor equals that of an
+/// actuator (eq. 5 is symmetric in B and C^T), so J_o = J_a for every set and the actuators'
+/// certificate bounds the sensors too.
+fn collocated_side(
+    modes: &SurfaceModes,
+    settings: &PlacementSettings,
+    actuators: &Side,
+) -> Result<Side> {
+    let points = &actuators.selection.points;
+    if let Some(d) = &settings.sensor_domain {
+        if let Some(p) = points.iter().find(|p| !d.contains(p.x_m, p.y_m)) {
+            bail!(
+                "collocated sensor at ({} m, {} m) lies outside the sensor domain",
+                p.x_m,
+                p.y_m
+            );
+        }
+    }
+    let side = fixed_side(modes, settings, points).context("collocated sensors")?;
+    Ok(Side {
+        certificate: actuators.certificate.clone(),
+        fixed: actuators.fixed,
+        ..side
     })
 }
 
