@@ -595,6 +595,10 @@ pub fn gamma_sweep(
 
 /// Places actuators and sensors for a modal result with the given settings.
 pub fn place(modes: &SurfaceModes, settings: &PlacementSettings) -> Result<Placement> {
+    ensure!(
+        !settings.actuators_at_magnets || settings.fixed_actuators.is_some(),
+        "placement.actuators_at_magnets needs the magnet centres: place from a spec with [magnets]"
+    );
     let actuators = match &settings.fixed_actuators {
         Some(points) => fixed_side(modes, settings, points).context("fixed actuators")?,
         None => search_side(modes, settings, settings.actuator_domain.as_ref())
