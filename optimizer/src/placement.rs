@@ -305,22 +305,15 @@ fn transpose(rows: &[Vec<f64>]) -> Vec<Vec<f64>> {
         .collect()
 }
 
-/// sigma_max / sigma_min of the matrix with the given columns (infinite when rank deficient).
-/// With fewer columns than rows it measures how independent the columns are.
+/// sigma_max / sigma_min of the matrix with the given columns (infinite when rank deficient),
+/// by the reduced model's own measure of B_c. With fewer columns than rows it measures how
+/// independent the columns are.
 pub fn condition_number(columns: &[&[f64]]) -> f64 {
     let Some(first) = columns.first() else {
         return f64::INFINITY;
     };
     let m = DMatrix::from_fn(first.len(), columns.len(), |i, j| columns[j][i]);
-    let sv = m.singular_values();
-    let (max, min) = sv
-        .iter()
-        .fold((0.0f64, f64::INFINITY), |(a, b), &s| (a.max(s), b.min(s)));
-    if min <= max * 1e-14 {
-        f64::INFINITY
-    } else {
-        max / min
-    }
+    crate::reduced::condition_number(&m)
 }
 
 /// A chosen set of points.

@@ -3,6 +3,7 @@
 
 use super::{figures, gamma_sweep, place, Placement, PlacementSettings, Search};
 use crate::modes::SurfaceModes;
+use crate::reduced::{ReducedModel, ReducedSettings};
 use anyhow::{ensure, Context, Result};
 use fmu_stage::design_point::Point;
 use serde::Serialize;
@@ -112,7 +113,39 @@ fn write_outputs(
     } else {
         "gamma_sweep.png"
     };
-    figures::plot_gamma_sweep(modes, settings, panels, &dir.join(name))
+    figures::plot_gamma_sweep(modes, settings, panels, &dir.join(name))?;
+    plot_plants(
+        modes,
+        settings,
+        panels,
+        &dir.join(name.replace(".png", "_bode.png")),
+    )
+}
+
+/// Decoupled open-loop plant of each placement (paper Fig. "case_1_bode"), drawn by the control
+/// stage's Bode plot.
+fn plot_plants(
+    modes: &SurfaceModes,
+    settings: &PlacementSettings,
+    placements: &[Placement],
+    path: &Path,
+) -> Result<()> {
+    let reduced = ReducedSettings::default()
+        .with_n_flexible(settings.retained_flexible)
+        .with_zeta_flexible(settings.zeta)
+        .with_n_controlled_flexible(settings.controlled_flexible)
+        .with_max_condition(settings.max_condition);
+    let models = placements
+        .iter()
+        .map(|p| {
+            let (a, s) = (&p.actuators.selection.points, &p.sensors.selection.points);
+            let model = ReducedModel::from_surface_modes(modes, a, s, &reduced)?;
+            Ok((format!("gamma = {}", p.gamma), model))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let labelled: Vec<(&str, &ReducedModel)> =
+        models.iter().map(|(l, m)| (l.as_str(), m)).collect();
+    crate::control::plot_plant_bode(&labelled, path)
 }
 
 /// Writes via a temporary file in the same directory and a rename, so readers never see half a file.
@@ -210,6 +243,7 @@ mod tests {
         );
         assert!(b >= j && (g - (b - j)).abs() <= 1e-12 * b.abs());
         assert!(dir.join("gamma_sweep.png").exists());
+        assert!(dir.join("gamma_sweep_bode.png").exists());
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
