@@ -15,7 +15,8 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     // ---- modal analysis ----
-
+    /// Free-free modes of a stage design (MITC4 shell model): mass, frequencies, mode shapes.
+    Modes(ModesArgs),
     // ---- placement ----
     /// Place actuators and sensors by modal gramians (paper eqs. 3-5), optionally with the
     /// certified convex bound (--general).
@@ -60,12 +61,50 @@ enum Command {
     },
 }
 
+// ---- modal analysis ----
+#[derive(clap::Args)]
+struct ModesArgs {
+    /// Stage spec (TOML), e.g. optimizer/specs/case1-proposed.toml.
+    #[arg(long)]
+    spec: std::path::PathBuf,
+    /// Design t_b,w_e,s,w_i,h_r in mm (default: the spec's geometry.theta_p).
+    #[arg(long, allow_hyphen_values = true)]
+    theta: Option<String>,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    json: bool,
+    /// Write the mesh and every mode to this ParaView .vtu file.
+    #[arg(long)]
+    vtk: Option<std::path::PathBuf>,
+    /// Write PNG pictures of the first flexible mode shapes into this directory.
+    #[arg(long)]
+    plot: Option<std::path::PathBuf>,
+}
+
+impl From<ModesArgs> for optimizer::modes::ModesOptions {
+    fn from(a: ModesArgs) -> Self {
+        optimizer::modes::ModesOptions {
+            spec: a.spec,
+            theta: a.theta,
+            json: a.json,
+            vtk: a.vtk,
+            plot: a.plot,
+        }
+    }
+}
+
 // ---- placement ----
 #[derive(clap::Args)]
 struct PlaceArgs {
-    /// Modal result to place on (SurfaceModes JSON).
+    /// Stage spec (TOML); its [placement] section gives the settings.
+    #[arg(long, required_unless_present = "modes", conflicts_with = "modes")]
+    spec: Option<std::path::PathBuf>,
+    /// Design t_b,w_e,s,w_i,h_r in mm (default: the spec's geometry.theta_p).
+    #[arg(long, requires = "spec")]
+    theta: Option<String>,
+    /// Or a modal result to place on (SurfaceModes JSON), with default settings.
     #[arg(long)]
-    modes: std::path::PathBuf,
+    modes: Option<std::path::PathBuf>,
     /// Weight of the uncontrolled modes (default: the settings' gamma, 50).
     #[arg(long)]
     gamma: Option<f64>,
@@ -85,10 +124,17 @@ struct PlaceArgs {
 
 impl PlaceArgs {
     fn into_request(self) -> anyhow::Result<optimizer::placement::command::PlaceRequest> {
-        use optimizer::placement::command::{parse_gammas, PlaceRequest};
+        use optimizer::placement::command::{parse_gammas, ModesSource, PlaceRequest};
+        let source = match (self.spec, self.modes) {
+            (Some(path), _) => ModesSource::Spec {
+                path,
+                theta: self.theta,
+            },
+            (None, Some(path)) => ModesSource::File(path),
+            (None, None) => anyhow::bail!("place needs --spec or --modes"),
+        };
         Ok(PlaceRequest {
-            modes: self.modes,
-            settings: Default::default(),
+            source,
             gamma: self.gamma,
             general: self.general,
             sweep: self
@@ -117,7 +163,10 @@ fn main() -> ExitCode {
 fn run(command: Command) -> anyhow::Result<()> {
     match command {
         // ---- modal analysis ----
-
+        Command::Modes(args) => {
+            print!("{}", optimizer::modes::run_modes(&args.into())?);
+            Ok(())
+        }
         // ---- placement ----
         Command::Place(a) => optimizer::placement::command::run(&a.into_request()?),
         // ---- control ----

@@ -2,20 +2,38 @@
 //! (text or one JSON object), and optionally write the result and the gamma-sweep picture.
 
 use super::{figures, gamma_sweep, place, Placement, PlacementSettings, Search};
-use crate::modes::SurfaceModes;
+use crate::geometry::StageGeometry;
+use crate::modes::{ModalAnalyzer, SurfaceModes};
 use crate::reduced::{ReducedModel, ReducedSettings};
+use crate::spec::{Spec, ThetaP};
 use anyhow::{ensure, Context, Result};
 use fmu_stage::design_point::Point;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
+/// Where the modal result comes from.
+#[derive(Debug, Clone)]
+pub enum ModesSource {
+    /// A stage spec (its `[placement]` section gives the settings) at design `theta`
+    /// ("t_b,w_e,s,w_i,h_r" mm; the spec's theta_p when absent), analyzed by the FE model.
+    Spec {
+        path: PathBuf,
+        theta: Option<String>,
+    },
+    /// A modal result written as JSON (`SurfaceModes`), placed with default settings.
+    File(PathBuf),
+}
+
+impl Default for ModesSource {
+    fn default() -> Self {
+        ModesSource::File(PathBuf::new())
+    }
+}
+
 /// What the command line asks for.
 #[derive(Debug, Clone, Default)]
 pub struct PlaceRequest {
-    /// A modal result (`SurfaceModes` as JSON).
-    pub modes: PathBuf,
-    /// Placement settings; the command-line overrides below are applied on top.
-    pub settings: PlacementSettings,
+    pub source: ModesSource,
     pub gamma: Option<f64>,
     pub general: bool,
     /// Gammas of a sweep (picture `gamma_sweep.png` in `out`).
@@ -58,8 +76,8 @@ impl PlaceReport {
 
 /// Runs the command.
 pub fn run(req: &PlaceRequest) -> Result<()> {
-    let modes = &load_modes(&req.modes)?;
-    let mut settings = req.settings.clone();
+    let (modes, mut settings) = resolve(&req.source)?;
+    let modes = &modes;
     if let Some(g) = req.gamma {
         settings.gamma = g;
     }
@@ -78,6 +96,36 @@ pub fn run(req: &PlaceRequest) -> Result<()> {
         print_text(&report);
     }
     Ok(())
+}
+
+/// The modal result and the placement settings of a source; `actuators_at_magnets` becomes the
+/// magnet centres of the stage geometry.
+fn resolve(source: &ModesSource) -> Result<(SurfaceModes, PlacementSettings)> {
+    match source {
+        ModesSource::File(path) => Ok((load_modes(path)?, PlacementSettings::default())),
+        ModesSource::Spec { path, theta } => {
+            let spec = Spec::load(path)?;
+            let theta = match theta {
+                Some(text) => ThetaP::parse_csv(text)?,
+                None => spec.geometry.theta_p,
+            };
+            let mut settings = spec.placement.clone();
+            if settings.actuators_at_magnets {
+                let geometry = StageGeometry::new(&spec, &theta)?;
+                ensure!(
+                    !geometry.magnets.is_empty(),
+                    "placement.actuators_at_magnets is set but the spec has no [magnets]"
+                );
+                let centres = geometry.magnets.iter().map(|m| {
+                    let [x_m, y_m, _] = m.centre_m();
+                    Point { x_m, y_m }
+                });
+                settings.fixed_actuators = Some(centres.collect());
+            }
+            let analysis = ModalAnalyzer::new(&spec).analyze(&theta, None)?;
+            Ok((analysis.surface, settings))
+        }
+    }
 }
 
 /// Loads a modal result written as JSON.
@@ -221,7 +269,7 @@ mod tests {
         )
         .unwrap();
         let req = PlaceRequest {
-            modes: modes_path,
+            source: ModesSource::File(modes_path),
             general: true,
             sweep: vec![0.0, 50.0],
             out: Some(dir.clone()),
