@@ -18,7 +18,9 @@ enum Command {
     /// Free-free modes of a stage design (MITC4 shell model): mass, frequencies, mode shapes.
     Modes(ModesArgs),
     // ---- placement ----
-
+    /// Place actuators and sensors by modal gramians (paper eqs. 3-5), optionally with the
+    /// certified convex bound (--general).
+    Place(PlaceArgs),
     // ---- control ----
     /// Geometry optimization (paper eq. 2): minimum mass under the spec's frequency bounds.
     Optimize {
@@ -106,6 +108,62 @@ impl From<ModesArgs> for optimizer::modes::ModesOptions {
     }
 }
 
+// ---- placement ----
+#[derive(clap::Args)]
+struct PlaceArgs {
+    /// Stage spec (TOML); its [placement] section gives the settings.
+    #[arg(long, required_unless_present = "modes", conflicts_with = "modes")]
+    spec: Option<std::path::PathBuf>,
+    /// Design t_b,w_e,s,w_i,h_r in mm (default: the spec's geometry.theta_p).
+    #[arg(long, requires = "spec")]
+    theta: Option<String>,
+    /// Or a modal result to place on (SurfaceModes JSON), with default settings.
+    #[arg(long)]
+    modes: Option<std::path::PathBuf>,
+    /// Weight of the uncontrolled modes (default: the settings' gamma, 50).
+    #[arg(long)]
+    gamma: Option<f64>,
+    /// General k-of-N search with the clarabel bound instead of the symmetric search.
+    #[arg(long)]
+    general: bool,
+    /// Also place for each of these gammas (comma separated) and draw the sweep.
+    #[arg(long)]
+    sweep: Option<String>,
+    /// Print exactly one JSON object on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Directory for placement.json and the picture.
+    #[arg(long)]
+    out: Option<std::path::PathBuf>,
+}
+
+impl PlaceArgs {
+    fn into_request(self) -> anyhow::Result<optimizer::placement::command::PlaceRequest> {
+        use optimizer::placement::command::{parse_gammas, ModesSource, PlaceRequest};
+        let source = match (self.spec, self.modes) {
+            (Some(path), _) => ModesSource::Spec {
+                path,
+                theta: self.theta,
+            },
+            (None, Some(path)) => ModesSource::File(path),
+            (None, None) => anyhow::bail!("place needs --spec or --modes"),
+        };
+        Ok(PlaceRequest {
+            source,
+            gamma: self.gamma,
+            general: self.general,
+            sweep: self
+                .sweep
+                .as_deref()
+                .map(parse_gammas)
+                .transpose()?
+                .unwrap_or_default(),
+            json: self.json,
+            out: self.out,
+        })
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(cli.command) {
@@ -125,7 +183,7 @@ fn run(command: Command) -> anyhow::Result<()> {
             Ok(())
         }
         // ---- placement ----
-
+        Command::Place(a) => optimizer::placement::command::run(&a.into_request()?),
         // ---- control ----
         Command::Optimize {
             spec,

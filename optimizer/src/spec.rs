@@ -28,6 +28,9 @@ pub struct Spec {
     /// The geometry optimization's constraints and method (`[optimization]`, see `optimize`).
     #[serde(default)]
     pub optimization: Option<crate::optimize::OptimizationSpec>,
+    /// Actuator/sensor placement settings (`[placement]`, all keys optional).
+    #[serde(default)]
+    pub placement: crate::placement::PlacementSettings,
 }
 
 /// The stage's geometry family and design vector.
