@@ -974,6 +974,39 @@ impl ControlReport {
     pub fn to_json(&self) -> String {
         serde_json::to_string_pretty(self).expect("a control report always serializes")
     }
+
+    /// A readable table of the per-channel and MIMO results.
+    pub fn summary(&self) -> String {
+        let mut out = String::from(
+            "channel    bandwidth [Hz]  uncapped [Hz]  ||S||   stable  PM [deg]  sampled ||S||\n",
+        );
+        for (name, ch) in &self.channels {
+            let uncapped = ch
+                .uncapped_bandwidth_hz
+                .map_or("-".to_string(), |b| format!("{b:.1}"));
+            let pm = ch
+                .phase_margin_deg
+                .map_or("-".to_string(), |p| format!("{p:.1}"));
+            out += &format!(
+                "{name:<10} {:>14.1}  {uncapped:>13}  {:>5.3}   {:<6}  {pm:>8}  {:>13.3}\n",
+                ch.bandwidth_hz, ch.max_sensitivity, ch.stable, ch.sampled.max_sensitivity
+            );
+        }
+        out += &format!(
+            "MIMO: stable {}, peak sigma_max(S) {:.3} at {:.0} Hz, sampled loop stable {}\n",
+            self.mimo_stable,
+            self.mimo_max_sensitivity,
+            self.mimo_max_sensitivity_hz,
+            self.sampled_mimo_stable
+        );
+        for m in &self.flexible_modes {
+            out += &format!(
+                "{}: {:.1} Hz open loop -> {:.1} Hz closed loop, damping {:.3}\n",
+                m.label, m.open_loop_hz, m.closed_loop_hz, m.damping
+            );
+        }
+        out
+    }
 }
 
 /// Controllers (channel order) and their evaluation.

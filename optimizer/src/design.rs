@@ -5,13 +5,99 @@
 
 use crate::control::{design_controllers, plot_loop_gains, ControlReport, ControlSettings};
 use crate::modes::SurfaceModes;
+use crate::placement::{command::analyze_spec, place};
 use crate::reduced::{matrix_to_rows, ReducedModel, ReducedSettings};
-use anyhow::Context;
+use anyhow::{ensure, Context};
 use fmu_stage::design_point::{Controller, DesignPoint, Point, Provenance, SCHEMA};
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// The default controller sample time of the FMU (20 kHz).
 pub const DEFAULT_SAMPLE_TIME_S: f64 = 5e-5;
+
+/// The spec's `[control]` section.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControlSpec {
+    /// The case's target bandwidth: the cap of every channel's bandwidth search (DESIGN.md section 9:
+    /// 100 Hz in case 1, 120 Hz in case 2; baselines use their proposed counterpart's cap).
+    pub target_bandwidth_hz: f64,
+    /// Controller sample time of the FMU and of the sampled-data evaluation.
+    pub sample_time_s: f64,
+}
+
+impl Default for ControlSpec {
+    fn default() -> Self {
+        Self {
+            target_bandwidth_hz: 100.0,
+            sample_time_s: DEFAULT_SAMPLE_TIME_S,
+        }
+    }
+}
+
+impl ControlSpec {
+    /// Range checks; the error names the key.
+    pub fn validate(&self) -> anyhow::Result<()> {
+        ensure!(
+            self.target_bandwidth_hz.is_finite() && self.target_bandwidth_hz > 0.0,
+            "control.target_bandwidth_hz must be a positive number of Hz, got {}",
+            self.target_bandwidth_hz
+        );
+        ensure!(
+            self.sample_time_s.is_finite()
+                && self.sample_time_s > 0.0
+                && self.sample_time_s * self.target_bandwidth_hz < 0.1,
+            "control.sample_time_s must be positive and well below 1/target_bandwidth_hz \
+             (at least 10 samples per bandwidth period), got {}",
+            self.sample_time_s
+        );
+        Ok(())
+    }
+}
+
+/// What `optimizer control` asks for.
+#[derive(Debug, Clone)]
+pub struct ControlCommand {
+    pub spec: PathBuf,
+    /// "t_b,w_e,s,w_i,h_r" in mm; the spec's theta_p when absent.
+    pub theta: Option<String>,
+    pub out_dir: PathBuf,
+}
+
+/// `optimizer control`: FE modes at theta -> placement (the spec's `[placement]`) -> control design
+/// (the spec's `[control]`) -> `design-point.json`, `control.json`, `loop-gains.png` in the out dir.
+pub fn run_control_command(command: &ControlCommand) -> anyhow::Result<ControlOutcome> {
+    // Spec::load has validated [control] before any FE work starts.
+    let analyzed = analyze_spec(&command.spec, command.theta.as_deref())?;
+    let surface = &analyzed.analysis.surface;
+    let placement = place(surface, &analyzed.placement)?;
+    let control = ControlSettings {
+        sample_time_s: analyzed.spec.control.sample_time_s,
+        ..ControlSettings::default()
+    };
+    let name = command
+        .spec
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "stage".into());
+    let request = ControlRequest {
+        name,
+        modes: surface,
+        actuators: placement.actuators.selection.points.clone(),
+        sensors: placement.sensors.selection.points.clone(),
+        target_bandwidth_hz: analyzed.spec.control.target_bandwidth_hz,
+        reduced: analyzed.placement.reduced_settings(),
+        control,
+        provenance: Provenance {
+            spec: command.spec.display().to_string(),
+            theta_mm: analyzed.theta.to_array().to_vec(),
+            mass_kg: analyzed.analysis.mass_kg,
+            ..Provenance::default()
+        },
+        out_dir: Some(command.out_dir.clone()),
+    };
+    run_control(&request)
+}
 
 /// Assembles and validates the design point of a reduced model with one controller per channel
 /// (channel order).

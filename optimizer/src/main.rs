@@ -22,6 +22,19 @@ enum Command {
     /// certified convex bound (--general).
     Place(PlaceArgs),
     // ---- control ----
+    /// Placement (the spec's gamma) and control design at one geometry: writes
+    /// DIR/design-point.json, DIR/control.json and DIR/loop-gains.png.
+    Control {
+        /// Stage spec, e.g. optimizer/specs/case1-proposed.toml.
+        #[arg(long)]
+        spec: std::path::PathBuf,
+        /// Design vector t_b,w_e,s,w_i,h_r in mm (default: the spec's theta_p).
+        #[arg(long, allow_hyphen_values = true)]
+        theta: Option<String>,
+        /// Output directory.
+        #[arg(long, default_value = "out/control")]
+        out: std::path::PathBuf,
+    },
     /// Geometry optimization (paper eq. 2): minimum mass under the spec's frequency bounds.
     Optimize {
         /// Stage spec with an [optimization] table, e.g. optimizer/specs/case1-proposed.toml.
@@ -185,6 +198,17 @@ fn run(command: Command) -> anyhow::Result<()> {
         // ---- placement ----
         Command::Place(a) => optimizer::placement::command::run(&a.into_request()?),
         // ---- control ----
+        Command::Control { spec, theta, out } => {
+            let command = optimizer::design::ControlCommand {
+                spec,
+                theta,
+                out_dir: out,
+            };
+            let outcome = optimizer::design::run_control_command(&command)?;
+            print!("{}", outcome.report.summary());
+            println!("wrote {}", command.out_dir.display());
+            Ok(())
+        }
         Command::Optimize {
             spec,
             method,

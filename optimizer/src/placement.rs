@@ -114,6 +114,16 @@ impl Default for PlacementSettings {
 }
 
 impl PlacementSettings {
+    /// The reduced-model settings that match this placement (retained and controlled modes,
+    /// damping, decoupling limit), so the plant that is controlled is the one that was placed for.
+    pub fn reduced_settings(&self) -> crate::reduced::ReducedSettings {
+        crate::reduced::ReducedSettings::default()
+            .with_n_flexible(self.retained_flexible)
+            .with_zeta_flexible(self.zeta)
+            .with_n_controlled_flexible(self.controlled_flexible)
+            .with_max_condition(self.max_condition)
+    }
+
     /// Number of controlled DOFs = points per side: 3 rigid + n flexible.
     pub fn controlled_dofs(&self) -> usize {
         3 + self.controlled_flexible

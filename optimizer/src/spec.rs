@@ -31,6 +31,9 @@ pub struct Spec {
     /// Actuator/sensor placement settings (`[placement]`, all keys optional).
     #[serde(default)]
     pub placement: crate::placement::PlacementSettings,
+    /// Control design settings (`[control]`: target bandwidth, controller sample time).
+    #[serde(default)]
+    pub control: crate::design::ControlSpec,
 }
 
 /// The stage's geometry family and design vector.
@@ -276,6 +279,7 @@ impl Spec {
             );
         }
         positive("geometry.plate_side_mm", g.plate_side_mm)?;
+        self.control.validate()?;
         for (name, [lo, hi]) in THETA_NAMES.iter().zip(g.bounds.to_array()) {
             if !(lo.is_finite() && hi.is_finite()) {
                 bail!("geometry.bounds.{name} = [{lo}, {hi}] must be finite");

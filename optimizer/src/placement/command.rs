@@ -3,8 +3,8 @@
 
 use super::{figures, gamma_sweep, place, Placement, PlacementSettings, Search};
 use crate::geometry::StageGeometry;
-use crate::modes::{ModalAnalyzer, SurfaceModes};
-use crate::reduced::{ReducedModel, ReducedSettings};
+use crate::modes::{ModalAnalysis, ModalAnalyzer, SurfaceModes};
+use crate::reduced::ReducedModel;
 use crate::spec::{Spec, ThetaP};
 use anyhow::{ensure, Context, Result};
 use fmu_stage::design_point::Point;
@@ -98,34 +98,55 @@ pub fn run(req: &PlaceRequest) -> Result<()> {
     Ok(())
 }
 
-/// The modal result and the placement settings of a source; `actuators_at_magnets` becomes the
-/// magnet centres of the stage geometry.
+/// The modal result and the placement settings of a source.
 fn resolve(source: &ModesSource) -> Result<(SurfaceModes, PlacementSettings)> {
     match source {
         ModesSource::File(path) => Ok((load_modes(path)?, PlacementSettings::default())),
         ModesSource::Spec { path, theta } => {
-            let spec = Spec::load(path)?;
-            let theta = match theta {
-                Some(text) => ThetaP::parse_csv(text)?,
-                None => spec.geometry.theta_p,
-            };
-            let mut settings = spec.placement.clone();
-            if settings.actuators_at_magnets {
-                let geometry = StageGeometry::new(&spec, &theta)?;
-                ensure!(
-                    !geometry.magnets.is_empty(),
-                    "placement.actuators_at_magnets is set but the spec has no [magnets]"
-                );
-                let centres = geometry.magnets.iter().map(|m| {
-                    let [x_m, y_m, _] = m.centre_m();
-                    Point { x_m, y_m }
-                });
-                settings.fixed_actuators = Some(centres.collect());
-            }
-            let analysis = ModalAnalyzer::new(&spec).analyze(&theta, None)?;
-            Ok((analysis.surface, settings))
+            let analyzed = analyze_spec(path, theta.as_deref())?;
+            Ok((analyzed.analysis.surface, analyzed.placement))
         }
     }
+}
+
+/// A spec analyzed at one design: what `place` and the later pipeline steps start from.
+pub struct AnalyzedSpec {
+    pub spec: Spec,
+    pub theta: ThetaP,
+    pub analysis: ModalAnalysis,
+    /// The spec's `[placement]` settings with `actuators_at_magnets` resolved to the magnet centres.
+    pub placement: PlacementSettings,
+}
+
+/// Loads `path`, analyzes it at `theta` ("t_b,w_e,s,w_i,h_r" mm; the spec's theta_p when absent)
+/// and resolves the placement settings against the stage geometry.
+pub fn analyze_spec(path: &Path, theta: Option<&str>) -> Result<AnalyzedSpec> {
+    let spec = Spec::load(path)?;
+    let theta = match theta {
+        Some(text) => ThetaP::parse_csv(text)?,
+        None => spec.geometry.theta_p,
+    };
+    spec.geometry.bounds.check(&theta)?;
+    let mut placement = spec.placement.clone();
+    if placement.actuators_at_magnets {
+        let geometry = StageGeometry::new(&spec, &theta)?;
+        ensure!(
+            !geometry.magnets.is_empty(),
+            "placement.actuators_at_magnets is set but the spec has no [magnets]"
+        );
+        let centres = geometry.magnets.iter().map(|m| {
+            let [x_m, y_m, _] = m.centre_m();
+            Point { x_m, y_m }
+        });
+        placement.fixed_actuators = Some(centres.collect());
+    }
+    let analysis = ModalAnalyzer::new(&spec).analyze(&theta, None)?;
+    Ok(AnalyzedSpec {
+        spec,
+        theta,
+        analysis,
+        placement,
+    })
 }
 
 /// Loads a modal result written as JSON.
@@ -178,11 +199,7 @@ fn plot_plants(
     placements: &[Placement],
     path: &Path,
 ) -> Result<()> {
-    let reduced = ReducedSettings::default()
-        .with_n_flexible(settings.retained_flexible)
-        .with_zeta_flexible(settings.zeta)
-        .with_n_controlled_flexible(settings.controlled_flexible)
-        .with_max_condition(settings.max_condition);
+    let reduced = settings.reduced_settings();
     let models = placements
         .iter()
         .map(|p| {
