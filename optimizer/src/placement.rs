@@ -447,11 +447,20 @@ pub fn general_search(
 fn exhaustive(c: &Candidates, k: usize, max_condition: f64) -> Result<Vec<usize>> {
     let n = c.len();
     let mut idx: Vec<usize> = (0..k).collect();
-    let mut best: Option<(f64, Vec<usize>)> = None;
+    let mut best: Option<(f64, Vec<usize>, f64)> = None;
     loop {
         let j = c.objective(&idx);
-        if best.as_ref().is_none_or(|(b, _)| j > *b) && c.condition(&idx) <= max_condition {
-            best = Some((j, idx.clone()));
+        let tol = |b: f64| 1e-9 * b.abs().max(f64::MIN_POSITIVE);
+        let may_win = best.as_ref().is_none_or(|(b, _, _)| j >= *b - tol(*b));
+        if may_win {
+            let cond = c.condition(&idx);
+            // Higher J wins; at equal J (symmetric ties) the better-conditioned set wins.
+            let wins = best.as_ref().is_none_or(|(b, _, bc)| {
+                j > *b + tol(*b) || ((j - *b).abs() <= tol(*b) && cond < 0.99 * *bc)
+            });
+            if wins && cond <= max_condition {
+                best = Some((j, idx.clone(), cond));
+            }
         }
         // Next combination: bump the rightmost index that can move.
         let Some(i) = (0..k).rev().find(|&i| idx[i] < n - k + i) else {
@@ -462,7 +471,7 @@ fn exhaustive(c: &Candidates, k: usize, max_condition: f64) -> Result<Vec<usize>
             idx[t] = idx[t - 1] + 1;
         }
     }
-    best.map(|(_, s)| s).with_context(|| {
+    best.map(|(_, s, _)| s).with_context(|| {
         format!("no {k}-point set of the {n} candidates meets cond <= {max_condition}")
     })
 }
@@ -488,17 +497,22 @@ fn greedy_swap(c: &Candidates, k: usize, max_condition: f64) -> Result<Vec<usize
             });
         chosen.push(pick.expect("k <= N leaves a free candidate"));
     }
-    // 1-exchange: an infeasible set accepts swaps lowering cond, a feasible one swaps raising J.
+    // 1-exchange: an infeasible set accepts swaps lowering cond, a feasible one swaps raising J;
+    // at equal J (symmetric stages have many ties: mirrored points score alike) a swap that lowers
+    // cond by more than 1% is taken, so ties resolve to the best-conditioned decoupling.
+    // Every accepted swap strictly improves (feasible, J, -cond) lexicographically: no cycling.
     let rank = |s: &[usize]| {
         let cond = c.condition(s);
-        if cond <= max_condition {
-            (true, c.objective(s))
-        } else {
-            (false, -cond)
-        }
+        (cond <= max_condition, c.objective(s), cond)
     };
-    let better = |a: (bool, f64), b: (bool, f64)| {
-        (a.0 && !b.0) || (a.0 == b.0 && a.1 > b.1 + 1e-12 * b.1.abs())
+    let better = |a: (bool, f64, f64), b: (bool, f64, f64)| {
+        let tol = 1e-9 * b.1.abs().max(f64::MIN_POSITIVE);
+        match (a.0, b.0) {
+            (true, false) => true,
+            (false, true) => false,
+            (false, false) => a.2 < b.2,
+            (true, true) => a.1 > b.1 + tol || ((a.1 - b.1).abs() <= tol && a.2 < 0.99 * b.2),
+        }
     };
     let mut current = rank(&chosen);
     'improve: loop {
@@ -522,7 +536,7 @@ fn greedy_swap(c: &Candidates, k: usize, max_condition: f64) -> Result<Vec<usize
     ensure!(
         current.0,
         "greedy + swap found no {k}-point set meeting cond <= {max_condition} (best cond {})",
-        -current.1
+        current.2
     );
     chosen.sort_unstable();
     Ok(chosen)

@@ -81,6 +81,22 @@ fn general_search_bound_covers_the_symmetric_optimum() {
     assert!(cert.bound >= sym.actuators.selection.objective - 1e-9 * cert.bound.abs());
     assert!(cert.bound >= general.actuators.selection.objective);
     assert!(general.actuators.selection.condition <= general_limit());
+    // The symmetric stage has many equal-J sets (mirrored points score alike); ties must resolve
+    // to a well-conditioned decoupling, not to any set that merely passes the limit. The
+    // symmetric optimum's cond is ~1.4, so the general result must be as well conditioned
+    // whenever it matches the symmetric objective.
+    let (jg, js) = (
+        general.actuators.selection.objective,
+        sym.actuators.selection.objective,
+    );
+    if (jg - js).abs() <= 1e-6 * js.abs() {
+        assert!(
+            general.actuators.selection.condition <= 1.5 * sym.actuators.selection.condition,
+            "tie resolved to cond {} (symmetric: {})",
+            general.actuators.selection.condition,
+            sym.actuators.selection.condition
+        );
+    }
 }
 
 fn general_limit() -> f64 {
