@@ -47,7 +47,7 @@ pub struct SpmmWork {
 pub fn sym_spmm(
     a: SparseColMatRef<'_, usize, f64>,
     x: MatRef<'_, f64>,
-    mut y: MatMut<'_, f64>,
+    y: MatMut<'_, f64>,
     par: Par,
     work: &mut SpmmWork,
 ) {
