@@ -12,7 +12,8 @@
 //!   [`SparseEigenSolver::new`]; each [`SparseEigenSolver::solve`] only refactors numerically.
 //! - The operator `OP = (K - sigma M)^{-1} M` is self-adjoint in the M inner product; its largest
 //!   eigenvalues `theta = 1 / (lambda - sigma)` are the wanted lowest `lambda`, well separated.
-//! - Block Lanczos on `OP` with full M-reorthogonalization (classical Gram-Schmidt twice + SVQB),
+//! - Block Lanczos on `OP` with full M-reorthogonalization (a local classical Gram-Schmidt pass on
+//!   the blocks the recurrence couples to, a second full pass, SVQB),
 //!   one multi-right-hand-side triangular solve per block step, Rayleigh-Ritz on the projected
 //!   matrix `T = V^T M OP V` after every step, thick restart (Wu & Simon, SIAM J. Matrix Anal.
 //!   Appl. 22 (2000) 602) when the basis is full.
