@@ -4,6 +4,7 @@
 //! the one place that knows the design-point layout.
 
 use crate::control::{design_controllers, plot_loop_gains, ControlReport, ControlSettings};
+use crate::files::write_atomically;
 use crate::modes::SurfaceModes;
 use crate::placement::{command::analyze_spec, place};
 use crate::reduced::{matrix_to_rows, ReducedModel, ReducedSettings};
@@ -209,18 +210,8 @@ pub fn write_control_outputs(
     report: &ControlReport,
 ) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    write_atomic(&dir.join("design-point.json"), point.to_json().as_bytes())?;
-    write_atomic(&dir.join("control.json"), report.to_json().as_bytes())
-}
-
-/// Writes a file via a temporary sibling and a rename, so readers never see a partial file.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    let file_name = path
-        .file_name()
-        .with_context(|| format!("{} is not a file path", path.display()))?;
-    let tmp = path.with_file_name(format!(".{}.tmp", file_name.to_string_lossy()));
-    std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("renaming to {}", path.display()))
+    write_atomically(&dir.join("design-point.json"), point.to_json().as_bytes())?;
+    write_atomically(&dir.join("control.json"), report.to_json().as_bytes())
 }
 
 #[cfg(test)]

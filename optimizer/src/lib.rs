@@ -8,6 +8,7 @@ pub mod assembly;
 pub mod control;
 pub mod design;
 pub mod eigen;
+pub mod files;
 pub mod fmu;
 pub mod geometry;
 pub mod mesh;

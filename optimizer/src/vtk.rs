@@ -5,7 +5,7 @@
 //! ParaView's "Warp By Vector" to animate it). Cell data: thickness and mass density factor.
 
 use crate::modes::ModalAnalysis;
-use anyhow::{Context, Result};
+use anyhow::Result;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -15,18 +15,7 @@ const VTK_QUAD: u8 = 9;
 /// Writes `analysis` to `path` atomically (temporary file, then rename).
 pub fn write_vtu(path: &Path, analysis: &ModalAnalysis) -> Result<()> {
     let text = vtu_text(analysis);
-    write_atomically(path, text.as_bytes())
-}
-
-/// Writes `bytes` to a temporary file next to `path`, then renames it over `path`.
-pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = path.with_extension(format!(
-        "{}.tmp{}",
-        path.extension().and_then(|e| e.to_str()).unwrap_or(""),
-        std::process::id()
-    ));
-    std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
+    crate::files::write_atomically(path, text.as_bytes())
 }
 
 fn vtu_text(a: &ModalAnalysis) -> String {

@@ -2,10 +2,10 @@
 //! `resources/` and `documentation/`. Writing (deflate, atomic) and extraction to a temporary
 //! directory that is removed when dropped.
 
+use crate::files::{sibling_temporary, unique_counter};
 use anyhow::{anyhow, bail, Context, Result};
 use std::io::{Read, Seek, Write};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 
 /// The entry every FMU must have.
 pub const MODEL_DESCRIPTION: &str = "modelDescription.xml";
@@ -31,32 +31,6 @@ pub fn write_zip_atomically(path: &Path, entries: &[(String, Vec<u8>)]) -> Resul
         let _ = std::fs::remove_file(&temporary);
     }
     result
-}
-
-/// Writes `bytes` to `path` atomically (temporary file + rename).
-pub fn write_file_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
-    let temporary = sibling_temporary(path);
-    let result = std::fs::write(&temporary, bytes)
-        .with_context(|| format!("writing {}", temporary.display()))
-        .and_then(|()| {
-            std::fs::rename(&temporary, path)
-                .with_context(|| format!("renaming {} to {}", temporary.display(), path.display()))
-        });
-    if result.is_err() {
-        let _ = std::fs::remove_file(&temporary);
-    }
-    result
-}
-
-fn sibling_temporary(path: &Path) -> PathBuf {
-    let name = path
-        .file_name()
-        .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
-    path.with_file_name(format!(
-        ".{name}.tmp-{}-{}",
-        std::process::id(),
-        unique_counter()
-    ))
 }
 
 fn write_zip(path: &Path, entries: &[(String, Vec<u8>)]) -> Result<()> {
@@ -147,11 +121,6 @@ fn read_entry<R: Read + Seek>(
         .read_to_end(&mut bytes)
         .with_context(|| format!("reading {name} from {} (corrupt archive?)", path.display()))?;
     Ok(bytes)
-}
-
-fn unique_counter() -> u64 {
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    COUNTER.fetch_add(1, Ordering::Relaxed)
 }
 
 /// A fresh directory under the system temporary directory, removed with its contents on drop.

@@ -6,9 +6,9 @@
 //! the same time, the later applies from that time on: a step). Before the first row the first
 //! row's values apply.
 
-use super::archive::write_file_atomically;
 use super::binary::Instance;
 use super::import::Fmu;
+use crate::files::write_atomically;
 use anyhow::{anyhow, bail, Context, Result};
 use model_description::{BaseType, Causality};
 use std::fmt::Write as _;
@@ -340,7 +340,7 @@ pub fn run_cli(args: &CliArgs) -> Result<()> {
     let result = simulate(&fmu, &settings, input.as_ref())?;
     let csv = result.to_csv();
     match &args.output {
-        Some(path) => write_file_atomically(path, csv.as_bytes()),
+        Some(path) => write_atomically(path, csv.as_bytes()),
         None => {
             use std::io::Write;
             std::io::stdout()

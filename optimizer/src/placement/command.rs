@@ -168,7 +168,7 @@ fn write_outputs(
     report: &PlaceReport,
 ) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    write_atomic(
+    crate::files::write_atomically(
         &dir.join("placement.json"),
         serde_json::to_string_pretty(report)?.as_bytes(),
     )?;
@@ -211,13 +211,6 @@ fn plot_plants(
     let labelled: Vec<(&str, &ReducedModel)> =
         models.iter().map(|(l, m)| (l.as_str(), m)).collect();
     crate::control::plot_plant_bode(&labelled, path)
-}
-
-/// Writes via a temporary file in the same directory and a rename, so readers never see half a file.
-fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))
 }
 
 fn print_text(r: &PlaceReport) {

@@ -1,0 +1,39 @@
+//! Output files: every file the tool writes goes through [`write_atomically`], so a reader (or a
+//! killed run) never sees half a file.
+
+use anyhow::{Context, Result};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Writes `bytes` to `path` atomically (temporary file + rename).
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
+    let temporary = sibling_temporary(path);
+    let result = std::fs::write(&temporary, bytes)
+        .with_context(|| format!("writing {}", temporary.display()))
+        .and_then(|()| {
+            std::fs::rename(&temporary, path)
+                .with_context(|| format!("renaming {} to {}", temporary.display(), path.display()))
+        });
+    if result.is_err() {
+        let _ = std::fs::remove_file(&temporary);
+    }
+    result
+}
+
+/// A temporary name next to `path` (same directory, so the final rename is atomic).
+pub fn sibling_temporary(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
+    path.with_file_name(format!(
+        ".{name}.tmp-{}-{}",
+        std::process::id(),
+        unique_counter()
+    ))
+}
+
+/// A process-wide counter that makes temporary names unique within this process.
+pub fn unique_counter() -> u64 {
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    COUNTER.fetch_add(1, Ordering::Relaxed)
+}
