@@ -63,6 +63,9 @@ pub struct ControlCommand {
     /// "t_b,w_e,s,w_i,h_r" in mm; the spec's theta_p when absent.
     pub theta: Option<String>,
     pub out_dir: PathBuf,
+    /// Another design point (e.g. the baseline) whose loop gains are overlaid with this design's
+    /// in `DIR/loop-gains-compare.png` (paper Figs. "loop gains": proposed vs baseline).
+    pub compare: Option<PathBuf>,
 }
 
 /// `optimizer control`: FE modes at theta -> placement (the spec's `[placement]`) -> control design
@@ -97,7 +100,21 @@ pub fn run_control_command(command: &ControlCommand) -> anyhow::Result<ControlOu
         },
         out_dir: Some(command.out_dir.clone()),
     };
-    run_control(&request)
+    let outcome = run_control(&request)?;
+    if let Some(other_path) = &command.compare {
+        let text = std::fs::read_to_string(other_path)
+            .with_context(|| format!("reading {}", other_path.display()))?;
+        let other = DesignPoint::from_json(&text)
+            .with_context(|| format!("--compare {}", other_path.display()))?;
+        plot_loop_gains(
+            &[
+                (request.name.as_str(), &outcome.point),
+                (other.name.as_str(), &other),
+            ],
+            &command.out_dir.join("loop-gains-compare.png"),
+        )?;
+    }
+    Ok(outcome)
 }
 
 /// Assembles and validates the design point of a reduced model with one controller per channel

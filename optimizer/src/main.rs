@@ -34,6 +34,9 @@ enum Command {
         /// Output directory.
         #[arg(long, default_value = "out/control")]
         out: std::path::PathBuf,
+        /// Overlay this design point's loop gains (e.g. the baseline's) in DIR/loop-gains-compare.png.
+        #[arg(long)]
+        compare: Option<std::path::PathBuf>,
     },
     /// Geometry optimization (paper eq. 2): minimum mass under the spec's frequency bounds.
     Optimize {
@@ -198,11 +201,17 @@ fn run(command: Command) -> anyhow::Result<()> {
         // ---- placement ----
         Command::Place(a) => optimizer::placement::command::run(&a.into_request()?),
         // ---- control ----
-        Command::Control { spec, theta, out } => {
+        Command::Control {
+            spec,
+            theta,
+            out,
+            compare,
+        } => {
             let command = optimizer::design::ControlCommand {
                 spec,
                 theta,
                 out_dir: out,
+                compare,
             };
             let outcome = optimizer::design::run_control_command(&command)?;
             print!("{}", outcome.report.summary());

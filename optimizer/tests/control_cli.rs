@@ -14,6 +14,12 @@ fn control_writes_a_valid_design_point_and_the_report_contract() {
     let out = Command::new(env!("CARGO_BIN_EXE_optimizer"))
         .args(["control", "--spec", &spec_path("case1-proposed"), "--out"])
         .arg(&out_dir)
+        // Overlay with the hand-made fixture design point (proposed vs another design).
+        .arg("--compare")
+        .arg(format!(
+            "{}/../tests/fixtures/design-point.json",
+            env!("CARGO_MANIFEST_DIR")
+        ))
         .output()
         .unwrap();
     assert!(
@@ -51,6 +57,7 @@ fn control_writes_a_valid_design_point_and_the_report_contract() {
     let damping = report["flexible_damping"]["flex1"].as_f64().unwrap();
     assert!(damping > 0.2, "closed-loop damping of flex1: {damping}");
     assert!(out_dir.join("loop-gains.png").exists());
+    assert!(out_dir.join("loop-gains-compare.png").exists());
     let _ = std::fs::remove_dir_all(&out_dir);
 }
 
