@@ -20,9 +20,12 @@ pub const NODE_DOFS: usize = 6;
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum NodeMap {
     Free(usize),
-    /// Slaved to reduced node `master` at offset `r_m` = x_slave - x_master.
+    /// Slaved to reduced node `master` (mesh node `master_node`) at offset `r_m` = x_slave -
+    /// x_master. The offset stored in a pattern is that of the mesh it was built from; a morphed
+    /// mesh's offsets come from [`AssemblyPattern::link`].
     Slave {
         master: usize,
+        master_node: usize,
         r_m: [f64; 3],
     },
 }
@@ -154,7 +157,7 @@ impl AssemblyPattern {
                 .any(|&n| matches!(self.node_map[n], NodeMap::Slave { .. }));
             let linked;
             let (ke, me): (&ElementMatrix, &ElementMatrix) = if slaved {
-                let links = el.nodes.map(|n| self.node_map[n]);
+                let links = el.nodes.map(|n| self.link(mesh, n));
                 linked = (condense_links(ke, &links), condense_links(me, &links));
                 (&linked.0, &linked.1)
             } else {
@@ -217,11 +220,29 @@ impl AssemblyPattern {
         r
     }
 
-    /// The 6 DOFs of mesh node `node` in the reduced vector `x` (slaves through their rigid link).
-    pub fn node_dofs(&self, x: &[f64], node: usize) -> [f64; 6] {
+    /// How mesh node `node` of `mesh` maps to the reduced DOFs, with the rigid-link offset of this
+    /// mesh (the pattern is shared by every morph of its topology, so offsets are not cached).
+    fn link(&self, mesh: &Mesh, node: usize) -> NodeMap {
         match self.node_map[node] {
+            NodeMap::Slave {
+                master,
+                master_node,
+                ..
+            } => NodeMap::Slave {
+                master,
+                master_node,
+                r_m: std::array::from_fn(|k| mesh.nodes_m[node][k] - mesh.nodes_m[master_node][k]),
+            },
+            free => free,
+        }
+    }
+
+    /// The 6 DOFs of node `node` of `mesh` in the reduced vector `x` (slaves through their rigid
+    /// link).
+    pub fn node_dofs(&self, mesh: &Mesh, x: &[f64], node: usize) -> [f64; 6] {
+        match self.link(mesh, node) {
             NodeMap::Free(t) => std::array::from_fn(|d| x[NODE_DOFS * t + d]),
-            NodeMap::Slave { master, r_m } => {
+            NodeMap::Slave { master, r_m, .. } => {
                 let um: [f64; 6] = std::array::from_fn(|d| x[NODE_DOFS * master + d]);
                 let rot = [um[3], um[4], um[5]];
                 let w = cross(rot, r_m);
@@ -261,6 +282,7 @@ fn map_nodes(mesh: &Mesh) -> (Vec<NodeMap>, Vec<usize>) {
                 let r_m = std::array::from_fn(|k| mesh.nodes_m[n][k] - mesh.nodes_m[m][k]);
                 NodeMap::Slave {
                     master: reduced_of[m],
+                    master_node: m,
                     r_m,
                 }
             }

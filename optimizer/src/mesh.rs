@@ -18,7 +18,7 @@
 use crate::geometry::{RibPlane, StageGeometry};
 use crate::shell::ShellSection;
 use crate::spec::MeshSpec;
-use anyhow::{bail, Result};
+use anyhow::Result;
 
 /// Coordinates closer than this are the same feature line.
 const MERGE_TOL_M: f64 = 1e-9;
@@ -151,6 +151,8 @@ fn merge_features(mut features: Vec<Feature>) -> (Vec<Vec<u32>>, Vec<f64>) {
             }
         }
     }
+    // Coincident features can arrive in either order (rounding), so a line's labels are a set.
+    labels.iter_mut().for_each(|l| l.sort_unstable());
     (labels, coords)
 }
 
@@ -275,13 +277,19 @@ impl MeshTopology {
 
     /// The mesh of `geometry` under this topology.
     pub fn mesh(&self, geometry: &StageGeometry) -> Result<Mesh> {
-        let (Some(x_m), Some(y_m), Some(z_desc)) = (
-            self.x.nodes(in_plane_features(geometry, RibPlane::X)),
-            self.y.nodes(in_plane_features(geometry, RibPlane::Y)),
-            self.z.nodes(z_features(geometry)),
-        ) else {
-            bail!("the design's feature lines are ordered differently from the mesh topology");
+        let axis = |topology: &AxisTopology, features: Vec<Feature>, name: &str| {
+            let (labels, coords) = merge_features(features.clone());
+            topology.nodes(features).ok_or_else(|| {
+                anyhow::anyhow!(
+                    "the design's feature lines along {name} are ordered differently from the mesh \
+                     topology (design: {labels:?} at {coords:?} m; topology: {:?})",
+                    topology.labels
+                )
+            })
         };
+        let x_m = axis(&self.x, in_plane_features(geometry, RibPlane::X), "x")?;
+        let y_m = axis(&self.y, in_plane_features(geometry, RibPlane::Y), "y")?;
+        let z_desc = axis(&self.z, z_features(geometry), "z")?;
         Ok(StageMesher::new(geometry, x_m, y_m, z_desc.into_iter().rev().collect()).build())
     }
 }
@@ -508,4 +516,21 @@ fn cut_points(lo: f64, hi: f64, lines: &[f64]) -> Vec<f64> {
     v.extend(inner);
     v.push(hi);
     v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn coincident_features_merge_to_the_same_line_whatever_their_rounding() {
+        // The perimeter rib's outer face, (half - w_e/2) + w_e/2, lands on the plate edge within
+        // an ulp on either side; the line's identity must not depend on which (this broke a
+        // sensitivity perturbation of the case-1 baseline optimization).
+        let h = 0.15;
+        let above = merge_features(vec![(label::EDGE + 1, h), (114, h + 1e-17)]);
+        let below = merge_features(vec![(label::EDGE + 1, h), (114, h - 2.8e-17)]);
+        assert_eq!(above.0, below.0);
+        assert_eq!(above.0, vec![vec![1, 114]]);
+    }
 }

@@ -194,7 +194,7 @@ impl ModalAnalysis {
     pub fn node_displacements(&self, mode: usize) -> Vec<[f64; 6]> {
         let x: Vec<f64> = self.vectors.col(mode).iter().copied().collect();
         (0..self.mesh.nodes_m.len())
-            .map(|n| self.pattern.node_dofs(&x, n))
+            .map(|n| self.pattern.node_dofs(&self.mesh, &x, n))
             .collect()
     }
 
@@ -372,7 +372,7 @@ fn surface_modes(
     let w_of = |x: &[f64]| -> Vec<f64> {
         grid.nodes
             .iter()
-            .map(|&n| pattern.node_dofs(x, n)[2])
+            .map(|&n| pattern.node_dofs(mesh, x, n)[2])
             .collect()
     };
     let m_norm2 = |c: usize| -> f64 {

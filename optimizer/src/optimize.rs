@@ -250,6 +250,9 @@ pub struct OptimizationResult {
     pub seconds: f64,
     /// Why the method stopped.
     pub status: String,
+    /// The top-surface modes of the re-analyzed optimum (what placement and control start from).
+    #[serde(skip)]
+    pub optimum_surface: crate::modes::SurfaceModes,
 }
 
 /// The problem in scaled variables, with an FE evaluator that counts and caches.
@@ -335,7 +338,14 @@ impl<S: EigenStep> Evaluator<S> {
             self.topology = Some(MeshTopology::new(&geometry, &self.spec.mesh));
         }
         let warm = self.last.take().map(|(_, a, _)| a);
-        let analysis = self.analyzer.analyze(&theta, warm.as_ref())?;
+        // A warm start that fails to converge is retried cold: the previous design's modes are
+        // only a starting subspace, never needed for the answer.
+        let analysis = match self.analyzer.analyze(&theta, warm.as_ref()) {
+            Ok(a) => Ok(a),
+            Err(_) if warm.is_some() => self.analyzer.analyze(&theta, None),
+            Err(e) => Err(e),
+        }
+        .with_context(|| format!("FE analysis at theta_p = {:?} mm", theta.to_array()))?;
         self.evaluations += 1;
         let design = self.design_of(&analysis);
         self.record(&design);
@@ -517,7 +527,14 @@ fn perturbed_mesh(
     reference: &Mesh,
     theta: &ThetaP,
 ) -> Result<Mesh> {
-    let mesh = topology.mesh(&StageGeometry::new(spec, theta)?)?;
+    let mesh = topology
+        .mesh(&StageGeometry::new(spec, theta)?)
+        .with_context(|| {
+            format!(
+                "sensitivity perturbation to theta_p = {:?} mm",
+                theta.to_array()
+            )
+        })?;
     let same = mesh.nodes_m.len() == reference.nodes_m.len()
         && mesh.elements.len() == reference.elements.len()
         && mesh
@@ -620,6 +637,7 @@ pub fn optimize_geometry<S: EigenStep>(
         iterations,
         seconds: start.elapsed().as_secs_f64(),
         status,
+        optimum_surface: analysis.surface,
     })
 }
 
