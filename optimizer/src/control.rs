@@ -59,6 +59,10 @@ pub struct ControlSettings {
     /// Also require the sampled loop (what the FMU runs) to be stable with ||S||_inf <= the limit
     /// during the bandwidth search (the paper's criterion is the continuous loop only).
     pub sampled_robustness: bool,
+    /// When the SISO designs give an unstable MIMO loop (cross-coupling through the uncontrolled
+    /// modes, which each channel's own plant does not see), scale every channel's bandwidth down
+    /// by one common factor until the MIMO loop is stable.
+    pub stabilize_mimo: bool,
 }
 
 impl Default for ControlSettings {
@@ -76,6 +80,7 @@ impl Default for ControlSettings {
             sample_time_s: crate::design::DEFAULT_SAMPLE_TIME_S,
             computation_delay: false,
             sampled_robustness: false,
+            stabilize_mimo: true,
         }
     }
 }
@@ -968,6 +973,14 @@ pub struct ControlReport {
     pub sample_time_s: f64,
     pub computation_delay: bool,
     pub sampled_mimo_stable: bool,
+    /// The common factor applied to every channel's bandwidth to stabilize the MIMO loop (1: the
+    /// SISO designs were kept).
+    #[serde(default = "unit_backoff")]
+    pub mimo_backoff: f64,
+}
+
+fn unit_backoff() -> f64 {
+    1.0
 }
 
 impl ControlReport {
@@ -999,6 +1012,13 @@ impl ControlReport {
             self.mimo_max_sensitivity_hz,
             self.sampled_mimo_stable
         );
+        if self.mimo_backoff < 1.0 {
+            out += &format!(
+                "MIMO back-off: every channel at {:.3} x its SISO bandwidth (the SISO designs \
+                 destabilized the coupled loop)\n",
+                self.mimo_backoff
+            );
+        }
         for m in &self.flexible_modes {
             out += &format!(
                 "{}: {:.1} Hz open loop -> {:.1} Hz closed loop, damping {:.3}\n",
@@ -1052,12 +1072,18 @@ pub fn design_controllers(
         controllers.push(tune_channel(&channel, w_bw, settings)?);
         searches.push((target_hz, search));
     }
+    let backoff = if settings.stabilize_mimo {
+        mimo_backoff(&plant, &mut controllers, settings)?
+    } else {
+        1.0
+    };
     let layout = LoopLayout {
         channel_names: model.channels.iter().map(|c| c.name.as_str()).collect(),
         channel_modes: model.channels.iter().map(|c| c.mode).collect(),
         mode_labels: model.modes.iter().map(|m| m.label.as_str()).collect(),
     };
     let mut report = evaluate_loops(&plant, &layout, &controllers, settings)?;
+    report.mimo_backoff = backoff;
     for (k, (target_hz, search)) in searches.into_iter().enumerate() {
         let entry = report
             .channels
@@ -1071,6 +1097,63 @@ pub fn design_controllers(
         controllers,
         report,
     })
+}
+
+/// Whether the MIMO loop of `plant` with `controllers` is stable (closed-loop poles).
+fn mimo_loop_stable(plant: &ModalPlant, controllers: &[Controller]) -> anyhow::Result<bool> {
+    let realizations: Vec<SisoSs> = controllers.iter().map(realization::continuous).collect();
+    let a = closed_loop_matrix(&plant.state_space(), &realizations);
+    Ok(continuous_stable(&eigenvalues(&a)?))
+}
+
+/// Smallest back-off tried: below it the design keeps its SISO controllers and reports the MIMO
+/// loop unstable.
+const MIN_BACKOFF: f64 = 0.02;
+
+/// Retunes every channel at `factor` x its bandwidth, the largest factor (within 1%) at which the
+/// MIMO loop is stable; returns the factor (1 when the SISO designs are already stable).
+fn mimo_backoff(
+    plant: &ModalPlant,
+    controllers: &mut Vec<Controller>,
+    settings: &ControlSettings,
+) -> anyhow::Result<f64> {
+    if mimo_loop_stable(plant, controllers)? {
+        return Ok(1.0);
+    }
+    let bandwidths: Vec<f64> = controllers.iter().map(tuned_bandwidth_rad_s).collect();
+    let retuned = |factor: f64| -> anyhow::Result<Vec<Controller>> {
+        bandwidths
+            .iter()
+            .enumerate()
+            .map(|(k, &w)| tune_channel(&plant.channel(k), factor * w, settings))
+            .collect()
+    };
+    // Geometric scan down to the first stable factor, then bisection towards the unstable one.
+    let (mut unstable, mut stable) = (1.0, None);
+    let mut factor = 0.9;
+    while factor >= MIN_BACKOFF {
+        let trial = retuned(factor)?;
+        if mimo_loop_stable(plant, &trial)? {
+            stable = Some((factor, trial));
+            break;
+        }
+        unstable = factor;
+        factor *= 0.9;
+    }
+    let Some((mut lo, mut best)) = stable else {
+        return Ok(1.0);
+    };
+    while unstable / lo > 1.01 {
+        let mid = (lo * unstable).sqrt();
+        let trial = retuned(mid)?;
+        if mimo_loop_stable(plant, &trial)? {
+            (lo, best) = (mid, trial);
+        } else {
+            unstable = mid;
+        }
+    }
+    *controllers = best;
+    Ok(lo)
 }
 
 /// Evaluates the controllers of a design point on its own plant (SISO, MIMO, sampled at its
@@ -1165,6 +1248,7 @@ fn evaluate_loops(
         sample_time_s: settings.sample_time_s,
         computation_delay: settings.computation_delay,
         sampled_mimo_stable: sampled_mimo_stable(plant, controllers, settings)?,
+        mimo_backoff: 1.0,
     })
 }
 

@@ -54,6 +54,27 @@ enum Command {
         json: bool,
     },
 
+    // ---- case studies ----
+    /// The paper's case study end to end for a baseline and a proposed design: geometry
+    /// optimization -> placement -> control -> design point -> FMU -> validation; writes
+    /// study.json, report.md, pictures and both FMUs to --out.
+    Study {
+        /// case1, case2, or a study TOML file naming two specs (e.g. optimizer/specs/case1-study.toml).
+        case: String,
+        /// Output directory (default: out/<case>).
+        #[arg(long)]
+        out: Option<std::path::PathBuf>,
+        /// slp or cobyla; overrides both specs' optimization.method.
+        #[arg(long)]
+        method: Option<optimizer::optimize::Method>,
+        /// Mesh element size in mm for both designs (a quicker, coarser study; default: the specs').
+        #[arg(long, allow_hyphen_values = true)]
+        element_size_mm: Option<f64>,
+        /// Print study.json on stdout instead of the summary.
+        #[arg(long)]
+        json: bool,
+    },
+
     // ---- FMU export / import / validation ----
     /// Package a design point (JSON) as an FMI 2.0 Co-Simulation FMU.
     ExportFmu {
@@ -231,6 +252,26 @@ fn run(command: Command) -> anyhow::Result<()> {
                 json,
             };
             print!("{}", optimizer::optimize::run_optimize(&opts)?);
+            Ok(())
+        }
+
+        // ---- case studies ----
+        Command::Study {
+            case,
+            out,
+            method,
+            element_size_mm,
+            json,
+        } => {
+            let request = optimizer::study::StudyRequest {
+                source: case,
+                out_dir: out,
+                method,
+                element_size_mm,
+                progress: !json,
+            };
+            let report = optimizer::study::run_study(&request)?;
+            print!("{}", optimizer::study::summary(&report, json)?);
             Ok(())
         }
 

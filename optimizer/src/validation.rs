@@ -187,17 +187,20 @@ impl ClosedLoop {
         self.a.nrows()
     }
 
-    /// Closed-loop poles (eigenvalues of A), rad/s.
-    pub fn poles(&self) -> Vec<Complex<f64>> {
-        self.a.complex_eigenvalues().iter().copied().collect()
+    /// Closed-loop poles (eigenvalues of A), rad/s. Balanced first (`control::eigenvalues`): the
+    /// controllers' companion forms make A badly scaled, and unbalanced round-off can move a
+    /// lightly damped pole across the imaginary axis.
+    pub fn poles(&self) -> Result<Vec<Complex<f64>>> {
+        crate::control::eigenvalues(&self.a)
     }
 
     /// The largest real part of the closed-loop poles (negative = asymptotically stable).
-    pub fn spectral_abscissa(&self) -> f64 {
-        self.poles()
+    pub fn spectral_abscissa(&self) -> Result<f64> {
+        Ok(self
+            .poles()?
             .iter()
             .map(|p| p.re)
-            .fold(f64::NEG_INFINITY, f64::max)
+            .fold(f64::NEG_INFINITY, f64::max))
     }
 
     /// Response to a step of `amplitude` (physical units) in the reference of `channel`, applied
@@ -403,7 +406,7 @@ pub fn stepping_check(
     settings: &SteppingSettings,
 ) -> Result<SteppingReport> {
     let closed_loop = ClosedLoop::new(point);
-    let poles = closed_loop.poles();
+    let poles = closed_loop.poles()?;
     let spectral_abscissa = poles.iter().map(|p| p.re).fold(f64::NEG_INFINITY, f64::max);
     let h = settings.communication_step_s;
     let n_steps = (settings.duration_s / h).round() as usize;
@@ -834,11 +837,8 @@ mod tests {
         let cl = ClosedLoop::new(&point);
         // 4 modes x 2 + 4 controllers x 3 states.
         assert_eq!(cl.n_states(), 20);
-        assert!(
-            cl.spectral_abscissa() < 0.0,
-            "max Re(pole) = {}",
-            cl.spectral_abscissa()
-        );
+        let abscissa = cl.spectral_abscissa().unwrap();
+        assert!(abscissa < 0.0, "max Re(pole) = {abscissa}");
         // Integral action (wi > 0): unit DC gain, so the steady state equals the step.
         let steady = cl.steady_positions(0, 1e-6).unwrap();
         assert!((steady[0] - 1e-6).abs() < 1e-15);

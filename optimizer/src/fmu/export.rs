@@ -73,11 +73,16 @@ pub fn export_fmu(design_path: &Path, out_path: &Path) -> Result<()> {
         .with_context(|| format!("reading design point {}", design_path.display()))?;
     let point =
         DesignPoint::from_json(&text).with_context(|| format!("{}", design_path.display()))?;
+    write_fmu(&point, out_path)
+}
+
+/// Writes the FMU of `point` to `out_path` (atomically; the name must end in `.fmu`).
+pub fn write_fmu(point: &DesignPoint, out_path: &Path) -> Result<()> {
     if out_path.extension().and_then(|e| e.to_str()) != Some("fmu") {
         bail!("the output {} must end in .fmu", out_path.display());
     }
     let binary = fmu_binary()?;
-    let entries = fmu_entries(&point, &binary)?;
+    let entries = fmu_entries(point, &binary)?;
     write_zip_atomically(out_path, &entries)
 }
 

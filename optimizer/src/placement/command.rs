@@ -127,9 +127,22 @@ pub fn analyze_spec(path: &Path, theta: Option<&str>) -> Result<AnalyzedSpec> {
         None => spec.geometry.theta_p,
     };
     spec.geometry.bounds.check(&theta)?;
+    let placement = resolve_placement(&spec, &theta)?;
+    let analysis = ModalAnalyzer::new(&spec).analyze(&theta, None)?;
+    Ok(AnalyzedSpec {
+        spec,
+        theta,
+        analysis,
+        placement,
+    })
+}
+
+/// The spec's `[placement]` settings at design `theta`, with `actuators_at_magnets` resolved to
+/// the magnet centres of the stage geometry.
+pub fn resolve_placement(spec: &Spec, theta: &ThetaP) -> Result<PlacementSettings> {
     let mut placement = spec.placement.clone();
     if placement.actuators_at_magnets {
-        let geometry = StageGeometry::new(&spec, &theta)?;
+        let geometry = StageGeometry::new(spec, theta)?;
         ensure!(
             !geometry.magnets.is_empty(),
             "placement.actuators_at_magnets is set but the spec has no [magnets]"
@@ -140,13 +153,7 @@ pub fn analyze_spec(path: &Path, theta: Option<&str>) -> Result<AnalyzedSpec> {
         });
         placement.fixed_actuators = Some(centres.collect());
     }
-    let analysis = ModalAnalyzer::new(&spec).analyze(&theta, None)?;
-    Ok(AnalyzedSpec {
-        spec,
-        theta,
-        analysis,
-        placement,
-    })
+    Ok(placement)
 }
 
 /// Loads a modal result written as JSON.

@@ -1,0 +1,528 @@
+//! `optimizer study`: the paper's two case studies end to end (DESIGN.md section 9, paper Tables
+//! 3-4). A study is a pair of specs, a baseline and a proposed design; each runs through the
+//! sequential chain ([`chain`]), then the pair is compared: weight reduction, bandwidths,
+//! robustness, the paper's claims checked on our FE, and a Markdown report next to the paper's
+//! table.
+
+pub mod chain;
+mod report;
+
+pub use chain::{
+    design_chain, run_design_chain, ChainOptions, ChainRun, ChannelResult, DesignResult,
+};
+
+use crate::control::plot_loop_gains;
+use crate::files::write_atomically;
+use crate::optimize::Method;
+use crate::spec::Spec;
+use anyhow::{bail, ensure, Context, Result};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// A channel reaches its target when it is within this relative distance of it (the bandwidth
+/// search's bisection tolerance is far finer).
+const TARGET_REL_TOL: f64 = 1e-3;
+/// The paper's robustness criterion, ||S||_inf <= 2 (eq. 7).
+const MAX_SENSITIVITY: f64 = 2.0;
+/// The paper's claim: the proposed designs weigh at least 55% less than their baselines.
+const CLAIMED_WEIGHT_REDUCTION: f64 = 0.55;
+
+/// A study file (`optimizer/specs/case1-study.toml`): the two specs and the paper's numbers.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StudyFile {
+    case: String,
+    /// Spec paths, relative to the study file.
+    baseline: PathBuf,
+    proposed: PathBuf,
+    #[serde(default)]
+    paper: Option<PaperTable>,
+}
+
+/// The paper's table for a case (Table 3 or 4), for the report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PaperTable {
+    pub baseline: PaperDesign,
+    pub proposed: PaperDesign,
+}
+
+/// One column of the paper's table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PaperDesign {
+    pub mass_kg: f64,
+    pub f1_hz: f64,
+    pub f2_hz: f64,
+    pub bandwidth_z_hz: f64,
+    pub bandwidth_theta_hz: f64,
+    pub max_sensitivity: f64,
+}
+
+/// The built-in studies: the study files and specs compiled in, so `optimizer study case1` runs
+/// from any directory.
+const BUILTIN: [(&str, &str, &str, &str); 2] = [
+    (
+        "case1",
+        include_str!("../specs/case1-study.toml"),
+        include_str!("../specs/case1-baseline.toml"),
+        include_str!("../specs/case1-proposed.toml"),
+    ),
+    (
+        "case2",
+        include_str!("../specs/case2-study.toml"),
+        include_str!("../specs/case2-baseline.toml"),
+        include_str!("../specs/case2-proposed.toml"),
+    ),
+];
+
+/// The two roles of a study, in the order they run.
+pub const ROLES: [&str; 2] = ["baseline", "proposed"];
+
+/// A loaded study: the case name, its two specs (with where they came from) and the paper's table.
+#[derive(Debug, Clone)]
+pub struct Study {
+    pub case: String,
+    /// (spec, where it came from) for the baseline and the proposed design.
+    pub designs: [(Spec, PathBuf); 2],
+    pub paper: Option<PaperTable>,
+}
+
+impl Study {
+    /// `case1`, `case2` (built in) or the path of a study TOML file.
+    pub fn load(source: &str) -> Result<Study> {
+        if let Some((case, study, baseline, proposed)) =
+            BUILTIN.iter().find(|(name, ..)| *name == source)
+        {
+            let file: StudyFile = toml::from_str(study).context("built-in study file")?;
+            let spec = |text: &str, path: &Path| -> Result<(Spec, PathBuf)> {
+                let shown = Path::new("optimizer/specs").join(path);
+                let spec = Spec::from_toml_str(text)
+                    .with_context(|| format!("built-in spec {}", shown.display()))?;
+                Ok((spec, shown))
+            };
+            return Ok(Study {
+                case: case.to_string(),
+                designs: [
+                    spec(baseline, &file.baseline)?,
+                    spec(proposed, &file.proposed)?,
+                ],
+                paper: file.paper,
+            });
+        }
+        let path = Path::new(source);
+        if !path.exists() {
+            bail!(
+                "unknown study {source:?}: give case1, case2 or the path of a study TOML file \
+                 (e.g. optimizer/specs/case1-study.toml)"
+            );
+        }
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("reading study file {}", path.display()))?;
+        let file: StudyFile = toml::from_str(&text)
+            .map_err(|e| anyhow::anyhow!("invalid study file {}: {e}", path.display()))?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let spec = |relative: &Path| -> Result<(Spec, PathBuf)> {
+            let spec_path = dir.join(relative);
+            let spec =
+                Spec::load(&spec_path).with_context(|| format!("study {}", path.display()))?;
+            Ok((spec, spec_path))
+        };
+        Ok(Study {
+            case: file.case,
+            designs: [spec(&file.baseline)?, spec(&file.proposed)?],
+            paper: file.paper,
+        })
+    }
+
+    /// Overrides the element size of both meshes (a quicker, coarser study).
+    pub fn with_element_size_mm(mut self, size_mm: f64) -> Result<Study> {
+        for (spec, path) in &mut self.designs {
+            spec.mesh.element_size_mm = size_mm;
+            spec.validate()
+                .with_context(|| format!("--element-size-mm {size_mm} for {}", path.display()))?;
+        }
+        Ok(self)
+    }
+}
+
+/// What `optimizer study` asks for.
+#[derive(Debug, Clone)]
+pub struct StudyRequest {
+    /// `case1`, `case2` or a study TOML path.
+    pub source: String,
+    /// Default `out/<case>`.
+    pub out_dir: Option<PathBuf>,
+    /// Overrides both specs' optimization method.
+    pub method: Option<Method>,
+    /// Overrides both specs' mesh element size.
+    pub element_size_mm: Option<f64>,
+    pub progress: bool,
+}
+
+/// One design of study.json: the chain's result (paths relative to the study's out dir) and the
+/// extra metrics of the report.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct StudyDesign {
+    #[serde(flatten)]
+    pub result: DesignResult,
+    pub spec: PathBuf,
+    /// The magnet arrays' mass (case 2), part of `mass_kg` but fixed by the motor, not designed.
+    pub magnet_mass_kg: f64,
+    pub target_bandwidth_hz: f64,
+    /// Closed-loop damping ratio of each controlled flexible mode (MIMO loop).
+    pub flexible_damping: BTreeMap<String, f64>,
+    /// Per channel: every uncontrolled flexible mode's coupling into the decoupled plant.
+    pub flexible_coupling: BTreeMap<String, Vec<LimitingMode>>,
+    /// Per channel: the uncontrolled flexible mode that limits its bandwidth (largest
+    /// coupling / omega^2).
+    pub limiting_mode: BTreeMap<String, LimitingMode>,
+    /// The sampled-data loop (Tustin controller, ZOH plant): ||S||_inf per channel and MIMO stability.
+    pub sampled_max_sensitivity: BTreeMap<String, f64>,
+    pub sampled_mimo_stable: bool,
+    pub optimization_method: Method,
+    pub optimization_seconds: f64,
+}
+
+/// One of the paper's claims, checked on our results.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Claim {
+    pub claim: String,
+    pub holds: bool,
+    pub detail: String,
+}
+
+/// study.json.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct StudyReport {
+    pub case: String,
+    /// 1 - proposed mass / baseline mass.
+    pub weight_reduction: f64,
+    /// The same without the magnet arrays (equal to `weight_reduction` without magnets).
+    pub structure_weight_reduction: f64,
+    pub designs: BTreeMap<String, StudyDesign>,
+    pub claims: Vec<Claim>,
+    pub paper: Option<PaperTable>,
+    pub fe_evaluations: usize,
+    pub seconds: f64,
+}
+
+impl StudyReport {
+    pub fn all_claims_hold(&self) -> bool {
+        self.claims.iter().all(|c| c.holds)
+    }
+}
+
+/// Runs a study: both chains, the comparison, study.json, report.md and the overlay plot.
+pub fn run_study(request: &StudyRequest) -> Result<StudyReport> {
+    let start = Instant::now();
+    let mut study = Study::load(&request.source)?;
+    if let Some(size_mm) = request.element_size_mm {
+        study = study.with_element_size_mm(size_mm)?;
+    }
+    let out_dir = request
+        .out_dir
+        .clone()
+        .unwrap_or_else(|| Path::new("out").join(&study.case));
+    let mut runs = Vec::new();
+    for (role, (spec, spec_path)) in ROLES.iter().zip(&study.designs) {
+        if request.progress {
+            eprintln!("== {} {role}: {} ==", study.case, spec_path.display());
+        }
+        let options = ChainOptions {
+            start_theta: None,
+            progress: request.progress,
+        };
+        let run = design_chain(
+            spec,
+            spec_path,
+            &out_dir.join(role),
+            &options,
+            request.method,
+        )
+        .with_context(|| format!("{} {role}", study.case))?;
+        if request.progress {
+            eprintln!("{}", run.control.summary());
+        }
+        runs.push(run);
+    }
+    let [baseline, proposed] = [&runs[0], &runs[1]];
+    plot_loop_gains(
+        &[("proposed", &proposed.point), ("baseline", &baseline.point)],
+        &out_dir.join("loop-gains-compare.png"),
+    )?;
+    let mut designs = BTreeMap::new();
+    for ((role, (spec, spec_path)), run) in ROLES.iter().zip(&study.designs).zip(&runs) {
+        designs.insert(role.to_string(), study_design(role, spec, spec_path, run)?);
+    }
+    let weight_reduction = 1.0 - proposed.result.mass_kg / baseline.result.mass_kg;
+    let structure_kg = |role: &str| {
+        let d = &designs[role];
+        d.result.mass_kg - d.magnet_mass_kg
+    };
+    let report = StudyReport {
+        case: study.case.clone(),
+        weight_reduction,
+        structure_weight_reduction: 1.0 - structure_kg("proposed") / structure_kg("baseline"),
+        claims: claims(weight_reduction, &designs),
+        designs,
+        paper: study.paper.clone(),
+        fe_evaluations: runs.iter().map(|r| r.result.fe_evaluations).sum(),
+        seconds: start.elapsed().as_secs_f64(),
+    };
+    write_atomically(
+        &out_dir.join("study.json"),
+        (serde_json::to_string_pretty(&report)? + "\n").as_bytes(),
+    )?;
+    write_atomically(
+        &out_dir.join("report.md"),
+        report::markdown(&report, &runs).as_bytes(),
+    )?;
+    Ok(report)
+}
+
+fn study_design(role: &str, spec: &Spec, spec_path: &Path, run: &ChainRun) -> Result<StudyDesign> {
+    let mut result = run.result.clone();
+    result.design_point = Path::new(role).join(&result.design_point);
+    result.fmu = Path::new(role).join(&result.fmu);
+    let channels = &run.control.channels;
+    let (flexible_coupling, limiting_mode) = flexible_coupling(&run.model)?;
+    let theta = crate::spec::ThetaP::from_array(result.theta_mm);
+    let magnet_mass_kg = crate::geometry::StageGeometry::new(spec, &theta)?
+        .magnets
+        .iter()
+        .map(|m| m.size_m().iter().product::<f64>() * m.material.rho_kg_m3)
+        .sum();
+    Ok(StudyDesign {
+        result,
+        spec: spec_path.to_path_buf(),
+        magnet_mass_kg,
+        target_bandwidth_hz: spec.control.target_bandwidth_hz,
+        flexible_damping: run.control.flexible_damping.clone(),
+        flexible_coupling,
+        limiting_mode,
+        sampled_max_sensitivity: channels
+            .iter()
+            .map(|(name, ch)| (name.clone(), ch.sampled.max_sensitivity))
+            .collect(),
+        sampled_mimo_stable: run.control.sampled_mimo_stable,
+        optimization_method: run.optimization.method,
+        optimization_seconds: run.optimization.seconds,
+    })
+}
+
+/// The uncontrolled flexible mode that meets a channel's loop first.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LimitingMode {
+    pub label: String,
+    pub hz: f64,
+    /// |(T_y C)_i,m (B T_u)_m,i|: the mode's weight in the channel's decoupled plant relative to
+    /// the rigid mode's (1).
+    pub coupling: f64,
+}
+
+/// Per decoupled channel i: the coupling of every uncontrolled flexible mode m (in mode order)
+/// and the one with the largest coupling / omega_m^2, i.e. the largest loop gain at its resonance
+/// for a given controller: the mode that limits the channel's bandwidth.
+/// Per channel: every uncontrolled mode's coupling, and the limiting one.
+type ChannelCouplings = (
+    BTreeMap<String, Vec<LimitingMode>>,
+    BTreeMap<String, LimitingMode>,
+);
+
+fn flexible_coupling(model: &crate::reduced::ReducedModel) -> Result<ChannelCouplings> {
+    let output = &model.t_y * &model.c; // channels x modes
+    let input = &model.b * &model.t_u; // modes x channels
+    ensure!(
+        output.nrows() == model.channels.len() && input.ncols() == model.channels.len(),
+        "reduced model: decoupling matrices do not match the channels"
+    );
+    let controlled: Vec<usize> = model.channels.iter().map(|c| c.mode).collect();
+    let uncontrolled: Vec<usize> = (0..model.modes.len())
+        .filter(|m| model.modes[*m].omega_rad_s > 0.0 && !controlled.contains(m))
+        .collect();
+    let mut all = BTreeMap::new();
+    let mut limiting = BTreeMap::new();
+    for (i, channel) in model.channels.iter().enumerate() {
+        let modes: Vec<LimitingMode> = uncontrolled
+            .iter()
+            .map(|&m| LimitingMode {
+                label: model.modes[m].label.clone(),
+                hz: model.modes[m].omega_rad_s / (2.0 * std::f64::consts::PI),
+                coupling: (output[(i, m)] * input[(m, i)]).abs(),
+            })
+            .collect();
+        if let Some(worst) = modes
+            .iter()
+            .max_by(|a, b| (a.coupling / (a.hz * a.hz)).total_cmp(&(b.coupling / (b.hz * b.hz))))
+        {
+            limiting.insert(channel.name.clone(), worst.clone());
+        }
+        all.insert(channel.name.clone(), modes);
+    }
+    Ok((all, limiting))
+}
+
+/// The paper's claims (DESIGN.md section 9), checked on our designs.
+fn claims(weight_reduction: f64, designs: &BTreeMap<String, StudyDesign>) -> Vec<Claim> {
+    let (baseline, proposed) = (&designs["baseline"], &designs["proposed"]);
+    vec![
+        Claim {
+            claim: format!(
+                "the proposed design weighs >= {:.0}% less than the baseline",
+                100.0 * CLAIMED_WEIGHT_REDUCTION
+            ),
+            holds: weight_reduction >= CLAIMED_WEIGHT_REDUCTION,
+            detail: format!(
+                "{:.4} kg vs {:.4} kg: {:.1}% less",
+                proposed.result.mass_kg,
+                baseline.result.mass_kg,
+                100.0 * weight_reduction
+            ),
+        },
+        proposed_reaches_target(proposed),
+        baseline_limited(baseline),
+        Claim {
+            claim: "every FMU validates (stepping vs the continuous-time prediction, stability)"
+                .into(),
+            holds: designs.values().all(|d| d.result.fmu_validated),
+            detail: designs
+                .iter()
+                .map(|(role, d)| {
+                    let verdict = if d.result.fmu_validated {
+                        "passed"
+                    } else {
+                        "FAILED"
+                    };
+                    format!("{role}: {verdict}")
+                })
+                .collect::<Vec<_>>()
+                .join(", "),
+        },
+    ]
+}
+
+fn reaches(design: &StudyDesign, bandwidth_hz: f64) -> bool {
+    bandwidth_hz >= design.target_bandwidth_hz * (1.0 - TARGET_REL_TOL)
+}
+
+fn proposed_reaches_target(d: &StudyDesign) -> Claim {
+    let short: Vec<String> = d
+        .result
+        .channels
+        .iter()
+        .filter(|(_, c)| !reaches(d, c.bandwidth_hz) || c.max_sensitivity > MAX_SENSITIVITY)
+        .map(|(name, c)| {
+            format!(
+                "{name} {:.1} Hz, ||S|| {:.2}",
+                c.bandwidth_hz, c.max_sensitivity
+            )
+        })
+        .collect();
+    let worst_s = d
+        .result
+        .channels
+        .values()
+        .map(|c| c.max_sensitivity)
+        .fold(0.0, f64::max);
+    Claim {
+        claim: format!(
+            "the proposed design reaches the {} Hz target on every channel with ||S||_inf <= {MAX_SENSITIVITY} and a stable MIMO loop",
+            d.target_bandwidth_hz
+        ),
+        holds: short.is_empty() && d.result.mimo_stable,
+        detail: if short.is_empty() {
+            format!(
+                "{} channels at target, max ||S|| {worst_s:.3}, MIMO {} (peak sigma_max(S) {:.3})",
+                d.result.channels.len(),
+                if d.result.mimo_stable { "stable" } else { "UNSTABLE" },
+                d.result.mimo_max_sensitivity
+            )
+        } else {
+            format!("below target or too sensitive: {}", short.join("; "))
+        },
+    }
+}
+
+/// The baseline's bandwidth is limited by an uncontrolled flexible mode in a channel it couples
+/// into (the paper: its first flexible mode). A channel below target is limited by flexible modes
+/// (a rigid plant reaches any bandwidth with this controller); the detail names the mode.
+fn baseline_limited(d: &StudyDesign) -> Claim {
+    let limited: Vec<String> = d
+        .result
+        .channels
+        .iter()
+        .filter(|(_, c)| !reaches(d, c.bandwidth_hz))
+        .map(|(name, c)| match d.limiting_mode.get(name) {
+            Some(m) => format!(
+                "{name} {:.1} Hz, limited by {} at {:.0} Hz (coupling {:.2e})",
+                c.bandwidth_hz, m.label, m.hz, m.coupling
+            ),
+            None => format!("{name} {:.1} Hz", c.bandwidth_hz),
+        })
+        .collect();
+    let first = d
+        .flexible_coupling
+        .iter()
+        .filter_map(|(name, modes)| Some(format!("{name} {:.2e}", modes.first()?.coupling)))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let f1 = d.result.flexible_hz.first().copied().unwrap_or(f64::NAN);
+    Claim {
+        claim: format!(
+            "the baseline's bandwidth is limited below the {} Hz target by an uncontrolled flexible mode in the channel it couples into",
+            d.target_bandwidth_hz
+        ),
+        holds: !limited.is_empty(),
+        detail: format!(
+            "{}; the first flexible mode ({f1:.0} Hz) couples as: {first}",
+            if limited.is_empty() {
+                "every channel reaches the target".to_string()
+            } else {
+                limited.join("; ")
+            }
+        ),
+    }
+}
+
+/// What `optimizer study` prints: study.json with `json`, else a short table and the claims.
+pub fn summary(report: &StudyReport, json: bool) -> Result<String> {
+    if json {
+        return Ok(serde_json::to_string(report)? + "\n");
+    }
+    let mut out = format!(
+        "study {}: weight reduction {:.1}% ({} FE evaluations, {:.1} s)\n",
+        report.case,
+        100.0 * report.weight_reduction,
+        report.fe_evaluations,
+        report.seconds
+    );
+    for (role, d) in &report.designs {
+        let channels = d
+            .result
+            .channels
+            .iter()
+            .map(|(name, c)| format!("{name} {:.1} Hz/{:.2}", c.bandwidth_hz, c.max_sensitivity))
+            .collect::<Vec<_>>()
+            .join(", ");
+        out +=
+            &format!(
+            "  {role:<9} {:.4} kg, f1 {:.1} Hz, f2 {:.1} Hz; bandwidth/||S||: {channels}; FMU {}\n",
+            d.result.mass_kg,
+            d.result.flexible_hz.first().copied().unwrap_or(f64::NAN),
+            d.result.flexible_hz.get(1).copied().unwrap_or(f64::NAN),
+            if d.result.fmu_validated { "validated" } else { "FAILED validation" }
+        );
+    }
+    for c in &report.claims {
+        out += &format!(
+            "  [{}] {}: {}\n",
+            if c.holds { "holds" } else { "FAILS" },
+            c.claim,
+            c.detail
+        );
+    }
+    Ok(out)
+}

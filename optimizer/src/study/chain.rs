@@ -1,0 +1,224 @@
+//! One design through the sequential chain of the paper: geometry optimization (eq. 2) ->
+//! placement (eqs. 3-5) -> control (eqs. 6-7) -> design point -> FMU -> validation by stepping.
+//! The study runs it for a baseline and a proposed design; the sweep runs it once per omega_high.
+
+use crate::control::ControlReport;
+use crate::design::{run_control, ControlRequest};
+use crate::files::write_atomically;
+use crate::fmu::export::write_fmu;
+use crate::modes::{plot_flexible_modes, sparse_solver, SurfaceModes};
+use crate::optimize::{optimize_geometry, Method, OptimizationResult, OptimizeSettings};
+use crate::placement::command::resolve_placement;
+use crate::placement::{figures::plot_gamma_sweep, place, Placement};
+use crate::reduced::ReducedModel;
+use crate::spec::{Spec, ThetaP};
+use crate::validation::{validate_fmu, FmuReport, SteppingSettings};
+use anyhow::{anyhow, Context, Result};
+use fmu_stage::design_point::{DesignPoint, Provenance};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// How many flexible mode shapes the chain draws.
+const MODE_PICTURES: usize = 4;
+
+/// Options of one chain run.
+#[derive(Debug, Clone, Default)]
+pub struct ChainOptions {
+    /// Start the geometry optimization here instead of the spec's theta_p (sweep warm start).
+    pub start_theta: Option<ThetaP>,
+    /// Progress output on stderr.
+    pub progress: bool,
+}
+
+/// Bandwidth and robustness of one decoupled channel.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ChannelResult {
+    pub bandwidth_hz: f64,
+    pub max_sensitivity: f64,
+}
+
+/// The headline numbers of one design (study.json `designs.<role>`, one sweep.jsonl line).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DesignResult {
+    pub theta_mm: [f64; 5],
+    pub mass_kg: f64,
+    pub flexible_hz: Vec<f64>,
+    /// J_a + J_o of the chosen placement (paper eqs. 3-4).
+    pub placement_objective: f64,
+    pub channels: BTreeMap<String, ChannelResult>,
+    pub mimo_stable: bool,
+    pub mimo_max_sensitivity: f64,
+    /// Relative to the chain's out dir.
+    pub design_point: PathBuf,
+    /// Relative to the chain's out dir.
+    pub fmu: PathBuf,
+    pub fmu_validated: bool,
+    pub fe_evaluations: usize,
+    pub seconds: f64,
+    pub optimization_status: String,
+}
+
+/// Everything one chain run produced (the study's report draws on all of it).
+#[derive(Debug, Clone)]
+pub struct ChainRun {
+    pub result: DesignResult,
+    pub optimization: OptimizationResult,
+    pub placement: Placement,
+    pub model: ReducedModel,
+    pub point: DesignPoint,
+    pub control: ControlReport,
+    pub validation: FmuReport,
+}
+
+impl ChainRun {
+    /// The surface modes of the optimum.
+    pub fn surface(&self) -> &SurfaceModes {
+        &self.optimization.optimum_surface
+    }
+}
+
+/// geometry optimization -> placement -> control -> design point -> FMU export -> FMU validation,
+/// every file written into `out_dir` (created).
+pub fn run_design_chain(
+    spec: &Spec,
+    spec_path: &Path,
+    out_dir: &Path,
+    options: &ChainOptions,
+) -> Result<DesignResult> {
+    Ok(design_chain(spec, spec_path, out_dir, options, None)?.result)
+}
+
+/// The chain with every intermediate result; `method` overrides the spec's optimization method.
+pub fn design_chain(
+    spec: &Spec,
+    spec_path: &Path,
+    out_dir: &Path,
+    options: &ChainOptions,
+    method: Option<Method>,
+) -> Result<ChainRun> {
+    let start = Instant::now();
+    std::fs::create_dir_all(out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
+    let step = |what: &str| {
+        if options.progress {
+            eprintln!("[{}] {what}", spec.name);
+        }
+    };
+    step("geometry optimization (eq. 2)");
+    let optimization = optimize(spec, options, method)?;
+    let theta = ThetaP::from_array(optimization.optimum.theta_mm);
+    let surface = &optimization.optimum_surface;
+    step("actuator/sensor placement (eqs. 3-5)");
+    let settings = resolve_placement(spec, &theta)?;
+    let placement = place(surface, &settings)
+        .with_context(|| format!("placement of {} at the optimum", spec.name))?;
+    plot_gamma_sweep(
+        surface,
+        &settings,
+        std::slice::from_ref(&placement),
+        &out_dir.join("placement.png"),
+    )?;
+    plot_flexible_modes(surface, &out_dir.join("modes"), MODE_PICTURES)?;
+    step("control design (eqs. 6-7)");
+    let request = ControlRequest {
+        name: spec.name.clone(),
+        modes: surface,
+        actuators: placement.actuators.selection.points.clone(),
+        sensors: placement.sensors.selection.points.clone(),
+        target_bandwidth_hz: spec.control.target_bandwidth_hz,
+        reduced: settings.reduced_settings(),
+        control: crate::control::ControlSettings {
+            sample_time_s: spec.control.sample_time_s,
+            ..Default::default()
+        },
+        provenance: Provenance {
+            spec: spec_path.display().to_string(),
+            theta_mm: theta.to_array().to_vec(),
+            mass_kg: optimization.optimum.mass_kg,
+            ..Provenance::default()
+        },
+        out_dir: Some(out_dir.to_path_buf()),
+    };
+    let control = run_control(&request)?;
+    step("FMU export and validation by stepping");
+    let fmu_name = PathBuf::from(format!("{}.fmu", spec.name));
+    write_fmu(&control.point, &out_dir.join(&fmu_name))?;
+    let validation = validate_fmu(&out_dir.join(&fmu_name), &SteppingSettings::default());
+    write_atomically(
+        &out_dir.join("validation.json"),
+        serde_json::to_string_pretty(&validation)?.as_bytes(),
+    )?;
+    let result = DesignResult {
+        theta_mm: theta.to_array(),
+        mass_kg: optimization.optimum.mass_kg,
+        flexible_hz: optimization.optimum.flexible_hz.clone(),
+        placement_objective: placement.objective,
+        channels: channel_results(&control.report),
+        mimo_stable: control.report.mimo_stable,
+        mimo_max_sensitivity: control.report.mimo_max_sensitivity,
+        design_point: PathBuf::from("design-point.json"),
+        fmu: fmu_name,
+        fmu_validated: validation.passed(),
+        fe_evaluations: optimization.fe_evaluations,
+        seconds: start.elapsed().as_secs_f64(),
+        optimization_status: optimization.status.clone(),
+    };
+    write_atomically(
+        &out_dir.join("design.json"),
+        serde_json::to_string_pretty(&result)?.as_bytes(),
+    )?;
+    Ok(ChainRun {
+        result,
+        optimization,
+        placement,
+        model: control.model,
+        point: control.point,
+        control: control.report,
+        validation,
+    })
+}
+
+/// Geometry optimization of `spec` (from `options.start_theta` when given).
+fn optimize(
+    spec: &Spec,
+    options: &ChainOptions,
+    method: Option<Method>,
+) -> Result<OptimizationResult> {
+    let table = spec.optimization.as_ref().ok_or_else(|| {
+        anyhow!(
+            "spec {} has no [optimization] table (the constraints of eq. 2)",
+            spec.name
+        )
+    })?;
+    let mut spec = spec.clone();
+    if let Some(theta) = options.start_theta {
+        spec.geometry
+            .bounds
+            .check(&theta)
+            .context("the chain's start design")?;
+        spec.geometry.theta_p = theta;
+    }
+    let mut settings = OptimizeSettings::from_spec(table).progress(options.progress);
+    if let Some(method) = method {
+        settings = settings.method(method);
+    }
+    optimize_geometry(&spec, sparse_solver, &settings)
+        .with_context(|| format!("geometry optimization of {}", spec.name))
+}
+
+fn channel_results(report: &ControlReport) -> BTreeMap<String, ChannelResult> {
+    report
+        .channels
+        .iter()
+        .map(|(name, ch)| {
+            (
+                name.clone(),
+                ChannelResult {
+                    bandwidth_hz: ch.bandwidth_hz,
+                    max_sensitivity: ch.max_sensitivity,
+                },
+            )
+        })
+        .collect()
+}
