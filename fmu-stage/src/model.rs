@@ -67,6 +67,8 @@ pub struct State {
 /// The design point in closed loop, stepped by communication points.
 #[derive(Debug, Clone)]
 pub struct Model {
+    /// The design point's name (for the instantiation trace).
+    name: String,
     plan: Plan,
     vars: Variables,
     guid: String,
@@ -135,6 +137,7 @@ impl Model {
             modal_force: vec![0.0; dp.n_modes()],
             force_cmd_out: vec![0.0; dp.n_actuators()],
             guid: guid(dp),
+            name: dp.name.clone(),
             vars,
             plan,
             state,
@@ -143,6 +146,10 @@ impl Model {
 
     pub fn variables(&self) -> &Variables {
         &self.vars
+    }
+
+    pub fn design_name(&self) -> &str {
+        &self.name
     }
 
     pub fn guid(&self) -> &str {
@@ -364,6 +371,9 @@ impl Model {
                 Role::Sensor(i) => y[i],
                 Role::ForceCmd(j) => cmd[j],
                 Role::Error(ch) => s.setpoint[ch] - position(ch),
+                Role::Velocity(j) => (self.plan.b.iter().zip(&s.q))
+                    .map(|(row, x)| row[j] * x[1])
+                    .sum(),
             };
         }
         self.dirty = false;

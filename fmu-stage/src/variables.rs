@@ -16,19 +16,8 @@ pub const DESIGN_FILE: &str = "design.json";
 /// their unit. A channel with another name is a flexible-mode channel (setpoint 0, `q_flex`).
 pub const RIGID_CHANNELS: [(&str, &str); 3] = [("z", "m"), ("theta_x", "rad"), ("theta_y", "rad")];
 
-/// The log categories the binary declares (FMI 2.0 section 2.2.4). Errors are always reported.
-pub const LOG_CATEGORIES: [(&str, &str); 4] = [
-    ("logStatusWarning", "Calls that return fmi2Warning"),
-    (
-        "logStatusError",
-        "Calls that return fmi2Error (always reported)",
-    ),
-    (
-        "logStatusFatal",
-        "Calls that return fmi2Fatal (always reported)",
-    ),
-    ("logAll", "Every call: function name and arguments"),
-];
+/// The log categories the binary declares (the wrapper's, FMI 2.0 section 2.2.4).
+pub use fmi2_cs::LOG_CATEGORIES;
 
 /// What a Real variable stands for; indices are into the design point's arrays.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -47,6 +36,9 @@ pub enum Role {
     ForceCmd(usize),
     /// setpoint - position of channel i (physical unit), output.
     Error(usize),
+    /// Vertical velocity at actuator i, sum_k b[k][i] q_k' (m/s), output: the back-EMF input of
+    /// a motor model driving the stage through `force_ext`.
+    Velocity(usize),
 }
 
 /// One Real variable; its value reference is its position in [`Variables::real`].
@@ -171,6 +163,14 @@ pub fn variables(dp: &DesignPoint) -> Variables {
             format!("Control error setpoint.{name} - position.{name}"),
         );
     }
+    for j in 0..dp.n_actuators() {
+        push(
+            format!("velocity[{}]", j + 1),
+            Role::Velocity(j),
+            Some("m/s"),
+            format!("Vertical velocity of the stage at actuator {}", j + 1),
+        );
+    }
     let internal_actuation_vr = u32::try_from(real.len()).expect("few variables");
     Variables {
         real,
@@ -202,14 +202,6 @@ fn fnv1a_128(bytes: &[u8]) -> u128 {
         .fold(OFFSET, |h, &b| (h ^ u128::from(b)).wrapping_mul(PRIME))
 }
 
-fn unit(name: &str, base: md::BaseUnit) -> md::Unit {
-    md::Unit {
-        name: name.into(),
-        base_unit: Some(base),
-        display_units: vec![],
-    }
-}
-
 /// The modelDescription.xml of the FMU of `dp` (assumed validated): variables from [`variables`],
 /// units m/rad/N, log categories, CoSimulation capabilities of the `fmu-stage` binary.
 pub fn model_description(dp: &DesignPoint) -> md::ModelDescription {
@@ -238,42 +230,8 @@ pub fn model_description(dp: &DesignPoint) -> md::ModelDescription {
         can_serialize_fmu_state: true,
         ..Default::default()
     });
-    m.unit_definitions = Some(md::UnitDefinitions {
-        units: vec![
-            unit(
-                "m",
-                md::BaseUnit {
-                    m: 1,
-                    ..Default::default()
-                },
-            ),
-            unit(
-                "rad",
-                md::BaseUnit {
-                    rad: 1,
-                    ..Default::default()
-                },
-            ),
-            unit(
-                "N",
-                md::BaseUnit {
-                    kg: 1,
-                    m: 1,
-                    s: -2,
-                    ..Default::default()
-                },
-            ),
-        ],
-    });
-    m.log_categories = Some(md::LogCategories {
-        categories: LOG_CATEGORIES
-            .iter()
-            .map(|(name, description)| md::Category {
-                name: (*name).into(),
-                description: Some((*description).into()),
-            })
-            .collect(),
-    });
+    m.unit_definitions = Some(fmi2_cs::unit_definitions(&["m", "rad", "N", "m/s"]));
+    m.log_categories = Some(fmi2_cs::log_categories());
     m.default_experiment = Some(md::DefaultExperiment {
         start_time: Some(0.0),
         stop_time: Some(0.1),
@@ -416,6 +374,8 @@ mod tests {
             "force_cmd[1]",
             "force_cmd[2]",
             "error.z",
+            "velocity[1]",
+            "velocity[2]",
         ];
         assert_eq!(names, expected);
     }
