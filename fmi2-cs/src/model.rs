@@ -87,12 +87,13 @@ pub trait Model: Sized {
 }
 
 /// SI units the project's FMUs use, as exponents of (kg, m, s, A, rad).
-const SI_UNITS: [(&str, [i32; 5]); 10] = [
+const SI_UNITS: [(&str, [i32; 5]); 11] = [
     ("m", [0, 1, 0, 0, 0]),
     ("rad", [0, 0, 0, 0, 1]),
     ("N", [1, 1, -2, 0, 0]),
     ("m/s", [0, 1, -1, 0, 0]),
     ("s", [0, 0, 1, 0, 0]),
+    ("Hz", [0, 0, -1, 0, 0]),
     ("A", [0, 0, 0, 1, 0]),
     ("V", [1, 2, -3, -1, 0]),
     ("Ohm", [1, 2, -3, -2, 0]),
