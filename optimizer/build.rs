@@ -4,6 +4,8 @@
 //! - builds the `fmu-stage` cdylib (the FMU binary) with a nested cargo build in its own target
 //!   directory, so the optimizer binary carries it (`include_bytes!`) and can export FMUs on its
 //!   own. Set `STAGE_FMU_EMBED=0` to skip that (export then needs `STAGE_FMU_BINARY`).
+//! - builds the motor-drive FMU binary (`fmu-drive-cdylib`) in the same nested build, embedded
+//!   for `optimizer cosim --example` (override: `DRIVE_FMU_BINARY`).
 use std::env;
 use std::path::PathBuf;
 use std::process::Command;
@@ -28,6 +30,11 @@ fn main() {
         Ok(path) => {
             println!("cargo:rustc-cfg=embedded_fmu_binary");
             println!("cargo:rustc-env=STAGE_FMU_EMBEDDED_PATH={}", path.display());
+            let drive = path.with_file_name("libfmu_drive_binary.so");
+            println!(
+                "cargo:rustc-env=DRIVE_FMU_EMBEDDED_PATH={}",
+                drive.display()
+            );
         }
         Err(reason) => println!(
             "cargo:warning=the optimizer is built without an embedded FMU binary ({reason}); \
@@ -36,7 +43,8 @@ fn main() {
     }
 }
 
-/// Builds `fmu-stage` (release, cdylib) in `$OUT_DIR/fmu-target` and returns the .so's path.
+/// Builds `fmu-stage` and `fmu-drive-cdylib` (release, cdylib) in `$OUT_DIR/fmu-target` and
+/// returns the stage .so's path (the drive's is next to it).
 fn build_fmu_binary() -> Result<PathBuf, String> {
     let target = env::var("TARGET").unwrap_or_default();
     if target != "x86_64-unknown-linux-gnu" || env::var("HOST").ok() != Some(target.clone()) {
@@ -58,6 +66,12 @@ fn build_fmu_binary() -> Result<PathBuf, String> {
     for watched in [
         "fmu-stage/src",
         "fmu-stage/Cargo.toml",
+        "fmi2-cs/src",
+        "fmi2-cs/Cargo.toml",
+        "fmu-drive/src",
+        "fmu-drive/Cargo.toml",
+        "fmu-drive-cdylib/src",
+        "fmu-drive-cdylib/Cargo.toml",
         "modelDescription/src",
         "modelDescription/Cargo.toml",
         "Cargo.lock",
@@ -85,6 +99,8 @@ fn build_fmu_binary() -> Result<PathBuf, String> {
             "--lib",
             "-p",
             "fmu-stage",
+            "-p",
+            "fmu-drive-cdylib",
             "--manifest-path",
         ])
         .arg(workspace.join("Cargo.toml"))
@@ -111,16 +127,21 @@ fn build_fmu_binary() -> Result<PathBuf, String> {
         let tail: Vec<&str> = stderr.lines().rev().take(12).collect();
         let tail: Vec<&str> = tail.into_iter().rev().collect();
         return Err(format!(
-            "nested `cargo build -p fmu-stage --release` failed: {}",
+            "nested `cargo build -p fmu-stage -p fmu-drive-cdylib --release` failed: {}",
             tail.join(" | ")
         ));
     }
     let built = target_dir.join("release/libfmu_stage.so");
-    if !built.exists() {
-        return Err(format!(
-            "the nested build did not produce {}",
-            built.display()
-        ));
+    for library in [
+        built.clone(),
+        built.with_file_name("libfmu_drive_binary.so"),
+    ] {
+        if !library.exists() {
+            return Err(format!(
+                "the nested build did not produce {}",
+                library.display()
+            ));
+        }
     }
     Ok(built)
 }

@@ -6,6 +6,7 @@
 
 pub mod assembly;
 pub mod control;
+pub mod cosim;
 pub mod design;
 pub mod eigen;
 pub mod files;

@@ -90,6 +90,47 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    // ---- co-simulation ----
+    /// Co-simulate an SSP 1.0 system of FMUs (fixed step, Jacobi or Gauss-Seidel): CSV of every
+    /// connected signal. With --example DIR: write a stage + one-drive-per-actuator system.
+    Cosim(CosimArgs),
+}
+
+// ---- co-simulation ----
+#[derive(clap::Args)]
+struct CosimArgs {
+    /// The .ssp system to run.
+    #[arg(required_unless_present = "example")]
+    system: Option<std::path::PathBuf>,
+    /// Write DIR/system.ssp (stage with external actuation + voice-coil drives) and exit.
+    #[arg(long, value_name = "DIR", conflicts_with = "system")]
+    example: Option<std::path::PathBuf>,
+    /// Design point of the example.
+    #[arg(long, default_value = "out/control/design-point.json")]
+    design: std::path::PathBuf,
+    /// Example: unity drives without lag.
+    #[arg(long)]
+    ideal_drives: bool,
+    /// Example: current-loop bandwidth of the drives, Hz (default 2000).
+    #[arg(long)]
+    bandwidth: Option<f64>,
+    /// Stop time, s (default: the SSD's DefaultExperiment stopTime).
+    #[arg(long)]
+    stop_time: Option<f64>,
+    /// Communication step, s (default: the smallest default step of the FMUs).
+    #[arg(long)]
+    step: Option<f64>,
+    #[arg(long, value_enum, default_value = "jacobi")]
+    scheme: optimizer::cosim::master::Scheme,
+    /// Start every signal at 0 and exchange only after the first step (fmpy's simulate_ssp).
+    #[arg(long)]
+    no_initial_exchange: bool,
+    /// Gauss-Seidel order: comma-separated component names (default: SSD order).
+    #[arg(long)]
+    order: Option<String>,
+    /// Results CSV (`time,<component.connector>...`); standard output if absent.
+    #[arg(long)]
+    output: Option<std::path::PathBuf>,
 }
 
 // ---- modal analysis ----
@@ -254,5 +295,19 @@ fn run(command: Command) -> anyhow::Result<()> {
             params,
         }),
         Command::ValidateFmu { fmu, json } => optimizer::validation::run_cli(&fmu, json),
+        // ---- co-simulation ----
+        Command::Cosim(a) => optimizer::cosim::run_cli(&optimizer::cosim::CliArgs {
+            system: a.system,
+            example: a.example,
+            design: a.design,
+            ideal_drives: a.ideal_drives,
+            bandwidth_hz: a.bandwidth,
+            stop_time_s: a.stop_time,
+            step_s: a.step,
+            scheme: a.scheme,
+            no_initial_exchange: a.no_initial_exchange,
+            order: a.order,
+            output: a.output,
+        }),
     }
 }

@@ -172,7 +172,7 @@ pub fn communication_points(stop_time_s: f64, step_s: f64) -> Result<Vec<f64>> {
 }
 
 /// Sets each `name=value` parameter through the matching fmi2Set function.
-fn set_parameters(
+pub fn set_parameters(
     fmu: &Fmu,
     instance: &mut Instance,
     parameters: &[(String, String)],
