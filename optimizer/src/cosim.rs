@@ -37,6 +37,8 @@ pub struct CliArgs {
     pub no_initial_exchange: bool,
     /// Comma-separated Gauss-Seidel order.
     pub order: Option<String>,
+    /// Further outputs to record, `<component>.<variable>`.
+    pub record: Vec<String>,
     /// Results CSV; standard output if absent.
     pub output: Option<PathBuf>,
 }
@@ -105,6 +107,7 @@ pub fn run_cli(args: &CliArgs) -> Result<()> {
         .order
         .as_ref()
         .map(|o| o.split(',').map(|s| s.trim().to_string()).collect());
+    settings.record.clone_from(&args.record);
     settings.progress = true;
     let result = system.simulate(&settings)?;
     let csv = result.to_csv();

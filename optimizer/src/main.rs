@@ -128,6 +128,9 @@ struct CosimArgs {
     /// Gauss-Seidel order: comma-separated component names (default: SSD order).
     #[arg(long)]
     order: Option<String>,
+    /// Also record this output, `<component>.<variable>` (e.g. stage.position.z); repeatable.
+    #[arg(long = "record", value_name = "COMPONENT.VARIABLE")]
+    record: Vec<String>,
     /// Results CSV (`time,<component.connector>...`); standard output if absent.
     #[arg(long)]
     output: Option<std::path::PathBuf>,
@@ -307,6 +310,7 @@ fn run(command: Command) -> anyhow::Result<()> {
             scheme: a.scheme,
             no_initial_exchange: a.no_initial_exchange,
             order: a.order,
+            record: a.record,
             output: a.output,
         }),
     }

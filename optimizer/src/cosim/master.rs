@@ -44,6 +44,8 @@ pub struct CosimSettings {
     pub initial_exchange: bool,
     /// Gauss-Seidel order by component name; `None`: the SSD order.
     pub order: Option<Vec<String>>,
+    /// Further outputs to record, `<component>.<variable>` (not exchanged).
+    pub record: Vec<String>,
     /// Show a progress bar on standard error.
     pub progress: bool,
 }
@@ -57,6 +59,7 @@ impl CosimSettings {
             scheme: Scheme::Jacobi,
             initial_exchange: true,
             order: None,
+            record: Vec::new(),
             progress: false,
         }
     }
@@ -73,6 +76,11 @@ impl CosimSettings {
 
     pub fn order(mut self, names: &[&str]) -> Self {
         self.order = Some(names.iter().map(|n| n.to_string()).collect());
+        self
+    }
+
+    pub fn record(mut self, names: &[&str]) -> Self {
+        self.record = names.iter().map(|n| n.to_string()).collect();
         self
     }
 }
@@ -340,6 +348,46 @@ impl System {
         Ok(instances)
     }
 
+    /// (component index, value reference) of every `<component>.<variable>` to record.
+    fn recorded_outputs(&self, names: &[String]) -> Result<Vec<(usize, u32)>> {
+        names
+            .iter()
+            .map(|full| {
+                let (index, component) = self
+                    .structure
+                    .components
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, c)| full.starts_with(&format!("{}.", c.name)))
+                    .max_by_key(|(_, c)| c.name.len())
+                    .ok_or_else(|| anyhow!("record {full:?}: no component of that name"))?;
+                let name = &full[component.name.len() + 1..];
+                let variable = self.fmus[self.wiring[index].fmu]
+                    .variable(name)
+                    .with_context(|| format!("record {full:?}"))?;
+                if variable.causality != Causality::Output
+                    || variable.kind.base_type() != BaseType::Real
+                {
+                    bail!("record {full:?}: not a Real output");
+                }
+                Ok((index, variable.value_reference))
+            })
+            .collect()
+    }
+
+    fn read_recorded(
+        instances: &mut [Instance],
+        recorded: &[(usize, u32)],
+        row: &mut Vec<f64>,
+    ) -> Result<()> {
+        for &(index, vr) in recorded {
+            let mut value = [0.0];
+            instances[index].get_real(&[vr], &mut value)?;
+            row.push(value[0]);
+        }
+        Ok(())
+    }
+
     fn read_outputs(
         &self,
         index: usize,
@@ -379,6 +427,7 @@ impl System {
     pub fn simulate(&self, settings: &CosimSettings) -> Result<SimulationResult> {
         let points = communication_points(settings.stop_time_s, settings.step_s)?;
         let order = self.stepping_order(settings.order.as_deref())?;
+        let extra = self.recorded_outputs(&settings.record)?;
         let mut instances = self.start(settings)?;
         let mut recorded = vec![0.0; self.signal_names.len()];
         for (i, instance) in instances.iter_mut().enumerate() {
@@ -389,10 +438,12 @@ impl System {
         } else {
             vec![0.0; recorded.len()]
         };
+        let mut first = recorded;
+        Self::read_recorded(&mut instances, &extra, &mut first)?;
         let mut result = SimulationResult {
-            names: self.signal_names.clone(),
+            names: [self.signal_names.as_slice(), settings.record.as_slice()].concat(),
             time_s: vec![points[0]],
-            rows: vec![recorded],
+            rows: vec![first],
         };
         let progress = progress_bar(settings.progress, points.len() - 1);
         for window in points.windows(2) {
@@ -413,8 +464,10 @@ impl System {
                     }
                 }
             }
+            let mut row = exchange.clone();
+            Self::read_recorded(&mut instances, &extra, &mut row)?;
             result.time_s.push(window[1]);
-            result.rows.push(exchange.clone());
+            result.rows.push(row);
             progress.inc(1);
         }
         progress.finish_and_clear();
