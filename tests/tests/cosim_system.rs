@@ -154,18 +154,11 @@ fn cosimulation_converges_to_the_monolithic_reference_at_first_order() {
     }
 }
 
-#[test]
-fn a_slow_current_loop_degrades_the_loop_as_the_lti_analysis_predicts() {
+/// Overshoot of the z step of the example system with `options` (Gauss-Seidel, drives first,
+/// step Ts/5), and of the monolithic references with the ideal drive and with `drive`.
+fn overshoots(options: &ExampleOptions, drive: DriveModel, stop: f64) -> (f64, f64, f64) {
     let scratch = Scratch::new();
-    let point = fixture();
-    let stop = 0.03;
-    let setpoints = vec![("z".to_string(), Z_STEP_M)];
-    let hz = 100.0;
-    let mut options = with_bandwidth(hz);
-    // A weak force constant (1 N/A, 1 V s/m) makes the back-EMF negligible, so the drive is the
-    // current loop alone; see the next test for the back-EMF.
-    options.drive.force_constant_n_per_a = 1.0;
-    let system = example(&scratch, "slow", &options);
+    let system = example(&scratch, "overshoot", options);
     let h = TS / 5.0;
     let settings = CosimSettings::new(stop, h)
         .scheme(Scheme::GaussSeidel)
@@ -175,19 +168,27 @@ fn a_slow_current_loop_degrades_the_loop_as_the_lti_analysis_predicts() {
         &at_ticks(&system.simulate(&settings).unwrap(), "stage.position.z", h),
         Z_STEP_M,
     );
-    let response = |drive: DriveModel| {
-        let r = monolithic_response(&point, &drive, &setpoints, stop, 100).unwrap();
+    let setpoints = vec![("z".to_string(), Z_STEP_M)];
+    let response = |drive: &DriveModel| {
+        let r = monolithic_response(&fixture(), drive, &setpoints, stop, 100).unwrap();
         overshoot(&r.column("position.z").unwrap(), Z_STEP_M)
     };
-    let ideal = response(DriveModel::Ideal);
-    // The LTI analysis: the current loop as the first-order lag w_c / (s + w_c) of its bandwidth
-    // (pole-zero cancelling PI, fmu_drive::parameters), in series with the plant.
-    let predicted = response(DriveModel::FirstOrderLag {
+    (response(&DriveModel::Ideal), response(&drive), measured)
+}
+
+#[test]
+fn a_slow_current_loop_degrades_the_loop_as_the_lti_analysis_predicts() {
+    let hz = 100.0;
+    let lag = DriveModel::FirstOrderLag {
         bandwidth_rad_s: 2.0 * std::f64::consts::PI * hz,
-    });
-    eprintln!(
-        "overshoot: ideal {ideal:.4}, LTI prediction {predicted:.4}, co-simulation {measured:.4}"
-    );
+    };
+    // A weak force constant (1 N/A = 1 V s/m) makes the back-EMF negligible: the drive is its
+    // current loop, which the LTI analysis models as the first-order lag w_c / (s + w_c) of its
+    // bandwidth (pole-zero cancelling PI, see fmu_drive::parameters) in series with the plant.
+    let mut options = with_bandwidth(hz);
+    options.drive.force_constant_n_per_a = 1.0;
+    let (ideal, predicted, measured) = overshoots(&options, lag.clone(), 0.03);
+    eprintln!("k_f 1 N/A: overshoot ideal {ideal:.4}, lag prediction {predicted:.4}, co-simulation {measured:.4}");
     // Direction: the lag costs phase margin, the step overshoots more.
     assert!(predicted > ideal && measured > ideal);
     // Amount: the measured degradation is the predicted one within 10 %.
@@ -195,6 +196,24 @@ fn a_slow_current_loop_degrades_the_loop_as_the_lti_analysis_predicts() {
     assert!(
         (d_meas - d_pred).abs() <= 0.1 * d_pred,
         "degradation: predicted {d_pred}, measured {d_meas}"
+    );
+
+    // With the default 10 N/A the back-EMF k_f w enters the coil: the linear drive model
+    // F = w_c/(s+w_c) F_cmd - k_f^2 s / ((L s + R)(s + w_c)) w adds velocity damping that the lag
+    // model lacks. The LTI analysis with it (DriveModel::Coil) predicts the co-simulation; the
+    // lag alone over-predicts the degradation.
+    let options = with_bandwidth(hz);
+    let (ideal, coil, measured) = overshoots(&options, DriveModel::Coil(options.drive), 0.03);
+    let (_, lag_only, _) = overshoots(&options, lag, 0.03);
+    eprintln!("k_f 10 N/A: overshoot ideal {ideal:.4}, coil prediction {coil:.4}, lag only {lag_only:.4}, co-simulation {measured:.4}");
+    let (d_coil, d_meas, d_lag) = (coil - ideal, measured - ideal, lag_only - ideal);
+    assert!(
+        d_meas > 0.0 && (d_meas - d_coil).abs() <= 0.05 * d_coil,
+        "{d_coil} vs {d_meas}"
+    );
+    assert!(
+        d_lag > 1.2 * d_meas,
+        "the back-EMF damping matters here: {d_lag} vs {d_meas}"
     );
 }
 

@@ -6,42 +6,10 @@
 
 mod common;
 
-use common::{fixture, Scratch};
+use common::{fixture, fmpy_python, run_python as run, Scratch};
 use optimizer::fmu::import::Fmu;
 use optimizer::fmu::simulate::{simulate, InputTable, SimulationSettings};
-use std::path::{Path, PathBuf};
-use std::process::Command;
-
-/// The Python with fmpy, or `None` when the user explicitly skips (SKIP_FMPY=1).
-fn fmpy_python() -> Option<PathBuf> {
-    if std::env::var("SKIP_FMPY").as_deref() == Ok("1") {
-        eprintln!("SKIP_FMPY=1: fmpy checks skipped");
-        return None;
-    }
-    match std::env::var_os("FMPY_PYTHON") {
-        Some(python) => Some(PathBuf::from(python)),
-        None => panic!(
-            "FMPY_PYTHON is not set. Run `bash scripts/ensure-deps.sh` (creates .venv with fmpy) and \
-             `export FMPY_PYTHON=$PWD/.venv/bin/python`, or run scripts/test.sh; set SKIP_FMPY=1 to skip \
-             the fmpy checks deliberately"
-        ),
-    }
-}
-
-fn run(python: &Path, args: &[&str]) -> String {
-    let output = Command::new(python)
-        .args(args)
-        .output()
-        .unwrap_or_else(|e| panic!("cannot run {} (FMPY_PYTHON): {e}", python.display()));
-    let stdout = String::from_utf8_lossy(&output.stdout).into_owned();
-    assert!(
-        output.status.success(),
-        "{} {args:?} failed:\n{stdout}\n{}",
-        python.display(),
-        String::from_utf8_lossy(&output.stderr)
-    );
-    stdout
-}
+use std::path::PathBuf;
 
 #[test]
 fn fmpy_validate_finds_no_problems() {

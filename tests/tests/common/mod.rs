@@ -101,3 +101,39 @@ pub fn step_through(fmu: &Fmu, instance: &mut Instance, points: &[f64]) -> Vec<V
         })
         .collect()
 }
+
+// ---- fmpy (shared by fmpy.rs and cosim_fmpy.rs) ----
+
+use std::path::Path;
+use std::process::Command;
+
+/// The Python with fmpy, or `None` when the user explicitly skips (SKIP_FMPY=1).
+pub fn fmpy_python() -> Option<PathBuf> {
+    if std::env::var("SKIP_FMPY").as_deref() == Ok("1") {
+        eprintln!("SKIP_FMPY=1: fmpy checks skipped");
+        return None;
+    }
+    match std::env::var_os("FMPY_PYTHON") {
+        Some(python) => Some(PathBuf::from(python)),
+        None => panic!(
+            "FMPY_PYTHON is not set. Run `bash scripts/ensure-deps.sh` (creates .venv with fmpy) and \
+             `export FMPY_PYTHON=$PWD/.venv/bin/python`, or run scripts/test.sh; set SKIP_FMPY=1 to skip \
+             the fmpy checks deliberately"
+        ),
+    }
+}
+
+pub fn run_python(python: &Path, args: &[&str]) -> String {
+    let output = Command::new(python)
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {} (FMPY_PYTHON): {e}", python.display()));
+    let stdout = String::from_utf8_lossy(&output.stdout).into_owned();
+    assert!(
+        output.status.success(),
+        "{} {args:?} failed:\n{stdout}\n{}",
+        python.display(),
+        String::from_utf8_lossy(&output.stderr)
+    );
+    stdout
+}
