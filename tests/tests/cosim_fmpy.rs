@@ -89,6 +89,11 @@ fn fmpy_simulate_ssp_equals_our_jacobi_master() {
             .fold(0.0, f64::max);
         // Same binaries, same scheme; fmpy accumulates its time (t += h), which moves the
         // stage's intra-sample plant steps by ulps: agreement to ~1e-12 relative, 1e-9 allowed.
+        eprintln!(
+            "{}: max |fmpy - ours| / max |ours| = {:e}",
+            our_names[column],
+            worst / scale
+        );
         assert!(
             worst <= 1e-9 * scale,
             "{}: max difference {worst:e} (scale {scale:e})",

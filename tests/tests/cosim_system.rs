@@ -105,6 +105,11 @@ fn ideal_drives_reproduce_the_stage_with_internal_actuation() {
         let (a, b) = (cosim.column(ours).unwrap(), alone.column(theirs).unwrap());
         // Same arithmetic in another order at most: agreement to rounding.
         let tolerance = 1e-12 * max_abs(&b).max(1e-30);
+        eprintln!(
+            "{ours}: max difference {:e} of max {:e}",
+            max_difference(&a, &b),
+            max_abs(&b)
+        );
         assert!(
             max_difference(&a, &b) <= tolerance,
             "{ours}: {} > {tolerance}",
