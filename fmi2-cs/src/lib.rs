@@ -21,7 +21,7 @@
 mod export;
 mod model;
 
-pub use model::{log_categories, unit_definitions, Model, Phase, LOG_CATEGORIES};
+pub use model::{co_simulation, log_categories, unit_definitions, Model, Phase, LOG_CATEGORIES};
 
 use std::ffi::{c_char, c_int, c_uint, c_void, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};

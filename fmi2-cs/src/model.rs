@@ -31,6 +31,20 @@ pub fn log_categories() -> md::LogCategories {
     }
 }
 
+/// `<CoSimulation>` of a modelDescription.xml: the capabilities the wrapper implements
+/// (variable communication steps, FMU state get/set and serialization; the memory-management
+/// callbacks are not used).
+pub fn co_simulation(model_identifier: &str) -> md::CoSimulation {
+    md::CoSimulation {
+        model_identifier: model_identifier.into(),
+        can_handle_variable_communication_step_size: true,
+        can_not_use_memory_management_functions: true,
+        can_get_and_set_fmu_state: true,
+        can_serialize_fmu_state: true,
+        ..Default::default()
+    }
+}
+
 /// When a variable is set (the FMI set functions are legal before, during and after
 /// initialization; parameters of variability `fixed` only before `fmi2ExitInitializationMode`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -132,14 +132,7 @@ pub fn model_description() -> md::ModelDescription {
             .into(),
     );
     m.generation_tool = Some(format!("fmu-drive {}", env!("CARGO_PKG_VERSION")));
-    m.co_simulation = Some(md::CoSimulation {
-        model_identifier: MODEL_IDENTIFIER.into(),
-        can_handle_variable_communication_step_size: true,
-        can_not_use_memory_management_functions: true,
-        can_get_and_set_fmu_state: true,
-        can_serialize_fmu_state: true,
-        ..Default::default()
-    });
+    m.co_simulation = Some(fmi2_cs::co_simulation(MODEL_IDENTIFIER));
     m.unit_definitions = Some(fmi2_cs::unit_definitions(&[
         "N", "m/s", "A", "V", "Ohm", "H", "N/A", "Hz", "s",
     ]));

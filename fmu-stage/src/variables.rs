@@ -222,14 +222,7 @@ pub fn model_description(dp: &DesignPoint) -> md::ModelDescription {
         1.0 / dp.sample_time_s
     ));
     m.generation_tool = Some(format!("fmu-stage {}", env!("CARGO_PKG_VERSION")));
-    m.co_simulation = Some(md::CoSimulation {
-        model_identifier: MODEL_IDENTIFIER.into(),
-        can_handle_variable_communication_step_size: true,
-        can_not_use_memory_management_functions: true,
-        can_get_and_set_fmu_state: true,
-        can_serialize_fmu_state: true,
-        ..Default::default()
-    });
+    m.co_simulation = Some(fmi2_cs::co_simulation(MODEL_IDENTIFIER));
     m.unit_definitions = Some(fmi2_cs::unit_definitions(&["m", "rad", "N", "m/s"]));
     m.log_categories = Some(fmi2_cs::log_categories());
     m.default_experiment = Some(md::DefaultExperiment {

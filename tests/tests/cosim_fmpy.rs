@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::{fixture, fmpy_python, run_python, Scratch};
+use common::{assert_fmpy_validates, fixture, fmpy_python, parse_csv, run_python, Scratch};
 use optimizer::cosim::example::{drive_binary, drive_fmu_entries, example_entries, ExampleOptions};
 use optimizer::cosim::master::{CosimSettings, Scheme, System};
 use optimizer::fmu::archive::write_zip_atomically;
@@ -20,26 +20,7 @@ fn fmpy_validate_accepts_the_drive_fmu() {
         "drive",
         &drive_fmu_entries(&drive_binary().unwrap()).unwrap(),
     );
-    let stdout = run_python(&python, &["-m", "fmpy", "validate", path.to_str().unwrap()]);
-    assert!(
-        stdout.contains("No problems found."),
-        "fmpy validate said:\n{stdout}"
-    );
-}
-
-fn parse_csv(text: &str) -> (Vec<String>, Vec<Vec<f64>>) {
-    let mut lines = text.lines();
-    let header = lines
-        .next()
-        .unwrap()
-        .split(',')
-        .map(str::to_string)
-        .collect();
-    let rows = lines
-        .filter(|l| !l.is_empty())
-        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
-        .collect();
-    (header, rows)
+    assert_fmpy_validates(&python, &path);
 }
 
 #[test]

@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::{fixture, fmpy_python, run_python as run, Scratch};
+use common::{assert_fmpy_validates, fixture, fmpy_python, parse_csv, run_python as run, Scratch};
 use optimizer::fmu::import::Fmu;
 use optimizer::fmu::simulate::{simulate, InputTable, SimulationSettings};
 use std::path::PathBuf;
@@ -16,26 +16,7 @@ fn fmpy_validate_finds_no_problems() {
     let Some(python) = fmpy_python() else { return };
     let scratch = Scratch::new();
     let path = scratch.export(&fixture(), "stage");
-    let stdout = run(&python, &["-m", "fmpy", "validate", path.to_str().unwrap()]);
-    assert!(
-        stdout.contains("No problems found."),
-        "fmpy validate said:\n{stdout}"
-    );
-}
-
-fn parse_csv(text: &str) -> (Vec<String>, Vec<Vec<f64>>) {
-    let mut lines = text.lines();
-    let header = lines
-        .next()
-        .unwrap()
-        .split(',')
-        .map(str::to_string)
-        .collect();
-    let rows = lines
-        .filter(|l| !l.is_empty())
-        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
-        .collect();
-    (header, rows)
+    assert_fmpy_validates(&python, &path);
 }
 
 #[test]

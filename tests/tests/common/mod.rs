@@ -137,3 +137,28 @@ pub fn run_python(python: &Path, args: &[&str]) -> String {
     );
     stdout
 }
+
+/// `python -m fmpy validate FMU` prints "No problems found.".
+pub fn assert_fmpy_validates(python: &Path, fmu: &Path) {
+    let stdout = run_python(python, &["-m", "fmpy", "validate", fmu.to_str().unwrap()]);
+    assert!(
+        stdout.contains("No problems found."),
+        "fmpy validate said:\n{stdout}"
+    );
+}
+
+/// A CSV of numbers with a header line (the importers' result files).
+pub fn parse_csv(text: &str) -> (Vec<String>, Vec<Vec<f64>>) {
+    let mut lines = text.lines();
+    let header = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    let rows = lines
+        .filter(|l| !l.is_empty())
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    (header, rows)
+}
