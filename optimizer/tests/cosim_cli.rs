@@ -1,0 +1,99 @@
+//! `optimizer cosim` end to end through the binary: the example system is written, runs with
+//! either scheme and writes the CSV; bad arguments are clear errors.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn optimizer(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_optimizer"))
+        .args(args)
+        .output()
+        .expect("run optimizer")
+}
+
+fn fixture() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/design-point.json")
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+#[test]
+fn example_is_written_and_runs_with_both_schemes() {
+    let dir = optimizer::fmu::archive::TempDir::new("cosim-cli").unwrap();
+    let out = dir.path().to_str().unwrap();
+    let design = fixture();
+    let written = optimizer(&[
+        "cosim",
+        "--example",
+        out,
+        "--design",
+        design.to_str().unwrap(),
+        "--bandwidth",
+        "500",
+    ]);
+    assert!(written.status.success(), "{}", text(&written.stderr));
+    let ssp = dir.path().join("system.ssp");
+    assert!(text(&written.stdout).contains("4 drives"));
+    for (scheme, extra) in [
+        ("jacobi", vec![]),
+        (
+            "gauss-seidel",
+            vec!["--order", "drive1,drive2,drive3,drive4,stage"],
+        ),
+    ] {
+        let csv = dir.path().join(format!("{scheme}.csv"));
+        let mut args = vec![
+            "cosim",
+            ssp.to_str().unwrap(),
+            "--stop-time",
+            "0.002",
+            "--step",
+            "1e-5",
+            "--scheme",
+            scheme,
+            "--record",
+            "stage.position.z",
+            "--output",
+            csv.to_str().unwrap(),
+        ];
+        args.extend(extra);
+        let run = optimizer(&args);
+        assert!(run.status.success(), "{scheme}: {}", text(&run.stderr));
+        assert!(
+            text(&run.stderr).contains("13 signals x 201 points"),
+            "{}",
+            text(&run.stderr)
+        );
+        let table = std::fs::read_to_string(&csv).unwrap();
+        let header = table.lines().next().unwrap();
+        assert!(
+            header.starts_with("time,stage.force_cmd[1],stage.velocity[1],drive1.force,"),
+            "{header}"
+        );
+        assert!(
+            header.ends_with(",drive4.force,stage.position.z"),
+            "{header}"
+        );
+        assert_eq!(table.lines().count(), 202);
+        // The z step moves the stage up within 2 ms.
+        let last = table.lines().last().unwrap();
+        let z: f64 = last.rsplit(',').next().unwrap().parse().unwrap();
+        assert!(z > 1e-8, "{scheme}: z = {z}");
+    }
+    let bad = optimizer(&[
+        "cosim",
+        ssp.to_str().unwrap(),
+        "--scheme",
+        "gauss-seidel",
+        "--order",
+        "stage,drive7",
+    ]);
+    assert!(!bad.status.success());
+    assert!(
+        text(&bad.stderr).contains("there is no component named \"drive7\""),
+        "{}",
+        text(&bad.stderr)
+    );
+}
