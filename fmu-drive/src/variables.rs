@@ -10,9 +10,9 @@ pub const MODEL_IDENTIFIER: &str = "drive";
 
 /// The drive has no per-instance data file, so its GUID is a constant of the model version.
 pub const GUID: &str = concat!(
-    "{6d0c1f3a-7b2e-4c59-9a41-d71e0b5c2f",
-    "0",
+    "{6d0c1f3a-7b2e-4c59-9a41-d71e0b5c0",
     env!("CARGO_PKG_VERSION_MAJOR"),
+    "0",
     env!("CARGO_PKG_VERSION_MINOR"),
     "}"
 );

@@ -218,5 +218,4 @@ fn fmi_calls_through_the_wrapper_and_state_round_trip() {
         assert_eq!(fmi2Terminate::<Drive>(c), ok);
         fmi2FreeInstance::<Drive>(c);
     }
-    let _ = <Drive as fmi2_cs::Model>::describe(&Drive::default());
 }
