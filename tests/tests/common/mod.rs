@@ -101,3 +101,64 @@ pub fn step_through(fmu: &Fmu, instance: &mut Instance, points: &[f64]) -> Vec<V
         })
         .collect()
 }
+
+// ---- fmpy (shared by fmpy.rs and cosim_fmpy.rs) ----
+
+use std::path::Path;
+use std::process::Command;
+
+/// The Python with fmpy, or `None` when the user explicitly skips (SKIP_FMPY=1).
+pub fn fmpy_python() -> Option<PathBuf> {
+    if std::env::var("SKIP_FMPY").as_deref() == Ok("1") {
+        eprintln!("SKIP_FMPY=1: fmpy checks skipped");
+        return None;
+    }
+    match std::env::var_os("FMPY_PYTHON") {
+        Some(python) => Some(PathBuf::from(python)),
+        None => panic!(
+            "FMPY_PYTHON is not set. Run `bash scripts/ensure-deps.sh` (creates .venv with fmpy) and \
+             `export FMPY_PYTHON=$PWD/.venv/bin/python`, or run scripts/test.sh; set SKIP_FMPY=1 to skip \
+             the fmpy checks deliberately"
+        ),
+    }
+}
+
+pub fn run_python(python: &Path, args: &[&str]) -> String {
+    let output = Command::new(python)
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {} (FMPY_PYTHON): {e}", python.display()));
+    let stdout = String::from_utf8_lossy(&output.stdout).into_owned();
+    assert!(
+        output.status.success(),
+        "{} {args:?} failed:\n{stdout}\n{}",
+        python.display(),
+        String::from_utf8_lossy(&output.stderr)
+    );
+    stdout
+}
+
+/// `python -m fmpy validate FMU` prints "No problems found.".
+pub fn assert_fmpy_validates(python: &Path, fmu: &Path) {
+    let stdout = run_python(python, &["-m", "fmpy", "validate", fmu.to_str().unwrap()]);
+    assert!(
+        stdout.contains("No problems found."),
+        "fmpy validate said:\n{stdout}"
+    );
+}
+
+/// A CSV of numbers with a header line (the importers' result files).
+pub fn parse_csv(text: &str) -> (Vec<String>, Vec<Vec<f64>>) {
+    let mut lines = text.lines();
+    let header = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    let rows = lines
+        .filter(|l| !l.is_empty())
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    (header, rows)
+}
