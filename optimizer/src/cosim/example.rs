@@ -12,7 +12,7 @@ use super::ssp::{
     SSD_ENTRY,
 };
 use crate::fmu::archive::{binary_entry, write_zip_atomically, MODEL_DESCRIPTION};
-use crate::fmu::export::{fmu_binary, fmu_entries};
+use crate::fmu::export::{binary_or_override, fmu_binary, fmu_entries};
 use anyhow::{anyhow, bail, Context, Result};
 use fmu_drive::DriveParameters;
 use fmu_stage::design_point::DesignPoint;
@@ -52,33 +52,19 @@ impl Default for ExampleOptions {
 
 /// The drive FMU binary: `DRIVE_FMU_BINARY` if set, else the one embedded at build time.
 pub fn drive_binary() -> Result<Cow<'static, [u8]>> {
-    if let Some(path) = std::env::var_os(DRIVE_BINARY_OVERRIDE) {
-        let bytes = std::fs::read(&path).with_context(|| {
-            format!(
-                "reading {DRIVE_BINARY_OVERRIDE}={}",
-                Path::new(&path).display()
-            )
-        })?;
-        return Ok(Cow::Owned(bytes));
-    }
-    embedded_drive_binary()
+    binary_or_override(
+        DRIVE_BINARY_OVERRIDE,
+        EMBEDDED_DRIVE_BINARY,
+        "this optimizer carries no drive FMU binary (built with STAGE_FMU_EMBED=0 or the nested \
+         build failed). Build it with `cargo build -p fmu-drive-cdylib --release` and set \
+         DRIVE_FMU_BINARY=target/release/libfmu_drive_binary.so",
+    )
 }
 
 #[cfg(embedded_fmu_binary)]
-fn embedded_drive_binary() -> Result<Cow<'static, [u8]>> {
-    Ok(Cow::Borrowed(include_bytes!(env!(
-        "DRIVE_FMU_EMBEDDED_PATH"
-    ))))
-}
-
+const EMBEDDED_DRIVE_BINARY: Option<&[u8]> = Some(include_bytes!(env!("DRIVE_FMU_EMBEDDED_PATH")));
 #[cfg(not(embedded_fmu_binary))]
-fn embedded_drive_binary() -> Result<Cow<'static, [u8]>> {
-    bail!(
-        "this optimizer carries no drive FMU binary (built with STAGE_FMU_EMBED=0 or the nested \
-         build failed). Build it with `cargo build -p fmu-drive-cdylib --release` and set \
-         {DRIVE_BINARY_OVERRIDE}=target/release/libfmu_drive_binary.so"
-    )
-}
+const EMBEDDED_DRIVE_BINARY: Option<&[u8]> = None;
 
 /// The entries of the drive FMU: model description and binary.
 pub fn drive_fmu_entries(binary: &[u8]) -> Result<Vec<(String, Vec<u8>)>> {

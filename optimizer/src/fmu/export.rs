@@ -17,28 +17,35 @@ pub const BINARY_OVERRIDE: &str = "STAGE_FMU_BINARY";
 
 /// The FMU binary: `STAGE_FMU_BINARY` if set, else the embedded build of `fmu-stage`.
 pub fn fmu_binary() -> Result<Cow<'static, [u8]>> {
-    if let Some(path) = std::env::var_os(BINARY_OVERRIDE) {
-        let bytes = std::fs::read(&path)
-            .with_context(|| format!("reading {BINARY_OVERRIDE}={}", Path::new(&path).display()))?;
-        return Ok(Cow::Owned(bytes));
-    }
-    embedded_binary()
+    binary_or_override(
+        BINARY_OVERRIDE,
+        EMBEDDED_STAGE_BINARY,
+        "this optimizer carries no FMU binary (it was built with STAGE_FMU_EMBED=0 or the nested \
+         build of fmu-stage failed; see the build warnings). Build one with \
+         `cargo build -p fmu-stage --release` and set STAGE_FMU_BINARY=target/release/libfmu_stage.so",
+    )
 }
 
 #[cfg(embedded_fmu_binary)]
-fn embedded_binary() -> Result<Cow<'static, [u8]>> {
-    Ok(Cow::Borrowed(include_bytes!(env!(
-        "STAGE_FMU_EMBEDDED_PATH"
-    ))))
-}
-
+const EMBEDDED_STAGE_BINARY: Option<&[u8]> = Some(include_bytes!(env!("STAGE_FMU_EMBEDDED_PATH")));
 #[cfg(not(embedded_fmu_binary))]
-fn embedded_binary() -> Result<Cow<'static, [u8]>> {
-    bail!(
-        "this optimizer carries no FMU binary (it was built with STAGE_FMU_EMBED=0 or the nested \
-         build of fmu-stage failed; see the build warnings). Build one with \
-         `cargo build -p fmu-stage --release` and set {BINARY_OVERRIDE}=target/release/libfmu_stage.so"
-    )
+const EMBEDDED_STAGE_BINARY: Option<&[u8]> = None;
+
+/// An FMU binary: the file named by the environment variable `override_var` when set, else the
+/// copy embedded at build time, else the error `missing`.
+pub fn binary_or_override(
+    override_var: &str,
+    embedded: Option<&'static [u8]>,
+    missing: &str,
+) -> Result<Cow<'static, [u8]>> {
+    if let Some(path) = std::env::var_os(override_var) {
+        let bytes = std::fs::read(&path)
+            .with_context(|| format!("reading {override_var}={}", Path::new(&path).display()))?;
+        return Ok(Cow::Owned(bytes));
+    }
+    embedded
+        .map(Cow::Borrowed)
+        .ok_or_else(|| anyhow!("{missing}"))
 }
 
 /// Every entry of the FMU of `point`, in archive order.
