@@ -12,7 +12,8 @@
 //!   [`SparseEigenSolver::new`]; each [`SparseEigenSolver::solve`] only refactors numerically.
 //! - The operator `OP = (K - sigma M)^{-1} M` is self-adjoint in the M inner product; its largest
 //!   eigenvalues `theta = 1 / (lambda - sigma)` are the wanted lowest `lambda`, well separated.
-//! - Block Lanczos on `OP` with full M-reorthogonalization (classical Gram-Schmidt twice + SVQB),
+//! - Block Lanczos on `OP` with full M-reorthogonalization (a local classical Gram-Schmidt pass on
+//!   the blocks the recurrence couples to, a second full pass, SVQB),
 //!   one multi-right-hand-side triangular solve per block step, Rayleigh-Ritz on the projected
 //!   matrix `T = V^T M OP V` after every step, thick restart (Wu & Simon, SIAM J. Matrix Anal.
 //!   Appl. 22 (2000) 602) when the basis is full.
@@ -63,11 +64,15 @@ pub struct EigenSettings {
     pub shift: Shift,
     /// Vectors per block (one multi-right-hand-side solve per block step).
     pub block_size: usize,
-    /// Largest Krylov basis before a thick restart; 0 picks `n_wanted + 5 block_size`, rounded up
-    /// to whole blocks (`n_wanted` excludes the rigid basis).
+    /// Largest Krylov basis before a thick restart; 0 picks `n_wanted + 10 block_size`, rounded up
+    /// to whole blocks (`n_wanted` excludes the rigid basis). A large basis means at most one
+    /// restart on the stage problem; the first Gram-Schmidt pass is local, so its size costs only
+    /// in the second pass.
     pub max_basis: usize,
     /// Relative residual `||K x - lambda M x|| / (||K x|| + (|lambda| + |sigma|) ||M x||)` every
-    /// returned eigenpair must reach.
+    /// returned eigenpair must reach. Default 1e-6: the eigenvalues are Rayleigh quotients, whose
+    /// error goes with the residual squared (1e-10 relative and better in the tests), and a
+    /// 1e-6 residual is far below what mode shapes need.
     pub tol: f64,
     /// Most block steps (multi-right-hand-side solves) before [`EigenError::NoConvergence`].
     pub max_iterations: usize,
@@ -83,9 +88,9 @@ impl Default for EigenSettings {
         Self {
             n_modes: 22,
             shift: Shift::Auto,
-            block_size: 16,
+            block_size: 12,
             max_basis: 0,
-            tol: 1e-8,
+            tol: 1e-6,
             max_iterations: 60,
             par: Par::Seq,
             seed: 0x5EED_E16E,
@@ -679,6 +684,9 @@ struct Basis {
     locked: usize,
     complete: usize,
     filled: usize,
+    /// First Lanczos column `OP V_active` couples to in exact arithmetic: the previous block, or 0
+    /// (the kept Ritz vectors) right after a start or thick restart.
+    coupled_from: usize,
 }
 
 impl Basis {
@@ -725,7 +733,7 @@ fn basis_layout(
 ) -> (usize, usize, usize) {
     let mut block = settings.block_size.max(warm.min(available / 3)).max(1);
     block = block.min(((available - wanted) / 2).max(1));
-    let auto_basis = (wanted + 5 * block).div_ceil(block) * block;
+    let auto_basis = (wanted + 10 * block).div_ceil(block) * block;
     let max_basis = if settings.max_basis == 0 {
         auto_basis
     } else {
@@ -842,6 +850,7 @@ impl LanczosRun<'_, '_> {
             locked,
             complete: 0,
             filled: 0,
+            coupled_from: 0,
         };
         if let Some(lock) = self.locked {
             basis.v.as_mut().subcols_mut(0, locked).copy_from(&lock.x);
@@ -1013,14 +1022,18 @@ fn expand(
     let solve_start = Instant::now();
     problem.solve_in_place(&mut w, solve_stack);
     stats.triangular_solve_seconds += solve_start.elapsed().as_secs_f64();
-    let (v, mv) = basis.prefix(a1);
-    // Coefficients of OP V_active on the existing basis: the new column block of T. The second
-    // Gram-Schmidt pass ("twice is enough") happens inside the orthonormalization.
+    // Coefficients of OP V_active on the existing basis: the new column block of T. By the block
+    // Lanczos three-term recurrence (and the arrowhead after a thick restart) they vanish, up to
+    // rounding, outside the columns `coupled_from..a1`; so the first Gram-Schmidt pass runs on
+    // those only, and the second, full pass (against the locked vectors and the whole basis, inside
+    // the orthonormalization) removes what rounding left elsewhere. Full reorthogonalization at
+    // a third of the gemm cost of two full passes.
+    let lo = basis.coupled_from;
+    let (v, mv) = basis.cols(lo, a1);
     let coeffs = project_out(w.as_mut(), None, v, mv, par);
-    let lanczos_coeffs = coeffs.as_ref().subrows(basis.locked, a1);
-    let diag = kernels::symmetric_part(lanczos_coeffs.subrows(a0, a1 - a0));
-    let upper = lanczos_coeffs.subrows(0, a0).to_owned();
-    basis.set_t(0, a0, upper.as_ref());
+    let diag = kernels::symmetric_part(coeffs.as_ref().subrows(a0 - lo, a1 - a0));
+    let upper = coeffs.as_ref().subrows(0, a0 - lo).to_owned();
+    basis.set_t(lo, a0, upper.as_ref());
     basis.set_t(a0, a0, diag.as_ref());
     let remainder = w.clone();
     let removed_norm2: Vec<f64> = (0..coeffs.ncols())
@@ -1033,6 +1046,7 @@ fn expand(
     basis.set_t(a1, a0, coupling.as_ref());
     basis.complete = a1;
     basis.filled = a1 + (a1 - a0);
+    basis.coupled_from = a0;
     Ok(())
 }
 
@@ -1104,6 +1118,7 @@ fn thick_restart(basis: &mut Basis, ritz: &Ritz, keep: usize, par: Par) {
     basis.set_t(keep, 0, coupling.as_ref());
     basis.complete = keep;
     basis.filled = keep + b;
+    basis.coupled_from = 0;
 }
 
 /// Rigid pairs first, then the others (zero modes found on the way included) ascending.

@@ -47,7 +47,7 @@ pub struct SpmmWork {
 pub fn sym_spmm(
     a: SparseColMatRef<'_, usize, f64>,
     x: MatRef<'_, f64>,
-    mut y: MatMut<'_, f64>,
+    y: MatMut<'_, f64>,
     par: Par,
     work: &mut SpmmWork,
 ) {
@@ -59,17 +59,40 @@ pub fn sym_spmm(
     }
     work.x_rows.resize(n * p, 0.0);
     work.y_rows.resize(n * p, 0.0);
-    for c in 0..p {
-        let col = x.col(c);
-        for i in 0..n {
-            work.x_rows[i * p + c] = col[i];
+    transpose_to_rows(x, &mut work.x_rows);
+    spmm_rows(a, &work.x_rows, &mut work.y_rows, 0, p, par);
+    transpose_from_rows(&work.y_rows, y);
+}
+
+/// Rows of the transposition tiles: a tile of `TILE_ROWS x p` stays in L1 while its `p` column
+/// streams are read (or written) sequentially, instead of one pass over the whole row-major buffer
+/// per column.
+const TILE_ROWS: usize = 64;
+
+/// `rows[i * p + c] = x[(i, c)]`.
+fn transpose_to_rows(x: MatRef<'_, f64>, rows: &mut [f64]) {
+    let (n, p) = (x.nrows(), x.ncols());
+    for i0 in (0..n).step_by(TILE_ROWS) {
+        let len = TILE_ROWS.min(n - i0);
+        for c in 0..p {
+            let col = x.col(c).subrows(i0, len);
+            for (k, &v) in col.iter().enumerate() {
+                rows[(i0 + k) * p + c] = v;
+            }
         }
     }
-    spmm_rows(a, &work.x_rows, &mut work.y_rows, 0, p, par);
-    for c in 0..p {
-        let mut col = y.rb_mut().col_mut(c);
-        for j in 0..n {
-            col[j] = work.y_rows[j * p + c];
+}
+
+/// `y[(i, c)] = rows[i * p + c]`.
+fn transpose_from_rows(rows: &[f64], mut y: MatMut<'_, f64>) {
+    let (n, p) = (y.nrows(), y.ncols());
+    for i0 in (0..n).step_by(TILE_ROWS) {
+        let len = TILE_ROWS.min(n - i0);
+        for c in 0..p {
+            let col = y.rb_mut().col_mut(c).subrows_mut(i0, len);
+            for (k, v) in col.iter_mut().enumerate() {
+                *v = rows[(i0 + k) * p + c];
+            }
         }
     }
 }
@@ -232,20 +255,13 @@ pub fn m_orthonormalize(
 ) -> Result<Mat<f64>, OrthoFailure> {
     let (n, b) = (w.nrows(), w.ncols());
     let mut mw = Mat::zeros(n, b);
-    sym_spmm(ctx.m, w.as_ref(), mw.as_mut(), ctx.par, work);
     let mut g = Mat::zeros(b, b);
-    let mut recompute_mw = false;
     for round in 0..MAX_ORTHO_ROUNDS {
-        if recompute_mw {
-            sym_spmm(ctx.m, w.as_ref(), mw.as_mut(), ctx.par, work);
-        }
-        let e = project_out(
-            w.as_mut(),
-            Some(mw.as_mut()),
-            ctx.basis,
-            ctx.m_basis,
-            ctx.par,
-        );
+        // The projection needs only `(M basis)^T w`; `M w` is formed afterwards by one sparse
+        // product, which costs less than updating it with a second n x basis gemm and is exact
+        // (no rounding amplified by an ill-conditioned SVQB transform).
+        let e = project_out(w.as_mut(), None, ctx.basis, ctx.m_basis, ctx.par);
+        sym_spmm(ctx.m, w.as_ref(), mw.as_mut(), ctx.par, work);
         gram(g.as_mut(), w.as_ref(), mw.as_ref(), ctx.par);
         let (distance, leak) = (distance_from_identity(g.as_ref()), max_abs(e.as_ref()));
         if round > 0 && distance < ORTHO_TOL && leak < ORTHO_TOL {
@@ -293,9 +309,6 @@ pub fn m_orthonormalize(
         if round == 0 && dropped.is_empty() && removed_little && d_max <= 1e2 * d_min_kept {
             return Ok(mw);
         }
-        // An ill-conditioned transform amplifies the rounding in the linearly updated `M w` by
-        // its condition number: recompute the product instead.
-        recompute_mw = d_max > 1e4 * d_min_kept;
         if !dropped.is_empty() {
             refill_random(w, &mut mw, &dropped, ctx, rng, work);
         }

@@ -44,7 +44,10 @@ fn null_residual(k: &SparseColMat<usize, f64>, x: faer::ColRef<'_, f64>) -> f64 
 fn spring_chain_matches_closed_form() {
     // Reference: free-free chain, lambda_j = 2k/m (1 - cos(j pi / n)) (pencils::spring_chain).
     let p = spring_chain(300, 1.0e4, 0.5);
-    let pairs = solve_cold(&p.k, &p.m, EigenSettings::default().n_modes(12));
+    // Default settings: the eigenvalues reach 1e-10 although only the residual tol is asked for
+    // (Rayleigh quotients: eigenvalue error ~ residual^2).
+    let settings = EigenSettings::default().n_modes(12);
+    let pairs = solve_cold(&p.k, &p.m, settings.clone());
     assert_eq!(pairs.eigenvalues.len(), 12);
     // The zero mode: lambda_0 = 0 exactly, so compare on the scale of the first flexible value.
     assert!(pairs.eigenvalues[0].abs() < 1e-10 * p.exact_eigenvalues[1]);
@@ -57,7 +60,7 @@ fn spring_chain_matches_closed_form() {
             p.exact_eigenvalues[j]
         );
     }
-    assert!(pairs.residuals.iter().all(|&r| r <= 1e-8));
+    assert!(pairs.residuals.iter().all(|&r| r <= settings.tol));
 }
 
 #[test]
