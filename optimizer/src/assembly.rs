@@ -20,10 +20,13 @@ pub const NODE_DOFS: usize = 6;
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum NodeMap {
     Free(usize),
-    /// Slaved to reduced node `master` at offset `r_m` = x_slave - x_master.
+    /// Slaved to reduced node `master` (mesh node `master_node`). The link's lever arm
+    /// x_slave - x_master is taken from the mesh being assembled: the nodes move with theta_p,
+    /// and a lever arm frozen at the pattern's mesh breaks the rigid-body null space of K (two
+    /// rotations at omega^2 = 0.56 instead of 1e-6 after a 1 micrometre change of t_b, case 2).
     Slave {
         master: usize,
-        r_m: [f64; 3],
+        master_node: usize,
     },
 }
 
@@ -154,7 +157,7 @@ impl AssemblyPattern {
                 .any(|&n| matches!(self.node_map[n], NodeMap::Slave { .. }));
             let linked;
             let (ke, me): (&ElementMatrix, &ElementMatrix) = if slaved {
-                let links = el.nodes.map(|n| self.node_map[n]);
+                let links = el.nodes.map(|n| self.lever_arm(mesh, n));
                 linked = (condense_links(ke, &links), condense_links(me, &links));
                 (&linked.0, &linked.1)
             } else {
@@ -217,11 +220,23 @@ impl AssemblyPattern {
         r
     }
 
-    /// The 6 DOFs of mesh node `node` in the reduced vector `x` (slaves through their rigid link).
-    pub fn node_dofs(&self, x: &[f64], node: usize) -> [f64; 6] {
+    /// x_slave - x_master of a slaved node of `mesh`, `None` for a free node.
+    fn lever_arm(&self, mesh: &Mesh, node: usize) -> Option<[f64; 3]> {
+        match self.node_map[node] {
+            NodeMap::Free(_) => None,
+            NodeMap::Slave { master_node, .. } => Some(std::array::from_fn(|k| {
+                mesh.nodes_m[node][k] - mesh.nodes_m[master_node][k]
+            })),
+        }
+    }
+
+    /// The 6 DOFs of node `node` of `mesh` in the reduced vector `x` (slaves through their rigid
+    /// link).
+    pub fn node_dofs(&self, mesh: &Mesh, x: &[f64], node: usize) -> [f64; 6] {
         match self.node_map[node] {
             NodeMap::Free(t) => std::array::from_fn(|d| x[NODE_DOFS * t + d]),
-            NodeMap::Slave { master, r_m } => {
+            NodeMap::Slave { master, .. } => {
+                let r_m = self.lever_arm(mesh, node).expect("slaved node");
                 let um: [f64; 6] = std::array::from_fn(|d| x[NODE_DOFS * master + d]);
                 let rot = [um[3], um[4], um[5]];
                 let w = cross(rot, r_m);
@@ -257,27 +272,25 @@ fn map_nodes(mesh: &Mesh) -> (Vec<NodeMap>, Vec<usize>) {
     let map = (0..mesh.nodes_m.len())
         .map(|n| match master_of[n] {
             None => NodeMap::Free(reduced_of[n]),
-            Some(m) => {
-                let r_m = std::array::from_fn(|k| mesh.nodes_m[n][k] - mesh.nodes_m[m][k]);
-                NodeMap::Slave {
-                    master: reduced_of[m],
-                    r_m,
-                }
-            }
+            Some(m) => NodeMap::Slave {
+                master: reduced_of[m],
+                master_node: m,
+            },
         })
         .collect();
     (map, reduced_nodes)
 }
 
-/// A^T E A for the block-diagonal rigid-link transformation A of the element's nodes.
-fn condense_links(e: &ElementMatrix, links: &[NodeMap; 4]) -> ElementMatrix {
+/// A^T E A for the block-diagonal rigid-link transformation A of the element's nodes (`links`:
+/// the lever arm of each slaved node).
+fn condense_links(e: &ElementMatrix, links: &[Option<[f64; 3]>; 4]) -> ElementMatrix {
     // a[i]: 6x6 map from the target node's DOFs to element node i's DOFs.
     let a: [[[f64; 6]; 6]; 4] = links.map(|l| {
         let mut a = [[0.0; 6]; 6];
         for (d, row) in a.iter_mut().enumerate() {
             row[d] = 1.0;
         }
-        if let NodeMap::Slave { r_m: r, .. } = l {
+        if let Some(r) = l {
             // u_s = u_m + theta x r = u_m - [r]x theta.
             let rx = [[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]];
             for i in 0..3 {

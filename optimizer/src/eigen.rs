@@ -40,7 +40,8 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRe
 use faer::{ColRef, Conj, Mat, MatRef, Par, Side};
 
 use kernels::{
-    gram, m_orthonormalize, product, project_out, sym_spmm, OrthoContext, SplitMix64, SpmmWork,
+    gram, m_orthonormalize, product, project_out, sym_spmm, OrthoContext, Orthonormalized,
+    SplitMix64, SpmmWork,
 };
 
 /// Shift `sigma` of the factorized matrix `K - sigma M`.
@@ -657,6 +658,35 @@ impl RitzPairs {
         Self { lambda, x, mx, kx }
     }
 
+    /// Rayleigh-Ritz on the span of the columns (`x^T M x = I`, `x^T K x` diagonal): restores
+    /// the M-orthonormality the purification (see [`ritz_vectors`]) perturbs at the level of the
+    /// residual. Pairs come out with ascending `lambda`.
+    fn orthonormalized(self, par: Par) -> Result<Self, EigenError> {
+        let breakdown =
+            |e| EigenError::Numerical(format!("Rayleigh-Ritz on the Ritz vectors: {e:?}"));
+        let p = self.x.ncols();
+        let g = kernels::symmetric_part(gram_of(self.x.as_ref(), self.mx.as_ref(), par).as_ref());
+        let evd = g.self_adjoint_eigen(Side::Lower).map_err(breakdown)?;
+        let d = evd.S().column_vector();
+        if (0..p).any(|i| !(d[i] > 0.0)) {
+            return Err(EigenError::Numerical(
+                "the purified Ritz vectors are linearly dependent".into(),
+            ));
+        }
+        let to_orthonormal = Mat::from_fn(p, p, |i, j| evd.U()[(i, j)] / d[j].sqrt());
+        let a = gram_of(self.x.as_ref(), self.kx.as_ref(), par);
+        let a = to_orthonormal.transpose() * a * to_orthonormal.as_ref();
+        let evd = kernels::symmetric_part(a.as_ref())
+            .self_adjoint_eigen(Side::Lower)
+            .map_err(breakdown)?;
+        let transform = to_orthonormal * evd.U();
+        Ok(Self::from_vectors(
+            product(self.x.as_ref(), transform.as_ref(), par),
+            product(self.mx.as_ref(), transform.as_ref(), par),
+            product(self.kx.as_ref(), transform.as_ref(), par),
+        ))
+    }
+
     /// `(residual, rounding floor)` of every pair.
     fn residuals(&self, lambda_low: f64, k_norm_1: f64) -> Vec<(f64, f64)> {
         (0..self.x.ncols())
@@ -856,6 +886,12 @@ impl LanczosRun<'_, '_> {
             basis.v.as_mut().subcols_mut(0, locked).copy_from(&lock.x);
             basis.mv.as_mut().subcols_mut(0, locked).copy_from(&lock.mx);
         }
+        let mut solve_stack = MemBuffer::new(
+            problem
+                .factor
+                .symbolic()
+                .solve_in_place_scratch::<f64>(block, par),
+        );
         // Starting block: the given vectors, topped up with random ones.
         let mut first = Mat::from_fn(n, block, |_, _| rng.next_signed_unit());
         let used = start.ncols().min(block);
@@ -864,16 +900,11 @@ impl LanczosRun<'_, '_> {
             .subcols_mut(0, used)
             .copy_from(start.as_ref().subcols(0, used));
         let m_first =
-            orthonormalize_against(&basis, 0, &mut first, &vec![0.0; block], problem, rng, work)?;
+            orthonormalize_against(&basis, 0, &mut first, &vec![0.0; block], problem, rng, work)?
+                .m_w;
         basis.write(0, first.as_ref(), m_first.as_ref());
         basis.filled = block;
 
-        let mut solve_stack = MemBuffer::new(
-            problem
-                .factor
-                .symbolic()
-                .solve_in_place_scratch::<f64>(block, par),
-        );
         let mut ritz_tol = 0.1 * settings.tol;
         let mut best = (0usize, f64::INFINITY);
         loop {
@@ -900,14 +931,10 @@ impl LanczosRun<'_, '_> {
             }
             if (0..wanted).all(|i| ritz.estimate[i] < ritz_tol) {
                 let pairs = ritz_vectors(&basis, &ritz, 0..wanted, problem, work);
-                let mut all = pairs.lambda.clone();
-                if let Some(lock) = self.locked {
-                    all.extend_from_slice(&lock.lambda);
-                }
-                let residuals = pairs.residuals(first_flexible(&all), problem.k_norm_1);
+                let residuals = self.residuals(&pairs);
                 let converged = |&(res, floor): &(f64, f64)| res <= settings.tol.max(floor);
                 if residuals.iter().all(converged) {
-                    return Ok(Outcome::Converged(pairs));
+                    return Ok(Outcome::Converged(pairs.orthonormalized(par)?));
                 }
                 // Calibrate the Ritz estimate against the true residual for the next check.
                 for (i, &(res, floor)) in residuals.iter().enumerate() {
@@ -923,6 +950,15 @@ impl LanczosRun<'_, '_> {
                 stats.restarts += 1;
             }
         }
+    }
+
+    /// `(residual, rounding floor)` of `pairs` (see [`relative_residual`]).
+    fn residuals(&self, pairs: &RitzPairs) -> Vec<(f64, f64)> {
+        let mut all = pairs.lambda.clone();
+        if let Some(lock) = self.locked {
+            all.extend_from_slice(&lock.lambda);
+        }
+        pairs.residuals(first_flexible(&all), self.problem.k_norm_1)
     }
 
     /// The start columns that are not (numerically) in the span of the locked vectors: a warm start
@@ -965,7 +1001,9 @@ impl LanczosRun<'_, '_> {
         if zero == 0 || !converged || zero >= self.settings.n_modes.min(c) {
             return None;
         }
-        let pairs = ritz_vectors(basis, ritz, 0..zero, self.problem, work);
+        let pairs = ritz_vectors(basis, ritz, 0..zero, self.problem, work)
+            .orthonormalized(self.problem.par)
+            .ok()?;
         let next = (zero + block).min(c);
         let (v, _) = basis.cols(0, c);
         let restart = product(
@@ -993,7 +1031,7 @@ fn orthonormalize_against(
     problem: &Problem<'_>,
     rng: &mut SplitMix64,
     work: &mut SpmmWork,
-) -> Result<Mat<f64>, EigenError> {
+) -> Result<Orthonormalized, EigenError> {
     let (v, mv) = basis.prefix(to);
     let ctx = OrthoContext {
         basis: v,
@@ -1023,23 +1061,34 @@ fn expand(
     problem.solve_in_place(&mut w, solve_stack);
     stats.triangular_solve_seconds += solve_start.elapsed().as_secs_f64();
     // Coefficients of OP V_active on the existing basis: the new column block of T. By the block
-    // Lanczos three-term recurrence (and the arrowhead after a thick restart) they vanish, up to
-    // rounding, outside the columns `coupled_from..a1`; so the first Gram-Schmidt pass runs on
-    // those only, and the second, full pass (against the locked vectors and the whole basis, inside
-    // the orthonormalization) removes what rounding left elsewhere. Full reorthogonalization at
-    // a third of the gemm cost of two full passes.
+    // Lanczos three-term recurrence (and the arrowhead after a thick restart) they vanish in exact
+    // arithmetic outside the columns `coupled_from..a1`, so the first Gram-Schmidt pass runs on
+    // those only; the second, full pass (against the locked vectors and the whole basis, inside
+    // the orthonormalization) removes the rest. Its coefficients are not rounding noise: the
+    // solve's forward error grows with the condition of K - sigma M (lambda_max / |sigma|, 1e10
+    // on a coarse stage mesh with 0.5 mm rib rows under 50 mm elements) and lies along the
+    // dominant, converged directions of OP, i.e. on the oldest blocks. They go into T too, so the
+    // relation OP V = V T + Q B holds for the computed operator (classical Gram-Schmidt twice with
+    // both passes' coefficients, at a third of the gemm cost of two full passes). Dropping them
+    // broke the Lanczos estimates on warm-started coarse meshes (estimates 1e-20, residuals 1e-2).
     let lo = basis.coupled_from;
     let (v, mv) = basis.cols(lo, a1);
-    let coeffs = project_out(w.as_mut(), None, v, mv, par);
-    let diag = kernels::symmetric_part(coeffs.as_ref().subrows(a0 - lo, a1 - a0));
-    let upper = coeffs.as_ref().subrows(0, a0 - lo).to_owned();
-    basis.set_t(lo, a0, upper.as_ref());
-    basis.set_t(a0, a0, diag.as_ref());
+    let local = project_out(w.as_mut(), None, v, mv, par);
     let remainder = w.clone();
-    let removed_norm2: Vec<f64> = (0..coeffs.ncols())
-        .map(|j| (0..coeffs.nrows()).map(|i| coeffs[(i, j)].powi(2)).sum())
+    let removed_norm2: Vec<f64> = (0..local.ncols())
+        .map(|j| (0..local.nrows()).map(|i| local[(i, j)].powi(2)).sum())
         .collect();
-    let mw = orthonormalize_against(basis, a1, &mut w, &removed_norm2, problem, rng, work)?;
+    let Orthonormalized {
+        m_w: mw,
+        first_pass,
+    } = orthonormalize_against(basis, a1, &mut w, &removed_norm2, problem, rng, work)?;
+    // Both passes' coefficients on the Lanczos columns 0..a1 (the locked rows are deflated).
+    let mut coeffs = first_pass.as_ref().subrows(basis.locked, a1).to_owned();
+    let summed = coeffs.as_ref().subrows(lo, a1 - lo) + local.as_ref();
+    coeffs.as_mut().subrows_mut(lo, a1 - lo).copy_from(&summed);
+    let diag = kernels::symmetric_part(coeffs.as_ref().subrows(a0, a1 - a0));
+    basis.set_t(0, a0, coeffs.as_ref().subrows(0, a0));
+    basis.set_t(a0, a0, diag.as_ref());
     // Coupling of the new block: Q^T M W_remainder (W = V C + Q B exactly, up to rounding).
     let coupling = gram_of(mw.as_ref(), remainder.as_ref(), par);
     basis.write(a1, w.as_ref(), mw.as_ref());
@@ -1079,7 +1128,18 @@ fn rayleigh_ritz(basis: &Basis) -> Result<Ritz, EigenError> {
     Ok(Ritz { theta, y, estimate })
 }
 
-/// The Ritz pairs `range` (0 = largest theta) with their K- and M-images.
+/// The purified Ritz pairs `range` (0 = largest theta) with their K- and M-images.
+///
+/// Purification (Ericsson & Ruhe 1980, sec. 3; Nour-Omid, Parlett, Ericsson & Jensen, Math. Comp.
+/// 48 (1987) 663): the Ritz vector `x = V y` is replaced by `OP x / theta = x + Q (B y) / theta`,
+/// read off the Krylov relation `OP V = V T + Q B` without a solve. Why it matters: the starting
+/// block (random vectors, or a previous design's modes, whose error after a design change lies in
+/// the stiff membrane and drilling directions) carries components of high eigenvalues that `OP`
+/// damps by `theta_high / theta ~ lambda / lambda_high` but that the Krylov space never removes
+/// from `x`. They are invisible in the M-norm the Lanczos estimates measure, and dominate the true
+/// residual `K x - lambda M x` (amplified by `lambda_high / lambda`): a warm-started solve on a
+/// coarse stage mesh stalled at residuals 1e-2 with estimates 1e-20. After the purification the true
+/// residual is `||M (OP x - theta x)|| / theta^2`, the estimate's own size.
 fn ritz_vectors(
     basis: &Basis,
     ritz: &Ritz,
@@ -1091,8 +1151,20 @@ fn ritz_vectors(
     let count = range.len();
     let (v, mv) = basis.cols(0, c);
     let y = ritz.y.as_ref().subcols(range.start, count);
-    let x = product(v, y, problem.par);
-    let mx = product(mv, y, problem.par);
+    let mut x = product(v, y, problem.par);
+    let mut mx = product(mv, y, problem.par);
+    let (q, mq) = basis.cols(c, basis.filled);
+    let coupling = basis.t.as_ref().submatrix(c, 0, basis.filled - c, c);
+    let mut correction = coupling * y;
+    for j in 0..count {
+        let inv_theta = 1.0 / ritz.theta[range.start + j];
+        correction
+            .col_mut(j)
+            .iter_mut()
+            .for_each(|v| *v *= inv_theta);
+    }
+    kernels::add_combination(x.as_mut(), q, correction.as_ref(), problem.par);
+    kernels::add_combination(mx.as_mut(), mq, correction.as_ref(), problem.par);
     let mut kx = Mat::zeros(x.nrows(), count);
     sym_spmm(problem.k, x.as_ref(), kx.as_mut(), problem.par, work);
     RitzPairs::from_vectors(x, mx, kx)

@@ -5,7 +5,7 @@ use crate::assembly::{AssemblyPattern, SystemMatrices};
 use crate::geometry::{MassProperties, StageGeometry};
 use crate::mesh::{Mesh, MeshTopology};
 use crate::spec::{Spec, ThetaP};
-use anyhow::{bail, Result};
+use anyhow::{bail, Context, Result};
 use faer::{Mat, MatRef};
 use fmu_stage::design_point::Point;
 use serde::{Deserialize, Serialize};
@@ -194,7 +194,7 @@ impl ModalAnalysis {
     pub fn node_displacements(&self, mode: usize) -> Vec<[f64; 6]> {
         let x: Vec<f64> = self.vectors.col(mode).iter().copied().collect();
         (0..self.mesh.nodes_m.len())
-            .map(|n| self.pattern.node_dofs(&x, n))
+            .map(|n| self.pattern.node_dofs(&self.mesh, &x, n))
             .collect()
     }
 
@@ -307,7 +307,15 @@ impl<S: EigenStep> ModalAnalyzer<S> {
             eigenvalues,
             vectors,
             factorization_s,
-        } = state.solver.solve(&system, n_modes, rigid.as_ref(), warm)?;
+        } = state
+            .solver
+            .solve(&system, n_modes, rigid.as_ref(), warm)
+            .with_context(|| {
+                format!(
+                    "modal analysis of theta_p = {:?} mm ({dofs} DOFs)",
+                    theta.to_array()
+                )
+            })?;
         timings.eigen_s = t.elapsed().as_secs_f64();
         timings.factorization_s = factorization_s;
         let hz: Vec<f64> = eigenvalues
@@ -372,7 +380,7 @@ fn surface_modes(
     let w_of = |x: &[f64]| -> Vec<f64> {
         grid.nodes
             .iter()
-            .map(|&n| pattern.node_dofs(x, n)[2])
+            .map(|&n| pattern.node_dofs(mesh, x, n)[2])
             .collect()
     };
     let m_norm2 = |c: usize| -> f64 {

@@ -169,6 +169,18 @@ pub fn subtract_combination(
     }
 }
 
+/// `x += basis coeffs`.
+pub fn add_combination(
+    x: MatMut<'_, f64>,
+    basis: MatRef<'_, f64>,
+    coeffs: MatRef<'_, f64>,
+    par: Par,
+) {
+    if basis.ncols() > 0 {
+        matmul(x, Accum::Add, basis, coeffs, 1.0, par);
+    }
+}
+
 /// Projects the M-components along `basis` out of `w` (classical Gram-Schmidt in the M inner
 /// product, `basis` M-orthonormal with M-image `m_basis`), keeping `mw = M w` consistent when
 /// given. Returns the removed coefficients `basis^T M w`.
@@ -235,14 +247,26 @@ const MAX_ORTHO_ROUNDS: usize = 6;
 /// Orthogonality accepted (absolute, in the M inner product of unit vectors).
 const ORTHO_TOL: f64 = 1e-13;
 /// A direction whose M-norm fell below this fraction of the block's norm before projection lies
-/// (numerically) in the basis already: it is replaced by a random direction.
-const DEPENDENCE_TOL: f64 = 1e-8;
+/// (numerically) in the basis already: it is replaced by a random direction. Near the rounding
+/// level on purpose: a Lanczos remainder that is merely small (a nearly invariant warm start) is
+/// real information, and dropping it breaks the Krylov relation in exactly the stiff directions
+/// the true residual sees (with 1e-8 a warm-started coarse stage mesh stalled at residuals 1e-3).
+const DEPENDENCE_TOL: f64 = 1e-12;
+
+/// What [`m_orthonormalize`] returns besides the orthonormalized block.
+pub struct Orthonormalized {
+    /// `M w` of the result.
+    pub m_w: Mat<f64>,
+    /// `ctx.basis^T M w` of the input block (the first projection): the caller's Krylov
+    /// relation must include them (see `eigen::expand`).
+    pub first_pass: Mat<f64>,
+}
 
 /// Makes the columns of `w` M-orthonormal and M-orthogonal to `ctx.basis`, returning `M w` too.
 ///
 /// SVQB (Stathopoulos & Wu, SIAM J. Sci. Comput. 23 (2002) 2165): Gram matrix `G = w^T M w = U D
 /// U^T`, `w <- w U D^{-1/2}`, repeated with a Gram-Schmidt pass against the basis until both
-/// orthogonality errors are below 1e-13. Numerically dependent directions (`sqrt(D_i)` below 1e-8
+/// orthogonality errors are below 1e-13. Numerically dependent directions (`sqrt(D_i)` below 1e-12
 /// of the largest column's M-norm before projection; `removed_norm2[j]` is what the caller already
 /// projected out of column `j`) are replaced by random ones, so the block keeps its size. `ctx.basis` must leave room (fewer than n - ncols
 /// columns).
@@ -252,10 +276,11 @@ pub fn m_orthonormalize(
     ctx: &OrthoContext<'_>,
     rng: &mut SplitMix64,
     work: &mut SpmmWork,
-) -> Result<Mat<f64>, OrthoFailure> {
+) -> Result<Orthonormalized, OrthoFailure> {
     let (n, b) = (w.nrows(), w.ncols());
     let mut mw = Mat::zeros(n, b);
     let mut g = Mat::zeros(b, b);
+    let mut first_pass = None;
     for round in 0..MAX_ORTHO_ROUNDS {
         // The projection needs only `(M basis)^T w`; `M w` is formed afterwards by one sparse
         // product, which costs less than updating it with a second n x basis gemm and is exact
@@ -265,7 +290,10 @@ pub fn m_orthonormalize(
         gram(g.as_mut(), w.as_ref(), mw.as_ref(), ctx.par);
         let (distance, leak) = (distance_from_identity(g.as_ref()), max_abs(e.as_ref()));
         if round > 0 && distance < ORTHO_TOL && leak < ORTHO_TOL {
-            return Ok(mw);
+            return Ok(Orthonormalized {
+                m_w: mw,
+                first_pass: first_pass.expect("set in round 0"),
+            });
         }
         let g_sym = symmetric_part(g.as_ref());
         let evd = g_sym
@@ -306,8 +334,15 @@ pub fn m_orthonormalize(
             let removed = (0..e.nrows()).map(|i| e[(i, j)].powi(2)).sum::<f64>();
             removed <= 0.01 * g[(j, j)]
         });
-        if round == 0 && dropped.is_empty() && removed_little && d_max <= 1e2 * d_min_kept {
-            return Ok(mw);
+        if round == 0 {
+            let accept = dropped.is_empty() && removed_little && d_max <= 1e2 * d_min_kept;
+            if accept {
+                return Ok(Orthonormalized {
+                    m_w: mw,
+                    first_pass: e,
+                });
+            }
+            first_pass = Some(e);
         }
         if !dropped.is_empty() {
             refill_random(w, &mut mw, &dropped, ctx, rng, work);
