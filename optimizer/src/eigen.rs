@@ -40,8 +40,8 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRe
 use faer::{ColRef, Conj, Mat, MatRef, Par, Side};
 
 use kernels::{
-    gram, m_orthonormalize, product, project_out, sym_spmm, OrthoContext, Orthonormalized,
-    SplitMix64, SpmmWork,
+    gram, m_orthonormalize, product, project_out, sym_spmm, CompactMatrix, OrthoContext,
+    Orthonormalized, SplitMix64, SpmmWork,
 };
 
 /// Shift `sigma` of the factorized matrix `K - sigma M`.
@@ -257,6 +257,10 @@ pub struct SolveStats {
     pub total_seconds: f64,
     /// Part of `iteration_seconds` spent in the triangular solves.
     pub triangular_solve_seconds: f64,
+    /// Part of `iteration_seconds` spent M-orthogonalizing the new blocks (both passes, SVQB).
+    pub orthogonalization_seconds: f64,
+    /// Part of `iteration_seconds` spent forming Ritz vectors and their true residuals.
+    pub convergence_check_seconds: f64,
     pub restarts: usize,
     /// Columns passed through the triangular solves.
     pub solved_columns: usize,
@@ -290,6 +294,8 @@ pub struct SparseEigenSolver {
     factor_values: Vec<f64>,
     factor_workspace: MemBuffer,
     spmm_work: SpmmWork,
+    /// M without its exact zeros, for the products (see [`CompactMatrix`]).
+    m_compact: CompactMatrix,
     /// Seconds spent in the symbolic analysis (ordering + elimination tree + supernodes).
     pub symbolic_seconds: f64,
 }
@@ -332,6 +338,7 @@ impl SparseEigenSolver {
             settings,
             factor_workspace,
             spmm_work: SpmmWork::default(),
+            m_compact: CompactMatrix::default(),
             symbolic_seconds,
         })
     }
@@ -380,6 +387,9 @@ impl SparseEigenSolver {
 
         let iteration_start = Instant::now();
         let mut rng = SplitMix64::new(self.settings.seed);
+        let mut m_compact = std::mem::take(&mut self.m_compact);
+        m_compact.refill(m);
+        let m = m_compact.as_ref();
         let rigid = match rigid_basis {
             Some(basis) => Some(self.rigid_modes(k, m, basis)?),
             None => None,
@@ -400,10 +410,13 @@ impl SparseEigenSolver {
             &mut rng,
             &mut self.spmm_work,
             &mut stats,
-        )?;
+        );
+        let k_norm_1 = problem.k_norm_1;
+        self.m_compact = m_compact;
+        let flexible = flexible?;
         stats.iteration_seconds = iteration_start.elapsed().as_secs_f64();
         stats.total_seconds = start.elapsed().as_secs_f64();
-        Ok(assemble_pairs(rigid, flexible, problem.k_norm_1, n, stats))
+        Ok(assemble_pairs(rigid, flexible, k_norm_1, n, stats))
     }
 
     fn check_matrix(
@@ -905,6 +918,7 @@ impl LanczosRun<'_, '_> {
         basis.write(0, first.as_ref(), m_first.as_ref());
         basis.filled = block;
 
+        let mut buffers = StepBuffers::new(n, block);
         let mut ritz_tol = 0.1 * settings.tol;
         let mut best = (0usize, f64::INFINITY);
         loop {
@@ -917,7 +931,15 @@ impl LanczosRun<'_, '_> {
                     tol: settings.tol,
                 });
             }
-            expand(&mut basis, problem, &mut solve_stack, rng, work, stats)?;
+            expand(
+                &mut basis,
+                problem,
+                &mut buffers,
+                &mut solve_stack,
+                rng,
+                work,
+                stats,
+            )?;
             *iterations += 1;
             stats.solved_columns += block;
             if basis.complete < wanted {
@@ -930,8 +952,10 @@ impl LanczosRun<'_, '_> {
                 }
             }
             if (0..wanted).all(|i| ritz.estimate[i] < ritz_tol) {
+                let check_start = Instant::now();
                 let pairs = ritz_vectors(&basis, &ritz, 0..wanted, problem, work);
                 let residuals = self.residuals(&pairs);
+                stats.convergence_check_seconds += check_start.elapsed().as_secs_f64();
                 let converged = |&(res, floor): &(f64, f64)| res <= settings.tol.max(floor);
                 if residuals.iter().all(converged) {
                     return Ok(Outcome::Converged(pairs.orthonormalized(par)?));
@@ -1046,9 +1070,25 @@ fn orthonormalize_against(
 
 /// One block step: `W = OP V_active`, its coefficients into `t`, the orthonormalized remainder
 /// appended as the new active block.
+/// The n x block buffers of [`expand`], reused across block steps.
+struct StepBuffers {
+    w: Mat<f64>,
+    remainder: Mat<f64>,
+}
+
+impl StepBuffers {
+    fn new(n: usize, block: usize) -> Self {
+        Self {
+            w: Mat::zeros(n, block),
+            remainder: Mat::zeros(n, block),
+        }
+    }
+}
+
 fn expand(
     basis: &mut Basis,
     problem: &Problem<'_>,
+    buffers: &mut StepBuffers,
     solve_stack: &mut MemBuffer,
     rng: &mut SplitMix64,
     work: &mut SpmmWork,
@@ -1056,9 +1096,10 @@ fn expand(
 ) -> Result<(), EigenError> {
     let (a0, a1) = (basis.complete, basis.filled);
     let par = problem.par;
-    let mut w = basis.cols(a0, a1).1.to_owned();
+    let StepBuffers { w, remainder } = buffers;
+    w.copy_from(basis.cols(a0, a1).1);
     let solve_start = Instant::now();
-    problem.solve_in_place(&mut w, solve_stack);
+    problem.solve_in_place(w, solve_stack);
     stats.triangular_solve_seconds += solve_start.elapsed().as_secs_f64();
     // Coefficients of OP V_active on the existing basis: the new column block of T. By the block
     // Lanczos three-term recurrence (and the arrowhead after a thick restart) they vanish in exact
@@ -1071,17 +1112,19 @@ fn expand(
     // relation OP V = V T + Q B holds for the computed operator (classical Gram-Schmidt twice with
     // both passes' coefficients, at a third of the gemm cost of two full passes). Dropping them
     // broke the Lanczos estimates on warm-started coarse meshes (estimates 1e-20, residuals 1e-2).
+    let ortho_start = Instant::now();
     let lo = basis.coupled_from;
     let (v, mv) = basis.cols(lo, a1);
     let local = project_out(w.as_mut(), None, v, mv, par);
-    let remainder = w.clone();
+    remainder.copy_from(&*w);
     let removed_norm2: Vec<f64> = (0..local.ncols())
         .map(|j| (0..local.nrows()).map(|i| local[(i, j)].powi(2)).sum())
         .collect();
     let Orthonormalized {
         m_w: mw,
         first_pass,
-    } = orthonormalize_against(basis, a1, &mut w, &removed_norm2, problem, rng, work)?;
+    } = orthonormalize_against(basis, a1, w, &removed_norm2, problem, rng, work)?;
+    stats.orthogonalization_seconds += ortho_start.elapsed().as_secs_f64();
     // Both passes' coefficients on the Lanczos columns 0..a1 (the locked rows are deflated).
     let mut coeffs = first_pass.as_ref().subrows(basis.locked, a1).to_owned();
     let summed = coeffs.as_ref().subrows(lo, a1 - lo) + local.as_ref();
@@ -1092,6 +1135,7 @@ fn expand(
     // Coupling of the new block: Q^T M W_remainder (W = V C + Q B exactly, up to rounding).
     let coupling = gram_of(mw.as_ref(), remainder.as_ref(), par);
     basis.write(a1, w.as_ref(), mw.as_ref());
+    work.recycle(mw);
     basis.set_t(a1, a0, coupling.as_ref());
     basis.complete = a1;
     basis.filled = a1 + (a1 - a0);

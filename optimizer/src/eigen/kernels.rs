@@ -31,11 +31,43 @@ impl SplitMix64 {
     }
 }
 
-/// Reusable row-major buffers of [`sym_spmm`] (so repeated products do not allocate).
-#[derive(Debug, Default)]
+/// Reusable buffers of [`sym_spmm`] and [`m_orthonormalize`] (so repeated products do not
+/// allocate).
+#[derive(Debug)]
 pub struct SpmmWork {
     x_rows: Vec<f64>,
     y_rows: Vec<f64>,
+    /// Target of the block transforms of [`m_orthonormalize`] (swapped with the block).
+    scratch: Mat<f64>,
+    /// `M w` of [`m_orthonormalize`]; callers hand it back with [`SpmmWork::recycle`].
+    m_block: Mat<f64>,
+}
+
+impl Default for SpmmWork {
+    fn default() -> Self {
+        Self {
+            x_rows: Vec::new(),
+            y_rows: Vec::new(),
+            scratch: Mat::new(),
+            m_block: Mat::new(),
+        }
+    }
+}
+
+impl SpmmWork {
+    /// Returns a block (an [`Orthonormalized::m_w`] done with) for reuse.
+    pub fn recycle(&mut self, block: Mat<f64>) {
+        self.m_block = block;
+    }
+}
+
+/// `x <- x t` through `scratch` (swapped in, so no allocation once the sizes settle).
+fn transform_in_place(x: &mut Mat<f64>, t: MatRef<'_, f64>, scratch: &mut Mat<f64>, par: Par) {
+    if scratch.nrows() != x.nrows() || scratch.ncols() != t.ncols() {
+        *scratch = Mat::zeros(x.nrows(), t.ncols());
+    }
+    matmul(scratch.as_mut(), Accum::Replace, x.as_ref(), t, 1.0, par);
+    std::mem::swap(x, scratch);
 }
 
 /// `y = A x` for a symmetric `A` stored with both triangles (CSC).
@@ -62,6 +94,49 @@ pub fn sym_spmm(
     transpose_to_rows(x, &mut work.x_rows);
     spmm_rows(a, &work.x_rows, &mut work.y_rows, 0, p, par);
     transpose_from_rows(&work.y_rows, y);
+}
+
+/// A sparse matrix with its exact zeros dropped, rebuilt in place (the buffers are reused).
+///
+/// Why: K and M share one pattern (so `K - sigma M` is formed value by value), but the shell's
+/// consistent mass couples only like translations and the bending rotations: on the stage mesh M
+/// has 7x fewer nonzeros than the shared pattern, and every Lanczos step multiplies by M.
+#[derive(Debug, Default)]
+pub struct CompactMatrix {
+    n: usize,
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    val: Vec<f64>,
+}
+
+impl CompactMatrix {
+    pub fn refill(&mut self, a: SparseColMatRef<'_, usize, f64>) {
+        self.n = a.ncols();
+        self.col_ptr.clear();
+        self.row_idx.clear();
+        self.val.clear();
+        self.col_ptr.push(0);
+        for j in 0..a.ncols() {
+            for (i, &v) in a.row_idx_of_col(j).zip(a.val_of_col(j)) {
+                if v != 0.0 {
+                    self.row_idx.push(i);
+                    self.val.push(v);
+                }
+            }
+            self.col_ptr.push(self.row_idx.len());
+        }
+    }
+
+    pub fn as_ref(&self) -> SparseColMatRef<'_, usize, f64> {
+        let symbolic = faer::sparse::SymbolicSparseColMatRef::new_checked(
+            self.n,
+            self.n,
+            &self.col_ptr,
+            None,
+            &self.row_idx,
+        );
+        SparseColMatRef::new(symbolic, &self.val)
+    }
 }
 
 /// Rows of the transposition tiles: a tile of `TILE_ROWS x p` stays in L1 while its `p` column
@@ -278,7 +353,10 @@ pub fn m_orthonormalize(
     work: &mut SpmmWork,
 ) -> Result<Orthonormalized, OrthoFailure> {
     let (n, b) = (w.nrows(), w.ncols());
-    let mut mw = Mat::zeros(n, b);
+    let mut mw = std::mem::replace(&mut work.m_block, Mat::new());
+    if mw.nrows() != n || mw.ncols() != b {
+        mw = Mat::zeros(n, b);
+    }
     let mut g = Mat::zeros(b, b);
     let mut first_pass = None;
     for round in 0..MAX_ORTHO_ROUNDS {
@@ -326,8 +404,8 @@ pub fn m_orthonormalize(
             .filter(|&j| kept(j))
             .map(|j| d[j])
             .fold(d_max, f64::min);
-        *w = product(w.as_ref(), transform.as_ref(), ctx.par);
-        mw = product(mw.as_ref(), transform.as_ref(), ctx.par);
+        transform_in_place(w, transform.as_ref(), &mut work.scratch, ctx.par);
+        transform_in_place(&mut mw, transform.as_ref(), &mut work.scratch, ctx.par);
         // Kahan's "twice is enough": after the caller's pass and this one, a pass that removed
         // little (no cancellation) followed by a well-conditioned SVQB is orthogonal to rounding.
         let removed_little = (0..b).all(|j| {

@@ -26,8 +26,10 @@ impl EigenStep for SparseEigenSolver {
         .map_err(|e| anyhow!("eigen-solver: {e}"))?;
         if std::env::var_os("FE_EIGEN_STATS").is_some() {
             eprintln!(
-                "eigen: {} block steps, factor nnz {}, {:?}",
+                "eigen: {} block steps, K nnz {}, M nonzeros {}, factor nnz {}, {:?}",
                 pairs.iterations,
+                system.k.val().len(),
+                system.m.val().iter().filter(|v| **v != 0.0).count(),
                 self.factor_nnz(),
                 pairs.stats
             );
