@@ -44,11 +44,18 @@ impl EigenStep for SparseEigenSolver {
 
 /// A sparse eigen-solver for `pattern` computing `n_modes` modes (rigid ones included).
 pub fn sparse_solver(pattern: &AssemblyPattern, n_modes: usize) -> Result<SparseEigenSolver> {
-    SparseEigenSolver::new(
+    let solver = SparseEigenSolver::new(
         pattern.symbolic().as_ref(),
         EigenSettings::default().n_modes(n_modes),
     )
-    .map_err(|e| anyhow!("eigen-solver set-up: {e}"))
+    .map_err(|e| anyhow!("eigen-solver set-up: {e}"))?;
+    if std::env::var_os("FE_EIGEN_STATS").is_some() {
+        eprintln!(
+            "eigen set-up: symbolic Cholesky {:.3} s",
+            solver.symbolic_seconds
+        );
+    }
+    Ok(solver)
 }
 
 impl ModalAnalyzer<SparseEigenSolver> {
