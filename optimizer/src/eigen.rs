@@ -13,7 +13,8 @@
 //! - The operator `OP = (K - sigma M)^{-1} M` is self-adjoint in the M inner product; its largest
 //!   eigenvalues `theta = 1 / (lambda - sigma)` are the wanted lowest `lambda`, well separated.
 //! - Block Lanczos on `OP` with full M-reorthogonalization (a local classical Gram-Schmidt pass on
-//!   the blocks the recurrence couples to, a second full pass, SVQB),
+//!   the blocks the recurrence couples to, a second full pass whose coefficients enter `T` too,
+//!   SVQB), Ritz vectors purified through the Krylov relation (`OP x / theta`),
 //!   one multi-right-hand-side triangular solve per block step, Rayleigh-Ritz on the projected
 //!   matrix `T = V^T M OP V` after every step, thick restart (Wu & Simon, SIAM J. Matrix Anal.
 //!   Appl. 22 (2000) 602) when the basis is full.
@@ -681,7 +682,8 @@ impl RitzPairs {
         let g = kernels::symmetric_part(gram_of(self.x.as_ref(), self.mx.as_ref(), par).as_ref());
         let evd = g.self_adjoint_eigen(Side::Lower).map_err(breakdown)?;
         let d = evd.S().column_vector();
-        if (0..p).any(|i| !(d[i] > 0.0)) {
+        // NaN-safe: a NaN fails `> 0` too.
+        if !(0..p).all(|i| d[i] > 0.0) {
             return Err(EigenError::Numerical(
                 "the purified Ritz vectors are linearly dependent".into(),
             ));
@@ -1207,8 +1209,8 @@ fn ritz_vectors(
             .iter_mut()
             .for_each(|v| *v *= inv_theta);
     }
-    kernels::add_combination(x.as_mut(), q, correction.as_ref(), problem.par);
-    kernels::add_combination(mx.as_mut(), mq, correction.as_ref(), problem.par);
+    kernels::add_combination(x.as_mut(), q, correction.as_ref(), 1.0, problem.par);
+    kernels::add_combination(mx.as_mut(), mq, correction.as_ref(), 1.0, problem.par);
     let mut kx = Mat::zeros(x.nrows(), count);
     sym_spmm(problem.k, x.as_ref(), kx.as_mut(), problem.par, work);
     RitzPairs::from_vectors(x, mx, kx)

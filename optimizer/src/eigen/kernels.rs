@@ -232,27 +232,16 @@ pub fn product(lhs: MatRef<'_, f64>, rhs: MatRef<'_, f64>, par: Par) -> Mat<f64>
     out
 }
 
-/// `x -= basis coeffs`.
-pub fn subtract_combination(
-    x: MatMut<'_, f64>,
-    basis: MatRef<'_, f64>,
-    coeffs: MatRef<'_, f64>,
-    par: Par,
-) {
-    if basis.ncols() > 0 {
-        matmul(x, Accum::Add, basis, coeffs, -1.0, par);
-    }
-}
-
-/// `x += basis coeffs`.
+/// `x += alpha basis coeffs`.
 pub fn add_combination(
     x: MatMut<'_, f64>,
     basis: MatRef<'_, f64>,
     coeffs: MatRef<'_, f64>,
+    alpha: f64,
     par: Par,
 ) {
     if basis.ncols() > 0 {
-        matmul(x, Accum::Add, basis, coeffs, 1.0, par);
+        matmul(x, Accum::Add, basis, coeffs, alpha, par);
     }
 }
 
@@ -271,9 +260,9 @@ pub fn project_out(
         return coeffs;
     }
     gram(coeffs.as_mut(), m_basis, w.rb(), par);
-    subtract_combination(w.rb_mut(), basis, coeffs.as_ref(), par);
+    add_combination(w.rb_mut(), basis, coeffs.as_ref(), -1.0, par);
     if let Some(mw) = mw {
-        subtract_combination(mw, m_basis, coeffs.as_ref(), par);
+        add_combination(mw, m_basis, coeffs.as_ref(), -1.0, par);
     }
     coeffs
 }
