@@ -299,9 +299,13 @@ impl<S: EigenStep> ModalAnalyzer<S> {
         let mass_properties = geometry.mass_properties();
         let rigid = state.pattern.rigid_body_modes(&mesh, mass_properties.com_m);
         let dofs = state.pattern.dofs();
+        // Only the previous flexible modes: its rigid modes are the rigid basis of a mesh whose
+        // nodes have moved, so after a larger step they survive the solver's filter as junk
+        // columns that only widen the block (19 instead of 16 columns per solve).
         let warm = warm_start
             .map(|w| w.vectors.as_ref())
-            .filter(|v| v.nrows() == dofs);
+            .filter(|v| v.nrows() == dofs && v.ncols() > 6)
+            .map(|v| v.subcols(6, v.ncols() - 6));
         let t = Instant::now();
         let EigenSolution {
             eigenvalues,
