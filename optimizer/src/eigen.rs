@@ -12,7 +12,9 @@
 //!   [`SparseEigenSolver::new`]; each [`SparseEigenSolver::solve`] only refactors numerically.
 //! - The operator `OP = (K - sigma M)^{-1} M` is self-adjoint in the M inner product; its largest
 //!   eigenvalues `theta = 1 / (lambda - sigma)` are the wanted lowest `lambda`, well separated.
-//! - Block Lanczos on `OP` with full M-reorthogonalization (classical Gram-Schmidt twice + SVQB),
+//! - Block Lanczos on `OP` with full M-reorthogonalization (a local classical Gram-Schmidt pass on
+//!   the blocks the recurrence couples to, a second full pass whose coefficients enter `T` too,
+//!   SVQB), Ritz vectors purified through the Krylov relation (`OP x / theta`),
 //!   one multi-right-hand-side triangular solve per block step, Rayleigh-Ritz on the projected
 //!   matrix `T = V^T M OP V` after every step, thick restart (Wu & Simon, SIAM J. Matrix Anal.
 //!   Appl. 22 (2000) 602) when the basis is full.
@@ -39,7 +41,8 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRe
 use faer::{ColRef, Conj, Mat, MatRef, Par, Side};
 
 use kernels::{
-    gram, m_orthonormalize, product, project_out, sym_spmm, OrthoContext, SplitMix64, SpmmWork,
+    gram, m_orthonormalize, product, project_out, sym_spmm, CompactMatrix, OrthoContext,
+    Orthonormalized, SplitMix64, SpmmWork,
 };
 
 /// Shift `sigma` of the factorized matrix `K - sigma M`.
@@ -63,11 +66,15 @@ pub struct EigenSettings {
     pub shift: Shift,
     /// Vectors per block (one multi-right-hand-side solve per block step).
     pub block_size: usize,
-    /// Largest Krylov basis before a thick restart; 0 picks `n_wanted + 5 block_size`, rounded up
-    /// to whole blocks (`n_wanted` excludes the rigid basis).
+    /// Largest Krylov basis before a thick restart; 0 picks `n_wanted + 10 block_size`, rounded up
+    /// to whole blocks (`n_wanted` excludes the rigid basis). A large basis means at most one
+    /// restart on the stage problem; the first Gram-Schmidt pass is local, so its size costs only
+    /// in the second pass.
     pub max_basis: usize,
     /// Relative residual `||K x - lambda M x|| / (||K x|| + (|lambda| + |sigma|) ||M x||)` every
-    /// returned eigenpair must reach.
+    /// returned eigenpair must reach. Default 1e-6: the eigenvalues are Rayleigh quotients, whose
+    /// error goes with the residual squared (1e-10 relative and better in the tests), and a
+    /// 1e-6 residual is far below what mode shapes need.
     pub tol: f64,
     /// Most block steps (multi-right-hand-side solves) before [`EigenError::NoConvergence`].
     pub max_iterations: usize,
@@ -83,9 +90,9 @@ impl Default for EigenSettings {
         Self {
             n_modes: 22,
             shift: Shift::Auto,
-            block_size: 16,
+            block_size: 12,
             max_basis: 0,
-            tol: 1e-8,
+            tol: 1e-6,
             max_iterations: 60,
             par: Par::Seq,
             seed: 0x5EED_E16E,
@@ -251,6 +258,10 @@ pub struct SolveStats {
     pub total_seconds: f64,
     /// Part of `iteration_seconds` spent in the triangular solves.
     pub triangular_solve_seconds: f64,
+    /// Part of `iteration_seconds` spent M-orthogonalizing the new blocks (both passes, SVQB).
+    pub orthogonalization_seconds: f64,
+    /// Part of `iteration_seconds` spent forming Ritz vectors and their true residuals.
+    pub convergence_check_seconds: f64,
     pub restarts: usize,
     /// Columns passed through the triangular solves.
     pub solved_columns: usize,
@@ -284,6 +295,8 @@ pub struct SparseEigenSolver {
     factor_values: Vec<f64>,
     factor_workspace: MemBuffer,
     spmm_work: SpmmWork,
+    /// M without its exact zeros, for the products (see [`CompactMatrix`]).
+    m_compact: CompactMatrix,
     /// Seconds spent in the symbolic analysis (ordering + elimination tree + supernodes).
     pub symbolic_seconds: f64,
 }
@@ -326,6 +339,7 @@ impl SparseEigenSolver {
             settings,
             factor_workspace,
             spmm_work: SpmmWork::default(),
+            m_compact: CompactMatrix::default(),
             symbolic_seconds,
         })
     }
@@ -374,6 +388,9 @@ impl SparseEigenSolver {
 
         let iteration_start = Instant::now();
         let mut rng = SplitMix64::new(self.settings.seed);
+        let mut m_compact = std::mem::take(&mut self.m_compact);
+        m_compact.refill(m);
+        let m = m_compact.as_ref();
         let rigid = match rigid_basis {
             Some(basis) => Some(self.rigid_modes(k, m, basis)?),
             None => None,
@@ -394,10 +411,13 @@ impl SparseEigenSolver {
             &mut rng,
             &mut self.spmm_work,
             &mut stats,
-        )?;
+        );
+        let k_norm_1 = problem.k_norm_1;
+        self.m_compact = m_compact;
+        let flexible = flexible?;
         stats.iteration_seconds = iteration_start.elapsed().as_secs_f64();
         stats.total_seconds = start.elapsed().as_secs_f64();
-        Ok(assemble_pairs(rigid, flexible, problem.k_norm_1, n, stats))
+        Ok(assemble_pairs(rigid, flexible, k_norm_1, n, stats))
     }
 
     fn check_matrix(
@@ -652,6 +672,36 @@ impl RitzPairs {
         Self { lambda, x, mx, kx }
     }
 
+    /// Rayleigh-Ritz on the span of the columns (`x^T M x = I`, `x^T K x` diagonal): restores
+    /// the M-orthonormality the purification (see [`ritz_vectors`]) perturbs at the level of the
+    /// residual. Pairs come out with ascending `lambda`.
+    fn orthonormalized(self, par: Par) -> Result<Self, EigenError> {
+        let breakdown =
+            |e| EigenError::Numerical(format!("Rayleigh-Ritz on the Ritz vectors: {e:?}"));
+        let p = self.x.ncols();
+        let g = kernels::symmetric_part(gram_of(self.x.as_ref(), self.mx.as_ref(), par).as_ref());
+        let evd = g.self_adjoint_eigen(Side::Lower).map_err(breakdown)?;
+        let d = evd.S().column_vector();
+        // NaN-safe: a NaN fails `> 0` too.
+        if !(0..p).all(|i| d[i] > 0.0) {
+            return Err(EigenError::Numerical(
+                "the purified Ritz vectors are linearly dependent".into(),
+            ));
+        }
+        let to_orthonormal = Mat::from_fn(p, p, |i, j| evd.U()[(i, j)] / d[j].sqrt());
+        let a = gram_of(self.x.as_ref(), self.kx.as_ref(), par);
+        let a = to_orthonormal.transpose() * a * to_orthonormal.as_ref();
+        let evd = kernels::symmetric_part(a.as_ref())
+            .self_adjoint_eigen(Side::Lower)
+            .map_err(breakdown)?;
+        let transform = to_orthonormal * evd.U();
+        Ok(Self::from_vectors(
+            product(self.x.as_ref(), transform.as_ref(), par),
+            product(self.mx.as_ref(), transform.as_ref(), par),
+            product(self.kx.as_ref(), transform.as_ref(), par),
+        ))
+    }
+
     /// `(residual, rounding floor)` of every pair.
     fn residuals(&self, lambda_low: f64, k_norm_1: f64) -> Vec<(f64, f64)> {
         (0..self.x.ncols())
@@ -679,6 +729,9 @@ struct Basis {
     locked: usize,
     complete: usize,
     filled: usize,
+    /// First Lanczos column `OP V_active` couples to in exact arithmetic: the previous block, or 0
+    /// (the kept Ritz vectors) right after a start or thick restart.
+    coupled_from: usize,
 }
 
 impl Basis {
@@ -725,7 +778,7 @@ fn basis_layout(
 ) -> (usize, usize, usize) {
     let mut block = settings.block_size.max(warm.min(available / 3)).max(1);
     block = block.min(((available - wanted) / 2).max(1));
-    let auto_basis = (wanted + 5 * block).div_ceil(block) * block;
+    let auto_basis = (wanted + 10 * block).div_ceil(block) * block;
     let max_basis = if settings.max_basis == 0 {
         auto_basis
     } else {
@@ -842,11 +895,18 @@ impl LanczosRun<'_, '_> {
             locked,
             complete: 0,
             filled: 0,
+            coupled_from: 0,
         };
         if let Some(lock) = self.locked {
             basis.v.as_mut().subcols_mut(0, locked).copy_from(&lock.x);
             basis.mv.as_mut().subcols_mut(0, locked).copy_from(&lock.mx);
         }
+        let mut solve_stack = MemBuffer::new(
+            problem
+                .factor
+                .symbolic()
+                .solve_in_place_scratch::<f64>(block, par),
+        );
         // Starting block: the given vectors, topped up with random ones.
         let mut first = Mat::from_fn(n, block, |_, _| rng.next_signed_unit());
         let used = start.ncols().min(block);
@@ -855,16 +915,12 @@ impl LanczosRun<'_, '_> {
             .subcols_mut(0, used)
             .copy_from(start.as_ref().subcols(0, used));
         let m_first =
-            orthonormalize_against(&basis, 0, &mut first, &vec![0.0; block], problem, rng, work)?;
+            orthonormalize_against(&basis, 0, &mut first, &vec![0.0; block], problem, rng, work)?
+                .m_w;
         basis.write(0, first.as_ref(), m_first.as_ref());
         basis.filled = block;
 
-        let mut solve_stack = MemBuffer::new(
-            problem
-                .factor
-                .symbolic()
-                .solve_in_place_scratch::<f64>(block, par),
-        );
+        let mut buffers = StepBuffers::new(n, block);
         let mut ritz_tol = 0.1 * settings.tol;
         let mut best = (0usize, f64::INFINITY);
         loop {
@@ -877,7 +933,15 @@ impl LanczosRun<'_, '_> {
                     tol: settings.tol,
                 });
             }
-            expand(&mut basis, problem, &mut solve_stack, rng, work, stats)?;
+            expand(
+                &mut basis,
+                problem,
+                &mut buffers,
+                &mut solve_stack,
+                rng,
+                work,
+                stats,
+            )?;
             *iterations += 1;
             stats.solved_columns += block;
             if basis.complete < wanted {
@@ -890,15 +954,13 @@ impl LanczosRun<'_, '_> {
                 }
             }
             if (0..wanted).all(|i| ritz.estimate[i] < ritz_tol) {
+                let check_start = Instant::now();
                 let pairs = ritz_vectors(&basis, &ritz, 0..wanted, problem, work);
-                let mut all = pairs.lambda.clone();
-                if let Some(lock) = self.locked {
-                    all.extend_from_slice(&lock.lambda);
-                }
-                let residuals = pairs.residuals(first_flexible(&all), problem.k_norm_1);
+                let residuals = self.residuals(&pairs);
+                stats.convergence_check_seconds += check_start.elapsed().as_secs_f64();
                 let converged = |&(res, floor): &(f64, f64)| res <= settings.tol.max(floor);
                 if residuals.iter().all(converged) {
-                    return Ok(Outcome::Converged(pairs));
+                    return Ok(Outcome::Converged(pairs.orthonormalized(par)?));
                 }
                 // Calibrate the Ritz estimate against the true residual for the next check.
                 for (i, &(res, floor)) in residuals.iter().enumerate() {
@@ -914,6 +976,15 @@ impl LanczosRun<'_, '_> {
                 stats.restarts += 1;
             }
         }
+    }
+
+    /// `(residual, rounding floor)` of `pairs` (see [`relative_residual`]).
+    fn residuals(&self, pairs: &RitzPairs) -> Vec<(f64, f64)> {
+        let mut all = pairs.lambda.clone();
+        if let Some(lock) = self.locked {
+            all.extend_from_slice(&lock.lambda);
+        }
+        pairs.residuals(first_flexible(&all), self.problem.k_norm_1)
     }
 
     /// The start columns that are not (numerically) in the span of the locked vectors: a warm start
@@ -956,7 +1027,9 @@ impl LanczosRun<'_, '_> {
         if zero == 0 || !converged || zero >= self.settings.n_modes.min(c) {
             return None;
         }
-        let pairs = ritz_vectors(basis, ritz, 0..zero, self.problem, work);
+        let pairs = ritz_vectors(basis, ritz, 0..zero, self.problem, work)
+            .orthonormalized(self.problem.par)
+            .ok()?;
         let next = (zero + block).min(c);
         let (v, _) = basis.cols(0, c);
         let restart = product(
@@ -984,7 +1057,7 @@ fn orthonormalize_against(
     problem: &Problem<'_>,
     rng: &mut SplitMix64,
     work: &mut SpmmWork,
-) -> Result<Mat<f64>, EigenError> {
+) -> Result<Orthonormalized, EigenError> {
     let (v, mv) = basis.prefix(to);
     let ctx = OrthoContext {
         basis: v,
@@ -999,9 +1072,25 @@ fn orthonormalize_against(
 
 /// One block step: `W = OP V_active`, its coefficients into `t`, the orthonormalized remainder
 /// appended as the new active block.
+/// The n x block buffers of [`expand`], reused across block steps.
+struct StepBuffers {
+    w: Mat<f64>,
+    remainder: Mat<f64>,
+}
+
+impl StepBuffers {
+    fn new(n: usize, block: usize) -> Self {
+        Self {
+            w: Mat::zeros(n, block),
+            remainder: Mat::zeros(n, block),
+        }
+    }
+}
+
 fn expand(
     basis: &mut Basis,
     problem: &Problem<'_>,
+    buffers: &mut StepBuffers,
     solve_stack: &mut MemBuffer,
     rng: &mut SplitMix64,
     work: &mut SpmmWork,
@@ -1009,30 +1098,50 @@ fn expand(
 ) -> Result<(), EigenError> {
     let (a0, a1) = (basis.complete, basis.filled);
     let par = problem.par;
-    let mut w = basis.cols(a0, a1).1.to_owned();
+    let StepBuffers { w, remainder } = buffers;
+    w.copy_from(basis.cols(a0, a1).1);
     let solve_start = Instant::now();
-    problem.solve_in_place(&mut w, solve_stack);
+    problem.solve_in_place(w, solve_stack);
     stats.triangular_solve_seconds += solve_start.elapsed().as_secs_f64();
-    let (v, mv) = basis.prefix(a1);
-    // Coefficients of OP V_active on the existing basis: the new column block of T. The second
-    // Gram-Schmidt pass ("twice is enough") happens inside the orthonormalization.
-    let coeffs = project_out(w.as_mut(), None, v, mv, par);
-    let lanczos_coeffs = coeffs.as_ref().subrows(basis.locked, a1);
-    let diag = kernels::symmetric_part(lanczos_coeffs.subrows(a0, a1 - a0));
-    let upper = lanczos_coeffs.subrows(0, a0).to_owned();
-    basis.set_t(0, a0, upper.as_ref());
-    basis.set_t(a0, a0, diag.as_ref());
-    let remainder = w.clone();
-    let removed_norm2: Vec<f64> = (0..coeffs.ncols())
-        .map(|j| (0..coeffs.nrows()).map(|i| coeffs[(i, j)].powi(2)).sum())
+    // Coefficients of OP V_active on the existing basis: the new column block of T. By the block
+    // Lanczos three-term recurrence (and the arrowhead after a thick restart) they vanish in exact
+    // arithmetic outside the columns `coupled_from..a1`, so the first Gram-Schmidt pass runs on
+    // those only; the second, full pass (against the locked vectors and the whole basis, inside
+    // the orthonormalization) removes the rest. Its coefficients are not rounding noise: the
+    // solve's forward error grows with the condition of K - sigma M (lambda_max / |sigma|, 1e10
+    // on a coarse stage mesh with 0.5 mm rib rows under 50 mm elements) and lies along the
+    // dominant, converged directions of OP, i.e. on the oldest blocks. They go into T too, so the
+    // relation OP V = V T + Q B holds for the computed operator (classical Gram-Schmidt twice with
+    // both passes' coefficients, at a third of the gemm cost of two full passes). Dropping them
+    // broke the Lanczos estimates on warm-started coarse meshes (estimates 1e-20, residuals 1e-2).
+    let ortho_start = Instant::now();
+    let lo = basis.coupled_from;
+    let (v, mv) = basis.cols(lo, a1);
+    let local = project_out(w.as_mut(), None, v, mv, par);
+    remainder.copy_from(&*w);
+    let removed_norm2: Vec<f64> = (0..local.ncols())
+        .map(|j| (0..local.nrows()).map(|i| local[(i, j)].powi(2)).sum())
         .collect();
-    let mw = orthonormalize_against(basis, a1, &mut w, &removed_norm2, problem, rng, work)?;
+    let Orthonormalized {
+        m_w: mw,
+        first_pass,
+    } = orthonormalize_against(basis, a1, w, &removed_norm2, problem, rng, work)?;
+    stats.orthogonalization_seconds += ortho_start.elapsed().as_secs_f64();
+    // Both passes' coefficients on the Lanczos columns 0..a1 (the locked rows are deflated).
+    let mut coeffs = first_pass.as_ref().subrows(basis.locked, a1).to_owned();
+    let summed = coeffs.as_ref().subrows(lo, a1 - lo) + local.as_ref();
+    coeffs.as_mut().subrows_mut(lo, a1 - lo).copy_from(&summed);
+    let diag = kernels::symmetric_part(coeffs.as_ref().subrows(a0, a1 - a0));
+    basis.set_t(0, a0, coeffs.as_ref().subrows(0, a0));
+    basis.set_t(a0, a0, diag.as_ref());
     // Coupling of the new block: Q^T M W_remainder (W = V C + Q B exactly, up to rounding).
     let coupling = gram_of(mw.as_ref(), remainder.as_ref(), par);
     basis.write(a1, w.as_ref(), mw.as_ref());
+    work.recycle(mw);
     basis.set_t(a1, a0, coupling.as_ref());
     basis.complete = a1;
     basis.filled = a1 + (a1 - a0);
+    basis.coupled_from = a0;
     Ok(())
 }
 
@@ -1065,7 +1174,18 @@ fn rayleigh_ritz(basis: &Basis) -> Result<Ritz, EigenError> {
     Ok(Ritz { theta, y, estimate })
 }
 
-/// The Ritz pairs `range` (0 = largest theta) with their K- and M-images.
+/// The purified Ritz pairs `range` (0 = largest theta) with their K- and M-images.
+///
+/// Purification (Ericsson & Ruhe 1980, sec. 3; Nour-Omid, Parlett, Ericsson & Jensen, Math. Comp.
+/// 48 (1987) 663): the Ritz vector `x = V y` is replaced by `OP x / theta = x + Q (B y) / theta`,
+/// read off the Krylov relation `OP V = V T + Q B` without a solve. Why it matters: the starting
+/// block (random vectors, or a previous design's modes, whose error after a design change lies in
+/// the stiff membrane and drilling directions) carries components of high eigenvalues that `OP`
+/// damps by `theta_high / theta ~ lambda / lambda_high` but that the Krylov space never removes
+/// from `x`. They are invisible in the M-norm the Lanczos estimates measure, and dominate the true
+/// residual `K x - lambda M x` (amplified by `lambda_high / lambda`): a warm-started solve on a
+/// coarse stage mesh stalled at residuals 1e-2 with estimates 1e-20. After the purification the true
+/// residual is `||M (OP x - theta x)|| / theta^2`, the estimate's own size.
 fn ritz_vectors(
     basis: &Basis,
     ritz: &Ritz,
@@ -1077,8 +1197,20 @@ fn ritz_vectors(
     let count = range.len();
     let (v, mv) = basis.cols(0, c);
     let y = ritz.y.as_ref().subcols(range.start, count);
-    let x = product(v, y, problem.par);
-    let mx = product(mv, y, problem.par);
+    let mut x = product(v, y, problem.par);
+    let mut mx = product(mv, y, problem.par);
+    let (q, mq) = basis.cols(c, basis.filled);
+    let coupling = basis.t.as_ref().submatrix(c, 0, basis.filled - c, c);
+    let mut correction = coupling * y;
+    for j in 0..count {
+        let inv_theta = 1.0 / ritz.theta[range.start + j];
+        correction
+            .col_mut(j)
+            .iter_mut()
+            .for_each(|v| *v *= inv_theta);
+    }
+    kernels::add_combination(x.as_mut(), q, correction.as_ref(), 1.0, problem.par);
+    kernels::add_combination(mx.as_mut(), mq, correction.as_ref(), 1.0, problem.par);
     let mut kx = Mat::zeros(x.nrows(), count);
     sym_spmm(problem.k, x.as_ref(), kx.as_mut(), problem.par, work);
     RitzPairs::from_vectors(x, mx, kx)
@@ -1104,6 +1236,7 @@ fn thick_restart(basis: &mut Basis, ritz: &Ritz, keep: usize, par: Par) {
     basis.set_t(keep, 0, coupling.as_ref());
     basis.complete = keep;
     basis.filled = keep + b;
+    basis.coupled_from = 0;
 }
 
 /// Rigid pairs first, then the others (zero modes found on the way included) ascending.

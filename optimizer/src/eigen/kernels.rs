@@ -31,11 +31,43 @@ impl SplitMix64 {
     }
 }
 
-/// Reusable row-major buffers of [`sym_spmm`] (so repeated products do not allocate).
-#[derive(Debug, Default)]
+/// Reusable buffers of [`sym_spmm`] and [`m_orthonormalize`] (so repeated products do not
+/// allocate).
+#[derive(Debug)]
 pub struct SpmmWork {
     x_rows: Vec<f64>,
     y_rows: Vec<f64>,
+    /// Target of the block transforms of [`m_orthonormalize`] (swapped with the block).
+    scratch: Mat<f64>,
+    /// `M w` of [`m_orthonormalize`]; callers hand it back with [`SpmmWork::recycle`].
+    m_block: Mat<f64>,
+}
+
+impl Default for SpmmWork {
+    fn default() -> Self {
+        Self {
+            x_rows: Vec::new(),
+            y_rows: Vec::new(),
+            scratch: Mat::new(),
+            m_block: Mat::new(),
+        }
+    }
+}
+
+impl SpmmWork {
+    /// Returns a block (an [`Orthonormalized::m_w`] done with) for reuse.
+    pub fn recycle(&mut self, block: Mat<f64>) {
+        self.m_block = block;
+    }
+}
+
+/// `x <- x t` through `scratch` (swapped in, so no allocation once the sizes settle).
+fn transform_in_place(x: &mut Mat<f64>, t: MatRef<'_, f64>, scratch: &mut Mat<f64>, par: Par) {
+    if scratch.nrows() != x.nrows() || scratch.ncols() != t.ncols() {
+        *scratch = Mat::zeros(x.nrows(), t.ncols());
+    }
+    matmul(scratch.as_mut(), Accum::Replace, x.as_ref(), t, 1.0, par);
+    std::mem::swap(x, scratch);
 }
 
 /// `y = A x` for a symmetric `A` stored with both triangles (CSC).
@@ -47,7 +79,7 @@ pub struct SpmmWork {
 pub fn sym_spmm(
     a: SparseColMatRef<'_, usize, f64>,
     x: MatRef<'_, f64>,
-    mut y: MatMut<'_, f64>,
+    y: MatMut<'_, f64>,
     par: Par,
     work: &mut SpmmWork,
 ) {
@@ -59,17 +91,83 @@ pub fn sym_spmm(
     }
     work.x_rows.resize(n * p, 0.0);
     work.y_rows.resize(n * p, 0.0);
-    for c in 0..p {
-        let col = x.col(c);
-        for i in 0..n {
-            work.x_rows[i * p + c] = col[i];
+    transpose_to_rows(x, &mut work.x_rows);
+    spmm_rows(a, &work.x_rows, &mut work.y_rows, 0, p, par);
+    transpose_from_rows(&work.y_rows, y);
+}
+
+/// A sparse matrix with its exact zeros dropped, rebuilt in place (the buffers are reused).
+///
+/// Why: K and M share one pattern (so `K - sigma M` is formed value by value), but the shell's
+/// consistent mass couples only like translations and the bending rotations: on the stage mesh M
+/// has 7x fewer nonzeros than the shared pattern, and every Lanczos step multiplies by M.
+#[derive(Debug, Default)]
+pub struct CompactMatrix {
+    n: usize,
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    val: Vec<f64>,
+}
+
+impl CompactMatrix {
+    pub fn refill(&mut self, a: SparseColMatRef<'_, usize, f64>) {
+        self.n = a.ncols();
+        self.col_ptr.clear();
+        self.row_idx.clear();
+        self.val.clear();
+        self.col_ptr.push(0);
+        for j in 0..a.ncols() {
+            for (i, &v) in a.row_idx_of_col(j).zip(a.val_of_col(j)) {
+                if v != 0.0 {
+                    self.row_idx.push(i);
+                    self.val.push(v);
+                }
+            }
+            self.col_ptr.push(self.row_idx.len());
         }
     }
-    spmm_rows(a, &work.x_rows, &mut work.y_rows, 0, p, par);
-    for c in 0..p {
-        let mut col = y.rb_mut().col_mut(c);
-        for j in 0..n {
-            col[j] = work.y_rows[j * p + c];
+
+    pub fn as_ref(&self) -> SparseColMatRef<'_, usize, f64> {
+        let symbolic = faer::sparse::SymbolicSparseColMatRef::new_checked(
+            self.n,
+            self.n,
+            &self.col_ptr,
+            None,
+            &self.row_idx,
+        );
+        SparseColMatRef::new(symbolic, &self.val)
+    }
+}
+
+/// Rows of the transposition tiles: a tile of `TILE_ROWS x p` stays in L1 while its `p` column
+/// streams are read (or written) sequentially, instead of one pass over the whole row-major buffer
+/// per column.
+const TILE_ROWS: usize = 64;
+
+/// `rows[i * p + c] = x[(i, c)]`.
+fn transpose_to_rows(x: MatRef<'_, f64>, rows: &mut [f64]) {
+    let (n, p) = (x.nrows(), x.ncols());
+    for i0 in (0..n).step_by(TILE_ROWS) {
+        let len = TILE_ROWS.min(n - i0);
+        for c in 0..p {
+            let col = x.col(c).subrows(i0, len);
+            for (k, &v) in col.iter().enumerate() {
+                rows[(i0 + k) * p + c] = v;
+            }
+        }
+    }
+}
+
+/// `y[(i, c)] = rows[i * p + c]`.
+fn transpose_from_rows(rows: &[f64], mut y: MatMut<'_, f64>) {
+    let (n, p) = (y.nrows(), y.ncols());
+    for i0 in (0..n).step_by(TILE_ROWS) {
+        let len = TILE_ROWS.min(n - i0);
+        for c in 0..p {
+            let col = y.rb_mut().col_mut(c).subrows_mut(i0, len);
+            for (k, v) in col.iter_mut().enumerate() {
+                *v = rows[(i0 + k) * p + c];
+            }
         }
     }
 }
@@ -134,15 +232,16 @@ pub fn product(lhs: MatRef<'_, f64>, rhs: MatRef<'_, f64>, par: Par) -> Mat<f64>
     out
 }
 
-/// `x -= basis coeffs`.
-pub fn subtract_combination(
+/// `x += alpha basis coeffs`.
+pub fn add_combination(
     x: MatMut<'_, f64>,
     basis: MatRef<'_, f64>,
     coeffs: MatRef<'_, f64>,
+    alpha: f64,
     par: Par,
 ) {
     if basis.ncols() > 0 {
-        matmul(x, Accum::Add, basis, coeffs, -1.0, par);
+        matmul(x, Accum::Add, basis, coeffs, alpha, par);
     }
 }
 
@@ -161,9 +260,9 @@ pub fn project_out(
         return coeffs;
     }
     gram(coeffs.as_mut(), m_basis, w.rb(), par);
-    subtract_combination(w.rb_mut(), basis, coeffs.as_ref(), par);
+    add_combination(w.rb_mut(), basis, coeffs.as_ref(), -1.0, par);
     if let Some(mw) = mw {
-        subtract_combination(mw, m_basis, coeffs.as_ref(), par);
+        add_combination(mw, m_basis, coeffs.as_ref(), -1.0, par);
     }
     coeffs
 }
@@ -212,14 +311,26 @@ const MAX_ORTHO_ROUNDS: usize = 6;
 /// Orthogonality accepted (absolute, in the M inner product of unit vectors).
 const ORTHO_TOL: f64 = 1e-13;
 /// A direction whose M-norm fell below this fraction of the block's norm before projection lies
-/// (numerically) in the basis already: it is replaced by a random direction.
-const DEPENDENCE_TOL: f64 = 1e-8;
+/// (numerically) in the basis already: it is replaced by a random direction. Near the rounding
+/// level on purpose: a Lanczos remainder that is merely small (a nearly invariant warm start) is
+/// real information, and dropping it breaks the Krylov relation in exactly the stiff directions
+/// the true residual sees (with 1e-8 a warm-started coarse stage mesh stalled at residuals 1e-3).
+const DEPENDENCE_TOL: f64 = 1e-12;
+
+/// What [`m_orthonormalize`] returns besides the orthonormalized block.
+pub struct Orthonormalized {
+    /// `M w` of the result.
+    pub m_w: Mat<f64>,
+    /// `ctx.basis^T M w` of the input block (the first projection): the caller's Krylov
+    /// relation must include them (see `eigen::expand`).
+    pub first_pass: Mat<f64>,
+}
 
 /// Makes the columns of `w` M-orthonormal and M-orthogonal to `ctx.basis`, returning `M w` too.
 ///
 /// SVQB (Stathopoulos & Wu, SIAM J. Sci. Comput. 23 (2002) 2165): Gram matrix `G = w^T M w = U D
 /// U^T`, `w <- w U D^{-1/2}`, repeated with a Gram-Schmidt pass against the basis until both
-/// orthogonality errors are below 1e-13. Numerically dependent directions (`sqrt(D_i)` below 1e-8
+/// orthogonality errors are below 1e-13. Numerically dependent directions (`sqrt(D_i)` below 1e-12
 /// of the largest column's M-norm before projection; `removed_norm2[j]` is what the caller already
 /// projected out of column `j`) are replaced by random ones, so the block keeps its size. `ctx.basis` must leave room (fewer than n - ncols
 /// columns).
@@ -229,27 +340,27 @@ pub fn m_orthonormalize(
     ctx: &OrthoContext<'_>,
     rng: &mut SplitMix64,
     work: &mut SpmmWork,
-) -> Result<Mat<f64>, OrthoFailure> {
+) -> Result<Orthonormalized, OrthoFailure> {
     let (n, b) = (w.nrows(), w.ncols());
-    let mut mw = Mat::zeros(n, b);
-    sym_spmm(ctx.m, w.as_ref(), mw.as_mut(), ctx.par, work);
+    let mut mw = std::mem::replace(&mut work.m_block, Mat::new());
+    if mw.nrows() != n || mw.ncols() != b {
+        mw = Mat::zeros(n, b);
+    }
     let mut g = Mat::zeros(b, b);
-    let mut recompute_mw = false;
+    let mut first_pass = None;
     for round in 0..MAX_ORTHO_ROUNDS {
-        if recompute_mw {
-            sym_spmm(ctx.m, w.as_ref(), mw.as_mut(), ctx.par, work);
-        }
-        let e = project_out(
-            w.as_mut(),
-            Some(mw.as_mut()),
-            ctx.basis,
-            ctx.m_basis,
-            ctx.par,
-        );
+        // The projection needs only `(M basis)^T w`; `M w` is formed afterwards by one sparse
+        // product, which costs less than updating it with a second n x basis gemm and is exact
+        // (no rounding amplified by an ill-conditioned SVQB transform).
+        let e = project_out(w.as_mut(), None, ctx.basis, ctx.m_basis, ctx.par);
+        sym_spmm(ctx.m, w.as_ref(), mw.as_mut(), ctx.par, work);
         gram(g.as_mut(), w.as_ref(), mw.as_ref(), ctx.par);
         let (distance, leak) = (distance_from_identity(g.as_ref()), max_abs(e.as_ref()));
         if round > 0 && distance < ORTHO_TOL && leak < ORTHO_TOL {
-            return Ok(mw);
+            return Ok(Orthonormalized {
+                m_w: mw,
+                first_pass: first_pass.expect("set in round 0"),
+            });
         }
         let g_sym = symmetric_part(g.as_ref());
         let evd = g_sym
@@ -282,20 +393,24 @@ pub fn m_orthonormalize(
             .filter(|&j| kept(j))
             .map(|j| d[j])
             .fold(d_max, f64::min);
-        *w = product(w.as_ref(), transform.as_ref(), ctx.par);
-        mw = product(mw.as_ref(), transform.as_ref(), ctx.par);
+        transform_in_place(w, transform.as_ref(), &mut work.scratch, ctx.par);
+        transform_in_place(&mut mw, transform.as_ref(), &mut work.scratch, ctx.par);
         // Kahan's "twice is enough": after the caller's pass and this one, a pass that removed
         // little (no cancellation) followed by a well-conditioned SVQB is orthogonal to rounding.
         let removed_little = (0..b).all(|j| {
             let removed = (0..e.nrows()).map(|i| e[(i, j)].powi(2)).sum::<f64>();
             removed <= 0.01 * g[(j, j)]
         });
-        if round == 0 && dropped.is_empty() && removed_little && d_max <= 1e2 * d_min_kept {
-            return Ok(mw);
+        if round == 0 {
+            let accept = dropped.is_empty() && removed_little && d_max <= 1e2 * d_min_kept;
+            if accept {
+                return Ok(Orthonormalized {
+                    m_w: mw,
+                    first_pass: e,
+                });
+            }
+            first_pass = Some(e);
         }
-        // An ill-conditioned transform amplifies the rounding in the linearly updated `M w` by
-        // its condition number: recompute the product instead.
-        recompute_mw = d_max > 1e4 * d_min_kept;
         if !dropped.is_empty() {
             refill_random(w, &mut mw, &dropped, ctx, rng, work);
         }
