@@ -8,7 +8,8 @@ pub mod chain;
 mod report;
 
 pub use chain::{
-    design_chain, run_design_chain, ChainOptions, ChainRun, ChannelResult, DesignResult,
+    design_chain, run_design_chain, ChainOptions, ChainOverrides, ChainRun, ChannelResult,
+    DesignResult,
 };
 
 use crate::control::plot_loop_gains;
@@ -226,28 +227,7 @@ pub fn run_study(request: &StudyRequest) -> Result<StudyReport> {
         .out_dir
         .clone()
         .unwrap_or_else(|| Path::new("out").join(&study.case));
-    let mut runs = Vec::new();
-    for (role, (spec, spec_path)) in ROLES.iter().zip(&study.designs) {
-        if request.progress {
-            eprintln!("== {} {role}: {} ==", study.case, spec_path.display());
-        }
-        let options = ChainOptions {
-            start_theta: None,
-            progress: request.progress,
-        };
-        let run = design_chain(
-            spec,
-            spec_path,
-            &out_dir.join(role),
-            &options,
-            request.method,
-        )
-        .with_context(|| format!("{} {role}", study.case))?;
-        if request.progress {
-            eprintln!("{}", run.control.summary());
-        }
-        runs.push(run);
-    }
+    let runs = run_chains(&study, &out_dir, request)?;
     let [baseline, proposed] = [&runs[0], &runs[1]];
     plot_loop_gains(
         &[("proposed", &proposed.point), ("baseline", &baseline.point)],
@@ -281,6 +261,53 @@ pub fn run_study(request: &StudyRequest) -> Result<StudyReport> {
         report::markdown(&report, &runs).as_bytes(),
     )?;
     Ok(report)
+}
+
+/// Both chains, side by side on two threads when the machine has two cores (each FE solve is
+/// sequential), one after the other otherwise; in role order.
+fn run_chains(study: &Study, out_dir: &Path, request: &StudyRequest) -> Result<Vec<ChainRun>> {
+    let parallel = std::thread::available_parallelism().map_or(1, |n| n.get()) >= 2;
+    let chain = |role: &str, spec: &Spec, spec_path: &Path| -> Result<ChainRun> {
+        if request.progress {
+            eprintln!("== {} {role}: {} ==", study.case, spec_path.display());
+        }
+        let options = ChainOptions {
+            start_theta: None,
+            progress: request.progress,
+        };
+        let overrides = ChainOverrides {
+            method: request.method,
+            no_spinner: parallel,
+        };
+        let run = design_chain(spec, spec_path, &out_dir.join(role), &options, overrides)
+            .with_context(|| format!("{} {role}", study.case))?;
+        if request.progress {
+            eprintln!(
+                "== {} {role} done ==\n{}",
+                study.case,
+                run.control.summary()
+            );
+        }
+        Ok(run)
+    };
+    let jobs = ROLES.iter().zip(&study.designs);
+    if !parallel {
+        return jobs
+            .map(|(role, (spec, path))| chain(role, spec, path))
+            .collect();
+    }
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = jobs
+            .map(|(role, (spec, path))| scope.spawn(move || chain(role, spec, path)))
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| {
+                h.join()
+                    .unwrap_or_else(|_| Err(anyhow::anyhow!("a design chain panicked")))
+            })
+            .collect()
+    })
 }
 
 fn study_design(role: &str, spec: &Spec, spec_path: &Path, run: &ChainRun) -> Result<StudyDesign> {

@@ -60,6 +60,16 @@ pub struct DesignResult {
     pub optimization_status: String,
 }
 
+/// What a study changes in a chain beyond [`ChainOptions`].
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ChainOverrides {
+    /// Overrides the spec's optimization method.
+    pub method: Option<Method>,
+    /// Hide the optimizer's spinner even with progress output (chains running side by side
+    /// would draw over each other's line).
+    pub no_spinner: bool,
+}
+
 /// Everything one chain run produced (the study's report draws on all of it).
 #[derive(Debug, Clone)]
 pub struct ChainRun {
@@ -87,16 +97,16 @@ pub fn run_design_chain(
     out_dir: &Path,
     options: &ChainOptions,
 ) -> Result<DesignResult> {
-    Ok(design_chain(spec, spec_path, out_dir, options, None)?.result)
+    Ok(design_chain(spec, spec_path, out_dir, options, ChainOverrides::default())?.result)
 }
 
-/// The chain with every intermediate result; `method` overrides the spec's optimization method.
+/// The chain with every intermediate result.
 pub fn design_chain(
     spec: &Spec,
     spec_path: &Path,
     out_dir: &Path,
     options: &ChainOptions,
-    method: Option<Method>,
+    overrides: ChainOverrides,
 ) -> Result<ChainRun> {
     let start = Instant::now();
     std::fs::create_dir_all(out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
@@ -106,7 +116,7 @@ pub fn design_chain(
         }
     };
     step("geometry optimization (eq. 2)");
-    let optimization = optimize(spec, options, method)?;
+    let optimization = optimize(spec, options, overrides)?;
     let theta = ThetaP::from_array(optimization.optimum.theta_mm);
     let surface = &optimization.optimum_surface;
     step("actuator/sensor placement (eqs. 3-5)");
@@ -183,7 +193,7 @@ pub fn design_chain(
 fn optimize(
     spec: &Spec,
     options: &ChainOptions,
-    method: Option<Method>,
+    overrides: ChainOverrides,
 ) -> Result<OptimizationResult> {
     let table = spec.optimization.as_ref().ok_or_else(|| {
         anyhow!(
@@ -199,8 +209,9 @@ fn optimize(
             .context("the chain's start design")?;
         spec.geometry.theta_p = theta;
     }
-    let mut settings = OptimizeSettings::from_spec(table).progress(options.progress);
-    if let Some(method) = method {
+    let mut settings =
+        OptimizeSettings::from_spec(table).progress(options.progress && !overrides.no_spinner);
+    if let Some(method) = overrides.method {
         settings = settings.method(method);
     }
     optimize_geometry(&spec, sparse_solver, &settings)
