@@ -348,6 +348,13 @@ impl SparseEigenSolver {
         &self.settings
     }
 
+    /// Replaces the settings (same pattern and symbolic factorization).
+    pub fn set_settings(&mut self, settings: EigenSettings) -> Result<(), EigenError> {
+        settings.validate()?;
+        self.settings = settings;
+        Ok(())
+    }
+
     /// Number of stored entries of the Cholesky factor (a measure of the fill).
     pub fn factor_nnz(&self) -> usize {
         self.symbolic.len_val()

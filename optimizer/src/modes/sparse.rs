@@ -3,7 +3,10 @@
 
 use super::{EigenSolution, EigenStep, ModalAnalyzer, ModesOptions};
 use crate::assembly::{AssemblyPattern, SystemMatrices};
-use crate::eigen::{EigenSettings, SparseEigenSolver};
+use crate::eigen::{EigenError, EigenSettings, SparseEigenSolver};
+
+/// Basis columns per wanted mode of the retry after a stalled solve (twice this in all).
+const RETRY_BASIS_PER_MODE: usize = 4;
 use crate::spec::Spec;
 use anyhow::{anyhow, Result};
 use faer::MatRef;
@@ -16,13 +19,27 @@ impl EigenStep for SparseEigenSolver {
         rigid_basis: MatRef<'_, f64>,
         warm_start: Option<MatRef<'_, f64>>,
     ) -> Result<EigenSolution> {
-        let pairs = SparseEigenSolver::solve(
-            self,
-            system.k.as_ref(),
-            system.m.as_ref(),
-            Some(rigid_basis),
-            warm_start,
-        )
+        let k = system.k.as_ref();
+        let m = system.m.as_ref();
+        let pairs = match SparseEigenSolver::solve(self, k, m, Some(rigid_basis), warm_start) {
+            Err(EigenError::NoConvergence { .. }) => {
+                // A stalled iteration (the last wanted pair a little above tolerance) gets one
+                // more attempt from a fresh random start with a twice larger basis.
+                let original = self.settings().clone();
+                let retry = original
+                    .clone()
+                    .max_basis(2 * RETRY_BASIS_PER_MODE * original.n_modes)
+                    .max_iterations(2 * original.max_iterations)
+                    .seed(original.seed ^ 0x9E37_79B9_7F4A_7C15);
+                self.set_settings(retry)
+                    .map_err(|e| anyhow!("eigen-solver: {e}"))?;
+                let second = SparseEigenSolver::solve(self, k, m, Some(rigid_basis), None);
+                self.set_settings(original)
+                    .map_err(|e| anyhow!("eigen-solver: {e}"))?;
+                second
+            }
+            first => first,
+        }
         .map_err(|e| anyhow!("eigen-solver: {e}"))?;
         if std::env::var_os("FE_EIGEN_STATS").is_some() {
             eprintln!(
