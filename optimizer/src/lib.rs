@@ -19,5 +19,6 @@ pub mod plot;
 pub mod reduced;
 pub mod shell;
 pub mod spec;
+pub mod sweep;
 pub mod validation;
 pub mod vtk;

@@ -34,6 +34,62 @@ pub struct Spec {
     /// Control design settings (`[control]`: target bandwidth, controller sample time).
     #[serde(default)]
     pub control: crate::design::ControlSpec,
+    /// The omega_high sweep (`[sweep]`, see `optimizer::sweep`): range, step and chain grid.
+    #[serde(default)]
+    pub sweep: Option<SweepSpec>,
+}
+
+/// The `[sweep]` table: omega_high from `from_hz` down to `to_hz` in `step_hz` steps, once per
+/// chain of the grid `gammas` x `bandwidths_hz` (an empty list means the spec's own
+/// placement.gamma / control.target_bandwidth_hz).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSpec {
+    /// The first (highest) omega_high.
+    pub from_hz: f64,
+    /// The last (lowest) omega_high.
+    pub to_hz: f64,
+    /// The decrement; (from_hz - to_hz) / step_hz must be a whole number.
+    pub step_hz: f64,
+    /// Placement weights gamma, one chain each.
+    #[serde(default)]
+    pub gammas: Vec<f64>,
+    /// Control target bandwidths, one chain each.
+    #[serde(default)]
+    pub bandwidths_hz: Vec<f64>,
+}
+
+impl SweepSpec {
+    /// Range checks; the messages name the key.
+    pub fn validate(&self) -> Result<()> {
+        positive("sweep.from_hz", self.from_hz)?;
+        positive("sweep.to_hz", self.to_hz)?;
+        positive("sweep.step_hz", self.step_hz)?;
+        if self.to_hz > self.from_hz {
+            bail!(
+                "sweep.to_hz = {} must not exceed sweep.from_hz = {} (the sweep runs from high to low)",
+                self.to_hz,
+                self.from_hz
+            );
+        }
+        let steps = (self.from_hz - self.to_hz) / self.step_hz;
+        if (steps - steps.round()).abs() > 1e-6 {
+            bail!(
+                "sweep.step_hz = {} does not divide sweep.from_hz - sweep.to_hz = {} into whole steps",
+                self.step_hz,
+                self.from_hz - self.to_hz
+            );
+        }
+        for (i, &g) in self.gammas.iter().enumerate() {
+            if !(g.is_finite() && g >= 0.0) {
+                bail!("sweep.gammas[{i}] = {g} must be a finite number >= 0");
+            }
+        }
+        for (i, &b) in self.bandwidths_hz.iter().enumerate() {
+            positive(&format!("sweep.bandwidths_hz[{i}]"), b)?;
+        }
+        Ok(())
+    }
 }
 
 /// The stage's geometry family and design vector.
@@ -330,6 +386,9 @@ impl Spec {
                 "modes.flexible_modes = {} must be >= 12",
                 self.modes.flexible_modes
             );
+        }
+        if let Some(sweep) = &self.sweep {
+            sweep.validate()?;
         }
         Ok(())
     }

@@ -1,0 +1,697 @@
+//! The omega_high sweep (paper Fig. "case_2_mass_gram", DESIGN.md section 9): for each
+//! omega_high from high to low, the whole design chain (geometry optimization warm-started from
+//! the previous optimum, placement, control, design point, FMU, validation), once per chain of a
+//! grid of placement weights gamma and control target bandwidths.
+//!
+//! Robustness: every finished point is one line of `DIR/sweep.jsonl`, appended atomically
+//! ([`store`]); `--resume` continues a killed run from those lines (no point lost, none computed
+//! twice); `DIR/sweep.json` (the manifest) pins the spec and the grid, so a resume or a merge of
+//! results from a different spec is refused. Scale-out: chains are independent, so they run in
+//! parallel threads (`jobs`) and split over Slurm array tasks ([`plan::Shard`]); [`merge`]
+//! combines the task directories.
+
+pub mod plan;
+pub mod plots;
+pub mod store;
+mod study_api;
+
+pub use study_api::{ChainOptions, ChannelResult, DesignResult};
+
+use crate::spec::{Spec, ThetaP};
+use anyhow::{bail, Context, Result};
+use plan::{point_dir, Chain, RangeOverride, Shard, SweepPlan};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+use store::{csv_text, ResultStore, SweepRecord, CSV_FILE, RESULTS_FILE};
+
+/// The manifest file of a sweep directory.
+pub const MANIFEST_FILE: &str = "sweep.json";
+
+/// What a sweep directory holds: the spec and grid its records belong to.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    /// Where the spec was read from (for the record only; `spec` is what counts).
+    pub spec_path: PathBuf,
+    pub spec: Spec,
+    pub plan: SweepPlan,
+    /// The ids of the chains this directory computes (all of them after a complete merge).
+    pub chains: Vec<String>,
+    pub warm_start: bool,
+}
+
+impl Manifest {
+    /// Why `self` (found on disk) and `other` cannot share one results file, if they cannot.
+    fn mismatch(&self, other: &Manifest) -> Option<&'static str> {
+        if self.spec != other.spec {
+            Some("a different spec")
+        } else if self.plan.omegas_hz != other.plan.omegas_hz {
+            Some("different omega_high points (--from/--to/--step or [sweep])")
+        } else if self.plan.chains != other.plan.chains {
+            Some("a different chain grid ([sweep] gammas/bandwidths_hz)")
+        } else if self.warm_start != other.warm_start {
+            Some("a different warm-start setting (--no-warm-start)")
+        } else {
+            None
+        }
+    }
+
+    fn load(dir: &Path) -> Result<Option<Manifest>> {
+        let path = dir.join(MANIFEST_FILE);
+        if !path.exists() {
+            return Ok(None);
+        }
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("reading {}", path.display()))?;
+        let manifest = serde_json::from_str(&text)
+            .with_context(|| format!("{} is not a sweep manifest", path.display()))?;
+        Ok(Some(manifest))
+    }
+
+    fn save(&self, dir: &Path) -> Result<()> {
+        let text = serde_json::to_string_pretty(self)? + "\n";
+        crate::files::write_atomically(&dir.join(MANIFEST_FILE), text.as_bytes())
+    }
+}
+
+/// How to run a sweep (defaults: one job, one task, warm start, no progress bar).
+#[derive(Debug, Clone)]
+pub struct SweepOptions {
+    pub out_dir: PathBuf,
+    /// Overrides of the spec's `[sweep]` range.
+    pub range: RangeOverride,
+    /// Continue the sweep in `out_dir` instead of refusing to touch its results.
+    pub resume: bool,
+    /// With `resume`: compute the failed points again.
+    pub retry_failed: bool,
+    /// Chains computed in parallel.
+    pub jobs: usize,
+    /// The chains of this task.
+    pub shard: Shard,
+    /// Start each point's geometry optimization at the previous optimum (else at the spec's
+    /// theta_p, the "cold" reference of the benchmark).
+    pub warm_start: bool,
+    /// A progress bar with ETA on stderr.
+    pub progress: bool,
+}
+
+impl SweepOptions {
+    pub fn new(out_dir: impl Into<PathBuf>) -> Self {
+        SweepOptions {
+            out_dir: out_dir.into(),
+            range: RangeOverride::default(),
+            resume: false,
+            retry_failed: false,
+            jobs: 1,
+            shard: Shard::default(),
+            warm_start: true,
+            progress: false,
+        }
+    }
+}
+
+/// One point handed to the evaluator.
+pub struct SweepPoint<'a> {
+    pub chain: &'a Chain,
+    pub index: usize,
+    pub omega_high_hz: f64,
+    /// The spec of this point (f_high_hz = omega_high, the chain's gamma and target bandwidth).
+    pub spec: &'a Spec,
+    pub spec_path: &'a Path,
+    /// The warm start (None: the spec's theta_p).
+    pub start_theta: Option<ThetaP>,
+    /// Where the point's files go (created by the evaluator).
+    pub out_dir: &'a Path,
+}
+
+/// What a sweep run did.
+#[derive(Debug, Clone)]
+pub struct SweepSummary {
+    pub plan: SweepPlan,
+    /// Every record of the directory's chains, in grid order (chain, then omega_high falling).
+    pub records: Vec<SweepRecord>,
+    /// Points computed by this run (the others were already done).
+    pub computed: usize,
+    pub seconds: f64,
+    pub pictures: Vec<PathBuf>,
+}
+
+/// Runs `optimizer sweep` with the real design chain.
+pub fn run_sweep(spec_path: &Path, options: &SweepOptions) -> Result<SweepSummary> {
+    let spec = Spec::load(spec_path)?;
+    run_sweep_with(&spec, spec_path, options, |point| {
+        study_api::run_design_chain(
+            point.spec,
+            point.spec_path,
+            point.out_dir,
+            &ChainOptions {
+                start_theta: point.start_theta,
+                progress: false,
+            },
+        )
+    })
+}
+
+/// The sweep with any point evaluator (the design chain in production, a model in tests).
+pub fn run_sweep_with<F>(
+    spec: &Spec,
+    spec_path: &Path,
+    options: &SweepOptions,
+    evaluate: F,
+) -> Result<SweepSummary>
+where
+    F: Fn(&SweepPoint) -> Result<DesignResult> + Sync,
+{
+    let start = Instant::now();
+    let plan = SweepPlan::new(spec, &options.range)?;
+    let selected = options.shard.select(&plan.chains)?;
+    let out = &options.out_dir;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let manifest = Manifest {
+        spec_path: spec_path.to_path_buf(),
+        spec: spec.clone(),
+        plan: plan.clone(),
+        chains: selected.iter().map(|c| c.id.clone()).collect(),
+        warm_start: options.warm_start,
+    };
+    prepare_directory(out, &manifest, options.resume)?;
+    let results_path = out.join(RESULTS_FILE);
+    let (mut results, mut records) = ResultStore::open(&results_path)?;
+    if options.retry_failed {
+        records.retain(|r| r.error.is_none());
+        drop(results);
+        store::write_records(&results_path, &records)?;
+        (results, records) = ResultStore::open(&results_path)?;
+    }
+    check_records(&manifest, &records, &results_path)?;
+    manifest.save(out)?;
+
+    let total = selected.len() * plan.omegas_hz.len();
+    let bar = progress_bar(options.progress, total, records.len());
+    let done_before = records.len();
+    let state = Mutex::new(SharedState {
+        store: results,
+        records,
+        out_dir: out.clone(),
+        plan: plan.clone(),
+    });
+    let context = ChainContext {
+        spec,
+        spec_path,
+        plan: &plan,
+        options,
+        state: &state,
+        bar: &bar,
+        stop: AtomicBool::new(false),
+    };
+    let next = AtomicUsize::new(0);
+    let jobs = options.jobs.clamp(1, selected.len());
+    let outcome: Result<()> = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..jobs)
+            .map(|_| {
+                scope.spawn(|| -> Result<()> {
+                    while let Some(chain) = selected.get(next.fetch_add(1, Ordering::SeqCst)) {
+                        context.run_chain(chain, &evaluate).inspect_err(|_| {
+                            context.stop.store(true, Ordering::SeqCst);
+                        })?;
+                    }
+                    Ok(())
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            .map(|w| {
+                w.join()
+                    .unwrap_or_else(|_| bail!("a sweep worker panicked"))
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    let state = state.into_inner().unwrap_or_else(|p| p.into_inner());
+    outcome?;
+    let mut records = state.records;
+    sort_in_grid_order(&plan, &mut records);
+    let pictures = write_tables_and_pictures(out, &plan, &records)?;
+    Ok(SweepSummary {
+        plan,
+        computed: records.len() - done_before,
+        records,
+        seconds: start.elapsed().as_secs_f64(),
+        pictures,
+    })
+}
+
+/// Refuses to overwrite results without `--resume`, and to resume a different sweep.
+fn prepare_directory(out: &Path, manifest: &Manifest, resume: bool) -> Result<()> {
+    let results_path = out.join(RESULTS_FILE);
+    let has_results = std::fs::metadata(&results_path).is_ok_and(|m| m.len() > 0);
+    let on_disk = Manifest::load(out)?;
+    if !resume {
+        if has_results {
+            bail!(
+                "{} already holds sweep results; use --resume to continue that sweep, or \
+                 choose another --out (results are never overwritten)",
+                results_path.display()
+            );
+        }
+        return Ok(());
+    }
+    match on_disk {
+        Some(found) => {
+            if let Some(why) = found.mismatch(manifest) {
+                bail!(
+                    "cannot resume: the sweep in {} was started with {why}",
+                    out.display()
+                );
+            }
+            if found.chains != manifest.chains {
+                bail!(
+                    "cannot resume: the sweep in {} computes chains {:?}, this task {:?} \
+                     (--task-index/--tasks)",
+                    out.display(),
+                    found.chains,
+                    manifest.chains
+                );
+            }
+            Ok(())
+        }
+        None if has_results => bail!(
+            "cannot resume: {} has results but no {MANIFEST_FILE}",
+            out.display()
+        ),
+        None => Ok(()),
+    }
+}
+
+/// Every stored record must be a point of this directory's chains, at most once.
+fn check_records(manifest: &Manifest, records: &[SweepRecord], path: &Path) -> Result<()> {
+    let mut seen = BTreeSet::new();
+    for r in records {
+        let known = manifest.chains.contains(&r.chain)
+            && manifest
+                .plan
+                .omegas_hz
+                .get(r.index)
+                .is_some_and(|w| (w - r.omega_high_hz).abs() < 1e-9);
+        if !known {
+            bail!(
+                "{}: record chain {} point {} ({} Hz) is not part of this sweep",
+                path.display(),
+                r.chain,
+                r.index,
+                r.omega_high_hz
+            );
+        }
+        if !seen.insert(r.key()) {
+            bail!(
+                "{}: chain {} omega_high {} Hz is stored twice",
+                path.display(),
+                r.chain,
+                r.omega_high_hz
+            );
+        }
+    }
+    Ok(())
+}
+
+struct SharedState {
+    store: ResultStore,
+    records: Vec<SweepRecord>,
+    out_dir: PathBuf,
+    plan: SweepPlan,
+}
+
+impl SharedState {
+    /// Stores a finished point (the line first: it is what a resume trusts) and refreshes the CSV.
+    fn finish(&mut self, record: SweepRecord) -> Result<()> {
+        self.store.append(&record)?;
+        self.records.push(record);
+        let mut sorted = self.records.clone();
+        sort_in_grid_order(&self.plan, &mut sorted);
+        crate::files::write_atomically(&self.out_dir.join(CSV_FILE), csv_text(&sorted).as_bytes())
+    }
+}
+
+struct ChainContext<'a> {
+    spec: &'a Spec,
+    spec_path: &'a Path,
+    plan: &'a SweepPlan,
+    options: &'a SweepOptions,
+    state: &'a Mutex<SharedState>,
+    bar: &'a indicatif::ProgressBar,
+    /// Set when a worker fails on storage, so the others stop after their current point.
+    stop: AtomicBool,
+}
+
+impl ChainContext<'_> {
+    /// Runs the missing points of one chain in order, each warm-started from the last design
+    /// before it (computed now or stored by an earlier run).
+    fn run_chain<F>(&self, chain: &Chain, evaluate: &F) -> Result<()>
+    where
+        F: Fn(&SweepPoint) -> Result<DesignResult>,
+    {
+        let stored: Vec<SweepRecord> = {
+            let state = self.state.lock().unwrap_or_else(|p| p.into_inner());
+            state
+                .records
+                .iter()
+                .filter(|r| r.chain == chain.id)
+                .cloned()
+                .collect()
+        };
+        let mut previous: Option<ThetaP> = None;
+        for (index, &omega_high_hz) in self.plan.omegas_hz.iter().enumerate() {
+            if let Some(done) = stored.iter().find(|r| r.index == index) {
+                if let Some(d) = &done.design {
+                    previous = Some(ThetaP::from_array(d.theta_mm));
+                }
+                continue;
+            }
+            if self.stop.load(Ordering::SeqCst) {
+                return Ok(());
+            }
+            let record = self.compute_point(chain, index, omega_high_hz, previous, evaluate)?;
+            if let Some(d) = &record.design {
+                previous = Some(ThetaP::from_array(d.theta_mm));
+            }
+            self.bar.set_message(point_message(&record));
+            self.state
+                .lock()
+                .unwrap_or_else(|p| p.into_inner())
+                .finish(record)?;
+            self.bar.inc(1);
+        }
+        Ok(())
+    }
+
+    fn compute_point<F>(
+        &self,
+        chain: &Chain,
+        index: usize,
+        omega_high_hz: f64,
+        previous: Option<ThetaP>,
+        evaluate: &F,
+    ) -> Result<SweepRecord>
+    where
+        F: Fn(&SweepPoint) -> Result<DesignResult>,
+    {
+        let spec = self.plan.point_spec(self.spec, chain, index)?;
+        let relative = point_dir(chain, omega_high_hz);
+        let out_dir = self.options.out_dir.join(&relative);
+        let start_theta = previous.filter(|_| self.options.warm_start);
+        let point = SweepPoint {
+            chain,
+            index,
+            omega_high_hz,
+            spec: &spec,
+            spec_path: self.spec_path,
+            start_theta,
+            out_dir: &out_dir,
+        };
+        let outcome = evaluate(&point);
+        let (design, error) = match outcome {
+            Ok(mut d) => {
+                d.design_point = relative.join(&d.design_point);
+                d.fmu = relative.join(&d.fmu);
+                (Some(d), None)
+            }
+            Err(e) => (None, Some(format!("{e:#}"))),
+        };
+        Ok(SweepRecord {
+            chain: chain.id.clone(),
+            index,
+            omega_high_hz,
+            gamma: chain.gamma,
+            target_bandwidth_hz: chain.target_bandwidth_hz,
+            start_theta_mm: start_theta.unwrap_or(spec.geometry.theta_p).to_array(),
+            warm_started: start_theta.is_some(),
+            error,
+            design,
+        })
+    }
+}
+
+fn point_message(record: &SweepRecord) -> String {
+    match &record.design {
+        Some(d) => format!(
+            "{} {} Hz: {:.3} kg, {} FE evaluations",
+            record.chain, record.omega_high_hz, d.mass_kg, d.fe_evaluations
+        ),
+        None => format!("{} {} Hz: failed", record.chain, record.omega_high_hz),
+    }
+}
+
+fn progress_bar(show: bool, total: usize, done: usize) -> indicatif::ProgressBar {
+    if !show {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(total as u64);
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "sweep [{elapsed_precise}] {bar:30} {pos}/{len} points, ETA {eta} {msg}",
+    ) {
+        bar.set_style(style);
+    }
+    bar.set_position(done as u64);
+    // The ETA must come from this run's pace, not count the points a killed run finished.
+    bar.reset_eta();
+    bar
+}
+
+/// Orders records as the grid does: chain position, then omega_high falling.
+fn sort_in_grid_order(plan: &SweepPlan, records: &mut [SweepRecord]) {
+    records.sort_by_key(|r| (plan.chain_position(&r.chain), r.index));
+}
+
+/// The CSV twin and the pictures of a directory's records.
+fn write_tables_and_pictures(
+    out: &Path,
+    plan: &SweepPlan,
+    records: &[SweepRecord],
+) -> Result<Vec<PathBuf>> {
+    crate::files::write_atomically(&out.join(CSV_FILE), csv_text(records).as_bytes())?;
+    plots::draw_all(plan, records, out)
+}
+
+/// Points whose mass rose as omega_high fell (a larger feasible set cannot cost mass, so each is a
+/// local optimum): (chain, previous omega_high, omega_high, previous mass, mass).
+pub fn mass_increases(records: &[SweepRecord]) -> Vec<(String, f64, f64, f64, f64)> {
+    let mut found = Vec::new();
+    for pair in records.windows(2) {
+        let [a, b] = pair else { continue };
+        let (Some(da), Some(db)) = (&a.design, &b.design) else {
+            continue;
+        };
+        if a.chain == b.chain
+            && b.omega_high_hz < a.omega_high_hz
+            && db.mass_kg > da.mass_kg * (1.0 + 1e-9)
+        {
+            found.push((
+                a.chain.clone(),
+                a.omega_high_hz,
+                b.omega_high_hz,
+                da.mass_kg,
+                db.mass_kg,
+            ));
+        }
+    }
+    found
+}
+
+/// The report of a sweep: one row per point.
+pub fn summary_table(summary: &SweepSummary) -> String {
+    use std::fmt::Write as _;
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{:<14} {:>7} {:>8} {:>8} {:>8} {:>10} {:>8} {:>6} {:>5} {:>7}",
+        "chain", "w_high", "mass kg", "f1 Hz", "f2 Hz", "J_p+J_o", "bw Hz", "max|S|", "FE", "s"
+    );
+    for r in &summary.records {
+        match &r.design {
+            Some(d) => {
+                let max_s = d
+                    .channels
+                    .values()
+                    .map(|c| c.max_sensitivity)
+                    .fold(0.0, f64::max);
+                let f = |i: usize| d.flexible_hz.get(i).copied().unwrap_or(f64::NAN);
+                let _ = writeln!(
+                    out,
+                    "{:<14} {:>7.1} {:>8.4} {:>8.1} {:>8.1} {:>10.4} {:>8.1} {:>6.2} {:>5} {:>7.1}",
+                    r.chain,
+                    r.omega_high_hz,
+                    d.mass_kg,
+                    f(0),
+                    f(1),
+                    d.placement_objective,
+                    plots::lowest_bandwidth_hz(d),
+                    max_s,
+                    d.fe_evaluations,
+                    d.seconds
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    out,
+                    "{:<14} {:>7.1} failed: {}",
+                    r.chain,
+                    r.omega_high_hz,
+                    r.error.as_deref().unwrap_or("")
+                );
+            }
+        }
+    }
+    for (chain, w_a, w_b, m_a, m_b) in mass_increases(&summary.records) {
+        let _ = writeln!(
+            out,
+            "warning: chain {chain}: mass rose from {m_a:.4} kg at {w_a} Hz to {m_b:.4} kg at \
+             {w_b} Hz (a local optimum)"
+        );
+    }
+    let _ = writeln!(
+        out,
+        "{} point(s) computed in {:.1} s, {} stored",
+        summary.computed,
+        summary.seconds,
+        summary.records.len()
+    );
+    out
+}
+
+/// What `optimizer merge` did.
+#[derive(Debug, Clone)]
+pub struct MergeSummary {
+    pub records: usize,
+    pub chains: Vec<String>,
+    pub pictures: Vec<PathBuf>,
+}
+
+/// Combines sweep directories of one spec and grid (e.g. the Slurm tasks' directories) into
+/// `out`: the records, the point files (copied), a manifest, the CSV and the pictures.
+pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary> {
+    let Some(first_dir) = inputs.first() else {
+        bail!("merge needs at least one sweep directory");
+    };
+    let results_out = out.join(RESULTS_FILE);
+    if std::fs::metadata(&results_out).is_ok_and(|m| m.len() > 0) {
+        bail!(
+            "{} already holds sweep results; merge into an empty directory",
+            results_out.display()
+        );
+    }
+    let out_canonical = out.canonicalize().ok();
+    let mut merged: Option<Manifest> = None;
+    let mut records: Vec<(SweepRecord, &Path)> = Vec::new();
+    for dir in inputs {
+        if out_canonical.is_some() && dir.canonicalize().ok() == out_canonical {
+            bail!("merge: the output {} is also an input", out.display());
+        }
+        let manifest = Manifest::load(dir)?.with_context(|| {
+            format!(
+                "{} has no {MANIFEST_FILE}: not a sweep directory",
+                dir.display()
+            )
+        })?;
+        match &mut merged {
+            None => merged = Some(manifest),
+            Some(m) => {
+                if let Some(why) = m.mismatch(&manifest) {
+                    bail!(
+                        "merge: {} was computed with {why} than {}",
+                        dir.display(),
+                        first_dir.display()
+                    );
+                }
+                m.chains.extend(manifest.chains);
+            }
+        }
+        for record in store::read_records(&dir.join(RESULTS_FILE))? {
+            if let Some((_, other)) = records.iter().find(|(r, _)| r.key() == record.key()) {
+                bail!(
+                    "merge: chain {} omega_high {} Hz is in both {} and {}",
+                    record.chain,
+                    record.omega_high_hz,
+                    other.display(),
+                    dir.display()
+                );
+            }
+            records.push((record, dir));
+        }
+    }
+    let mut manifest = merged.context("merge needs at least one sweep directory")?;
+    let plan = manifest.plan.clone();
+    manifest.chains.sort_by_key(|id| plan.chain_position(id));
+    manifest.chains.dedup();
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    for (record, dir) in &records {
+        if let Some(chain) = plan.chain(&record.chain) {
+            if record.design.is_some() {
+                let relative = point_dir(chain, record.omega_high_hz);
+                copy_tree(&dir.join(&relative), &out.join(&relative))?;
+            }
+        }
+    }
+    let mut records: Vec<SweepRecord> = records.into_iter().map(|(r, _)| r).collect();
+    sort_in_grid_order(&plan, &mut records);
+    store::write_records(&results_out, &records)?;
+    manifest.save(out)?;
+    let pictures = write_tables_and_pictures(out, &plan, &records)?;
+    Ok(MergeSummary {
+        records: records.len(),
+        chains: manifest.chains,
+        pictures,
+    })
+}
+
+/// Copies a directory tree (a point's design point and FMU); a missing source is an error, since
+/// the record names files in it.
+fn copy_tree(from: &Path, to: &Path) -> Result<()> {
+    std::fs::create_dir_all(to).with_context(|| format!("creating {}", to.display()))?;
+    for entry in std::fs::read_dir(from).with_context(|| format!("reading {}", from.display()))? {
+        let entry = entry?;
+        let target = to.join(entry.file_name());
+        if entry.file_type()?.is_dir() {
+            copy_tree(&entry.path(), &target)?;
+        } else {
+            std::fs::copy(entry.path(), &target).with_context(|| {
+                format!("copying {} to {}", entry.path().display(), target.display())
+            })?;
+        }
+    }
+    Ok(())
+}
+
+/// Arguments of `optimizer sweep` (the CLI's struct maps onto this).
+#[derive(Debug, Clone)]
+pub struct SweepCommand {
+    pub spec: PathBuf,
+    pub options: SweepOptions,
+}
+
+/// Runs `optimizer sweep`; returns the report for stdout.
+pub fn run_cli(command: &SweepCommand) -> Result<String> {
+    let summary = run_sweep(&command.spec, &command.options)?;
+    let mut text = summary_table(&summary);
+    text += &format!(
+        "wrote {} ({}, {}, pictures)\n",
+        command.options.out_dir.display(),
+        RESULTS_FILE,
+        CSV_FILE
+    );
+    Ok(text)
+}
+
+/// Runs `optimizer merge`; returns the report for stdout.
+pub fn run_merge_cli(inputs: &[PathBuf], out: &Path) -> Result<String> {
+    let summary = merge(inputs, out)?;
+    Ok(format!(
+        "merged {} point(s) of chains {} into {}\n",
+        summary.records,
+        summary.chains.join(", "),
+        out.display()
+    ))
+}

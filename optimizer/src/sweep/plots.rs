@@ -1,0 +1,234 @@
+//! The sweep's pictures (paper Fig. "case_2_mass_gram" and the trade-off of Fig. "motivation"):
+//! mass and J_p + J_o against omega_high, the theta_p history, and achieved bandwidth against mass,
+//! one line per chain.
+
+use super::plan::SweepPlan;
+use super::store::SweepRecord;
+use super::study_api::DesignResult;
+use crate::plot::{register_font, FONT};
+use crate::spec::THETA_NAMES;
+use anyhow::{anyhow, Context, Result};
+use std::path::{Path, PathBuf};
+
+/// One line of a panel.
+struct Series {
+    label: String,
+    /// Colour slot (the chain's position in the grid).
+    slot: usize,
+    points: Vec<(f64, f64)>,
+}
+
+struct Panel {
+    title: String,
+    x_label: &'static str,
+    y_label: String,
+    series: Vec<Series>,
+}
+
+/// Draws every picture into `dir`; returns the files written. Failed points are left out.
+pub fn draw_all(plan: &SweepPlan, records: &[SweepRecord], dir: &Path) -> Result<Vec<PathBuf>> {
+    let chains = designs_by_chain(plan, records);
+    if chains.iter().all(|(_, _, designs)| designs.is_empty()) {
+        return Ok(Vec::new());
+    }
+    let per_chain = |f: &dyn Fn(f64, &DesignResult) -> (f64, f64)| -> Vec<Series> {
+        chains
+            .iter()
+            .map(|(slot, label, designs)| Series {
+                label: label.clone(),
+                slot: *slot,
+                points: designs.iter().map(|(w, d)| f(*w, d)).collect(),
+            })
+            .collect()
+    };
+    let omega_axis = "omega_high [Hz]";
+    let mass = Panel {
+        title: "Stage mass".into(),
+        x_label: omega_axis,
+        y_label: "mass [kg]".into(),
+        series: per_chain(&|w, d| (w, d.mass_kg)),
+    };
+    let objective = Panel {
+        title: "Placement objective J_p + J_o".into(),
+        x_label: omega_axis,
+        y_label: "J_p + J_o".into(),
+        series: per_chain(&|w, d| (w, d.placement_objective)),
+    };
+    let theta: Vec<Panel> = THETA_NAMES
+        .iter()
+        .enumerate()
+        .map(|(k, name)| Panel {
+            title: name.trim_end_matches("_mm").to_string(),
+            x_label: omega_axis,
+            y_label: format!("{name} [mm]"),
+            series: per_chain(&|w, d| (w, d.theta_mm[k])),
+        })
+        .collect();
+    let bandwidth = Panel {
+        title: "Achieved bandwidth (lowest channel) vs mass".into(),
+        x_label: "mass [kg]",
+        y_label: "bandwidth [Hz]".into(),
+        series: per_chain(&|_, d| (d.mass_kg, lowest_bandwidth_hz(d))),
+    };
+    let files = [
+        ("mass-vs-omega.png", "Mass vs omega_high", vec![mass], 1),
+        (
+            "objective-vs-omega.png",
+            "J_p + J_o vs omega_high",
+            vec![objective],
+            1,
+        ),
+        ("theta-history.png", "theta_p vs omega_high", theta, 3),
+        (
+            "bandwidth-vs-mass.png",
+            "Bandwidth vs mass",
+            vec![bandwidth],
+            1,
+        ),
+    ];
+    let mut written = Vec::new();
+    for (name, caption, panels, columns) in files {
+        let path = dir.join(name);
+        draw_figure(&path, caption, &panels, columns)
+            .with_context(|| format!("drawing {}", path.display()))?;
+        written.push(path);
+    }
+    Ok(written)
+}
+
+/// The lowest channel bandwidth of a design (what limits it).
+pub fn lowest_bandwidth_hz(design: &DesignResult) -> f64 {
+    design
+        .channels
+        .values()
+        .map(|c| c.bandwidth_hz)
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// (colour slot, chain id, (omega_high, design) in sweep order) per chain of the plan.
+fn designs_by_chain<'a>(
+    plan: &SweepPlan,
+    records: &'a [SweepRecord],
+) -> Vec<(usize, String, Vec<(f64, &'a DesignResult)>)> {
+    plan.chains
+        .iter()
+        .enumerate()
+        .map(|(slot, chain)| {
+            let mut points: Vec<(usize, f64, &DesignResult)> = records
+                .iter()
+                .filter(|r| r.chain == chain.id)
+                .filter_map(|r| r.design.as_ref().map(|d| (r.index, r.omega_high_hz, d)))
+                .collect();
+            points.sort_by_key(|p| p.0);
+            (
+                slot,
+                chain.id.clone(),
+                points
+                    .into_iter()
+                    .map(|(_, w, d)| (w, d))
+                    .collect::<Vec<_>>(),
+            )
+        })
+        .filter(|(_, _, points)| !points.is_empty())
+        .collect()
+}
+
+fn draw_figure(path: &Path, caption: &str, panels: &[Panel], columns: usize) -> Result<()> {
+    use plotters::prelude::*;
+    register_font();
+    let rows = panels.len().div_ceil(columns);
+    let (panel_w, panel_h) = (560u32, 380u32);
+    let size = (panel_w * columns as u32, panel_h * rows as u32 + 40);
+    // The bitmap backend picks the encoder from the extension, so the temporary keeps ".png".
+    let temporary = crate::files::sibling_temporary(path).with_extension("png");
+    let drawn = (|| -> Result<()> {
+        let root = BitMapBackend::new(&temporary, size).into_drawing_area();
+        root.fill(&WHITE).map_err(plot_error)?;
+        let root = root.titled(caption, (FONT, 24)).map_err(plot_error)?;
+        let areas = root.split_evenly((rows, columns));
+        for (area, panel) in areas.iter().zip(panels) {
+            draw_panel(area, panel)?;
+        }
+        root.present().map_err(plot_error)
+    })();
+    let result = drawn.and_then(|()| {
+        std::fs::rename(&temporary, path).with_context(|| format!("writing {}", path.display()))
+    });
+    if result.is_err() {
+        let _ = std::fs::remove_file(&temporary);
+    }
+    result
+}
+
+fn draw_panel<DB: plotters::prelude::DrawingBackend>(
+    area: &plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
+    panel: &Panel,
+) -> Result<()> {
+    use plotters::prelude::*;
+    let points = || panel.series.iter().flat_map(|s| s.points.iter());
+    let (x_lo, x_hi) = padded_range(points().map(|p| p.0));
+    let (y_lo, y_hi) = padded_range(points().map(|p| p.1));
+    let mut chart = ChartBuilder::on(area)
+        .caption(&panel.title, (FONT, 18))
+        .margin(10)
+        .x_label_area_size(36)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x_lo..x_hi, y_lo..y_hi)
+        .map_err(plot_error)?;
+    chart
+        .configure_mesh()
+        .x_desc(panel.x_label)
+        .y_desc(panel.y_label.as_str())
+        .label_style((FONT, 13))
+        .draw()
+        .map_err(plot_error)?;
+    for series in &panel.series {
+        let color = Palette99::pick(series.slot).to_rgba();
+        let finite: Vec<(f64, f64)> = series
+            .points
+            .iter()
+            .copied()
+            .filter(|(x, y)| x.is_finite() && y.is_finite())
+            .collect();
+        chart
+            .draw_series(LineSeries::new(finite.clone(), color.stroke_width(2)))
+            .map_err(plot_error)?
+            .label(series.label.clone())
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2))
+            });
+        chart
+            .draw_series(finite.iter().map(|&p| Circle::new(p, 3, color.filled())))
+            .map_err(plot_error)?;
+    }
+    chart
+        .configure_series_labels()
+        .label_font((FONT, 13))
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(plot_error)?;
+    Ok(())
+}
+
+/// [min, max] of the finite values with 5% padding (a flat or empty set gets a unit span).
+fn padded_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    if !(lo.is_finite() && hi.is_finite()) {
+        return (0.0, 1.0);
+    }
+    let pad = if hi > lo {
+        0.05 * (hi - lo)
+    } else {
+        0.5 * lo.abs().max(1.0) * 0.1
+    };
+    (lo - pad, hi + pad)
+}
+
+fn plot_error<E: std::fmt::Debug>(e: E) -> anyhow::Error {
+    anyhow!("plotting: {e:?}")
+}
