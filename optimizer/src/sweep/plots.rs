@@ -146,8 +146,9 @@ fn draw_figure(path: &Path, caption: &str, panels: &[Panel], columns: usize) -> 
         root.fill(&WHITE).map_err(plot_error)?;
         let root = root.titled(caption, (FONT, 24)).map_err(plot_error)?;
         let areas = root.split_evenly((rows, columns));
-        for (area, panel) in areas.iter().zip(panels) {
-            draw_panel(area, panel)?;
+        for (k, (area, panel)) in areas.iter().zip(panels).enumerate() {
+            // Every panel has the same chains: one legend is enough.
+            draw_panel(area, panel, k == 0)?;
         }
         root.present().map_err(plot_error)
     })();
@@ -163,6 +164,7 @@ fn draw_figure(path: &Path, caption: &str, panels: &[Panel], columns: usize) -> 
 fn draw_panel<DB: plotters::prelude::DrawingBackend>(
     area: &plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
     panel: &Panel,
+    legend: bool,
 ) -> Result<()> {
     use plotters::prelude::*;
     let points = || panel.series.iter().flat_map(|s| s.points.iter());
@@ -200,6 +202,9 @@ fn draw_panel<DB: plotters::prelude::DrawingBackend>(
         chart
             .draw_series(finite.iter().map(|&p| Circle::new(p, 3, color.filled())))
             .map_err(plot_error)?;
+    }
+    if !legend {
+        return Ok(());
     }
     chart
         .configure_series_labels()

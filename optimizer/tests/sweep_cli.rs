@@ -1,0 +1,152 @@
+//! `optimizer sweep` end to end with the real design chain on a coarse mesh (20 mm elements, four
+//! points 600, 500, 400, 300 Hz): SIGKILL mid-sweep then `--resume` loses and duplicates no point;
+//! a finished sweep resumes to nothing; existing results are never overwritten without --resume;
+//! the mass does not increase as omega_high falls.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn optimizer() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_optimizer"))
+}
+
+/// case2-proposed on a coarse mesh, swept 600 -> 300 Hz in 100 Hz steps.
+fn fixture(dir: &Path) -> PathBuf {
+    let spec = Path::new(env!("CARGO_MANIFEST_DIR")).join("specs/case2-proposed.toml");
+    let text = std::fs::read_to_string(spec).unwrap();
+    let head = text.split("[sweep]").next().unwrap();
+    let text = head
+        .replace("element_size_mm = 4.0", "element_size_mm = 20.0")
+        .replace("min_rib_height_elements = 6", "min_rib_height_elements = 2")
+        + "[sweep]\nfrom_hz = 600.0\nto_hz = 300.0\nstep_hz = 100.0\n";
+    let path = dir.join("coarse-case2.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn lines(path: &Path) -> Vec<String> {
+    std::fs::read_to_string(path)
+        .unwrap_or_default()
+        .lines()
+        .map(String::from)
+        .collect()
+}
+
+#[test]
+fn sigkill_mid_sweep_then_resume_loses_and_duplicates_nothing() {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("sweep-cli-kill");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec = fixture(&dir);
+    let out = dir.join("out");
+    let results = out.join("sweep.jsonl");
+    let mut child = optimizer()
+        .args(["sweep", "--spec"])
+        .arg(&spec)
+        .arg("--out")
+        .arg(&out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // Kill (SIGKILL) as soon as the first point is stored.
+    let start = Instant::now();
+    while lines(&results).is_empty() {
+        assert!(
+            start.elapsed() < Duration::from_secs(300),
+            "no point in 300 s"
+        );
+        if let Some(status) = child.try_wait().unwrap() {
+            panic!("the sweep exited early ({status})");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let before_resume = lines(&results);
+    assert!(
+        !before_resume.is_empty() && before_resume.len() < 4,
+        "killed mid-sweep: {} of 4 points stored",
+        before_resume.len()
+    );
+
+    // Without --resume the stored points are never overwritten.
+    let refused = optimizer()
+        .args(["sweep", "--spec"])
+        .arg(&spec)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!refused.status.success());
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("--resume"));
+
+    let resumed = optimizer()
+        .args(["sweep", "--resume", "--spec"])
+        .arg(&spec)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        resumed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&resumed.stderr)
+    );
+    let after = lines(&results);
+    // The killed run's complete lines are kept as they were; the rest is appended.
+    assert_eq!(&after[..before_resume.len()], &before_resume[..]);
+    let records: Vec<serde_json::Value> = after
+        .iter()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let mut omegas: Vec<f64> = records
+        .iter()
+        .map(|r| r["omega_high_hz"].as_f64().unwrap())
+        .collect();
+    omegas.sort_by(|a, b| b.total_cmp(a));
+    assert_eq!(
+        omegas,
+        [600.0, 500.0, 400.0, 300.0],
+        "each point exactly once"
+    );
+    for r in &records {
+        assert!(r.get("error").is_none(), "point failed: {r}");
+        assert!(out.join(r["fmu"].as_str().unwrap()).is_file());
+        assert!(out.join(r["design_point"].as_str().unwrap()).is_file());
+    }
+    // A larger feasible set cannot cost mass: omega_high falling, mass non-increasing (issue #7;
+    // each point starts at the previous optimum, which stays feasible as the bound relaxes).
+    let mut by_omega: Vec<(f64, f64)> = records
+        .iter()
+        .map(|r| {
+            (
+                r["omega_high_hz"].as_f64().unwrap(),
+                r["mass_kg"].as_f64().unwrap(),
+            )
+        })
+        .collect();
+    by_omega.sort_by(|a, b| b.0.total_cmp(&a.0));
+    for pair in by_omega.windows(2) {
+        assert!(
+            pair[1].1 <= pair[0].1 * (1.0 + 1e-9),
+            "mass rose from {} kg at {} Hz to {} kg at {} Hz",
+            pair[0].1,
+            pair[0].0,
+            pair[1].1,
+            pair[1].0
+        );
+    }
+    // Resuming a finished sweep computes nothing and leaves the results as they are.
+    let again = optimizer()
+        .args(["sweep", "--resume", "--spec"])
+        .arg(&spec)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(again.status.success());
+    assert!(String::from_utf8_lossy(&again.stdout).contains("0 point(s) computed"));
+    assert_eq!(lines(&results), after);
+}
