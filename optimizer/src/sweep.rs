@@ -222,13 +222,16 @@ where
                 })
             })
             .collect();
-        workers
+        // Join every worker (an unjoined panicked one would panic the scope), then report the
+        // first failure.
+        let outcomes: Vec<Result<()>> = workers
             .into_iter()
             .map(|w| {
                 w.join()
                     .unwrap_or_else(|_| bail!("a sweep worker panicked"))
             })
-            .collect()
+            .collect();
+        outcomes.into_iter().find(Result::is_err).unwrap_or(Ok(()))
     });
     bar.finish_and_clear();
     let state = state.into_inner().unwrap_or_else(|p| p.into_inner());
@@ -476,29 +479,36 @@ fn write_tables_and_pictures(
     plots::draw_all(plan, records, out)
 }
 
-/// Points whose mass rose as omega_high fell (a larger feasible set cannot cost mass, so each is a
-/// local optimum): (chain, previous omega_high, omega_high, previous mass, mass).
-pub fn mass_increases(records: &[SweepRecord]) -> Vec<(String, f64, f64, f64, f64)> {
-    let mut found = Vec::new();
-    for pair in records.windows(2) {
-        let [a, b] = pair else { continue };
-        let (Some(da), Some(db)) = (&a.design, &b.design) else {
-            continue;
-        };
-        if a.chain == b.chain
-            && b.omega_high_hz < a.omega_high_hz
-            && db.mass_kg > da.mass_kg * (1.0 + 1e-9)
-        {
-            found.push((
-                a.chain.clone(),
-                a.omega_high_hz,
-                b.omega_high_hz,
-                da.mass_kg,
-                db.mass_kg,
-            ));
-        }
-    }
-    found
+/// A point whose mass rose as omega_high fell: a larger feasible set cannot cost mass, so the
+/// heavier design is a local optimum.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MassIncrease {
+    pub chain: String,
+    pub previous_omega_high_hz: f64,
+    pub omega_high_hz: f64,
+    pub previous_mass_kg: f64,
+    pub mass_kg: f64,
+}
+
+/// The mass increases between consecutive designs of a chain (`records` in grid order).
+pub fn mass_increases(records: &[SweepRecord]) -> Vec<MassIncrease> {
+    records
+        .windows(2)
+        .filter_map(|pair| {
+            let [a, b] = pair else { return None };
+            let (da, db) = (a.design.as_ref()?, b.design.as_ref()?);
+            let rose = a.chain == b.chain
+                && b.omega_high_hz < a.omega_high_hz
+                && db.mass_kg > da.mass_kg * (1.0 + 1e-9);
+            rose.then(|| MassIncrease {
+                chain: a.chain.clone(),
+                previous_omega_high_hz: a.omega_high_hz,
+                omega_high_hz: b.omega_high_hz,
+                previous_mass_kg: da.mass_kg,
+                mass_kg: db.mass_kg,
+            })
+        })
+        .collect()
 }
 
 /// The report of a sweep: one row per point.
@@ -545,11 +555,12 @@ pub fn summary_table(summary: &SweepSummary) -> String {
             }
         }
     }
-    for (chain, w_a, w_b, m_a, m_b) in mass_increases(&summary.records) {
+    for m in mass_increases(&summary.records) {
         let _ = writeln!(
             out,
-            "warning: chain {chain}: mass rose from {m_a:.4} kg at {w_a} Hz to {m_b:.4} kg at \
-             {w_b} Hz (a local optimum)"
+            "warning: chain {}: mass rose from {:.4} kg at {} Hz to {:.4} kg at {} Hz \
+             (a local optimum)",
+            m.chain, m.previous_mass_kg, m.previous_omega_high_hz, m.mass_kg, m.omega_high_hz
         );
     }
     let _ = writeln!(

@@ -379,3 +379,24 @@ fn tempfile_dir(name: &str) -> PathBuf {
     std::fs::create_dir_all(&dir).unwrap();
     dir
 }
+
+#[test]
+fn a_mass_increase_along_the_chain_is_reported() {
+    let dir = tempfile_dir("increase");
+    let spec = grid_spec("50.0", "120.0");
+    let summary = run_sweep_with(&spec, &spec_path(), &options(&dir), |p| {
+        let mut d = model(p)?;
+        if p.omega_high_hz == 580.0 {
+            d.mass_kg += 0.1; // heavier than at 590 Hz: a local optimum
+        }
+        Ok(d)
+    })
+    .unwrap();
+    let found = optimizer::sweep::mass_increases(&summary.records);
+    assert_eq!(found.len(), 1, "{found:?}");
+    assert_eq!(
+        (found[0].previous_omega_high_hz, found[0].omega_high_hz),
+        (590.0, 580.0)
+    );
+    assert!(optimizer::sweep::summary_table(&summary).contains("mass rose"));
+}

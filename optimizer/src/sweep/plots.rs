@@ -28,16 +28,16 @@ struct Panel {
 /// Draws every picture into `dir`; returns the files written. Failed points are left out.
 pub fn draw_all(plan: &SweepPlan, records: &[SweepRecord], dir: &Path) -> Result<Vec<PathBuf>> {
     let chains = designs_by_chain(plan, records);
-    if chains.iter().all(|(_, _, designs)| designs.is_empty()) {
+    if chains.is_empty() {
         return Ok(Vec::new());
     }
     let per_chain = |f: &dyn Fn(f64, &DesignResult) -> (f64, f64)| -> Vec<Series> {
         chains
             .iter()
-            .map(|(slot, label, designs)| Series {
-                label: label.clone(),
-                slot: *slot,
-                points: designs.iter().map(|(w, d)| f(*w, d)).collect(),
+            .map(|c| Series {
+                label: c.id.clone(),
+                slot: c.slot,
+                points: c.points.iter().map(|(w, d)| f(*w, d)).collect(),
             })
             .collect()
     };
@@ -105,11 +105,16 @@ pub fn lowest_bandwidth_hz(design: &DesignResult) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-/// (colour slot, chain id, (omega_high, design) in sweep order) per chain of the plan.
-fn designs_by_chain<'a>(
-    plan: &SweepPlan,
-    records: &'a [SweepRecord],
-) -> Vec<(usize, String, Vec<(f64, &'a DesignResult)>)> {
+/// The designs of one chain in sweep order.
+struct ChainDesigns<'a> {
+    /// Colour slot (the chain's position in the grid).
+    slot: usize,
+    id: String,
+    /// (omega_high, design).
+    points: Vec<(f64, &'a DesignResult)>,
+}
+
+fn designs_by_chain<'a>(plan: &SweepPlan, records: &'a [SweepRecord]) -> Vec<ChainDesigns<'a>> {
     plan.chains
         .iter()
         .enumerate()
@@ -120,16 +125,13 @@ fn designs_by_chain<'a>(
                 .filter_map(|r| r.design.as_ref().map(|d| (r.index, r.omega_high_hz, d)))
                 .collect();
             points.sort_by_key(|p| p.0);
-            (
+            ChainDesigns {
                 slot,
-                chain.id.clone(),
-                points
-                    .into_iter()
-                    .map(|(_, w, d)| (w, d))
-                    .collect::<Vec<_>>(),
-            )
+                id: chain.id.clone(),
+                points: points.into_iter().map(|(_, w, d)| (w, d)).collect(),
+            }
         })
-        .filter(|(_, _, points)| !points.is_empty())
+        .filter(|c| !c.points.is_empty())
         .collect()
 }
 
