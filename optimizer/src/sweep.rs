@@ -271,9 +271,10 @@ fn prepare_directory(out: &Path, manifest: &Manifest, resume: bool) -> Result<()
                     out.display()
                 );
             }
-            if found.chains != manifest.chains {
+            // A resume may add chains (e.g. complete a partial merge), never drop stored ones.
+            if !found.chains.iter().all(|c| manifest.chains.contains(c)) {
                 bail!(
-                    "cannot resume: the sweep in {} computes chains {:?}, this task {:?} \
+                    "cannot resume: the sweep in {} computes chains {:?}, this task only {:?} \
                      (--task-index/--tasks)",
                     out.display(),
                     found.chains,

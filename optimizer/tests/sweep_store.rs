@@ -323,6 +323,26 @@ fn merged_shards_equal_one_parallel_run() {
     resume.resume = true;
     let summary = run_sweep_with(&spec, &spec_path(), &resume, |_| bail!("nothing to do")).unwrap();
     assert_eq!(summary.computed, 0);
+    // A partial merge (tasks 0 and 1 of 3) is completed by a resume that computes just the
+    // missing chain (task 2's: chain 2 of 4, 5 points).
+    let partial = tempfile_dir("partial");
+    merge(&shards[..2], &partial).unwrap();
+    let mut complete = options(&partial);
+    complete.resume = true;
+    let calls = AtomicUsize::new(0);
+    run_sweep_with(&spec, &spec_path(), &complete, |p| {
+        calls.fetch_add(1, Ordering::SeqCst);
+        model(p)
+    })
+    .unwrap();
+    assert_eq!(calls.load(Ordering::SeqCst), 5);
+    assert_eq!(json_lines(&partial), json_lines(&single));
+    // Resuming task 1's directory as task 0 would drop its chains: refused.
+    let mut wrong = options(&shards[1]);
+    wrong.resume = true;
+    wrong.shard = Shard::new(0, 3).unwrap();
+    let err = run_sweep_with(&spec, &spec_path(), &wrong, model).unwrap_err();
+    assert!(err.to_string().contains("--task-index"), "{err}");
     // A shard merged twice is a duplicate, and another spec's results do not mix in.
     assert!(merge(
         &[shards[0].clone(), shards[0].clone()],
