@@ -25,6 +25,18 @@ fn fixture(dir: &Path) -> PathBuf {
     path
 }
 
+/// Runs `optimizer sweep --spec SPEC --out OUT EXTRA..` to completion.
+fn sweep(spec: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    optimizer()
+        .args(["sweep", "--spec"])
+        .arg(spec)
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
 fn lines(path: &Path) -> Vec<String> {
     std::fs::read_to_string(path)
         .unwrap_or_default()
@@ -72,23 +84,11 @@ fn sigkill_mid_sweep_then_resume_loses_and_duplicates_nothing() {
     );
 
     // Without --resume the stored points are never overwritten.
-    let refused = optimizer()
-        .args(["sweep", "--spec"])
-        .arg(&spec)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let refused = sweep(&spec, &out, &[]);
     assert!(!refused.status.success());
     assert!(String::from_utf8_lossy(&refused.stderr).contains("--resume"));
 
-    let resumed = optimizer()
-        .args(["sweep", "--resume", "--spec"])
-        .arg(&spec)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let resumed = sweep(&spec, &out, &["--resume"]);
     assert!(
         resumed.status.success(),
         "{}",
@@ -139,13 +139,7 @@ fn sigkill_mid_sweep_then_resume_loses_and_duplicates_nothing() {
         );
     }
     // Resuming a finished sweep computes nothing and leaves the results as they are.
-    let again = optimizer()
-        .args(["sweep", "--resume", "--spec"])
-        .arg(&spec)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let again = sweep(&spec, &out, &["--resume"]);
     assert!(again.status.success());
     assert!(String::from_utf8_lossy(&again.stdout).contains("0 point(s) computed"));
     assert_eq!(lines(&results), after);

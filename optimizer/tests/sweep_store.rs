@@ -80,6 +80,17 @@ fn model(point: &SweepPoint) -> Result<DesignResult> {
     })
 }
 
+/// Runs the sweep with the model; returns the summary and how many points it evaluated.
+fn run_counting(spec: &Spec, options: &SweepOptions) -> (optimizer::sweep::SweepSummary, usize) {
+    let calls = AtomicUsize::new(0);
+    let summary = run_sweep_with(spec, &spec_path(), options, |p| {
+        calls.fetch_add(1, Ordering::SeqCst);
+        model(p)
+    })
+    .unwrap();
+    (summary, calls.into_inner())
+}
+
 fn options(dir: &Path) -> SweepOptions {
     SweepOptions::new(dir)
 }
@@ -173,15 +184,10 @@ fn existing_results_need_resume_and_a_finished_sweep_resumes_to_nothing() {
     let before = std::fs::read(dir.join(RESULTS_FILE)).unwrap();
     let err = run_sweep_with(&spec, &spec_path(), &options(&dir), model).unwrap_err();
     assert!(format!("{err:#}").contains("--resume"), "{err:#}");
-    let calls = AtomicUsize::new(0);
     let mut resume = options(&dir);
     resume.resume = true;
-    let summary = run_sweep_with(&spec, &spec_path(), &resume, |p| {
-        calls.fetch_add(1, Ordering::SeqCst);
-        model(p)
-    })
-    .unwrap();
-    assert_eq!(calls.load(Ordering::SeqCst), 0, "nothing left to compute");
+    let (summary, calls) = run_counting(&spec, &resume);
+    assert_eq!(calls, 0, "nothing left to compute");
     assert_eq!(summary.computed, 0);
     assert_eq!(std::fs::read(dir.join(RESULTS_FILE)).unwrap(), before);
     // A resume with another spec is refused (its records would mix two studies).
@@ -206,13 +212,8 @@ fn crash_then_resume_loses_and_duplicates_nothing() {
     assert_eq!(read_records(&dir.join(RESULTS_FILE)).unwrap().len(), 2);
     let mut resume = options(&dir);
     resume.resume = true;
-    let calls = AtomicUsize::new(0);
-    let summary = run_sweep_with(&spec, &spec_path(), &resume, |p| {
-        calls.fetch_add(1, Ordering::SeqCst);
-        model(p)
-    })
-    .unwrap();
-    assert_eq!(calls.load(Ordering::SeqCst), 3, "only the missing points");
+    let (summary, calls) = run_counting(&spec, &resume);
+    assert_eq!(calls, 3, "only the missing points");
     let stored = read_records(&dir.join(RESULTS_FILE)).unwrap();
     assert_eq!(keys(&stored), keys(&summary.records));
     assert_eq!(
@@ -248,13 +249,8 @@ fn a_truncated_last_line_is_cut_and_recomputed() {
     );
     let mut resume = options(&dir);
     resume.resume = true;
-    let calls = AtomicUsize::new(0);
-    run_sweep_with(&spec, &spec_path(), &resume, |p| {
-        calls.fetch_add(1, Ordering::SeqCst);
-        model(p)
-    })
-    .unwrap();
-    assert_eq!(calls.load(Ordering::SeqCst), 1);
+    let (_, calls) = run_counting(&spec, &resume);
+    assert_eq!(calls, 1);
     let repaired = std::fs::read_to_string(&path).unwrap();
     assert_eq!(
         repaired, full,
@@ -329,13 +325,8 @@ fn merged_shards_equal_one_parallel_run() {
     merge(&shards[..2], &partial).unwrap();
     let mut complete = options(&partial);
     complete.resume = true;
-    let calls = AtomicUsize::new(0);
-    run_sweep_with(&spec, &spec_path(), &complete, |p| {
-        calls.fetch_add(1, Ordering::SeqCst);
-        model(p)
-    })
-    .unwrap();
-    assert_eq!(calls.load(Ordering::SeqCst), 5);
+    let (_, calls) = run_counting(&spec, &complete);
+    assert_eq!(calls, 5);
     assert_eq!(json_lines(&partial), json_lines(&single));
     // Resuming task 1's directory as task 0 would drop its chains: refused.
     let mut wrong = options(&shards[1]);
