@@ -6,6 +6,7 @@
 
 pub mod assembly;
 pub mod control;
+pub mod cosim;
 pub mod design;
 pub mod eigen;
 pub mod files;
@@ -19,6 +20,7 @@ pub mod plot;
 pub mod reduced;
 pub mod shell;
 pub mod spec;
+pub mod study;
 pub mod sweep;
 pub mod validation;
 pub mod vtk;

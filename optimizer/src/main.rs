@@ -54,6 +54,27 @@ enum Command {
         json: bool,
     },
 
+    // ---- case studies ----
+    /// The paper's case study end to end for a baseline and a proposed design: geometry
+    /// optimization -> placement -> control -> design point -> FMU -> validation; writes
+    /// study.json, report.md, pictures and both FMUs to --out.
+    Study {
+        /// case1, case2, or a study TOML file naming two specs (e.g. optimizer/specs/case1-study.toml).
+        case: String,
+        /// Output directory (default: out/<case>).
+        #[arg(long)]
+        out: Option<std::path::PathBuf>,
+        /// slp or cobyla; overrides both specs' optimization.method.
+        #[arg(long)]
+        method: Option<optimizer::optimize::Method>,
+        /// Mesh element size in mm for both designs (a quicker, coarser study; default: the specs').
+        #[arg(long, allow_hyphen_values = true)]
+        element_size_mm: Option<f64>,
+        /// Print study.json on stdout instead of the summary.
+        #[arg(long)]
+        json: bool,
+    },
+
     // ---- FMU export / import / validation ----
     /// Package a design point (JSON) as an FMI 2.0 Co-Simulation FMU.
     ExportFmu {
@@ -103,6 +124,10 @@ enum Command {
         #[arg(long)]
         out: std::path::PathBuf,
     },
+    // ---- co-simulation ----
+    /// Co-simulate an SSP 1.0 system of FMUs (fixed step, Jacobi or Gauss-Seidel): CSV of every
+    /// connected signal. With --example DIR: write a stage + one-drive-per-actuator system.
+    Cosim(CosimArgs),
 }
 
 // ---- sweep ----
@@ -163,6 +188,46 @@ impl SweepArgs {
             options,
         })
     }
+}
+
+// ---- co-simulation ----
+#[derive(clap::Args)]
+struct CosimArgs {
+    /// The .ssp system to run.
+    #[arg(required_unless_present = "example")]
+    system: Option<std::path::PathBuf>,
+    /// Write DIR/system.ssp (stage with external actuation + voice-coil drives) and exit.
+    #[arg(long, value_name = "DIR", conflicts_with = "system")]
+    example: Option<std::path::PathBuf>,
+    /// Design point of the example.
+    #[arg(long, default_value = "out/control/design-point.json")]
+    design: std::path::PathBuf,
+    /// Example: unity drives without lag.
+    #[arg(long)]
+    ideal_drives: bool,
+    /// Example: current-loop bandwidth of the drives, Hz (default 2000).
+    #[arg(long)]
+    bandwidth: Option<f64>,
+    /// Stop time, s (default: the SSD's DefaultExperiment stopTime).
+    #[arg(long)]
+    stop_time: Option<f64>,
+    /// Communication step, s (default: the smallest default step of the FMUs).
+    #[arg(long)]
+    step: Option<f64>,
+    #[arg(long, value_enum, default_value = "jacobi")]
+    scheme: optimizer::cosim::master::Scheme,
+    /// Start every signal at 0 and exchange only after the first step (fmpy's simulate_ssp).
+    #[arg(long)]
+    no_initial_exchange: bool,
+    /// Gauss-Seidel order: comma-separated component names (default: SSD order).
+    #[arg(long)]
+    order: Option<String>,
+    /// Also record this output, `<component>.<variable>` (e.g. stage.position.z); repeatable.
+    #[arg(long = "record", value_name = "COMPONENT.VARIABLE")]
+    record: Vec<String>,
+    /// Results CSV (`time,<component.connector>...`); standard output if absent.
+    #[arg(long)]
+    output: Option<std::path::PathBuf>,
 }
 
 // ---- modal analysis ----
@@ -307,6 +372,26 @@ fn run(command: Command) -> anyhow::Result<()> {
             Ok(())
         }
 
+        // ---- case studies ----
+        Command::Study {
+            case,
+            out,
+            method,
+            element_size_mm,
+            json,
+        } => {
+            let request = optimizer::study::StudyRequest {
+                source: case,
+                out_dir: out,
+                method,
+                element_size_mm,
+                progress: !json,
+            };
+            let report = optimizer::study::run_study(&request)?;
+            print!("{}", optimizer::study::summary(&report, json)?);
+            Ok(())
+        }
+
         // ---- FMU export / import / validation ----
         Command::ExportFmu { design, output } => {
             optimizer::fmu::export::export_fmu(&design, &output)
@@ -336,5 +421,20 @@ fn run(command: Command) -> anyhow::Result<()> {
             print!("{}", optimizer::sweep::run_merge_cli(&dirs, &out)?);
             Ok(())
         }
+        // ---- co-simulation ----
+        Command::Cosim(a) => optimizer::cosim::run_cli(&optimizer::cosim::CliArgs {
+            system: a.system,
+            example: a.example,
+            design: a.design,
+            ideal_drives: a.ideal_drives,
+            bandwidth_hz: a.bandwidth,
+            stop_time_s: a.stop_time,
+            step_s: a.step,
+            scheme: a.scheme,
+            no_initial_exchange: a.no_initial_exchange,
+            order: a.order,
+            record: a.record,
+            output: a.output,
+        }),
     }
 }

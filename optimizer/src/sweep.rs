@@ -13,9 +13,8 @@
 pub mod plan;
 pub mod plots;
 pub mod store;
-mod study_api;
 
-pub use study_api::{ChainOptions, ChannelResult, DesignResult};
+pub use crate::study::{ChainOptions, ChannelResult, DesignResult};
 
 use crate::spec::{Spec, ThetaP};
 use anyhow::{bail, Context, Result};
@@ -143,7 +142,7 @@ pub struct SweepSummary {
 pub fn run_sweep(spec_path: &Path, options: &SweepOptions) -> Result<SweepSummary> {
     let spec = Spec::load(spec_path)?;
     run_sweep_with(&spec, spec_path, options, |point| {
-        study_api::run_design_chain(
+        crate::study::run_design_chain(
             point.spec,
             point.spec_path,
             point.out_dir,

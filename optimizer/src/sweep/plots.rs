@@ -4,7 +4,7 @@
 
 use super::plan::SweepPlan;
 use super::store::SweepRecord;
-use super::study_api::DesignResult;
+use crate::study::DesignResult;
 use crate::plot::{register_font, FONT};
 use crate::spec::THETA_NAMES;
 use anyhow::{anyhow, Context, Result};

@@ -6,7 +6,7 @@
 //! one unterminated tail. Opening the store for appending truncates such a tail (it is a point
 //! that never finished; it gets recomputed); readers that only look ignore it.
 
-use super::study_api::DesignResult;
+use crate::study::DesignResult;
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 use std::fs::{File, OpenOptions};
@@ -20,7 +20,7 @@ pub const CSV_FILE: &str = "sweep.csv";
 
 /// One finished point of one chain: what it was asked (chain, omega_high, start) and either the
 /// design chain's result or why it failed.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SweepRecord {
     pub chain: String,
     /// Position of the point in the sweep (0 = the highest omega_high).
