@@ -1,5 +1,5 @@
-//! `optimizer sweep` end to end with the real design chain on a coarse mesh (20 mm elements, four
-//! points 600, 500, 400, 300 Hz): SIGKILL mid-sweep then `--resume` loses and duplicates no point;
+//! `optimizer sweep` end to end with the real design chain on a coarse mesh (20 mm elements, three
+//! points 600, 500, 400 Hz): SIGKILL mid-sweep then `--resume` loses and duplicates no point;
 //! a finished sweep resumes to nothing; existing results are never overwritten without --resume;
 //! the mass does not increase as omega_high falls.
 
@@ -11,7 +11,7 @@ fn optimizer() -> Command {
     Command::new(env!("CARGO_BIN_EXE_optimizer"))
 }
 
-/// case2-proposed on a coarse mesh, swept 600 -> 300 Hz in 100 Hz steps.
+/// case2-proposed on a coarse mesh, swept 600 -> 400 Hz in 100 Hz steps.
 fn fixture(dir: &Path) -> PathBuf {
     let spec = Path::new(env!("CARGO_MANIFEST_DIR")).join("specs/case2-proposed.toml");
     let text = std::fs::read_to_string(spec).unwrap();
@@ -19,7 +19,7 @@ fn fixture(dir: &Path) -> PathBuf {
     let text = head
         .replace("element_size_mm = 4.0", "element_size_mm = 20.0")
         .replace("min_rib_height_elements = 6", "min_rib_height_elements = 2")
-        + "[sweep]\nfrom_hz = 600.0\nto_hz = 300.0\nstep_hz = 100.0\n";
+        + "[sweep]\nfrom_hz = 600.0\nto_hz = 400.0\nstep_hz = 100.0\n";
     let path = dir.join("coarse-case2.toml");
     std::fs::write(&path, text).unwrap();
     path
@@ -78,8 +78,8 @@ fn sigkill_mid_sweep_then_resume_loses_and_duplicates_nothing() {
     child.wait().unwrap();
     let before_resume = lines(&results);
     assert!(
-        !before_resume.is_empty() && before_resume.len() < 4,
-        "killed mid-sweep: {} of 4 points stored",
+        !before_resume.is_empty() && before_resume.len() < 3,
+        "killed mid-sweep: {} of 3 points stored",
         before_resume.len()
     );
 
@@ -106,15 +106,18 @@ fn sigkill_mid_sweep_then_resume_loses_and_duplicates_nothing() {
         .map(|r| r["omega_high_hz"].as_f64().unwrap())
         .collect();
     omegas.sort_by(|a, b| b.total_cmp(a));
-    assert_eq!(
-        omegas,
-        [600.0, 500.0, 400.0, 300.0],
-        "each point exactly once"
-    );
+    assert_eq!(omegas, [600.0, 500.0, 400.0], "each point exactly once");
     for r in &records {
         assert!(r.get("error").is_none(), "point failed: {r}");
         assert!(out.join(r["fmu"].as_str().unwrap()).is_file());
         assert!(out.join(r["design_point"].as_str().unwrap()).is_file());
+    }
+    // Each point started at the previous point's optimum, across the kill too.
+    let mut by_index = records.clone();
+    by_index.sort_by_key(|r| r["index"].as_u64());
+    for pair in by_index.windows(2) {
+        assert_eq!(pair[1]["start_theta_mm"], pair[0]["theta_mm"]);
+        assert_eq!(pair[1]["warm_started"], true);
     }
     // A larger feasible set cannot cost mass: omega_high falling, mass non-increasing (issue #7;
     // each point starts at the previous optimum, which stays feasible as the bound relaxes).

@@ -4,9 +4,9 @@
 
 use super::plan::SweepPlan;
 use super::store::SweepRecord;
-use crate::study::DesignResult;
 use crate::plot::{register_font, FONT};
 use crate::spec::THETA_NAMES;
+use crate::study::DesignResult;
 use anyhow::{anyhow, Context, Result};
 use std::path::{Path, PathBuf};
 
