@@ -218,7 +218,9 @@ fn draw_panel<DB: plotters::prelude::DrawingBackend>(
     Ok(())
 }
 
-/// [min, max] of the finite values with 5% padding (a flat or empty set gets a unit span).
+/// [min, max] of the finite values with 5% padding. A (nearly) flat set, e.g. a design variable
+/// resting on its bound with rounding noise, gets +-5% of its value, so the axis shows the value and
+/// not the noise; an empty set gets [0, 1].
 fn padded_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = values
         .filter(|v| v.is_finite())
@@ -228,11 +230,13 @@ fn padded_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     if !(lo.is_finite() && hi.is_finite()) {
         return (0.0, 1.0);
     }
-    let pad = if hi > lo {
-        0.05 * (hi - lo)
-    } else {
-        0.5 * lo.abs().max(1.0) * 0.1
-    };
+    let scale = lo.abs().max(hi.abs());
+    if hi - lo <= 1e-3 * scale || scale == 0.0 {
+        let mid = 0.5 * (lo + hi);
+        let half = if scale > 0.0 { 0.05 * scale } else { 1.0 };
+        return (mid - half, mid + half);
+    }
+    let pad = 0.05 * (hi - lo);
     (lo - pad, hi + pad)
 }
 
