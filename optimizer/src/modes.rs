@@ -5,7 +5,7 @@ use crate::assembly::{AssemblyPattern, SystemMatrices};
 use crate::geometry::{MassProperties, StageGeometry};
 use crate::mesh::{Mesh, MeshTopology};
 use crate::spec::{Spec, ThetaP};
-use anyhow::{bail, Result};
+use anyhow::{bail, Context, Result};
 use faer::{Mat, MatRef};
 use fmu_stage::design_point::Point;
 use serde::{Deserialize, Serialize};
@@ -299,15 +299,27 @@ impl<S: EigenStep> ModalAnalyzer<S> {
         let mass_properties = geometry.mass_properties();
         let rigid = state.pattern.rigid_body_modes(&mesh, mass_properties.com_m);
         let dofs = state.pattern.dofs();
+        // Only the previous flexible modes: its rigid modes are the rigid basis of a mesh whose
+        // nodes have moved, so after a larger step they survive the solver's filter as junk
+        // columns that only widen the block (19 instead of 16 columns per solve).
         let warm = warm_start
             .map(|w| w.vectors.as_ref())
-            .filter(|v| v.nrows() == dofs);
+            .filter(|v| v.nrows() == dofs && v.ncols() > 6)
+            .map(|v| v.subcols(6, v.ncols() - 6));
         let t = Instant::now();
         let EigenSolution {
             eigenvalues,
             vectors,
             factorization_s,
-        } = state.solver.solve(&system, n_modes, rigid.as_ref(), warm)?;
+        } = state
+            .solver
+            .solve(&system, n_modes, rigid.as_ref(), warm)
+            .with_context(|| {
+                format!(
+                    "modal analysis of theta_p = {:?} mm ({dofs} DOFs)",
+                    theta.to_array()
+                )
+            })?;
         timings.eigen_s = t.elapsed().as_secs_f64();
         timings.factorization_s = factorization_s;
         let hz: Vec<f64> = eigenvalues
