@@ -21,5 +21,6 @@ pub mod reduced;
 pub mod shell;
 pub mod spec;
 pub mod study;
+pub mod sweep;
 pub mod validation;
 pub mod vtk;
