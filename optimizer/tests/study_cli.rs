@@ -82,6 +82,16 @@ fn check_contract(study: &Value, case: &str, out_dir: &Path) {
     }
 }
 
+/// The lowest channel bandwidth of a design.
+fn slowest_bandwidth(design: &Value) -> f64 {
+    design["channels"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|c| c["bandwidth_hz"].as_f64().unwrap())
+        .fold(f64::INFINITY, f64::min)
+}
+
 fn channel_bandwidth(design: &Value, channel: &str) -> f64 {
     design["channels"][channel]["bandwidth_hz"]
         .as_f64()
@@ -103,12 +113,7 @@ fn check_common_claims(study: &Value, target_hz: f64) {
         );
     }
     let baseline = &study["designs"]["baseline"];
-    let slowest = baseline["channels"]
-        .as_object()
-        .unwrap()
-        .values()
-        .map(|c| c["bandwidth_hz"].as_f64().unwrap())
-        .fold(f64::INFINITY, f64::min);
+    let slowest = slowest_bandwidth(baseline);
     assert!(
         slowest < 0.999 * target_hz,
         "baseline slowest channel {slowest} Hz"
@@ -180,10 +185,15 @@ fn case2_study_reproduces_the_papers_claims() {
     }
     // z (paper: 120 Hz) may be limited by the second flexible mode, which sits at w_high with
     // the actuators fixed at the magnets; the report names it. It stays far above the
-    // baseline's flexible-mode-limited z bandwidth (paper: 25 Hz).
+    // baseline's slowest, flexible-mode-limited channel (paper: 25 Hz; which channel that is
+    // depends on which symmetry-equivalent 3-point layout the placement returns).
     let z = channel_bandwidth(proposed, "z");
     assert!(z >= 0.6 * 120.0, "proposed z {z} Hz");
-    assert!(z > 2.0 * channel_bandwidth(&study["designs"]["baseline"], "z"));
+    let baseline_slowest = slowest_bandwidth(&study["designs"]["baseline"]);
+    assert!(
+        z > 2.0 * baseline_slowest,
+        "z {z} Hz vs baseline {baseline_slowest} Hz"
+    );
     // Case 2's actuators sit at the magnet centres (DESIGN.md section 9): 4 proposed, 3 baseline.
     for (role, n) in [("proposed", 4), ("baseline", 3)] {
         let text = std::fs::read_to_string(out_dir.join(role).join("design-point.json")).unwrap();

@@ -7,6 +7,8 @@ use crate::eigen::{EigenError, EigenSettings, SparseEigenSolver};
 
 /// Basis columns per wanted mode of the retry after a stalled solve (twice this in all).
 const RETRY_BASIS_PER_MODE: usize = 4;
+/// Residual tolerance of the retry relative to the settings' tolerance.
+const RETRY_TOL_FACTOR: f64 = 10.0;
 use crate::spec::Spec;
 use anyhow::{anyhow, Result};
 use faer::MatRef;
@@ -23,11 +25,15 @@ impl EigenStep for SparseEigenSolver {
         let m = system.m.as_ref();
         let pairs = match SparseEigenSolver::solve(self, k, m, Some(rigid_basis), warm_start) {
             Err(EigenError::NoConvergence { .. }) => {
-                // A stalled iteration (the last wanted pair a little above tolerance) gets one
-                // more attempt from a fresh random start with a twice larger basis.
+                // A stalled iteration (the last wanted pair stuck a little above tolerance, seen at
+                // ~3e-6 on stages with magnets) gets one more attempt from a fresh random start
+                // with a twice larger basis and a 10x looser residual tolerance: the frequencies'
+                // error is of the order of the residual squared, the mode shapes' of the residual
+                // over the relative gap, both far below the FE discretization error.
                 let original = self.settings().clone();
                 let retry = original
                     .clone()
+                    .tol(RETRY_TOL_FACTOR * original.tol)
                     .max_basis(2 * RETRY_BASIS_PER_MODE * original.n_modes)
                     .max_iterations(2 * original.max_iterations)
                     .seed(original.seed ^ 0x9E37_79B9_7F4A_7C15);
