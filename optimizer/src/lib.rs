@@ -5,6 +5,7 @@
 //! -> validation.
 
 pub mod assembly;
+pub mod conic;
 pub mod control;
 pub mod cosim;
 pub mod design;

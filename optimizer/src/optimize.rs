@@ -809,9 +809,7 @@ fn lp_step(
     radius: f64,
 ) -> Result<LpStep> {
     use clarabel::algebra::CscMatrix;
-    use clarabel::solver::{
-        DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
-    };
+    use clarabel::solver::NonnegativeConeT;
     let n = 5;
     let m = margins.len();
     let nz = n + m;
@@ -851,23 +849,7 @@ fn lp_step(
     }
     let a = CscMatrix::from(rows.iter().map(|r| r.iter()));
     let cones = [NonnegativeConeT(b.len())];
-    let settings = DefaultSettingsBuilder::default()
-        .verbose(false)
-        .build()
-        .map_err(|e| anyhow!("clarabel settings: {e:?}"))?;
-    let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings)
-        .map_err(|e| anyhow!("clarabel set-up of the SLP step: {e:?}"))?;
-    solver.solve();
-    let sol = &solver.solution;
-    if !matches!(
-        sol.status,
-        SolverStatus::Solved | SolverStatus::AlmostSolved
-    ) {
-        bail!(
-            "the SLP step subproblem failed: clarabel status {:?}",
-            sol.status
-        );
-    }
+    let sol = crate::conic::solve(&p, &q, &a, &b, &cones, "the SLP step subproblem")?;
     let d = sol.x[..n].to_vec();
     let model_violation: f64 = (0..m)
         .map(|i| {

@@ -18,12 +18,9 @@
 //! for the candidate set it was solved on.
 
 use super::Candidates;
-use anyhow::{bail, ensure, Result};
+use anyhow::{ensure, Result};
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, PSDTriangleConeT,
-    SolverStatus, ZeroConeT,
-};
+use clarabel::solver::{NonnegativeConeT, PSDTriangleConeT, ZeroConeT};
 use nalgebra::{DMatrix, SymmetricEigen};
 
 /// Result of the relaxation.
@@ -125,25 +122,7 @@ pub fn upper_bound(c: &Candidates, k: usize, max_condition: f64) -> Result<Relax
     let q: Vec<f64> = c.score.iter().map(|s| -s).collect();
     let p = CscMatrix::zeros((n, n));
     let cones = [ZeroConeT(1), NonnegativeConeT(2 * n), PSDTriangleConeT(d)];
-    let settings = DefaultSettingsBuilder::default()
-        .verbose(false)
-        .build()
-        .expect("clarabel default settings are valid");
-    let mut solver = match DefaultSolver::new(&p, &q, &a, &b, &cones, settings) {
-        Ok(s) => s,
-        Err(e) => bail!("clarabel rejected the placement relaxation: {e:?}"),
-    };
-    solver.solve();
-    let sol = &solver.solution;
-    if !matches!(
-        sol.status,
-        SolverStatus::Solved | SolverStatus::AlmostSolved
-    ) {
-        bail!(
-            "the placement relaxation ended with status {:?}",
-            sol.status
-        );
-    }
+    let sol = crate::conic::solve(&p, &q, &a, &b, &cones, "the placement relaxation")?;
 
     let y0 = sol.z[0];
     let y_psd = project_psd(smat(&sol.z[1 + 2 * n..], d));
