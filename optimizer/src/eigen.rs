@@ -38,7 +38,7 @@ use faer::sparse::linalg::cholesky::{
     SymmetricOrdering,
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
-use faer::{ColRef, Conj, Mat, MatRef, Par, Side};
+use faer::{ColRef, Conj, Mat, MatMut, MatRef, Par, Side};
 
 use kernels::{
     gram, m_orthonormalize, product, project_out, sym_spmm, CompactMatrix, OrthoContext,
@@ -79,8 +79,12 @@ pub struct EigenSettings {
     /// Most block steps (multi-right-hand-side solves) before [`EigenError::NoConvergence`].
     pub max_iterations: usize,
     /// Threads for the factorization, solves and block products. Sequential by default: on the
-    /// shared 2-core test machine `Par::rayon(2)` was slower (see README, "Eigen-solver").
+    /// 2-core test machine `Par::rayon(2)` was slower (see README, "Eigen-solver").
     pub par: Par,
+    /// Threads the triangular solves split a block's columns over, each solving its share with
+    /// the whole factor (1.4x faster solves on 2 cores, where faer's parallel solve was slower);
+    /// 0 picks the machine's core count. The pairs do not depend on it.
+    pub solve_threads: usize,
     /// Seed of the random part of the starting block (runs are reproducible).
     pub seed: u64,
 }
@@ -95,6 +99,7 @@ impl Default for EigenSettings {
             tol: 1e-6,
             max_iterations: 60,
             par: Par::Seq,
+            solve_threads: 0,
             seed: 0x5EED_E16E,
         }
     }
@@ -127,6 +132,10 @@ impl EigenSettings {
     }
     pub fn par(mut self, par: Par) -> Self {
         self.par = par;
+        self
+    }
+    pub fn solve_threads(mut self, solve_threads: usize) -> Self {
+        self.solve_threads = solve_threads;
         self
     }
     pub fn seed(mut self, seed: u64) -> Self {
@@ -409,6 +418,10 @@ impl SparseEigenSolver {
             k_norm_1: norm_1(k),
             par,
             factor: LltRef::new(&self.symbolic, &self.factor_values),
+            solve_threads: match self.settings.solve_threads {
+                0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+                threads => threads,
+            },
         };
         let flexible = lanczos(
             &problem,
@@ -610,17 +623,58 @@ struct Problem<'a> {
     k_norm_1: f64,
     par: Par,
     factor: LltRef<'a, usize, f64>,
+    /// Threads of the triangular solves (at least 1).
+    solve_threads: usize,
 }
 
+/// Least columns a solve thread gets: narrower shares lose the multi-right-hand-side speed.
+const MIN_COLUMNS_PER_SOLVE_THREAD: usize = 4;
+
 impl Problem<'_> {
-    /// `rhs <- (K - sigma M)^{-1} rhs`, all columns in one multi-right-hand-side solve.
-    fn solve_in_place(&self, rhs: &mut Mat<f64>, stack: &mut MemBuffer) {
-        self.factor.solve_in_place_with_conj(
-            Conj::No,
-            rhs.as_mut(),
-            self.par,
-            MemStack::new(stack),
-        );
+    /// Workspace of [`Problem::solve_in_place`] for blocks of up to `block` columns.
+    fn solve_workspace(&self, block: usize) -> Vec<MemBuffer> {
+        let threads = self.solve_threads_for(block);
+        let share = block.div_ceil(threads);
+        let scratch = self
+            .factor
+            .symbolic()
+            .solve_in_place_scratch::<f64>(share, self.par);
+        (0..threads).map(|_| MemBuffer::new(scratch)).collect()
+    }
+
+    fn solve_threads_for(&self, columns: usize) -> usize {
+        self.solve_threads
+            .min(columns / MIN_COLUMNS_PER_SOLVE_THREAD)
+            .max(1)
+    }
+
+    /// `rhs <- (K - sigma M)^{-1} rhs`: multi-right-hand-side solves, the columns split over
+    /// the workspace's threads (each streams the whole factor; the solves are bound by memory
+    /// traffic and dense kernels, not by synchronization).
+    fn solve_in_place(&self, rhs: &mut Mat<f64>, workspace: &mut [MemBuffer]) {
+        let threads = self.solve_threads_for(rhs.ncols()).min(workspace.len());
+        let share = rhs.ncols().div_ceil(threads);
+        let (factor, par) = (self.factor, self.par);
+        let solve = move |cols: MatMut<'_, f64>, stack: &mut MemBuffer| {
+            factor.solve_in_place_with_conj(Conj::No, cols, par, MemStack::new(stack));
+        };
+        if threads == 1 {
+            solve(rhs.as_mut(), &mut workspace[0]);
+            return;
+        }
+        let (own_stack, other_stacks) = workspace[..threads]
+            .split_first_mut()
+            .expect("one stack a thread");
+        let (own, mut tail) = rhs.as_mut().split_at_col_mut(share);
+        std::thread::scope(|scope| {
+            for stack in other_stacks {
+                let width = share.min(tail.ncols());
+                let (cols, next) = tail.split_at_col_mut(width);
+                tail = next;
+                scope.spawn(move || solve(cols, stack));
+            }
+            solve(own, own_stack);
+        });
     }
 }
 
@@ -908,12 +962,7 @@ impl LanczosRun<'_, '_> {
             basis.v.as_mut().subcols_mut(0, locked).copy_from(&lock.x);
             basis.mv.as_mut().subcols_mut(0, locked).copy_from(&lock.mx);
         }
-        let mut solve_stack = MemBuffer::new(
-            problem
-                .factor
-                .symbolic()
-                .solve_in_place_scratch::<f64>(block, par),
-        );
+        let mut solve_stack = problem.solve_workspace(block);
         // Starting block: the given vectors, topped up with random ones.
         let mut first = Mat::from_fn(n, block, |_, _| rng.next_signed_unit());
         let used = start.ncols().min(block);
@@ -1098,7 +1147,7 @@ fn expand(
     basis: &mut Basis,
     problem: &Problem<'_>,
     buffers: &mut StepBuffers,
-    solve_stack: &mut MemBuffer,
+    solve_stack: &mut [MemBuffer],
     rng: &mut SplitMix64,
     work: &mut SpmmWork,
     stats: &mut SolveStats,

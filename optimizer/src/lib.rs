@@ -13,6 +13,7 @@ pub mod eigen;
 pub mod files;
 pub mod fmu;
 pub mod geometry;
+pub mod memory;
 pub mod mesh;
 pub mod modes;
 pub mod optimize;

@@ -4,6 +4,9 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+#[global_allocator]
+static ALLOCATOR: optimizer::memory::HugePageAllocator = optimizer::memory::HugePageAllocator;
+
 /// Structure-and-control co-design of lightweight precision motion stages.
 #[derive(Parser)]
 #[command(name = "optimizer", version, about)]

@@ -5,7 +5,7 @@ use crate::assembly::{AssemblyPattern, SystemMatrices};
 use crate::geometry::{MassProperties, StageGeometry};
 use crate::mesh::{Mesh, MeshTopology};
 use crate::spec::{Spec, ThetaP};
-use anyhow::{bail, Context, Result};
+use anyhow::{anyhow, bail, Context, Result};
 use faer::{Mat, MatRef};
 use fmu_stage::design_point::Point;
 use serde::{Deserialize, Serialize};
@@ -127,7 +127,7 @@ fn locate(lines: &[f64], v: f64) -> Option<(usize, f64)> {
 /// The eigen step of a modal analysis: the lowest `n_modes` eigenpairs of K phi = omega^2 M phi.
 /// The production implementation is the sparse shift-invert solver of `crate::eigen`; tests plug in
 /// independent reference solvers through the same interface.
-pub trait EigenStep {
+pub trait EigenStep: Send {
     /// `rigid_basis` spans the 6 rigid-body motions; `warm_start` holds a previous design's modes.
     fn solve(
         &mut self,
@@ -154,7 +154,8 @@ pub type EigenStepFactory<S> = fn(&AssemblyPattern, usize) -> Result<S>;
 /// Wall-clock time of the stages of one analysis.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Timings {
-    /// Topology, pattern and eigen-solver set-up (0 when reused).
+    /// Topology, pattern and eigen-solver set-up (0 when reused): the wall time it adds, the
+    /// solver's symbolic analysis running beside the assembly.
     pub setup_s: f64,
     pub mesh_s: f64,
     pub assembly_s: f64,
@@ -272,30 +273,48 @@ impl<S: EigenStep> ModalAnalyzer<S> {
         let geometry = StageGeometry::new(&self.spec, theta)?;
         let n_flexible = self.spec.modes.flexible_modes;
         let n_modes = 6 + n_flexible;
-        if !self
+        let reuse = self
             .state
             .as_ref()
-            .is_some_and(|s| s.topology.matches(&geometry))
-        {
+            .is_some_and(|s| s.topology.matches(&geometry));
+        let (mesh, system) = if reuse {
+            let state = self.state.as_ref().expect("checked above");
+            let t = Instant::now();
+            let mesh = state.topology.mesh(&geometry)?;
+            timings.mesh_s = t.elapsed().as_secs_f64();
+            let t = Instant::now();
+            let system = state.pattern.assemble(&mesh);
+            timings.assembly_s = t.elapsed().as_secs_f64();
+            (mesh, system)
+        } else {
             let t = Instant::now();
             let topology = MeshTopology::new(&geometry, &self.spec.mesh);
             let mesh = topology.mesh(&geometry)?;
+            timings.mesh_s = t.elapsed().as_secs_f64();
             let pattern = Arc::new(AssemblyPattern::new(&mesh));
-            let solver = (self.factory)(&pattern, n_modes)?;
+            // The eigen-solver's symbolic work needs only the pattern: it runs on a second thread
+            // while this one assembles.
+            let factory = self.factory;
+            let (solver, system, assembly_s) = std::thread::scope(|scope| {
+                let setup = scope.spawn(|| factory(&pattern, n_modes));
+                let t = Instant::now();
+                let system = pattern.assemble(&mesh);
+                let assembly_s = t.elapsed().as_secs_f64();
+                let solver = setup
+                    .join()
+                    .map_err(|_| anyhow!("eigen-solver set-up panicked"));
+                (solver, system, assembly_s)
+            });
             self.state = Some(TopologyState {
                 topology,
                 pattern,
-                solver,
+                solver: solver??,
             });
-            timings.setup_s = t.elapsed().as_secs_f64();
-        }
+            timings.assembly_s = assembly_s;
+            timings.setup_s = t.elapsed().as_secs_f64() - timings.mesh_s - assembly_s;
+            (mesh, system)
+        };
         let state = self.state.as_mut().expect("state set above");
-        let t = Instant::now();
-        let mesh = state.topology.mesh(&geometry)?;
-        timings.mesh_s = t.elapsed().as_secs_f64();
-        let t = Instant::now();
-        let system = state.pattern.assemble(&mesh);
-        timings.assembly_s = t.elapsed().as_secs_f64();
         let mass_properties = geometry.mass_properties();
         let rigid = state.pattern.rigid_body_modes(&mesh, mass_properties.com_m);
         let dofs = state.pattern.dofs();

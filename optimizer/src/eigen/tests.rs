@@ -387,3 +387,31 @@ fn two_threads_give_the_same_pairs() {
     }
     assert!(m_orthonormality_error(&p.m, par.vectors.as_ref()) < 1e-10);
 }
+
+#[test]
+fn split_solves_give_the_same_pairs() {
+    // Reference: one solve thread. Splitting a block's columns over threads changes nothing but
+    // the schedule (each column's solve is the same sequence of operations), including an uneven
+    // split (12 columns over 5 threads: shares of 3 are below the 4-column minimum, so 3 threads).
+    let p = q1_vector_laplacian(30, 24, 0.3, 0.25, 6);
+    let one = solve_cold(
+        &p.k,
+        &p.m,
+        EigenSettings::default().n_modes(22).solve_threads(1),
+    );
+    for threads in [2, 5] {
+        let split = solve_cold(
+            &p.k,
+            &p.m,
+            EigenSettings::default().n_modes(22).solve_threads(threads),
+        );
+        assert_eq!(split.iterations, one.iterations);
+        for j in 6..22 {
+            assert!(
+                relative_error(split.eigenvalues[j], one.eigenvalues[j]) < 1e-12,
+                "{threads} threads, mode {j}"
+            );
+        }
+        assert!(m_orthonormality_error(&p.m, split.vectors.as_ref()) < 1e-10);
+    }
+}
