@@ -7,6 +7,10 @@ use optimizer::modes::{ModalAnalysis, ModalAnalyzer};
 use optimizer::spec::{Spec, ThetaP};
 use std::time::Instant;
 
+// The allocator of the `optimizer` binary, so the figures match the CLI.
+#[global_allocator]
+static ALLOCATOR: optimizer::memory::HugePageAllocator = optimizer::memory::HugePageAllocator;
+
 fn report(label: &str, a: &ModalAnalysis, wall_s: f64) {
     let t = a.timings;
     println!(
