@@ -66,10 +66,11 @@ pub struct EigenSettings {
     pub shift: Shift,
     /// Vectors per block (one multi-right-hand-side solve per block step).
     pub block_size: usize,
-    /// Largest Krylov basis before a thick restart; 0 picks `n_wanted + 10 block_size`, rounded up
-    /// to whole blocks (`n_wanted` excludes the rigid basis). A large basis means at most one
-    /// restart on the stage problem; the first Gram-Schmidt pass is local, so its size costs only
-    /// in the second pass.
+    /// Largest Krylov basis before a thick restart; 0 picks `n_wanted + 20 block_size`, rounded up
+    /// to whole blocks (`n_wanted` excludes the rigid basis). Large on purpose: stage solves need
+    /// 11-16 block steps, and a thick restart before convergence left the last pairs' true
+    /// residual at a floor of 1e-5 on some stages (see `ResidualHistory`). Only the filled part
+    /// costs (memory is touched and orthogonalized against as the basis grows).
     pub max_basis: usize,
     /// Relative residual `||K x - lambda M x|| / (||K x|| + (|lambda| + |sigma|) ||M x||)` every
     /// returned eigenpair must reach. Default 1e-6: the eigenvalues are Rayleigh quotients, whose
@@ -272,6 +273,9 @@ pub struct SolveStats {
     /// Part of `iteration_seconds` spent forming Ritz vectors and their true residuals.
     pub convergence_check_seconds: f64,
     pub restarts: usize,
+    /// Set when the run stalled above `tol` and was accepted within 10x of it: the worst
+    /// residual reached (see `ResidualHistory`).
+    pub stall_residual: Option<f64>,
     /// Columns passed through the triangular solves.
     pub solved_columns: usize,
 }
@@ -830,6 +834,9 @@ impl Basis {
     }
 }
 
+/// Blocks beyond the wanted pairs in the automatic `max_basis`.
+const AUTO_BASIS_BLOCKS: usize = 20;
+
 /// Block sizes for a problem: `(block, max_basis, keep_on_restart)`.
 fn basis_layout(
     settings: &EigenSettings,
@@ -839,7 +846,7 @@ fn basis_layout(
 ) -> (usize, usize, usize) {
     let mut block = settings.block_size.max(warm.min(available / 3)).max(1);
     block = block.min(((available - wanted) / 2).max(1));
-    let auto_basis = (wanted + 10 * block).div_ceil(block) * block;
+    let auto_basis = (wanted + AUTO_BASIS_BLOCKS * block).div_ceil(block) * block;
     let max_basis = if settings.max_basis == 0 {
         auto_basis
     } else {
@@ -979,6 +986,7 @@ impl LanczosRun<'_, '_> {
         let mut buffers = StepBuffers::new(n, block);
         let mut ritz_tol = 0.1 * settings.tol;
         let mut best = (0usize, f64::INFINITY);
+        let mut history = ResidualHistory::default();
         loop {
             if *iterations >= settings.max_iterations {
                 return Err(EigenError::NoConvergence {
@@ -1009,14 +1017,34 @@ impl LanczosRun<'_, '_> {
                     return Ok(outcome);
                 }
             }
-            if (0..wanted).all(|i| ritz.estimate[i] < ritz_tol) {
+            // After a failed check the true residuals are checked every step: the Ritz estimates
+            // can keep falling while a residual sits at its floor (see `ResidualHistory`).
+            if history.checking() || (0..wanted).all(|i| ritz.estimate[i] < ritz_tol) {
                 let check_start = Instant::now();
                 let pairs = ritz_vectors(&basis, &ritz, 0..wanted, problem, work);
                 let residuals = self.residuals(&pairs);
                 stats.convergence_check_seconds += check_start.elapsed().as_secs_f64();
-                let converged = |&(res, floor): &(f64, f64)| res <= settings.tol.max(floor);
+                let within = |factor: f64| {
+                    move |&(res, floor): &(f64, f64)| res <= (factor * settings.tol).max(floor)
+                };
+                let converged = within(1.0);
                 if residuals.iter().all(converged) {
                     return Ok(Outcome::Converged(pairs.orthonormalized(par)?));
+                }
+                let worst = residuals.iter().fold(0.0f64, |a, &(res, _)| a.max(res));
+                history.push(worst);
+                if history.stalled() {
+                    if residuals.iter().all(within(STALL_TOL_FACTOR)) {
+                        stats.stall_residual = Some(worst);
+                        return Ok(Outcome::Converged(pairs.orthonormalized(par)?));
+                    }
+                    return Err(EigenError::NoConvergence {
+                        iterations: *iterations,
+                        converged: residuals.iter().filter(|r| converged(r)).count(),
+                        wanted,
+                        worst_residual: worst,
+                        tol: settings.tol,
+                    });
                 }
                 // Calibrate the Ritz estimate against the true residual for the next check.
                 for (i, &(res, floor)) in residuals.iter().enumerate() {
@@ -1024,7 +1052,6 @@ impl LanczosRun<'_, '_> {
                         ritz_tol = ritz_tol.min(0.5 * settings.tol * ritz.estimate[i] / res);
                     }
                 }
-                let worst = residuals.iter().fold(0.0f64, |a, &(res, _)| a.max(res));
                 best = (residuals.iter().filter(|r| converged(r)).count(), worst);
             }
             if basis.filled + block > max_basis {
@@ -1097,6 +1124,47 @@ impl LanczosRun<'_, '_> {
             zero: pairs,
             restart,
         })
+    }
+}
+
+/// Checks without a 2x better worst residual after which an iteration counts as stalled.
+const STALL_CHECKS: usize = 4;
+/// A stalled iteration is accepted when every pair is within this factor of the tolerance.
+const STALL_TOL_FACTOR: f64 = 10.0;
+
+/// The worst true residual at each failed convergence check of one Lanczos run.
+///
+/// Why: on some stages (thick plates with tall ribs, magnets) the true residual of the last few
+/// wanted pairs stops at a floor of 1e-5 to 3e-5, fluctuating from step to step, while the Ritz
+/// estimates keep falling (the floor comes from the solves' forward error, which the Krylov
+/// relation does not see). Without a stall test such a run used all 60 block steps before the
+/// production step's retry converged in 11; now it ends after `STALL_CHECKS` checks without
+/// progress: accepted within `STALL_TOL_FACTOR x tol` (eigenvalue error of the order of the
+/// residual squared), otherwise reported as not converged.
+#[derive(Default)]
+struct ResidualHistory {
+    worst: Vec<f64>,
+}
+
+impl ResidualHistory {
+    fn push(&mut self, worst: f64) {
+        self.worst.push(worst);
+    }
+
+    /// Whether a check has failed already (from then on every step is checked).
+    fn checking(&self) -> bool {
+        !self.worst.is_empty()
+    }
+
+    /// The best of the last `STALL_CHECKS` checks is not 2x better than the best before them.
+    fn stalled(&self) -> bool {
+        let n = self.worst.len();
+        if n <= STALL_CHECKS {
+            return false;
+        }
+        let best = |w: &[f64]| w.iter().copied().fold(f64::INFINITY, f64::min);
+        let (before, recent) = self.worst.split_at(n - STALL_CHECKS);
+        best(recent) > 0.5 * best(before)
     }
 }
 

@@ -180,3 +180,42 @@ fn mesh_refinement_study_default_mesh_within_half_percent() {
         );
     }
 }
+
+#[test]
+fn thick_plate_with_tall_ribs_converges_in_one_run() {
+    // Regression: at this case-1 design (4.6 mm plate, 33 mm ribs, from a random scan of the
+    // bounds) the last wanted pairs' true residual used to stop at 1e-5 to 3e-5 after the thick
+    // restart at step 11, so the solver ran all 60 block steps, failed, and only the production
+    // step's retry (a larger basis) converged: 8.4 s instead of 2. Reference for "converged": the
+    // solver's own true residual check against K and M, the rigid basis deflated.
+    use optimizer::assembly::AssemblyPattern;
+    use optimizer::eigen::{EigenSettings, SparseEigenSolver};
+    let s = spec("case1-proposed");
+    let theta = ThetaP::from_array([4.562, 2.358, 91.603, 1.652, 32.617]);
+    let geometry = optimizer::geometry::StageGeometry::new(&s, &theta).unwrap();
+    let mesh = optimizer::mesh::MeshTopology::new(&geometry, &s.mesh)
+        .mesh(&geometry)
+        .unwrap();
+    let pattern = AssemblyPattern::new(&mesh);
+    let sys = pattern.assemble(&mesh);
+    let rigid = pattern.rigid_body_modes(&mesh, geometry.mass_properties().com_m);
+    let settings = EigenSettings::default().n_modes(6 + s.modes.flexible_modes);
+    let tol = settings.tol;
+    let mut solver = SparseEigenSolver::new(pattern.symbolic().as_ref(), settings).unwrap();
+    let pairs = solver
+        .solve(sys.k.as_ref(), sys.m.as_ref(), Some(rigid.as_ref()), None)
+        .expect("one run converges");
+    println!(
+        "{} block steps, {} restarts, worst residual {:e}",
+        pairs.iterations,
+        pairs.stats.restarts,
+        pairs
+            .residuals
+            .iter()
+            .skip(6)
+            .fold(0.0f64, |a, &r| a.max(r))
+    );
+    assert!(pairs.iterations <= 20, "{} block steps", pairs.iterations);
+    assert_eq!(pairs.stats.stall_residual, None);
+    assert!(pairs.residuals.iter().skip(6).all(|&r| r <= tol));
+}

@@ -415,3 +415,21 @@ fn split_solves_give_the_same_pairs() {
         assert!(m_orthonormality_error(&p.m, split.vectors.as_ref()) < 1e-10);
     }
 }
+
+#[test]
+fn stall_means_no_2x_progress_over_the_last_checks() {
+    use super::{ResidualHistory, STALL_CHECKS};
+    let history = |worst: &[f64]| {
+        let mut h = ResidualHistory::default();
+        worst.iter().for_each(|&w| h.push(w));
+        h
+    };
+    // Fewer checks than the window: never stalled.
+    assert!(!history(&[2e-5; STALL_CHECKS]).stalled());
+    // A floor that fluctuates (the residuals seen on the thick-plate stage): stalled.
+    assert!(history(&[2.2e-5, 2.1e-5, 2.6e-5, 3.1e-5, 3.7e-5]).stalled());
+    // Slow but real progress (2x within the window): not stalled.
+    assert!(!history(&[2.2e-5, 2.0e-5, 1.6e-5, 1.3e-5, 1.0e-5]).stalled());
+    // Converging fast: not stalled.
+    assert!(!history(&[1e-3, 1e-4, 1e-5, 1e-6, 1e-7]).stalled());
+}

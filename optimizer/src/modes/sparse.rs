@@ -5,8 +5,9 @@ use super::{EigenSolution, EigenStep, ModalAnalyzer, ModesOptions};
 use crate::assembly::{AssemblyPattern, SystemMatrices};
 use crate::eigen::{EigenError, EigenSettings, SparseEigenSolver};
 
-/// Basis columns per wanted mode of the retry after a stalled solve (twice this in all).
-const RETRY_BASIS_PER_MODE: usize = 4;
+/// Basis columns per wanted mode of the retry after a stalled solve (twice this in all: 352 for
+/// 22 modes, above the 256 of the first attempt's automatic basis).
+const RETRY_BASIS_PER_MODE: usize = 8;
 /// Residual tolerance of the retry relative to the settings' tolerance.
 const RETRY_TOL_FACTOR: f64 = 10.0;
 use crate::spec::Spec;
