@@ -819,6 +819,14 @@ impl Basis {
 
     fn write(&mut self, at: usize, x: MatRef<'_, f64>, mx: MatRef<'_, f64>) {
         let c = self.locked + at;
+        let end = c + x.ncols();
+        // The basis grows as it fills (its capacity is reserved up front): zeroing all
+        // `max_basis` columns at the start would touch memory most solves never use.
+        if self.v.ncols() < end {
+            let n = x.nrows();
+            self.v.resize_with(n, end, |_, _| 0.0);
+            self.mv.resize_with(n, end, |_, _| 0.0);
+        }
         self.v.as_mut().subcols_mut(c, x.ncols()).copy_from(x);
         self.mv.as_mut().subcols_mut(c, x.ncols()).copy_from(mx);
     }
@@ -957,8 +965,8 @@ impl LanczosRun<'_, '_> {
         let start = self.outside_locked_span(start, work);
         let (block, max_basis, keep) = basis_layout(settings, wanted, n - locked, start.ncols());
         let mut basis = Basis {
-            v: Mat::zeros(n, locked + max_basis),
-            mv: Mat::zeros(n, locked + max_basis),
+            v: Mat::with_capacity(n, locked + max_basis),
+            mv: Mat::with_capacity(n, locked + max_basis),
             t: Mat::zeros(max_basis, max_basis),
             locked,
             complete: 0,
@@ -966,8 +974,8 @@ impl LanczosRun<'_, '_> {
             coupled_from: 0,
         };
         if let Some(lock) = self.locked {
-            basis.v.as_mut().subcols_mut(0, locked).copy_from(&lock.x);
-            basis.mv.as_mut().subcols_mut(0, locked).copy_from(&lock.mx);
+            basis.v.resize_with(n, locked, |i, j| lock.x[(i, j)]);
+            basis.mv.resize_with(n, locked, |i, j| lock.mx[(i, j)]);
         }
         let mut solve_stack = problem.solve_workspace(block);
         // Starting block: the given vectors, topped up with random ones.
