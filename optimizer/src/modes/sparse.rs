@@ -25,7 +25,10 @@ impl EigenStep for SparseEigenSolver {
         let k = system.k.as_ref();
         let m = system.m.as_ref();
         let pairs = match SparseEigenSolver::solve(self, k, m, Some(rigid_basis), warm_start) {
-            Err(EigenError::NoConvergence { .. }) => {
+            Err(first @ EigenError::NoConvergence { .. }) => {
+                if std::env::var_os("FE_EIGEN_STATS").is_some() {
+                    eprintln!("eigen: first attempt failed ({first}); retrying");
+                }
                 // A stalled iteration (the last wanted pair stuck a little above tolerance, seen at
                 // ~3e-6 on stages with magnets) gets one more attempt from a fresh random start
                 // with a twice larger basis and a 10x looser residual tolerance: the frequencies'
