@@ -21,6 +21,7 @@ use anyhow::{anyhow, bail, Context, Result};
 use faer::Mat;
 use serde::{Deserialize, Serialize};
 use std::cell::RefCell;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// The `[optimization]` table of a spec: the frequency constraints of eq. 2 and the method.
@@ -231,7 +232,8 @@ impl EvaluatedDesign {
 #[derive(Debug, Clone, Serialize)]
 pub struct OptimizationResult {
     pub method: Method,
-    /// The optimum, re-analyzed with a fresh mesh topology for this design (what later stages see).
+    /// The optimum on its own mesh topology (what later stages see): re-analyzed, or the
+    /// optimizer's own analysis when its mesh already was the optimum's (`optimum_reanalyzed`).
     pub optimum: EvaluatedDesign,
     /// The optimum as the optimizer saw it (its mesh morphed from the initial design's topology);
     /// feasibility is judged on this one.
@@ -242,8 +244,11 @@ pub struct OptimizationResult {
     pub constraints: Vec<String>,
     /// Design variables at a bound (name, "lower"/"upper").
     pub active_bounds: Vec<(String, String)>,
-    /// FE evaluations (eigen-solves), the final verification analysis included.
+    /// FE evaluations (eigen-solves), the final re-analysis included when there was one.
     pub fe_evaluations: usize,
+    /// Whether the optimum needed a re-analysis on its own mesh (false: the optimizer's mesh
+    /// already was that mesh, node for node).
+    pub optimum_reanalyzed: bool,
     /// Matrix assemblies for the SLP sensitivities (no eigen-solve each).
     pub sensitivity_assemblies: usize,
     pub iterations: usize,
@@ -266,7 +271,9 @@ struct Evaluator<S: EigenStep> {
     /// when the feature lines reorder), so perturbed meshes match its assembly pattern.
     topology: Option<MeshTopology>,
     mass_ref_kg: f64,
-    last: Option<(Vec<f64>, ModalAnalysis, EvaluatedDesign)>,
+    last: Option<(Vec<f64>, Arc<ModalAnalysis>, EvaluatedDesign)>,
+    /// The analysis of `best`, to hand back as the optimum's when its mesh is the optimum's own.
+    best_analysis: Option<Arc<ModalAnalysis>>,
     evaluations: usize,
     assemblies: usize,
     max_evaluations: usize,
@@ -340,7 +347,7 @@ impl<S: EigenStep> Evaluator<S> {
         let warm = self.last.take().map(|(_, a, _)| a);
         // A warm start that fails to converge is retried cold: the previous design's modes are
         // only a starting subspace, never needed for the answer.
-        let analysis = match self.analyzer.analyze(&theta, warm.as_ref()) {
+        let analysis = match self.analyzer.analyze(&theta, warm.as_deref()) {
             Ok(a) => Ok(a),
             Err(_) if warm.is_some() => self.analyzer.analyze(&theta, None),
             Err(e) => Err(e),
@@ -348,7 +355,10 @@ impl<S: EigenStep> Evaluator<S> {
         .with_context(|| format!("FE analysis at theta_p = {:?} mm", theta.to_array()))?;
         self.evaluations += 1;
         let design = self.design_of(&analysis);
-        self.record(&design);
+        let analysis = Arc::new(analysis);
+        if self.record(&design) {
+            self.best_analysis = Some(analysis.clone());
+        }
         self.last = Some((x, analysis, design.clone()));
         Ok(design)
     }
@@ -367,7 +377,8 @@ impl<S: EigenStep> Evaluator<S> {
     }
 
     /// Keeps the best design: the lightest feasible one, else the least infeasible one.
-    fn record(&mut self, d: &EvaluatedDesign) {
+    /// Keeps `d` as the best design if it is; returns whether it was.
+    fn record(&mut self, d: &EvaluatedDesign) -> bool {
         let tol = self.feasibility_tol;
         let better = match &self.best {
             None => true,
@@ -397,6 +408,7 @@ impl<S: EigenStep> Evaluator<S> {
             best.mass_kg
         ));
         self.bar.tick();
+        better
     }
 
     /// Gradients of the margins in scaled variables at the last evaluated design.
@@ -576,6 +588,7 @@ pub fn optimize_geometry<S: EigenStep>(
         topology: None,
         mass_ref_kg: 1.0,
         last: None,
+        best_analysis: None,
         evaluations: 0,
         assemblies: 0,
         max_evaluations: settings.max_evaluations,
@@ -596,10 +609,7 @@ pub fn optimize_geometry<S: EigenStep>(
         .best
         .clone()
         .ok_or_else(|| anyhow!("no design evaluated"))?;
-    // Re-analyze the optimum with a fresh analyzer: the topology (element counts) is then that of
-    // the optimum itself, not of the initial design the optimizer's mesh was morphed from.
-    let mut fresh = ModalAnalyzer::with_solver(spec, factory);
-    let analysis = fresh.analyze(&ThetaP::from_array(best.theta_mm), None)?;
+    let (analysis, reanalyzed) = optimum_analysis(spec, factory, &best, ev.best_analysis.take())?;
     let optimum = ev.design_of(&analysis);
     let constraints: Vec<String> = ev.bounds.iter().map(|b| b.describe()).collect();
     // Feasibility is judged on the optimizer's own analyses (the mesh it optimized on); the
@@ -632,13 +642,42 @@ pub fn optimize_geometry<S: EigenStep>(
         initial,
         constraints,
         active_bounds,
-        fe_evaluations: ev.evaluations + 1,
+        fe_evaluations: ev.evaluations + usize::from(reanalyzed),
+        optimum_reanalyzed: reanalyzed,
         sensitivity_assemblies: ev.assemblies,
         iterations,
         seconds: start.elapsed().as_secs_f64(),
         status,
-        optimum_surface: analysis.surface,
+        optimum_surface: analysis.surface.clone(),
     })
+}
+
+/// The analysis of the optimum on the optimum's own mesh, and whether that took a new FE
+/// analysis.
+///
+/// The optimizer morphs the mesh topology (element counts) of the design it started from; the
+/// optimum's own topology may differ, and the result must not depend on the path. When the mesh
+/// the best design was analyzed on is exactly the mesh a fresh analysis would build (same
+/// topology, same nodes), that analysis is the answer (the eigenpairs differ only by the solver's
+/// start, far below its tolerance): the common case for a sweep point warm-started next to its
+/// optimum, which saves one eigen-solve a point. Otherwise the optimum is re-analyzed by a fresh
+/// analyzer.
+fn optimum_analysis<S: EigenStep>(
+    spec: &Spec,
+    factory: EigenStepFactory<S>,
+    best: &EvaluatedDesign,
+    best_analysis: Option<Arc<ModalAnalysis>>,
+) -> Result<(Arc<ModalAnalysis>, bool)> {
+    let theta = ThetaP::from_array(best.theta_mm);
+    if let Some(analysis) = best_analysis {
+        let geometry = StageGeometry::new(spec, &theta)?;
+        let own_mesh = MeshTopology::new(&geometry, &spec.mesh).mesh(&geometry)?;
+        if analysis.theta == theta && analysis.mesh == own_mesh {
+            return Ok((analysis, false));
+        }
+    }
+    let mut fresh = ModalAnalyzer::with_solver(spec, factory);
+    Ok((Arc::new(fresh.analyze(&theta, None)?), true))
 }
 
 fn active_bounds<S: EigenStep>(ev: &Evaluator<S>, theta_mm: &[f64; 5]) -> Vec<(String, String)> {

@@ -141,3 +141,50 @@ fn optimization_table_is_validated() {
     let err = optimize_geometry(&s, sparse_solver, &settings);
     assert!(err.unwrap_err().to_string().contains("[optimization]"));
 }
+
+#[test]
+fn restart_at_the_optimum_reuses_its_analysis_and_matches_a_fresh_one() {
+    // A sweep point starts at the previous optimum; when the optimizer's mesh is the optimum's own
+    // mesh, the optimum's analysis is handed back instead of re-analyzed. Reference: a fresh
+    // analyzer's cold analysis of the returned optimum (what every run did before).
+    let s = coarse_spec("case1-proposed");
+    let first = optimize_geometry(&s, sparse_solver, &settings(&s, Method::Slp)).unwrap();
+    let mut restarted = s.clone();
+    restarted.geometry.theta_p = ThetaP::from_array(first.optimum.theta_mm);
+    let second = optimize_geometry(&restarted, sparse_solver, &settings(&s, Method::Slp)).unwrap();
+    let rel = (second.optimum.mass_kg - first.optimum.mass_kg).abs() / first.optimum.mass_kg;
+    assert!(
+        rel < 1e-3,
+        "{} vs {} kg",
+        second.optimum.mass_kg,
+        first.optimum.mass_kg
+    );
+    let theta = ThetaP::from_array(second.optimum.theta_mm);
+    let fresh = ModalAnalyzer::with_solver(&s, sparse_solver)
+        .analyze(&theta, None)
+        .unwrap();
+    for (i, (a, b)) in second
+        .optimum
+        .flexible_hz
+        .iter()
+        .zip(&fresh.flexible_hz)
+        .enumerate()
+    {
+        assert!(
+            (a - b).abs() <= 1e-8 * b,
+            "mode {}: {a} vs fresh {b}",
+            i + 1
+        );
+    }
+    // The restart's mesh is the optimum's own from the start, so its optimum analysis is the
+    // optimizer's (the first run's may or may not be: on this 50 mm mesh the element counts of
+    // the initial design and the optimum happen to agree).
+    println!(
+        "first run {} FE evaluations (re-analyzed: {}), restart {} (re-analyzed: {})",
+        first.fe_evaluations,
+        first.optimum_reanalyzed,
+        second.fe_evaluations,
+        second.optimum_reanalyzed
+    );
+    assert!(!second.optimum_reanalyzed);
+}
