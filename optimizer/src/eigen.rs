@@ -993,17 +993,20 @@ impl LanczosRun<'_, '_> {
 
         let mut buffers = StepBuffers::new(n, block);
         let mut ritz_tol = 0.1 * settings.tol;
-        let mut best = (0usize, f64::INFINITY);
+        // (converged pairs, worst residual) at the last true-residual check.
+        let mut last_check = (0usize, f64::INFINITY);
         let mut history = ResidualHistory::default();
+        let no_convergence =
+            |iterations: usize, (converged, worst): (usize, f64)| EigenError::NoConvergence {
+                iterations,
+                converged,
+                wanted,
+                worst_residual: worst,
+                tol: settings.tol,
+            };
         loop {
             if *iterations >= settings.max_iterations {
-                return Err(EigenError::NoConvergence {
-                    iterations: *iterations,
-                    converged: best.0,
-                    wanted,
-                    worst_residual: best.1,
-                    tol: settings.tol,
-                });
+                return Err(no_convergence(*iterations, last_check));
             }
             expand(
                 &mut basis,
@@ -1040,19 +1043,14 @@ impl LanczosRun<'_, '_> {
                     return Ok(Outcome::Converged(pairs.orthonormalized(par)?));
                 }
                 let worst = residuals.iter().fold(0.0f64, |a, &(res, _)| a.max(res));
+                last_check = (residuals.iter().filter(|r| converged(r)).count(), worst);
                 history.push(worst);
                 if history.stalled() {
                     if residuals.iter().all(within(STALL_TOL_FACTOR)) {
                         stats.stall_residual = Some(worst);
                         return Ok(Outcome::Converged(pairs.orthonormalized(par)?));
                     }
-                    return Err(EigenError::NoConvergence {
-                        iterations: *iterations,
-                        converged: residuals.iter().filter(|r| converged(r)).count(),
-                        wanted,
-                        worst_residual: worst,
-                        tol: settings.tol,
-                    });
+                    return Err(no_convergence(*iterations, last_check));
                 }
                 // Calibrate the Ritz estimate against the true residual for the next check.
                 for (i, &(res, floor)) in residuals.iter().enumerate() {
@@ -1060,7 +1058,6 @@ impl LanczosRun<'_, '_> {
                         ritz_tol = ritz_tol.min(0.5 * settings.tol * ritz.estimate[i] / res);
                     }
                 }
-                best = (residuals.iter().filter(|r| converged(r)).count(), worst);
             }
             if basis.filled + block > max_basis {
                 thick_restart(&mut basis, &ritz, keep, par);
