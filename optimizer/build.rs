@@ -1,7 +1,5 @@
 //! Build steps of the optimizer:
-//! - links the system BLAS/LAPACK that clarabel's PSD cone calls (Debian: liblapack-dev libblas-dev);
-//! - compiles the C shim that formats the FMU's variadic logger callback (`csrc/logger_shim.c`);
-//! - builds the `fmu-stage` cdylib (the FMU binary) with a nested cargo build in its own target
+//! - builds the `fmu-stage-cdylib` crate (the FMU binary) with a nested cargo build in its own target
 //!   directory, so the optimizer binary carries it (`include_bytes!`) and can export FMUs on its
 //!   own. Set `STAGE_FMU_EMBED=0` to skip that (export then needs `STAGE_FMU_BINARY`).
 //! - builds the motor-drive FMU binary (`fmu-drive-cdylib`) in the same nested build, embedded
@@ -11,15 +9,7 @@ use std::path::PathBuf;
 use std::process::Command;
 
 fn main() {
-    println!("cargo:rustc-link-lib=lapack");
-    println!("cargo:rustc-link-lib=blas");
     println!("cargo:rerun-if-changed=build.rs");
-
-    println!("cargo:rerun-if-changed=csrc/logger_shim.c");
-    cc::Build::new()
-        .file("csrc/logger_shim.c")
-        .warnings(true)
-        .compile("stage_logger_shim");
 
     println!("cargo::rustc-check-cfg=cfg(embedded_fmu_binary)");
     println!("cargo:rerun-if-env-changed=STAGE_FMU_EMBED");
@@ -38,12 +28,12 @@ fn main() {
         }
         Err(reason) => println!(
             "cargo:warning=the optimizer is built without an embedded FMU binary ({reason}); \
-             `optimizer export-fmu` will need STAGE_FMU_BINARY=<path to libfmu_stage.so>"
+             `optimizer export-fmu` will need STAGE_FMU_BINARY=<path to libfmu_stage_binary.so>"
         ),
     }
 }
 
-/// Builds `fmu-stage` and `fmu-drive-cdylib` (release, cdylib) in `$OUT_DIR/fmu-target` and
+/// Builds `fmu-stage-cdylib` and `fmu-drive-cdylib` (release, cdylib) in `$OUT_DIR/fmu-target` and
 /// returns the stage .so's path (the drive's is next to it).
 fn build_fmu_binary() -> Result<PathBuf, String> {
     let target = env::var("TARGET").unwrap_or_default();
@@ -56,7 +46,7 @@ fn build_fmu_binary() -> Result<PathBuf, String> {
     let workspace = manifest_dir
         .parent()
         .ok_or("the optimizer crate has no parent directory")?;
-    let fmu_crate = workspace.join("fmu-stage");
+    let fmu_crate = workspace.join("fmu-stage-cdylib");
     if !fmu_crate.join("Cargo.toml").exists() {
         return Err(format!(
             "{} not found next to the optimizer crate",
@@ -66,6 +56,10 @@ fn build_fmu_binary() -> Result<PathBuf, String> {
     for watched in [
         "fmu-stage/src",
         "fmu-stage/Cargo.toml",
+        "fmu-stage-cdylib/src",
+        "fmu-stage-cdylib/Cargo.toml",
+        "fmi2-abi/src",
+        "fmi2-abi/Cargo.toml",
         "fmi2-cs/src",
         "fmi2-cs/Cargo.toml",
         "fmu-drive/src",
@@ -98,7 +92,7 @@ fn build_fmu_binary() -> Result<PathBuf, String> {
             "--release",
             "--lib",
             "-p",
-            "fmu-stage",
+            "fmu-stage-cdylib",
             "-p",
             "fmu-drive-cdylib",
             "--manifest-path",
@@ -127,11 +121,11 @@ fn build_fmu_binary() -> Result<PathBuf, String> {
         let tail: Vec<&str> = stderr.lines().rev().take(12).collect();
         let tail: Vec<&str> = tail.into_iter().rev().collect();
         return Err(format!(
-            "nested `cargo build -p fmu-stage -p fmu-drive-cdylib --release` failed: {}",
+            "nested `cargo build -p fmu-stage-cdylib -p fmu-drive-cdylib --release` failed: {}",
             tail.join(" | ")
         ));
     }
-    let built = target_dir.join("release/libfmu_stage.so");
+    let built = target_dir.join("release/libfmu_stage_binary.so");
     for library in [
         built.clone(),
         built.with_file_name("libfmu_drive_binary.so"),

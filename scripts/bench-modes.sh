@@ -4,7 +4,7 @@
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
-cargo bench -p optimizer --bench modes
+cargo bench -p stage-fe --bench modes
 cargo build --release -p optimizer --bin optimizer
 echo "== cold CLI run: optimizer modes --spec optimizer/specs/case1-proposed.toml --theta 1,1,65.87,1,12.74 --json"
 start=$(date +%s.%N)

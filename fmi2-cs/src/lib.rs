@@ -23,65 +23,13 @@ mod model;
 
 pub use model::{co_simulation, log_categories, unit_definitions, Model, Phase, LOG_CATEGORIES};
 
-use std::ffi::{c_char, c_int, c_uint, c_void, CStr, CString};
+use std::ffi::{c_char, c_int, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
 
-pub type fmi2Component = *mut c_void;
-pub type fmi2ComponentEnvironment = *mut c_void;
-pub type fmi2FMUstate = *mut c_void;
-pub type fmi2ValueReference = c_uint;
-pub type fmi2Real = f64;
-pub type fmi2Integer = c_int;
-pub type fmi2Boolean = c_int;
-pub type fmi2String = *const c_char;
-pub type fmi2Byte = c_char;
-
-pub const fmi2True: fmi2Boolean = 1;
-pub const fmi2False: fmi2Boolean = 0;
-
-/// `fmi2Type`: values of the `fmuType` argument of fmi2Instantiate.
-pub const fmi2ModelExchange: c_int = 0;
-pub const fmi2CoSimulation: c_int = 1;
-
-/// `fmi2StatusKind` values.
-pub const fmi2DoStepStatus: c_int = 0;
-pub const fmi2PendingStatus: c_int = 1;
-pub const fmi2LastSuccessfulTime: c_int = 2;
-pub const fmi2Terminated: c_int = 3;
-
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum fmi2Status {
-    fmi2OK = 0,
-    fmi2Warning = 1,
-    fmi2Discard = 2,
-    fmi2Error = 3,
-    fmi2Fatal = 4,
-    fmi2Pending = 5,
-}
+pub use fmi2_abi::*;
 
 use fmi2Status::{fmi2Error, fmi2Fatal, fmi2OK};
-
-/// The (C-variadic) logger callback.
-pub type fmi2CallbackLogger = unsafe extern "C" fn(
-    fmi2ComponentEnvironment,
-    fmi2String,
-    fmi2Status,
-    fmi2String,
-    fmi2String,
-    ...
-);
-
-#[repr(C)]
-#[derive(Debug, Clone, Copy)]
-pub struct fmi2CallbackFunctions {
-    pub logger: Option<fmi2CallbackLogger>,
-    pub allocateMemory: Option<unsafe extern "C" fn(usize, usize) -> *mut c_void>,
-    pub freeMemory: Option<unsafe extern "C" fn(*mut c_void)>,
-    pub stepFinished: Option<unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2Status)>,
-    pub componentEnvironment: fmi2ComponentEnvironment,
-}
 
 /// The states of the Co-Simulation state machine (FMI 2.0 section 4.2.4), as bits for masks.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -1,6 +1,6 @@
-//! The stage's FMI 2.0 Co-Simulation binary: the project's generic wrapper ([`fmi2_cs`]: state
-//! machine, logging, get/set, FMU state) over [`crate::model::Model`], exported unmangled from
-//! the `cdylib`. The exports are ordinary Rust functions too, so the tests call them directly.
+//! The stage's FMI 2.0 Co-Simulation model: [`crate::model::Model`] as an [`fmi2_cs::Model`], for
+//! the project's generic wrapper (state machine, logging, get/set, FMU state); the exports are the
+//! `fmu-stage-cdylib` crate's.
 //!
 //! The stage-specific parts: the design point is `resources/design.json` (its GUID must be the
 //! importer's), the only Boolean is the fixed parameter `internal_actuation`, and communication
@@ -9,14 +9,12 @@
 #![allow(non_camel_case_types, non_snake_case, non_upper_case_globals)] // The C names of the standard.
 #![allow(clippy::missing_safety_doc)] // The safety contract of every export is the FMI 2.0 standard's.
 
-pub use fmi2_cs::*;
+use fmi2_cs::{resource_directory, Phase};
 
 use crate::design_point::DesignPoint;
 use crate::model::Model as StageModel;
 use crate::model::{State, GRID_SNAP};
 use crate::variables::{guid, DESIGN_FILE};
-
-fmi2_cs::export_fmi2!(crate::model::Model);
 
 /// Reads and validates `design.json` from the resource directory and checks its GUID.
 fn load_design(resource_location: &str, expected_guid: &str) -> Result<DesignPoint, String> {

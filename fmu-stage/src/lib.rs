@@ -5,7 +5,7 @@
 //! - [`controller`]: the channel controllers' realization and Tustin discretization,
 //! - [`variables`]: the FMU's variables (names, value references) and its modelDescription,
 //! - [`model`]: the closed-loop simulation on the controller's sample grid,
-//! - [`fmi2`]: the 34 exported FMI 2.0 Co-Simulation functions.
+//! - [`fmi2`]: the model behind the FMI 2.0 Co-Simulation wrapper (the binary is `fmu-stage-cdylib`).
 
 pub mod controller;
 pub mod design_point;

@@ -1,19 +1,17 @@
 //! System-level co-simulation: the stage FMU next to motor-drive FMUs in an SSP 1.0 system.
 //!
-//! - [`ssp`]: `SystemStructure.ssd` as plain data (read and written),
-//! - [`master`]: the fixed-step Jacobi / Gauss-Seidel master over the libloading importer,
+//! - [`fmi_host::ssp`]: `SystemStructure.ssd` as plain data (read and written),
+//! - [`fmi_host::master`]: the fixed-step Jacobi / Gauss-Seidel master over the libloading importer,
 //! - [`example`]: the ready stage + one-drive-per-actuator system of `optimizer cosim --example`,
 //! - [`reference`]: the monolithic linear reference the co-simulation converges to.
 
 pub mod example;
-pub mod master;
 pub mod reference;
-pub mod ssp;
 
-use crate::files::write_atomically;
 use anyhow::{anyhow, bail, Context, Result};
+use fmi_host::master::{CosimSettings, Scheme, System};
 use fmu_stage::design_point::DesignPoint;
-use master::{CosimSettings, Scheme, System};
+use stage_files::write_atomically;
 use std::path::PathBuf;
 
 /// Arguments of `optimizer cosim`.

@@ -1,28 +1,18 @@
-//! Structure-and-control co-design of lightweight precision motion stages.
+//! The `optimizer` tool over the pipeline crates: the design chain and the case studies, the
+//! sweep, every picture, the FMU export and the FMU validation. The command line itself is the
+//! binary (`main.rs`, one module per command in `commands/`).
 //!
-//! Data flows one way, one module per stage:
-//! spec -> geometry -> mesh -> modes -> reduced model -> placement -> control -> design point -> FMU
-//! -> validation.
+//! The pipeline, one crate per layer, each importing only from the layers before it:
+//! `stage-fe` (spec -> geometry -> mesh -> modes) -> `stage-codesign` (reduced model -> placement
+//! -> control -> design point; geometry optimization) -> `fmu-stage` (the design point's FMU
+//! model) -> this crate (FMU export, validation, study, sweep), with `fmi-host` (FMU import,
+//! simulation, co-simulation) beside it.
 
-pub mod assembly;
-pub mod conic;
-pub mod control;
+pub mod control_step;
 pub mod cosim;
-pub mod design;
-pub mod eigen;
-pub mod files;
-pub mod fmu;
-pub mod geometry;
-pub mod memory;
-pub mod mesh;
-pub mod modes;
-pub mod optimize;
-pub mod placement;
-pub mod plot;
-pub mod reduced;
-pub mod shell;
-pub mod spec;
+pub mod export;
+pub mod pictures;
+pub mod place;
 pub mod study;
 pub mod sweep;
 pub mod validation;
-pub mod vtk;

@@ -12,12 +12,12 @@ pub use chain::{
     DesignResult,
 };
 
-use crate::control::plot_loop_gains;
-use crate::files::write_atomically;
-use crate::optimize::Method;
-use crate::spec::Spec;
+use crate::pictures::control::plot_loop_gains;
 use anyhow::{bail, ensure, Context, Result};
 use serde::{Deserialize, Serialize};
+use stage_codesign::optimize::Method;
+use stage_fe::spec::Spec;
+use stage_files::write_atomically;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -316,8 +316,8 @@ fn study_design(role: &str, spec: &Spec, spec_path: &Path, run: &ChainRun) -> Re
     result.fmu = Path::new(role).join(&result.fmu);
     let channels = &run.control.channels;
     let (flexible_coupling, limiting_mode) = flexible_coupling(&run.model)?;
-    let theta = crate::spec::ThetaP::from_array(result.theta_mm);
-    let magnet_mass_kg = crate::geometry::StageGeometry::new(spec, &theta)?
+    let theta = stage_fe::spec::ThetaP::from_array(result.theta_mm);
+    let magnet_mass_kg = stage_fe::geometry::StageGeometry::new(spec, &theta)?
         .magnets
         .iter()
         .map(|m| m.size_m().iter().product::<f64>() * m.material.rho_kg_m3)
@@ -359,7 +359,7 @@ type ChannelCouplings = (
     BTreeMap<String, LimitingMode>,
 );
 
-fn flexible_coupling(model: &crate::reduced::ReducedModel) -> Result<ChannelCouplings> {
+fn flexible_coupling(model: &stage_codesign::reduced::ReducedModel) -> Result<ChannelCouplings> {
     let output = &model.t_y * &model.c; // channels x modes
     let input = &model.b * &model.t_u; // modes x channels
     ensure!(

@@ -16,10 +16,10 @@ pub mod store;
 
 pub use crate::study::{ChainOptions, ChannelResult, DesignResult};
 
-use crate::spec::{Spec, ThetaP};
 use anyhow::{bail, Context, Result};
 use plan::{point_dir, Chain, RangeOverride, Shard, SweepPlan};
 use serde::{Deserialize, Serialize};
+use stage_fe::spec::{Spec, ThetaP};
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -72,7 +72,7 @@ impl Manifest {
 
     fn save(&self, dir: &Path) -> Result<()> {
         let text = serde_json::to_string_pretty(self)? + "\n";
-        crate::files::write_atomically(&dir.join(MANIFEST_FILE), text.as_bytes())
+        stage_files::write_atomically(&dir.join(MANIFEST_FILE), text.as_bytes())
     }
 }
 
@@ -335,7 +335,7 @@ impl SharedState {
         self.records.push(record);
         let mut sorted = self.records.clone();
         sort_in_grid_order(&self.plan, &mut sorted);
-        crate::files::write_atomically(&self.out_dir.join(CSV_FILE), csv_text(&sorted).as_bytes())
+        stage_files::write_atomically(&self.out_dir.join(CSV_FILE), csv_text(&sorted).as_bytes())
     }
 }
 
@@ -475,7 +475,7 @@ fn write_tables_and_pictures(
     plan: &SweepPlan,
     records: &[SweepRecord],
 ) -> Result<Vec<PathBuf>> {
-    crate::files::write_atomically(&out.join(CSV_FILE), csv_text(records).as_bytes())?;
+    stage_files::write_atomically(&out.join(CSV_FILE), csv_text(records).as_bytes())?;
     plots::draw_all(plan, records, out)
 }
 

@@ -7,9 +7,9 @@
 //! digitally (Tustin controllers, zero-order-hold force commands, exact plant blocks), so the two
 //! agree to within the sample-and-hold effect, which shrinks linearly with the sample time.
 
-use crate::fmu::import::Fmu;
-use crate::fmu::simulate::{setpoint_step, SimulationResult};
 use anyhow::{bail, Context, Result};
+use fmi_host::import::Fmu;
+use fmi_host::simulate::{setpoint_step, SimulationResult};
 use fmu_stage::controller;
 use fmu_stage::design_point::DesignPoint;
 use nalgebra::{Complex, DMatrix, DVector};
@@ -191,7 +191,7 @@ impl ClosedLoop {
     /// controllers' companion forms make A badly scaled, and unbalanced round-off can move a
     /// lightly damped pole across the imaginary axis.
     pub fn poles(&self) -> Result<Vec<Complex<f64>>> {
-        crate::control::eigenvalues(&self.a)
+        stage_codesign::control::eigenvalues(&self.a)
     }
 
     /// The largest real part of the closed-loop poles (negative = asymptotically stable).
@@ -559,8 +559,8 @@ impl FmuReport {
 
 /// Entries every FMU exported by this tool has (besides its binary).
 const REQUIRED_ENTRIES: [&str; 3] = [
-    crate::fmu::archive::MODEL_DESCRIPTION,
-    crate::fmu::archive::DESIGN_ENTRY,
+    fmi_host::archive::MODEL_DESCRIPTION,
+    fmi_host::archive::DESIGN_ENTRY,
     "documentation/index.html",
 ];
 
@@ -593,7 +593,7 @@ fn check(name: &'static str, result: Result<String>) -> Check {
 /// rules), binary (loads, all 34 functions), design point and GUID, then the stepping check.
 /// Later checks that need an earlier one's result are skipped when it failed.
 pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuReport {
-    use crate::fmu::archive::{binary_entry, Archive, DESIGN_ENTRY};
+    use fmi_host::archive::{binary_entry, Archive, DESIGN_ENTRY};
     let mut report = FmuReport {
         fmu: path.display().to_string(),
         checks: Vec::new(),
@@ -606,7 +606,7 @@ pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuR
             return report;
         }
     };
-    let description = crate::fmu::import::read_model_description(&mut archive);
+    let description = fmi_host::import::read_model_description(&mut archive);
     let identifier = description
         .as_ref()
         .ok()
@@ -697,7 +697,7 @@ pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuR
         Ok(format!(
             "{} loads, all {} FMI 2.0 CS functions present, fmi2GetVersion = {}",
             binary_entry(fmu.model_identifier()),
-            crate::fmu::binary::FMI2_CS_FUNCTIONS.len(),
+            fmi_host::binary::FMI2_CS_FUNCTIONS.len(),
             fmu.binary().version()
         )),
     ));

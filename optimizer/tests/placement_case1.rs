@@ -1,9 +1,10 @@
 //! Placement on the paper's case-1 stage: spec `specs/case1-proposed.toml`, whose theta_p is the
 //! paper's optimum [1, 1, 65.87, 1, 12.74] mm (DESIGN.md section 3), analyzed once by the FE model.
 
-use optimizer::modes::{ModalAnalyzer, SurfaceModes};
-use optimizer::placement::{place, symmetric_search, PlacementSettings, Search};
-use optimizer::spec::Spec;
+use stage_codesign::placement::{place, symmetric_search, PlacementSettings, Search};
+use stage_codesign::ShapeMatrix;
+use stage_fe::modes::{ModalAnalyzer, SurfaceModes};
+use stage_fe::spec::Spec;
 use std::sync::OnceLock;
 
 const SPEC: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/specs/case1-proposed.toml");

@@ -3,12 +3,12 @@
 //! overwrite, shards + merge = one run, CSV and pictures.
 
 use anyhow::{bail, Result};
-use optimizer::spec::Spec;
 use optimizer::sweep::plan::{RangeOverride, Shard};
 use optimizer::sweep::store::{read_records, SweepRecord, CSV_FILE, RESULTS_FILE};
 use optimizer::sweep::{
     merge, run_sweep_with, ChannelResult, DesignResult, SweepOptions, SweepPoint,
 };
+use stage_fe::spec::Spec;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};

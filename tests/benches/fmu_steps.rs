@@ -5,11 +5,11 @@
 //!
 //! Run: `cargo bench -p stage-integration-tests --bench fmu_steps`.
 
+use fmi_host::archive::{write_zip_atomically, TempDir};
+use fmi_host::import::Fmu;
 use fmu_stage::design_point::DesignPoint;
 use model_description::Causality;
-use optimizer::fmu::archive::{write_zip_atomically, TempDir};
-use optimizer::fmu::export::{fmu_binary, fmu_entries};
-use optimizer::fmu::import::Fmu;
+use optimizer::export::{fmu_binary, fmu_entries};
 use std::time::Instant;
 
 fn main() {

@@ -7,9 +7,9 @@
 mod common;
 
 use common::{assert_fmpy_validates, fixture, fmpy_python, parse_csv, run_python, Scratch};
+use fmi_host::archive::write_zip_atomically;
+use fmi_host::master::{CosimSettings, Scheme, System};
 use optimizer::cosim::example::{drive_binary, drive_fmu_entries, example_entries, ExampleOptions};
-use optimizer::cosim::master::{CosimSettings, Scheme, System};
-use optimizer::fmu::archive::write_zip_atomically;
 use std::path::PathBuf;
 
 #[test]

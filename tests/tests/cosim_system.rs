@@ -6,13 +6,13 @@
 mod common;
 
 use common::{fixture, Scratch};
+use fmi_host::archive::write_zip_atomically;
+use fmi_host::import::Fmu;
+use fmi_host::master::{CosimSettings, Scheme, System};
+use fmi_host::simulate::{simulate, InputTable, SimulationResult, SimulationSettings};
+use fmi_host::ssp::SSD_ENTRY;
 use optimizer::cosim::example::{example_entries, ExampleOptions};
-use optimizer::cosim::master::{CosimSettings, Scheme, System};
 use optimizer::cosim::reference::{monolithic_response, DriveModel};
-use optimizer::cosim::ssp::SSD_ENTRY;
-use optimizer::fmu::archive::write_zip_atomically;
-use optimizer::fmu::import::Fmu;
-use optimizer::fmu::simulate::{simulate, InputTable, SimulationResult, SimulationSettings};
 use std::path::PathBuf;
 
 /// The fixture's controller sample time (tests/fixtures/design-point.json).

@@ -3,10 +3,10 @@
 mod common;
 
 use common::{fixture, Scratch};
-use optimizer::fmu::archive::{binary_entry, DESIGN_ENTRY, MODEL_DESCRIPTION};
-use optimizer::fmu::binary::Binary;
-use optimizer::fmu::import::Fmu;
-use optimizer::fmu::simulate::{simulate, InputTable, SimulationSettings};
+use fmi_host::archive::{binary_entry, DESIGN_ENTRY, MODEL_DESCRIPTION};
+use fmi_host::binary::Binary;
+use fmi_host::import::Fmu;
+use fmi_host::simulate::{simulate, InputTable, SimulationSettings};
 use optimizer::validation::{validate_fmu, SteppingSettings};
 
 fn open_error(path: &std::path::Path) -> String {
@@ -146,7 +146,7 @@ fn export_and_validate_cli_report_failures() {
     let design = scratch.dir.path().join("design.json");
     std::fs::write(&design, fixture().to_json()).unwrap();
     let out = scratch.dir.path().join("stage.fmu");
-    optimizer::fmu::export::export_fmu(&design, &out).unwrap();
+    optimizer::export::export_fmu(&design, &out).unwrap();
     // validate-fmu: success returns Ok (exit 0), a broken FMU an error (exit 1).
     optimizer::validation::run_cli(&out, true).unwrap();
     let junk = scratch.dir.path().join("junk.fmu");
@@ -159,7 +159,7 @@ fn export_and_validate_cli_report_failures() {
     // export-fmu: the output must be a .fmu; a broken design point is named.
     let message = format!(
         "{:#}",
-        optimizer::fmu::export::export_fmu(&design, &scratch.dir.path().join("x.zip")).unwrap_err()
+        optimizer::export::export_fmu(&design, &scratch.dir.path().join("x.zip")).unwrap_err()
     );
     assert!(message.contains("must end in .fmu"), "{message}");
     let mut broken = fixture();
@@ -167,7 +167,7 @@ fn export_and_validate_cli_report_failures() {
     std::fs::write(&design, broken.to_json()).unwrap();
     let message = format!(
         "{:#}",
-        optimizer::fmu::export::export_fmu(&design, &out).unwrap_err()
+        optimizer::export::export_fmu(&design, &out).unwrap_err()
     );
     assert!(message.contains("t_u"), "{message}");
 }

@@ -4,7 +4,7 @@
 mod common;
 
 use common::{fixture, started, step_through, Scratch};
-use optimizer::fmu::import::Fmu;
+use fmi_host::import::Fmu;
 
 fn open_fixture(scratch: &Scratch) -> Fmu {
     Fmu::open(&scratch.export(&fixture(), "stage")).unwrap()

@@ -7,13 +7,13 @@
 //! (`stage.setpoint.<channel>`, start values of the unconnected setpoint inputs, so they act from
 //! t = 0) and every drive parameter.
 
-use super::ssp::{
+use crate::export::{binary_or_override, fmu_binary, fmu_entries};
+use anyhow::{anyhow, bail, Context, Result};
+use fmi_host::archive::{binary_entry, write_zip_atomically, MODEL_DESCRIPTION};
+use fmi_host::ssp::{
     Component, Connection, Connector, Kind, Parameter, ParameterValue, SignalType, SystemStructure,
     SSD_ENTRY,
 };
-use crate::fmu::archive::{binary_entry, write_zip_atomically, MODEL_DESCRIPTION};
-use crate::fmu::export::{binary_or_override, fmu_binary, fmu_entries};
-use anyhow::{anyhow, bail, Context, Result};
 use fmu_drive::DriveParameters;
 use fmu_stage::design_point::DesignPoint;
 use std::borrow::Cow;
@@ -220,7 +220,7 @@ pub fn example_entries(
     Ok(vec![
         (
             SSD_ENTRY.to_string(),
-            super::ssp::write_ssd(&system, &tool).into_bytes(),
+            fmi_host::ssp::write_ssd(&system, &tool).into_bytes(),
         ),
         (STAGE_SOURCE.to_string(), stage),
         (DRIVE_SOURCE.to_string(), drive),

@@ -7,8 +7,8 @@
 //! [`DriveModel`]. Between ticks the continuous part is integrated with classical RK4 at
 //! Ts / `substeps` (error O((w dt)^4), far below the co-simulation errors it is compared with).
 
-use crate::fmu::simulate::SimulationResult;
 use anyhow::{bail, Result};
+use fmi_host::simulate::SimulationResult;
 use fmu_drive::DriveParameters;
 use fmu_stage::controller::{self, SisoSs};
 use fmu_stage::design_point::DesignPoint;

@@ -2,20 +2,22 @@
 //! placement (eqs. 3-5) -> control (eqs. 6-7) -> design point -> FMU -> validation by stepping.
 //! The study runs it for a baseline and a proposed design; the sweep runs it once per omega_high.
 
-use crate::control::ControlReport;
-use crate::design::{run_control, ControlRequest};
-use crate::files::write_atomically;
-use crate::fmu::export::write_fmu;
-use crate::modes::{plot_flexible_modes, sparse_solver, SurfaceModes};
-use crate::optimize::{optimize_geometry, Method, OptimizationResult, OptimizeSettings};
-use crate::placement::command::resolve_placement;
-use crate::placement::{figures::plot_gamma_sweep, place, Placement};
-use crate::reduced::ReducedModel;
-use crate::spec::{Spec, ThetaP};
+use crate::control_step::{run_control, ControlRequest};
+use crate::export::write_fmu;
+use crate::pictures::mode_shapes::plot_flexible_modes;
+use crate::pictures::placement::plot_gamma_sweep;
+use crate::place::resolve_placement;
 use crate::validation::{validate_fmu, FmuReport, SteppingSettings};
 use anyhow::{anyhow, Context, Result};
 use fmu_stage::design_point::{DesignPoint, Provenance};
 use serde::{Deserialize, Serialize};
+use stage_codesign::control::ControlReport;
+use stage_codesign::optimize::{optimize_geometry, Method, OptimizationResult, OptimizeSettings};
+use stage_codesign::placement::{place, Placement};
+use stage_codesign::reduced::{ReducedModel, ReducedSettings};
+use stage_fe::modes::{sparse_solver, SurfaceModes};
+use stage_fe::spec::{Spec, ThetaP};
+use stage_files::write_atomically;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -137,8 +139,8 @@ pub fn design_chain(
         actuators: placement.actuators.selection.points.clone(),
         sensors: placement.sensors.selection.points.clone(),
         target_bandwidth_hz: spec.control.target_bandwidth_hz,
-        reduced: settings.reduced_settings(),
-        control: crate::control::ControlSettings {
+        reduced: ReducedSettings::for_placement(&settings),
+        control: stage_codesign::control::ControlSettings {
             sample_time_s: spec.control.sample_time_s,
             ..Default::default()
         },

@@ -1,9 +1,9 @@
 //! What a sweep computes: the omega_high points (high to low), the chains of the grid
 //! (gamma x target bandwidth), which chains this task runs, and each point's spec.
 
-use crate::spec::{Spec, SweepSpec};
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
+use stage_fe::spec::{Spec, SweepSpec};
 use std::path::PathBuf;
 
 /// Command-line overrides of the spec's `[sweep]` range.

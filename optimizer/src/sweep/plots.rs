@@ -4,10 +4,10 @@
 
 use super::plan::SweepPlan;
 use super::store::SweepRecord;
-use crate::plot::{register_font, FONT};
-use crate::spec::THETA_NAMES;
+use crate::pictures::{register_font, FONT};
 use crate::study::DesignResult;
 use anyhow::{anyhow, Context, Result};
+use stage_fe::spec::THETA_NAMES;
 use std::path::{Path, PathBuf};
 
 /// One line of a panel.
@@ -142,7 +142,7 @@ fn draw_figure(path: &Path, caption: &str, panels: &[Panel], columns: usize) -> 
     let (panel_w, panel_h) = (560u32, 380u32);
     let size = (panel_w * columns as u32, panel_h * rows as u32 + 40);
     // The bitmap backend picks the encoder from the extension, so the temporary keeps ".png".
-    let temporary = crate::files::sibling_temporary(path).with_extension("png");
+    let temporary = stage_files::sibling_temporary(path).with_extension("png");
     let drawn = (|| -> Result<()> {
         let root = BitMapBackend::new(&temporary, size).into_drawing_area();
         root.fill(&WHITE).map_err(plot_error)?;

@@ -137,7 +137,7 @@ pub fn write_records(path: &Path, records: &[SweepRecord]) -> Result<()> {
         serde_json::to_writer(&mut bytes, record)?;
         bytes.push(b'\n');
     }
-    crate::files::write_atomically(path, &bytes)
+    stage_files::write_atomically(path, &bytes)
 }
 
 /// The length of the newline-terminated part of `bytes`.

@@ -1,0 +1,144 @@
+//! Opening an FMU for simulation: unzip to a temporary directory, read and check
+//! `modelDescription.xml`, load `binaries/linux64/<modelIdentifier>.so` with all 34 functions,
+//! and instantiate it as Co-Simulation with the resources folder's `file:` URI.
+
+use crate::archive::{self, Archive, TempDir};
+use crate::binary::{Binary, Instance, InstanceSpec};
+use anyhow::{anyhow, bail, Context, Result};
+use fmu_stage::design_point::DesignPoint;
+use model_description::{Causality, ModelDescription, ScalarVariable};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// An FMU extracted and loaded, ready to instantiate (any number of times).
+pub struct Fmu {
+    description: ModelDescription,
+    model_identifier: String,
+    resource_uri: String,
+    binary: Arc<Binary>,
+    path: PathBuf,
+    // Dropped last: the loaded library is mapped from a file inside it.
+    dir: TempDir,
+}
+
+/// Reads and parses `modelDescription.xml` of an opened archive.
+pub fn read_model_description(archive: &mut Archive) -> Result<ModelDescription> {
+    let xml = archive.read_text(archive::MODEL_DESCRIPTION)?;
+    model_description::read(&xml).map_err(|e| anyhow!("{e}"))
+}
+
+impl Fmu {
+    /// Opens the FMU at `path`. Errors name the problem: not a zip, no modelDescription.xml,
+    /// no Co-Simulation interface, no linux64 binary, a binary missing an FMI function.
+    pub fn open(path: &Path) -> Result<Fmu> {
+        let mut archive = Archive::open(path)?;
+        let description = read_model_description(&mut archive)
+            .with_context(|| format!("reading the model description of {}", path.display()))?;
+        let model_identifier = description
+            .co_simulation
+            .as_ref()
+            .map(|cs| cs.model_identifier.clone())
+            .ok_or_else(|| {
+                anyhow!(
+                    "{} has no CoSimulation interface (FMI 2.0 CS required)",
+                    path.display()
+                )
+            })?;
+        let binary_entry = archive::binary_entry(&model_identifier);
+        if !archive.contains(&binary_entry) {
+            bail!(
+                "{} has no {binary_entry} (the FMU has no binary for this platform)",
+                path.display()
+            );
+        }
+        let dir = TempDir::new("stage-fmu")?;
+        archive.extract(dir.path())?;
+        let binary = Binary::load(&dir.path().join(&binary_entry)).map_err(|e| anyhow!(e))?;
+        let resource_uri = archive::file_uri(&dir.path().join("resources"))?;
+        Ok(Fmu {
+            description,
+            model_identifier,
+            resource_uri,
+            binary,
+            path: path.to_path_buf(),
+            dir,
+        })
+    }
+
+    pub fn description(&self) -> &ModelDescription {
+        &self.description
+    }
+
+    pub fn model_identifier(&self) -> &str {
+        &self.model_identifier
+    }
+
+    pub fn binary(&self) -> &Arc<Binary> {
+        &self.binary
+    }
+
+    /// The `file:///.../resources/` URI passed to fmi2Instantiate.
+    pub fn resource_uri(&self) -> &str {
+        &self.resource_uri
+    }
+
+    /// The directory the FMU was extracted to (removed when the `Fmu` is dropped).
+    pub fn extracted_dir(&self) -> &Path {
+        self.dir.path()
+    }
+
+    /// The design point the FMU carries in `resources/design.json`.
+    pub fn design_point(&self) -> Result<DesignPoint> {
+        let path = self.dir.path().join(archive::DESIGN_ENTRY);
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("{} has no {}", self.path.display(), archive::DESIGN_ENTRY))?;
+        DesignPoint::from_json(&text)
+            .with_context(|| format!("{} in {}", archive::DESIGN_ENTRY, self.path.display()))
+    }
+
+    /// fmi2Instantiate (Co-Simulation) with the model description's GUID.
+    pub fn instantiate(&self, instance_name: &str) -> Result<Instance> {
+        self.instantiate_with_guid(instance_name, &self.description.guid)
+    }
+
+    /// fmi2Instantiate with an explicit GUID (a wrong one must be refused by the FMU).
+    pub fn instantiate_with_guid(&self, instance_name: &str, guid: &str) -> Result<Instance> {
+        let spec = InstanceSpec {
+            instance_name,
+            guid,
+            resource_uri: &self.resource_uri,
+            logging_on: false,
+        };
+        Instance::new(self.binary.clone(), &spec)
+            .with_context(|| format!("instantiating {}", self.path.display()))
+    }
+
+    /// The variable called `name`; an unknown name is an error listing what there is.
+    pub fn variable(&self, name: &str) -> Result<&ScalarVariable> {
+        self.description
+            .variables()
+            .iter()
+            .find(|v| v.name == name)
+            .ok_or_else(|| {
+                let known: Vec<&str> = self
+                    .description
+                    .variables()
+                    .iter()
+                    .map(|v| v.name.as_str())
+                    .collect();
+                anyhow!(
+                    "the FMU has no variable {name:?} (it has: {})",
+                    known.join(", ")
+                )
+            })
+    }
+
+    /// Variables of the given causality, in model description order.
+    pub fn variables_with(&self, causality: Causality) -> Vec<&ScalarVariable> {
+        self.description
+            .variables()
+            .iter()
+            .filter(|v| v.causality == causality)
+            .collect()
+    }
+}

@@ -1,0 +1,341 @@
+//! Fixed-step co-simulation of one FMU through the importer, with inputs from a CSV table and
+//! every output recorded at every communication point.
+//!
+//! Input table: header `time,<input names>`, then rows of numbers. Inputs are piecewise constant:
+//! at communication point t the row in force is the last one with time <= t (so of two rows with
+//! the same time, the later applies from that time on: a step). Before the first row the first
+//! row's values apply.
+
+use crate::binary::Instance;
+use crate::import::Fmu;
+use anyhow::{anyhow, bail, Context, Result};
+use model_description::{BaseType, Causality};
+use std::fmt::Write as _;
+
+/// A piecewise-constant input table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InputTable {
+    pub names: Vec<String>,
+    /// (time, one value per name), times non-decreasing.
+    pub rows: Vec<(f64, Vec<f64>)>,
+}
+
+impl InputTable {
+    /// Parses CSV text with a `time,<names>` header; errors name the line.
+    pub fn parse_csv(text: &str) -> Result<InputTable> {
+        let mut lines = text
+            .lines()
+            .enumerate()
+            .filter(|(_, l)| !l.trim().is_empty());
+        let (_, header) = lines
+            .next()
+            .ok_or_else(|| anyhow!("input CSV is empty (expected a header time,<input names>)"))?;
+        let columns: Vec<&str> = header.split(',').map(str::trim).collect();
+        if columns.first() != Some(&"time") {
+            bail!(
+                "input CSV line 1: the first column must be \"time\", got {:?}",
+                columns.first().unwrap_or(&"")
+            );
+        }
+        let names: Vec<String> = columns[1..].iter().map(|s| s.to_string()).collect();
+        if names.is_empty() {
+            bail!("input CSV line 1: no input columns after \"time\"");
+        }
+        let mut rows: Vec<(f64, Vec<f64>)> = Vec::new();
+        for (index, line) in lines {
+            let line_no = index + 1;
+            let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+            if fields.len() != columns.len() {
+                bail!(
+                    "input CSV line {line_no}: {} fields, the header has {}",
+                    fields.len(),
+                    columns.len()
+                );
+            }
+            let numbers = fields
+                .iter()
+                .zip(&columns)
+                .map(|(f, column)| {
+                    f.parse::<f64>()
+                        .ok()
+                        .filter(|v| v.is_finite())
+                        .ok_or_else(|| {
+                            anyhow!(
+                                "input CSV line {line_no}: {column} = {f:?} is not a finite number"
+                            )
+                        })
+                })
+                .collect::<Result<Vec<f64>>>()?;
+            let time = numbers[0];
+            if let Some((previous, _)) = rows.last() {
+                if time < *previous {
+                    bail!("input CSV line {line_no}: time {time} is earlier than the previous row's {previous} (times must not decrease)");
+                }
+            }
+            rows.push((time, numbers[1..].to_vec()));
+        }
+        if rows.is_empty() {
+            bail!("input CSV has a header but no rows");
+        }
+        Ok(InputTable { names, rows })
+    }
+
+    /// The values in force at `time_s` (last row with time <= t; the first row before it).
+    /// A row within 1e-9 relative of t counts as reached, as in fmpy (`math.isclose`), so a
+    /// communication point k h that rounds just below an event time still sees the event.
+    pub fn values_at(&self, time_s: f64) -> &[f64] {
+        let reached = time_s + 1e-9 * time_s.abs();
+        let after = self.rows.partition_point(|(t, _)| *t <= reached);
+        &self.rows[after.saturating_sub(1)].1
+    }
+}
+
+/// What to simulate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimulationSettings {
+    pub stop_time_s: f64,
+    /// Communication step; the last step is shortened to end exactly at `stop_time_s`.
+    pub step_s: f64,
+    /// (name, value) pairs set before initialization: Real as numbers, Boolean as true/false/1/0.
+    pub parameters: Vec<(String, String)>,
+}
+
+/// Every output at every communication point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimulationResult {
+    pub names: Vec<String>,
+    pub time_s: Vec<f64>,
+    /// One row per time, one value per name.
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl SimulationResult {
+    /// The time series of output `name`.
+    pub fn column(&self, name: &str) -> Result<Vec<f64>> {
+        let index = self
+            .names
+            .iter()
+            .position(|n| n == name)
+            .ok_or_else(|| anyhow!("the simulation has no output {name:?}"))?;
+        Ok(self.rows.iter().map(|r| r[index]).collect())
+    }
+
+    /// CSV text: header `time,<output names>`, values in shortest round-trip (scientific) form.
+    pub fn to_csv(&self) -> String {
+        let mut text = String::from("time");
+        for name in &self.names {
+            text.push(',');
+            text.push_str(name);
+        }
+        text.push('\n');
+        for (t, row) in self.time_s.iter().zip(&self.rows) {
+            let _ = write!(text, "{t}");
+            for v in row {
+                let _ = write!(text, ",{v:e}");
+            }
+            text.push('\n');
+        }
+        text
+    }
+}
+
+/// Communication points 0, h, 2h, ..., stop (computed as k h, so they do not drift; the last
+/// interval is shorter when stop is not a multiple of h).
+pub fn communication_points(stop_time_s: f64, step_s: f64) -> Result<Vec<f64>> {
+    if !(step_s.is_finite() && step_s > 0.0) {
+        bail!("--step must be a positive number of seconds, got {step_s}");
+    }
+    if !(stop_time_s.is_finite() && stop_time_s > 0.0) {
+        bail!("--stop-time must be a positive number of seconds, got {stop_time_s}");
+    }
+    let ratio = stop_time_s / step_s;
+    let whole = ratio.round();
+    // Within rounding of a whole number of steps: land on stop exactly with equal steps.
+    let n_full = if (ratio - whole).abs() <= 1e-9 * ratio.max(1.0) {
+        whole as usize
+    } else {
+        ratio.floor() as usize
+    };
+    if n_full > 100_000_000 {
+        bail!("{n_full} communication steps are too many (stop time / step)");
+    }
+    let mut points: Vec<f64> = (0..=n_full).map(|k| k as f64 * step_s).collect();
+    let last = *points.last().expect("at least t = 0");
+    if last < stop_time_s * (1.0 - 1e-12) {
+        points.push(stop_time_s);
+    } else if let Some(end) = points.last_mut() {
+        *end = stop_time_s;
+    }
+    Ok(points)
+}
+
+/// Sets each `name=value` parameter through the matching fmi2Set function.
+pub fn set_parameters(
+    fmu: &Fmu,
+    instance: &mut Instance,
+    parameters: &[(String, String)],
+) -> Result<()> {
+    for (name, text) in parameters {
+        let variable = fmu.variable(name)?;
+        if !matches!(variable.causality, Causality::Parameter | Causality::Input) {
+            bail!(
+                "{name} is not a parameter or input of the FMU (causality {:?})",
+                variable.causality
+            );
+        }
+        let reference = [variable.value_reference];
+        match variable.kind.base_type() {
+            BaseType::Real => {
+                let value: f64 = text
+                    .parse()
+                    .map_err(|_| anyhow!("parameter {name}: {text:?} is not a number"))?;
+                instance.set_real(&reference, &[value])?;
+            }
+            BaseType::Boolean => {
+                let value = match text.as_str() {
+                    "true" | "1" => true,
+                    "false" | "0" => false,
+                    _ => bail!("parameter {name} is Boolean: use true/false, got {text:?}"),
+                };
+                instance.set_boolean(&reference, &[value])?;
+            }
+            other => bail!("parameter {name}: {other:?} parameters are not supported"),
+        }
+    }
+    Ok(())
+}
+
+/// Value references of the input table's columns (each must be a Real input of the FMU).
+fn input_references(fmu: &Fmu, table: &InputTable) -> Result<Vec<u32>> {
+    table
+        .names
+        .iter()
+        .map(|name| {
+            let variable = fmu
+                .variable(name)
+                .with_context(|| format!("input CSV column {name:?}"))?;
+            if variable.causality != Causality::Input || variable.kind.base_type() != BaseType::Real
+            {
+                bail!("input CSV column {name:?} is not a Real input of the FMU");
+            }
+            Ok(variable.value_reference)
+        })
+        .collect()
+}
+
+/// Runs the FMU from 0 to `settings.stop_time_s`: inputs set at every communication point before
+/// fmi2DoStep, all outputs read after initialization and after every step.
+pub fn simulate(
+    fmu: &Fmu,
+    settings: &SimulationSettings,
+    input: Option<&InputTable>,
+) -> Result<SimulationResult> {
+    let points = communication_points(settings.stop_time_s, settings.step_s)?;
+    let outputs = fmu.variables_with(Causality::Output);
+    let output_names: Vec<String> = outputs.iter().map(|v| v.name.clone()).collect();
+    let output_refs: Vec<u32> = outputs
+        .iter()
+        .filter(|v| v.kind.base_type() == BaseType::Real)
+        .map(|v| v.value_reference)
+        .collect();
+    if output_refs.len() != outputs.len() {
+        bail!("only Real outputs are supported");
+    }
+    let input_refs = match input {
+        Some(table) => input_references(fmu, table)?,
+        None => Vec::new(),
+    };
+    let mut instance = fmu.instantiate("simulation")?;
+    set_parameters(fmu, &mut instance, &settings.parameters)?;
+    instance.enter_initialization(0.0, Some(settings.stop_time_s))?;
+    if let Some(table) = input {
+        instance.set_real(&input_refs, table.values_at(0.0))?;
+    }
+    instance.exit_initialization()?;
+    let mut result = SimulationResult {
+        names: output_names,
+        time_s: Vec::with_capacity(points.len()),
+        rows: Vec::with_capacity(points.len()),
+    };
+    let mut values = vec![0.0; output_refs.len()];
+    instance.get_real(&output_refs, &mut values)?;
+    result.time_s.push(points[0]);
+    result.rows.push(values.clone());
+    for window in points.windows(2) {
+        let (t, t_next) = (window[0], window[1]);
+        if let Some(table) = input {
+            instance.set_real(&input_refs, table.values_at(t))?;
+        }
+        instance
+            .do_step(t, t_next - t)
+            .with_context(|| format!("stepping from t = {t} s"))?;
+        instance.get_real(&output_refs, &mut values)?;
+        result.time_s.push(t_next);
+        result.rows.push(values.clone());
+    }
+    instance.terminate()?;
+    Ok(result)
+}
+
+/// A step of `amplitude` in `setpoint.<channel>` at t = 0, `n_steps` communication steps of
+/// `step_s`: every output at every point.
+pub fn setpoint_step(
+    fmu: &Fmu,
+    channel: &str,
+    amplitude: f64,
+    step_s: f64,
+    n_steps: usize,
+) -> Result<SimulationResult> {
+    let table = InputTable {
+        names: vec![format!("setpoint.{channel}")],
+        rows: vec![(0.0, vec![amplitude])],
+    };
+    let settings = SimulationSettings {
+        stop_time_s: n_steps as f64 * step_s,
+        step_s,
+        parameters: Vec::new(),
+    };
+    simulate(fmu, &settings, Some(&table))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn repeated_time_is_a_step_and_values_hold_between_rows() {
+        let table = InputTable::parse_csv("time,u\n0,1\n0.5,1\n0.5,2\n1,3\n").unwrap();
+        assert_eq!(table.values_at(-1.0), &[1.0]);
+        assert_eq!(table.values_at(0.49), &[1.0]);
+        assert_eq!(table.values_at(0.5), &[2.0]);
+        assert_eq!(table.values_at(0.99), &[2.0]);
+        assert_eq!(table.values_at(7.0), &[3.0]);
+    }
+
+    #[test]
+    fn malformed_tables_are_refused_with_the_line() {
+        let cases = [
+            ("", "empty"),
+            ("t,u\n0,1\n", "first column must be \"time\""),
+            ("time,u\n0,1\n0.2\n", "line 3: 1 fields"),
+            ("time,u\n0,x\n", "u = \"x\" is not a finite number"),
+            ("time,u\n1,0\n0.5,0\n", "line 3: time 0.5 is earlier"),
+            ("time,u\n", "no rows"),
+        ];
+        for (text, expected) in cases {
+            let err = InputTable::parse_csv(text).unwrap_err().to_string();
+            assert!(err.contains(expected), "{text:?}: {err}");
+        }
+    }
+
+    #[test]
+    fn communication_points_do_not_drift_and_end_at_stop() {
+        let p = communication_points(0.1, 1e-4).unwrap();
+        assert_eq!(p.len(), 1001);
+        assert_eq!(p[777], 777.0 * 1e-4);
+        assert_eq!(*p.last().unwrap(), 0.1);
+        let q = communication_points(0.25, 0.1).unwrap();
+        assert_eq!(q, vec![0.0, 0.1, 0.2, 0.25]);
+        assert!(communication_points(1.0, 0.0).is_err());
+    }
+}

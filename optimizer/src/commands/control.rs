@@ -1,0 +1,103 @@
+//! `optimizer control`: placement (the spec's gamma) and control design at one geometry.
+
+use anyhow::Context as _;
+use fmu_stage::design_point::{DesignPoint, Provenance};
+use optimizer::control_step::{run_control, ControlOutcome, ControlRequest};
+use optimizer::pictures::control::plot_loop_gains;
+use optimizer::place::analyze_spec;
+use stage_codesign::control::ControlSettings;
+use stage_codesign::placement::place;
+use stage_codesign::reduced::ReducedSettings;
+use std::path::PathBuf;
+
+// The arguments of `optimizer control`.
+#[derive(clap::Args)]
+pub struct ControlArgs {
+    /// Stage spec, e.g. optimizer/specs/case1-proposed.toml.
+    #[arg(long)]
+    spec: std::path::PathBuf,
+    /// Design vector t_b,w_e,s,w_i,h_r in mm (default: the spec's theta_p).
+    #[arg(long, allow_hyphen_values = true)]
+    theta: Option<String>,
+    /// Output directory.
+    #[arg(long, default_value = "out/control")]
+    out: std::path::PathBuf,
+    /// Overlay this design point's loop gains (e.g. the baseline's) in DIR/loop-gains-compare.png.
+    #[arg(long)]
+    compare: Option<std::path::PathBuf>,
+}
+
+/// Runs `optimizer control`; prints the report table and the out directory.
+pub fn run(args: ControlArgs) -> anyhow::Result<()> {
+    let command = ControlCommand {
+        spec: args.spec,
+        theta: args.theta,
+        out_dir: args.out,
+        compare: args.compare,
+    };
+    let outcome = run_control_command(&command)?;
+    print!("{}", outcome.report.summary());
+    println!("wrote {}", command.out_dir.display());
+    Ok(())
+}
+
+/// What `optimizer control` asks for.
+#[derive(Debug, Clone)]
+pub struct ControlCommand {
+    pub spec: PathBuf,
+    /// "t_b,w_e,s,w_i,h_r" in mm; the spec's theta_p when absent.
+    pub theta: Option<String>,
+    pub out_dir: PathBuf,
+    /// Another design point (e.g. the baseline) whose loop gains are overlaid with this design's
+    /// in `DIR/loop-gains-compare.png` (paper Figs. "loop gains": proposed vs baseline).
+    pub compare: Option<PathBuf>,
+}
+
+/// `optimizer control`: FE modes at theta -> placement (the spec's `[placement]`) -> control design
+/// (the spec's `[control]`) -> `design-point.json`, `control.json`, `loop-gains.png` in the out dir.
+pub fn run_control_command(command: &ControlCommand) -> anyhow::Result<ControlOutcome> {
+    // Spec::load has validated [control] before any FE work starts.
+    let analyzed = analyze_spec(&command.spec, command.theta.as_deref())?;
+    let surface = &analyzed.analysis.surface;
+    let placement = place(surface, &analyzed.placement)?;
+    let control = ControlSettings {
+        sample_time_s: analyzed.spec.control.sample_time_s,
+        ..ControlSettings::default()
+    };
+    let name = command
+        .spec
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "stage".into());
+    let request = ControlRequest {
+        name,
+        modes: surface,
+        actuators: placement.actuators.selection.points.clone(),
+        sensors: placement.sensors.selection.points.clone(),
+        target_bandwidth_hz: analyzed.spec.control.target_bandwidth_hz,
+        reduced: ReducedSettings::for_placement(&analyzed.placement),
+        control,
+        provenance: Provenance {
+            spec: command.spec.display().to_string(),
+            theta_mm: analyzed.theta.to_array().to_vec(),
+            mass_kg: analyzed.analysis.mass_kg,
+            ..Provenance::default()
+        },
+        out_dir: Some(command.out_dir.clone()),
+    };
+    let outcome = run_control(&request)?;
+    if let Some(other_path) = &command.compare {
+        let text = std::fs::read_to_string(other_path)
+            .with_context(|| format!("reading {}", other_path.display()))?;
+        let other = DesignPoint::from_json(&text)
+            .with_context(|| format!("--compare {}", other_path.display()))?;
+        plot_loop_gains(
+            &[
+                (request.name.as_str(), &outcome.point),
+                (other.name.as_str(), &other),
+            ],
+            &command.out_dir.join("loop-gains-compare.png"),
+        )?;
+    }
+    Ok(outcome)
+}

@@ -1,0 +1,116 @@
+//! `optimizer optimize`: geometry optimization (paper eq. 2) of one spec.
+
+use anyhow::{anyhow, Result};
+use stage_codesign::optimize::{optimize_geometry, Method, OptimizationResult, OptimizeSettings};
+use stage_fe::modes::sparse_solver;
+use stage_fe::spec::Spec;
+
+// The arguments of `optimizer optimize`.
+#[derive(clap::Args)]
+pub struct OptimizeArgs {
+    /// Stage spec with an [optimization] table, e.g. optimizer/specs/case1-proposed.toml.
+    #[arg(long)]
+    spec: std::path::PathBuf,
+    /// slp (sensitivity-based, default) or cobyla; overrides optimization.method.
+    #[arg(long)]
+    method: Option<Method>,
+    /// Budget of FE evaluations; overrides optimization.max_evaluations.
+    #[arg(long)]
+    max_evaluations: Option<usize>,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs `optimizer optimize`; prints the JSON object or the table.
+pub fn run(args: OptimizeArgs) -> Result<()> {
+    let opts = OptimizeOptions {
+        spec: args.spec,
+        method: args.method,
+        max_evaluations: args.max_evaluations,
+        json: args.json,
+    };
+    print!("{}", run_optimize(&opts)?);
+    Ok(())
+}
+
+/// Options of `optimizer optimize`.
+#[derive(Debug, Clone, Default)]
+pub struct OptimizeOptions {
+    pub spec: std::path::PathBuf,
+    /// Overrides the spec's `optimization.method`.
+    pub method: Option<Method>,
+    pub max_evaluations: Option<usize>,
+    pub json: bool,
+}
+
+/// Runs `optimizer optimize`; returns what goes to stdout (progress goes to stderr).
+pub fn run_optimize(opts: &OptimizeOptions) -> Result<String> {
+    let spec = Spec::load(&opts.spec)?;
+    let table = spec.optimization.as_ref().ok_or_else(|| {
+        anyhow!(
+            "spec {} has no [optimization] table (the constraints of eq. 2)",
+            opts.spec.display()
+        )
+    })?;
+    let mut settings = OptimizeSettings::from_spec(table).progress(!opts.json);
+    if let Some(m) = opts.method {
+        settings = settings.method(m);
+    }
+    if let Some(n) = opts.max_evaluations {
+        settings = settings.max_evaluations(n);
+    }
+    let result = optimize_geometry(&spec, sparse_solver, &settings)?;
+    if opts.json {
+        return Ok(serde_json::to_string(&result)? + "\n");
+    }
+    Ok(result_table(&spec.name, &result))
+}
+
+/// The human-readable report of `optimizer optimize`.
+fn result_table(name: &str, r: &OptimizationResult) -> String {
+    use std::fmt::Write as _;
+    let mut out = String::new();
+    let t = r.optimum.theta_mm;
+    let _ = writeln!(out, "spec {name}: {:?}, {}", r.method, r.status);
+    let _ = writeln!(
+        out,
+        "{} FE evaluations, {} sensitivity assemblies, {} iterations, {:.2} s",
+        r.fe_evaluations, r.sensitivity_assemblies, r.iterations, r.seconds
+    );
+    let _ = writeln!(
+        out,
+        "theta_p [mm]: t_b {:.3} w_e {:.3} s {:.3} w_i {:.3} h_r {:.3}",
+        t[0], t[1], t[2], t[3], t[4]
+    );
+    let _ = writeln!(
+        out,
+        "mass {:.4} kg (initial design {:.4} kg)",
+        r.optimum.mass_kg, r.initial.mass_kg
+    );
+    for (c, m) in r.constraints.iter().zip(&r.optimum.margins) {
+        let _ = writeln!(out, "  {c:<18} margin {:+.4}", m);
+    }
+    let shown = r.optimum.flexible_hz.len().min(6);
+    let _ = writeln!(
+        out,
+        "flexible modes [Hz]: {}",
+        r.optimum.flexible_hz[..shown]
+            .iter()
+            .map(|f| format!("{f:.1}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
+    if !r.active_bounds.is_empty() {
+        let _ = writeln!(
+            out,
+            "at bounds: {}",
+            r.active_bounds
+                .iter()
+                .map(|(n, s)| format!("{n} ({s})"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    out
+}

@@ -1,0 +1,63 @@
+//! `optimizer place`: actuator/sensor placement on one design (or a modal result file).
+
+use optimizer::place::{parse_gammas, ModesSource, PlaceRequest};
+
+// The arguments of `optimizer place`.
+#[derive(clap::Args)]
+pub struct PlaceArgs {
+    /// Stage spec (TOML); its [placement] section gives the settings.
+    #[arg(long, required_unless_present = "modes", conflicts_with = "modes")]
+    spec: Option<std::path::PathBuf>,
+    /// Design t_b,w_e,s,w_i,h_r in mm (default: the spec's geometry.theta_p).
+    #[arg(long, requires = "spec")]
+    theta: Option<String>,
+    /// Or a modal result to place on (SurfaceModes JSON), with default settings.
+    #[arg(long)]
+    modes: Option<std::path::PathBuf>,
+    /// Weight of the uncontrolled modes (default: the settings' gamma, 50).
+    #[arg(long)]
+    gamma: Option<f64>,
+    /// General k-of-N search with the clarabel bound instead of the symmetric search.
+    #[arg(long)]
+    general: bool,
+    /// Also place for each of these gammas (comma separated) and draw the sweep.
+    #[arg(long)]
+    sweep: Option<String>,
+    /// Print exactly one JSON object on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Directory for placement.json and the picture.
+    #[arg(long)]
+    out: Option<std::path::PathBuf>,
+}
+
+impl PlaceArgs {
+    fn into_request(self) -> anyhow::Result<PlaceRequest> {
+        let source = match (self.spec, self.modes) {
+            (Some(path), _) => ModesSource::Spec {
+                path,
+                theta: self.theta,
+            },
+            (None, Some(path)) => ModesSource::File(path),
+            (None, None) => anyhow::bail!("place needs --spec or --modes"),
+        };
+        Ok(PlaceRequest {
+            source,
+            gamma: self.gamma,
+            general: self.general,
+            sweep: self
+                .sweep
+                .as_deref()
+                .map(parse_gammas)
+                .transpose()?
+                .unwrap_or_default(),
+            json: self.json,
+            out: self.out,
+        })
+    }
+}
+
+/// Runs `optimizer place`.
+pub fn run(args: PlaceArgs) -> anyhow::Result<()> {
+    optimizer::place::run(&args.into_request()?)
+}

@@ -1,0 +1,91 @@
+//! `optimizer simulate`: steps an FMU and writes every output as CSV.
+
+use anyhow::{anyhow, Context, Result};
+use fmi_host::import::Fmu;
+use fmi_host::simulate::{simulate, InputTable, SimulationSettings};
+use stage_files::write_atomically;
+use std::path::PathBuf;
+
+// The arguments of `optimizer simulate`.
+#[derive(clap::Args)]
+pub struct SimulateArgs {
+    fmu: std::path::PathBuf,
+    /// Stop time, seconds (the simulation starts at 0).
+    #[arg(long)]
+    stop_time: f64,
+    /// Communication step, seconds.
+    #[arg(long)]
+    step: f64,
+    /// Input table: header `time,<input names>`, piecewise constant; a repeated time is a step.
+    #[arg(long)]
+    input: Option<std::path::PathBuf>,
+    /// Output CSV (`time,<every output name>`); standard output if absent.
+    #[arg(long)]
+    output: Option<std::path::PathBuf>,
+    /// A parameter, `name=value` (e.g. internal_actuation=false); repeatable.
+    #[arg(long = "param", value_name = "NAME=VALUE")]
+    params: Vec<String>,
+}
+
+/// Runs `optimizer simulate`.
+pub fn run(a: SimulateArgs) -> Result<()> {
+    run_cli(&CliArgs {
+        fmu: a.fmu,
+        stop_time_s: a.stop_time,
+        step_s: a.step,
+        input: a.input,
+        output: a.output,
+        params: a.params,
+    })
+}
+
+/// Arguments of `optimizer simulate`.
+#[derive(Debug, Clone)]
+pub struct CliArgs {
+    pub fmu: PathBuf,
+    pub stop_time_s: f64,
+    pub step_s: f64,
+    pub input: Option<PathBuf>,
+    pub output: Option<PathBuf>,
+    /// `name=value` strings.
+    pub params: Vec<String>,
+}
+
+/// `optimizer simulate`: runs the FMU and writes the output CSV (to stdout without `--output`).
+pub fn run_cli(args: &CliArgs) -> Result<()> {
+    let parameters = args
+        .params
+        .iter()
+        .map(|p| {
+            p.split_once('=')
+                .map(|(n, v)| (n.trim().to_string(), v.trim().to_string()))
+                .ok_or_else(|| anyhow!("--param {p:?}: expected NAME=VALUE"))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let input = match &args.input {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("reading input CSV {}", path.display()))?;
+            Some(InputTable::parse_csv(&text).with_context(|| format!("{}", path.display()))?)
+        }
+        None => None,
+    };
+    let fmu = Fmu::open(&args.fmu)?;
+    let settings = SimulationSettings {
+        stop_time_s: args.stop_time_s,
+        step_s: args.step_s,
+        parameters,
+    };
+    let result = simulate(&fmu, &settings, input.as_ref())?;
+    let csv = result.to_csv();
+    match &args.output {
+        Some(path) => write_atomically(path, csv.as_bytes()),
+        None => {
+            use std::io::Write;
+            std::io::stdout()
+                .lock()
+                .write_all(csv.as_bytes())
+                .context("writing the CSV to standard output")
+        }
+    }
+}

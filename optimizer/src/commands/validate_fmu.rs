@@ -1,0 +1,15 @@
+//! `optimizer validate-fmu`: archive, modelDescription and stepping checks of an FMU.
+
+// The arguments of `optimizer validate-fmu`.
+#[derive(clap::Args)]
+pub struct ValidateFmuArgs {
+    fmu: std::path::PathBuf,
+    /// Print the report as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs `optimizer validate-fmu`.
+pub fn run(args: ValidateFmuArgs) -> anyhow::Result<()> {
+    optimizer::validation::run_cli(&args.fmu, args.json)
+}

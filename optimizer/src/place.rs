@@ -1,0 +1,321 @@
+//! The `optimizer place` command: load a modal result, place actuators and sensors, report
+//! (text or one JSON object), and optionally write the result and the gamma-sweep picture.
+
+use crate::pictures::placement as figures;
+use anyhow::{ensure, Context, Result};
+use fmu_stage::design_point::Point;
+use serde::Serialize;
+use stage_codesign::placement::{gamma_sweep, place, Placement, PlacementSettings, Search};
+use stage_codesign::reduced::{ReducedModel, ReducedSettings};
+use stage_fe::geometry::StageGeometry;
+use stage_fe::modes::{ModalAnalysis, ModalAnalyzer, SurfaceModes};
+use stage_fe::spec::{Spec, ThetaP};
+use std::path::{Path, PathBuf};
+
+/// Where the modal result comes from.
+#[derive(Debug, Clone)]
+pub enum ModesSource {
+    /// A stage spec (its `[placement]` section gives the settings) at design `theta`
+    /// ("t_b,w_e,s,w_i,h_r" mm; the spec's theta_p when absent), analyzed by the FE model.
+    Spec {
+        path: PathBuf,
+        theta: Option<String>,
+    },
+    /// A modal result written as JSON (`SurfaceModes`), placed with default settings.
+    File(PathBuf),
+}
+
+impl Default for ModesSource {
+    fn default() -> Self {
+        ModesSource::File(PathBuf::new())
+    }
+}
+
+/// What the command line asks for.
+#[derive(Debug, Clone, Default)]
+pub struct PlaceRequest {
+    pub source: ModesSource,
+    pub gamma: Option<f64>,
+    pub general: bool,
+    /// Gammas of a sweep (picture `gamma_sweep.png` in `out`).
+    pub sweep: Vec<f64>,
+    pub json: bool,
+    pub out: Option<PathBuf>,
+}
+
+/// The JSON the command prints: the contract `actuators`, `sensors`, `objective` (+ `bound`, `gap`
+/// with the general search), then the details.
+#[derive(Debug, Clone, Serialize)]
+pub struct PlaceReport {
+    pub actuators: Vec<Point>,
+    pub sensors: Vec<Point>,
+    /// J_a + J_o.
+    pub objective: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bound: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gap: Option<f64>,
+    pub placement: Placement,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub sweep: Vec<Placement>,
+}
+
+impl PlaceReport {
+    fn new(placement: Placement, sweep: Vec<Placement>) -> Self {
+        let bound = placement.bound();
+        Self {
+            actuators: placement.actuators.selection.points.clone(),
+            sensors: placement.sensors.selection.points.clone(),
+            objective: placement.objective,
+            gap: bound.map(|b| (b - placement.objective).max(0.0)),
+            bound,
+            placement,
+            sweep,
+        }
+    }
+}
+
+/// Runs the command.
+pub fn run(req: &PlaceRequest) -> Result<()> {
+    let (modes, mut settings) = resolve(&req.source)?;
+    let modes = &modes;
+    if let Some(g) = req.gamma {
+        settings.gamma = g;
+    }
+    if req.general {
+        settings.search = Search::General;
+    }
+    let placement = place(modes, &settings)?;
+    let sweep = gamma_sweep(modes, &settings, &req.sweep)?;
+    let report = PlaceReport::new(placement, sweep);
+    if let Some(dir) = &req.out {
+        write_outputs(dir, modes, &settings, &report)?;
+    }
+    if req.json {
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        print_text(&report);
+    }
+    Ok(())
+}
+
+/// The modal result and the placement settings of a source.
+fn resolve(source: &ModesSource) -> Result<(SurfaceModes, PlacementSettings)> {
+    match source {
+        ModesSource::File(path) => Ok((load_modes(path)?, PlacementSettings::default())),
+        ModesSource::Spec { path, theta } => {
+            let analyzed = analyze_spec(path, theta.as_deref())?;
+            Ok((analyzed.analysis.surface, analyzed.placement))
+        }
+    }
+}
+
+/// A spec analyzed at one design: what `place` and the later pipeline steps start from.
+pub struct AnalyzedSpec {
+    pub spec: Spec,
+    pub theta: ThetaP,
+    pub analysis: ModalAnalysis,
+    /// The spec's `[placement]` settings with `actuators_at_magnets` resolved to the magnet centres.
+    pub placement: PlacementSettings,
+}
+
+/// Loads `path`, analyzes it at `theta` ("t_b,w_e,s,w_i,h_r" mm; the spec's theta_p when absent)
+/// and resolves the placement settings against the stage geometry.
+pub fn analyze_spec(path: &Path, theta: Option<&str>) -> Result<AnalyzedSpec> {
+    let spec = Spec::load(path)?;
+    let theta = match theta {
+        Some(text) => ThetaP::parse_csv(text)?,
+        None => spec.geometry.theta_p,
+    };
+    spec.geometry.bounds.check(&theta)?;
+    let placement = resolve_placement(&spec, &theta)?;
+    let analysis = ModalAnalyzer::new(&spec).analyze(&theta, None)?;
+    Ok(AnalyzedSpec {
+        spec,
+        theta,
+        analysis,
+        placement,
+    })
+}
+
+/// The spec's `[placement]` settings at design `theta`, with `actuators_at_magnets` resolved to
+/// the magnet centres of the stage geometry.
+pub fn resolve_placement(spec: &Spec, theta: &ThetaP) -> Result<PlacementSettings> {
+    let mut placement = spec.placement.clone();
+    if placement.actuators_at_magnets {
+        let geometry = StageGeometry::new(spec, theta)?;
+        ensure!(
+            !geometry.magnets.is_empty(),
+            "placement.actuators_at_magnets is set but the spec has no [magnets]"
+        );
+        let centres = geometry.magnets.iter().map(|m| {
+            let [x_m, y_m, _] = m.centre_m();
+            Point { x_m, y_m }
+        });
+        placement.fixed_actuators = Some(centres.collect());
+    }
+    Ok(placement)
+}
+
+/// Loads a modal result written as JSON.
+fn load_modes(path: &Path) -> Result<SurfaceModes> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| {
+        format!(
+            "{} is not a modal result (SurfaceModes JSON)",
+            path.display()
+        )
+    })
+}
+
+fn write_outputs(
+    dir: &Path,
+    modes: &SurfaceModes,
+    settings: &PlacementSettings,
+    report: &PlaceReport,
+) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    stage_files::write_atomically(
+        &dir.join("placement.json"),
+        serde_json::to_string_pretty(report)?.as_bytes(),
+    )?;
+    let panels = if report.sweep.is_empty() {
+        std::slice::from_ref(&report.placement)
+    } else {
+        &report.sweep[..]
+    };
+    let name = if report.sweep.is_empty() {
+        "placement.png"
+    } else {
+        "gamma_sweep.png"
+    };
+    figures::plot_gamma_sweep(modes, settings, panels, &dir.join(name))?;
+    plot_plants(
+        modes,
+        settings,
+        panels,
+        &dir.join(name.replace(".png", "_bode.png")),
+    )
+}
+
+/// Decoupled open-loop plant of each placement (paper Fig. "case_1_bode"), drawn by the control
+/// stage's Bode plot.
+fn plot_plants(
+    modes: &SurfaceModes,
+    settings: &PlacementSettings,
+    placements: &[Placement],
+    path: &Path,
+) -> Result<()> {
+    let reduced = ReducedSettings::for_placement(settings);
+    let models = placements
+        .iter()
+        .map(|p| {
+            let (a, s) = (&p.actuators.selection.points, &p.sensors.selection.points);
+            let model = ReducedModel::from_surface_modes(modes, a, s, &reduced)?;
+            Ok((format!("gamma = {}", p.gamma), model))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let labelled: Vec<(&str, &ReducedModel)> =
+        models.iter().map(|(l, m)| (l.as_str(), m)).collect();
+    crate::pictures::control::plot_plant_bode(&labelled, path)
+}
+
+fn print_text(r: &PlaceReport) {
+    let p = &r.placement;
+    for (name, side) in [("actuators", &p.actuators), ("sensors", &p.sensors)] {
+        let how = if side.fixed { " (fixed)" } else { "" };
+        println!(
+            "{name}{how}: J = {:.6e}, cond = {:.3}",
+            side.selection.objective, side.selection.condition
+        );
+        for q in &side.selection.points {
+            println!("  ({:+.4} m, {:+.4} m)", q.x_m, q.y_m);
+        }
+        if let Some(c) = &side.certificate {
+            println!(
+                "  {:?} over {} candidates; bound {:.6e}, gap {:.3e}",
+                c.method, c.candidates, c.bound, c.gap
+            );
+        }
+    }
+    println!(
+        "gamma = {}, J_a + J_o = {:.6e}, collocated: {}",
+        p.gamma, p.objective, p.collocated
+    );
+    if let (Some(b), Some(g)) = (r.bound, r.gap) {
+        println!("bound = {b:.6e}, certified gap = {g:.3e}");
+    }
+    for s in &r.sweep {
+        let q = s.actuators.selection.points[0];
+        println!(
+            "sweep gamma = {:>6}: first actuator ({:+.4}, {:+.4}) m, J = {:.6e}",
+            s.gamma, q.x_m, q.y_m, s.objective
+        );
+    }
+}
+
+/// Parses "0,1,5" into gammas.
+pub fn parse_gammas(text: &str) -> Result<Vec<f64>> {
+    let g: Vec<f64> = text
+        .split(',')
+        .map(|t| {
+            t.trim()
+                .parse::<f64>()
+                .with_context(|| format!("bad gamma {t:?}"))
+        })
+        .collect::<Result<_>>()?;
+    ensure!(!g.is_empty(), "empty gamma list");
+    Ok(g)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use stage_codesign::fixtures::plate_modes;
+
+    /// The output contract of `place --json --general` (issue #4 item 6): actuators, sensors as
+    /// {x_m, y_m} lists, objective = J_a + J_o, bound >= objective, gap = bound - objective.
+    #[test]
+    fn general_run_writes_the_json_contract() {
+        let dir = std::env::temp_dir().join(format!("place-cmd-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let modes_path = dir.join("modes.json");
+        std::fs::write(
+            &modes_path,
+            serde_json::to_string(&plate_modes(9, 0.3, 0.34, 0.0)).unwrap(),
+        )
+        .unwrap();
+        let req = PlaceRequest {
+            source: ModesSource::File(modes_path),
+            general: true,
+            sweep: vec![0.0, 50.0],
+            out: Some(dir.clone()),
+            ..Default::default()
+        };
+        run(&req).unwrap();
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("placement.json")).unwrap())
+                .unwrap();
+        for side in ["actuators", "sensors"] {
+            let pts = v[side].as_array().unwrap();
+            assert_eq!(pts.len(), 4);
+            assert!(pts.iter().all(|p| p["x_m"].is_f64() && p["y_m"].is_f64()));
+        }
+        let (j, b, g) = (
+            v["objective"].as_f64().unwrap(),
+            v["bound"].as_f64().unwrap(),
+            v["gap"].as_f64().unwrap(),
+        );
+        assert!(b >= j && (g - (b - j)).abs() <= 1e-12 * b.abs());
+        assert!(dir.join("gamma_sweep.png").exists());
+        assert!(dir.join("gamma_sweep_bode.png").exists());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn gamma_lists_parse_and_reject_garbage() {
+        assert_eq!(parse_gammas("0, 1,50").unwrap(), vec![0.0, 1.0, 50.0]);
+        assert!(parse_gammas("1,x").is_err());
+    }
+}

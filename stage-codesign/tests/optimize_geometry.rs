@@ -1,0 +1,194 @@
+//! Geometry optimization (paper eq. 2, DESIGN.md section 9) on a coarse mesh with the
+//! production sparse eigen-solver (the sensitivities are checked against its full re-analyses).
+
+use stage_codesign::optimize::{
+    eigenvalue_sensitivities_with, optimize_geometry, Method, OptimizeSettings,
+};
+use stage_fe::geometry::StageGeometry;
+use stage_fe::mesh::MeshTopology;
+use stage_fe::modes::{sparse_solver, ModalAnalyzer};
+use stage_fe::spec::{Spec, ThetaP};
+
+/// A case spec on a coarse mesh (seconds per analysis in the dev profile).
+fn coarse_spec(name: &str) -> Spec {
+    let mut s = Spec::load(format!(
+        "{}/../optimizer/specs/{name}.toml",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap();
+    s.mesh.element_size_mm = 50.0;
+    s.mesh.min_rib_height_elements = 1;
+    s.modes.flexible_modes = 12;
+    s
+}
+
+fn settings(s: &Spec, method: Method) -> OptimizeSettings {
+    OptimizeSettings::from_spec(s.optimization.as_ref().unwrap()).method(method)
+}
+
+/// The semi-analytic sensitivities (assembled-matrix central differences, no re-solve) against
+/// central finite differences of full re-analyses (independent: two eigen-solves per variable).
+#[test]
+fn eigenvalue_sensitivities_match_finite_differences_of_reanalysis() {
+    let s = coarse_spec("case1-proposed");
+    let theta = ThetaP::from_array([2.0, 2.0, 70.0, 2.0, 15.0]);
+    let mut an = ModalAnalyzer::with_solver(&s, sparse_solver);
+    let base = an.analyze(&theta, None).unwrap();
+    let topology = MeshTopology::new(&StageGeometry::new(&s, &theta).unwrap(), &s.mesh);
+    let modes = [0, 1, 2];
+    let step_mm = [1e-3; 5];
+    let semi = eigenvalue_sensitivities_with(&s, &topology, &base, &modes, &step_mm).unwrap();
+    let h_mm = [0.02, 0.02, 0.2, 0.02, 0.1];
+    for k in 0..5 {
+        let mut plus = theta.to_array();
+        let mut minus = theta.to_array();
+        plus[k] += h_mm[k];
+        minus[k] -= h_mm[k];
+        let ap = an.analyze(&ThetaP::from_array(plus), Some(&base)).unwrap();
+        let am = an.analyze(&ThetaP::from_array(minus), Some(&base)).unwrap();
+        for (j, &mode) in modes.iter().enumerate() {
+            let fd = (ap.eigenvalues[6 + mode] - am.eigenvalues[6 + mode]) / (2.0 * h_mm[k]);
+            let scale = semi[j].iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+            // Both are O(h^2) accurate; 1 % of the largest component of the mode's gradient.
+            assert!(
+                (semi[j][k] - fd).abs() <= 1e-2 * scale,
+                "mode {} variable {k}: semi-analytic {} vs finite difference {fd}",
+                mode + 1,
+                semi[j][k]
+            );
+        }
+    }
+}
+
+/// SLP and COBYLA on case 1 (proposed): the optimum is feasible, no small mass-reducing probe is
+/// feasible, and the two methods agree.
+#[test]
+fn slp_optimum_is_feasible_locally_optimal_and_matches_cobyla() {
+    let s = coarse_spec("case1-proposed");
+    let slp = optimize_geometry(&s, sparse_solver, &settings(&s, Method::Slp)).unwrap();
+    let tol = 1e-3;
+    assert!(slp.optimum.is_feasible(tol), "{:?}", slp.optimum.margins);
+    // Mass does not depend on s (the inner ribs span the plate whatever their offset), and falls
+    // with every other variable; t_b, w_e, w_i sit at their lower bounds, so the mass-reducing
+    // directions left are -h_r, alone or with a change of s. Each must break a constraint.
+    let [lo, hi] = [s.geometry.bounds.lower(), s.geometry.bounds.upper()];
+    let mut an = ModalAnalyzer::with_solver(&s, sparse_solver);
+    for ds in [0.0, 1.0, -1.0] {
+        let mut t = slp.optimum.theta_mm;
+        t[4] -= 0.02 * (hi[4] - lo[4]);
+        t[2] = (t[2] + ds * 0.02 * (hi[2] - lo[2])).clamp(lo[2], hi[2]);
+        let a = an.analyze(&ThetaP::from_array(t), None).unwrap();
+        assert!(a.mass_kg < slp.optimum.mass_kg);
+        // f_2 >= 500 Hz (the case-1 constraint) must fail at a lighter neighbour.
+        assert!(
+            a.flexible_hz[1] < 500.0 * (1.0 - tol),
+            "feasible lighter probe {t:?}: {:?}",
+            &a.flexible_hz[..3]
+        );
+    }
+    let cobyla = optimize_geometry(&s, sparse_solver, &settings(&s, Method::Cobyla)).unwrap();
+    assert!(
+        cobyla.optimum.is_feasible(tol),
+        "{:?}",
+        cobyla.optimum.margins
+    );
+    println!(
+        "slp: {} FE evaluations, {:.1} s, {:.4} kg {:?}\ncobyla: {} FE evaluations, {:.1} s, {:.4} kg {:?}",
+        slp.fe_evaluations,
+        slp.seconds,
+        slp.optimum.mass_kg,
+        slp.optimum.theta_mm,
+        cobyla.fe_evaluations,
+        cobyla.seconds,
+        cobyla.optimum.mass_kg,
+        cobyla.optimum.theta_mm
+    );
+    // Same optimum: masses within 0.5 %, rib height within 0.2 mm.
+    let rel = (slp.optimum.mass_kg - cobyla.optimum.mass_kg).abs() / slp.optimum.mass_kg;
+    assert!(
+        rel < 5e-3,
+        "slp {} kg vs cobyla {} kg",
+        slp.optimum.mass_kg,
+        cobyla.optimum.mass_kg
+    );
+    assert!((slp.optimum.theta_mm[4] - cobyla.optimum.theta_mm[4]).abs() < 0.2);
+}
+
+/// An unreachable bound ends with an error naming the violated constraint and the best design.
+#[test]
+fn infeasible_spec_names_the_violated_constraint() {
+    let mut s = coarse_spec("case1-proposed");
+    let opt = s.optimization.as_mut().unwrap();
+    opt.f_high_hz = 20000.0;
+    opt.max_evaluations = 6;
+    let err = optimize_geometry(&s, sparse_solver, &settings(&s, Method::Slp))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("infeasible") && err.contains("f_2 >= 20000 Hz"),
+        "{err}"
+    );
+    assert!(err.contains("best design theta_p"), "{err}");
+}
+
+#[test]
+fn optimization_table_is_validated() {
+    let mut s = coarse_spec("case1-proposed");
+    s.optimization.as_mut().unwrap().f_low_hz = Some(600.0);
+    let err = optimize_geometry(&s, sparse_solver, &settings(&s, Method::Slp))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("optimization.f_low_hz"), "{err}");
+    let mut s = coarse_spec("case1-proposed");
+    let settings = settings(&s, Method::Slp);
+    s.optimization = None;
+    let err = optimize_geometry(&s, sparse_solver, &settings);
+    assert!(err.unwrap_err().to_string().contains("[optimization]"));
+}
+
+#[test]
+fn restart_at_the_optimum_reuses_its_analysis_and_matches_a_fresh_one() {
+    // A sweep point starts at the previous optimum; when the optimizer's mesh is the optimum's own
+    // mesh, the optimum's analysis is handed back instead of re-analyzed. Reference: a fresh
+    // analyzer's cold analysis of the returned optimum (what every run did before).
+    let s = coarse_spec("case1-proposed");
+    let first = optimize_geometry(&s, sparse_solver, &settings(&s, Method::Slp)).unwrap();
+    let mut restarted = s.clone();
+    restarted.geometry.theta_p = ThetaP::from_array(first.optimum.theta_mm);
+    let second = optimize_geometry(&restarted, sparse_solver, &settings(&s, Method::Slp)).unwrap();
+    let rel = (second.optimum.mass_kg - first.optimum.mass_kg).abs() / first.optimum.mass_kg;
+    assert!(
+        rel < 1e-3,
+        "{} vs {} kg",
+        second.optimum.mass_kg,
+        first.optimum.mass_kg
+    );
+    let theta = ThetaP::from_array(second.optimum.theta_mm);
+    let fresh = ModalAnalyzer::with_solver(&s, sparse_solver)
+        .analyze(&theta, None)
+        .unwrap();
+    for (i, (a, b)) in second
+        .optimum
+        .flexible_hz
+        .iter()
+        .zip(&fresh.flexible_hz)
+        .enumerate()
+    {
+        assert!(
+            (a - b).abs() <= 1e-8 * b,
+            "mode {}: {a} vs fresh {b}",
+            i + 1
+        );
+    }
+    // The restart's mesh is the optimum's own from the start, so its optimum analysis is the
+    // optimizer's (the first run's may or may not be: on this 50 mm mesh the element counts of
+    // the initial design and the optimum happen to agree).
+    println!(
+        "first run {} FE evaluations (re-analyzed: {}), restart {} (re-analyzed: {})",
+        first.fe_evaluations,
+        first.optimum_reanalyzed,
+        second.fe_evaluations,
+        second.optimum_reanalyzed
+    );
+    assert!(!second.optimum_reanalyzed);
+}

@@ -1,0 +1,93 @@
+//! The production eigen step: the sparse shift-invert block Lanczos solver of `crate::eigen`, one
+//! instance (symbolic Cholesky) per assembly pattern.
+
+use super::{EigenSolution, EigenStep, ModalAnalyzer};
+use crate::assembly::{AssemblyPattern, SystemMatrices};
+use crate::eigen::{EigenError, EigenSettings, SparseEigenSolver};
+
+/// Basis columns per wanted mode of the retry after a stalled solve (twice this in all: 352 for
+/// 22 modes, above the 256 of the first attempt's automatic basis).
+const RETRY_BASIS_PER_MODE: usize = 8;
+/// Residual tolerance of the retry relative to the settings' tolerance.
+const RETRY_TOL_FACTOR: f64 = 10.0;
+use crate::spec::Spec;
+use anyhow::{anyhow, Result};
+use faer::MatRef;
+
+impl EigenStep for SparseEigenSolver {
+    fn solve(
+        &mut self,
+        system: &SystemMatrices,
+        _n_modes: usize,
+        rigid_basis: MatRef<'_, f64>,
+        warm_start: Option<MatRef<'_, f64>>,
+    ) -> Result<EigenSolution> {
+        let k = system.k.as_ref();
+        let m = system.m.as_ref();
+        let pairs = match SparseEigenSolver::solve(self, k, m, Some(rigid_basis), warm_start) {
+            Err(first @ EigenError::NoConvergence { .. }) => {
+                if std::env::var_os("FE_EIGEN_STATS").is_some() {
+                    eprintln!("eigen: first attempt failed ({first}); retrying");
+                }
+                // A stalled iteration (the last wanted pair stuck a little above tolerance, seen at
+                // ~3e-6 on stages with magnets) gets one more attempt from a fresh random start
+                // with a twice larger basis and a 10x looser residual tolerance: the frequencies'
+                // error is of the order of the residual squared, the mode shapes' of the residual
+                // over the relative gap, both far below the FE discretization error.
+                let original = self.settings().clone();
+                let retry = original
+                    .clone()
+                    .tol(RETRY_TOL_FACTOR * original.tol)
+                    .max_basis(2 * RETRY_BASIS_PER_MODE * original.n_modes)
+                    .max_iterations(2 * original.max_iterations)
+                    .seed(original.seed ^ 0x9E37_79B9_7F4A_7C15);
+                self.set_settings(retry)
+                    .map_err(|e| anyhow!("eigen-solver: {e}"))?;
+                let second = SparseEigenSolver::solve(self, k, m, Some(rigid_basis), None);
+                self.set_settings(original)
+                    .map_err(|e| anyhow!("eigen-solver: {e}"))?;
+                second
+            }
+            first => first,
+        }
+        .map_err(|e| anyhow!("eigen-solver: {e}"))?;
+        if std::env::var_os("FE_EIGEN_STATS").is_some() {
+            eprintln!(
+                "eigen: {} block steps, K nnz {}, M nonzeros {}, factor nnz {}, {:?}",
+                pairs.iterations,
+                system.k.val().len(),
+                system.m.val().iter().filter(|v| **v != 0.0).count(),
+                self.factor_nnz(),
+                pairs.stats
+            );
+        }
+        Ok(EigenSolution {
+            eigenvalues: pairs.eigenvalues,
+            vectors: pairs.vectors,
+            factorization_s: pairs.stats.factorization_seconds,
+        })
+    }
+}
+
+/// A sparse eigen-solver for `pattern` computing `n_modes` modes (rigid ones included).
+pub fn sparse_solver(pattern: &AssemblyPattern, n_modes: usize) -> Result<SparseEigenSolver> {
+    let solver = SparseEigenSolver::new(
+        pattern.symbolic().as_ref(),
+        EigenSettings::default().n_modes(n_modes),
+    )
+    .map_err(|e| anyhow!("eigen-solver set-up: {e}"))?;
+    if std::env::var_os("FE_EIGEN_STATS").is_some() {
+        eprintln!(
+            "eigen set-up: symbolic Cholesky {:.3} s",
+            solver.symbolic_seconds
+        );
+    }
+    Ok(solver)
+}
+
+impl ModalAnalyzer<SparseEigenSolver> {
+    /// The production analyzer (sparse shift-invert eigen-solver).
+    pub fn new(spec: &Spec) -> Self {
+        ModalAnalyzer::with_solver(spec, sparse_solver)
+    }
+}
