@@ -7,7 +7,7 @@
 
 use std::ffi::{c_char, c_int, c_void, CStr, CString};
 use std::fmt;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
 use fmi2_abi::{
@@ -106,6 +106,27 @@ impl fmt::Display for CallError {
 
 impl std::error::Error for CallError {}
 
+/// Why an FMU binary could not be used. The loader's own reason (e.g. the unresolved symbol a
+/// Python-built FMU needs) is the error's source, so `{:#}` prints it.
+#[derive(Debug, thiserror::Error)]
+pub enum LoadError {
+    /// dlopen refused the library.
+    #[error("cannot load FMU binary {}", path.display())]
+    Open {
+        path: PathBuf,
+        #[source]
+        source: libloading::Error,
+    },
+    /// One of the 34 FMI 2.0 CS functions is missing (importers refuse such a binary, as fmpy does).
+    #[error("{} does not export {function}", path.display())]
+    MissingFunction {
+        path: PathBuf,
+        function: &'static str,
+        #[source]
+        source: libloading::Error,
+    },
+}
+
 macro_rules! fmi2_api {
     ($( $field:ident : $symbol:literal => fn($($arg:ty),*) $(-> $ret:ty)? ;)*) => {
         /// Every function of the FMI 2.0 CS API, resolved from the binary. All are resolved so
@@ -119,14 +140,18 @@ macro_rules! fmi2_api {
         pub const FMI2_CS_FUNCTIONS: &[&str] = &[$($symbol),*];
 
         impl Api {
-            fn load(library: &libloading::Library, path: &Path) -> Result<Api, String> {
+            fn load(library: &libloading::Library, path: &Path) -> Result<Api, LoadError> {
                 // SAFETY: each symbol is given the signature of fmi2Functions.h; the pointers stay
                 // valid while `library` is loaded, which the owning `Binary` guarantees.
                 unsafe {
                     Ok(Api {
                         $( $field: *library
                             .get::<unsafe extern "C" fn($($arg),*) $(-> $ret)?>(concat!($symbol, "\0").as_bytes())
-                            .map_err(|_| format!("{} does not export {}", path.display(), $symbol))?, )*
+                            .map_err(|source| LoadError::MissingFunction {
+                                path: path.to_path_buf(),
+                                function: $symbol,
+                                source,
+                            })?, )*
                     })
                 }
             }
@@ -181,11 +206,14 @@ pub struct Binary {
 impl Binary {
     /// Loads the shared library at `path` and resolves every FMI 2.0 CS function; a missing one
     /// is an error naming it.
-    pub fn load(path: &Path) -> Result<Arc<Binary>, String> {
+    pub fn load(path: &Path) -> Result<Arc<Binary>, LoadError> {
         // SAFETY: loading runs the library's initializers; an FMU binary is trusted code here
         // just as in every FMI importer.
-        let library = unsafe { libloading::Library::new(path) }
-            .map_err(|e| format!("cannot load FMU binary {}: {e}", path.display()))?;
+        let library =
+            unsafe { libloading::Library::new(path) }.map_err(|source| LoadError::Open {
+                path: path.to_path_buf(),
+                source,
+            })?;
         let api = Api::load(&library, path)?;
         Ok(Arc::new(Binary {
             api,

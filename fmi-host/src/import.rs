@@ -53,7 +53,7 @@ impl Fmu {
         }
         let dir = TempDir::new("stage-fmu")?;
         archive.extract(dir.path())?;
-        let binary = Binary::load(&dir.path().join(&binary_entry)).map_err(|e| anyhow!(e))?;
+        let binary = Binary::load(&dir.path().join(&binary_entry))?;
         let resource_uri = archive::file_uri(&dir.path().join("resources"))?;
         Ok(Fmu {
             description,

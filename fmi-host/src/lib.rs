@@ -15,7 +15,7 @@ pub mod simulate;
 pub mod ssp;
 
 pub use archive::{Archive, TempDir};
-pub use binary::{Binary, CallError, Instance, InstanceSpec, LogRecord, Status};
+pub use binary::{Binary, CallError, Instance, InstanceSpec, LoadError, LogRecord, Status};
 pub use import::Fmu;
 pub use master::{CosimSettings, Scheme, System};
 pub use simulate::{simulate, InputTable, SimulationResult, SimulationSettings};

@@ -4,7 +4,7 @@
 //! (`stage-codesign`) read them from here.
 
 use anyhow::{bail, ensure, Result};
-use fmu_stage::design_point::Point;
+use design_point::Point;
 use serde::{Deserialize, Serialize};
 
 // ---- [optimization] ----

@@ -104,10 +104,31 @@ fn a_binary_missing_an_fmi_function_is_refused_by_name() {
     // libm is a shared library without any fmi2 function.
     let message = Binary::load(std::path::Path::new("libm.so.6"))
         .err()
-        .unwrap();
+        .unwrap()
+        .to_string();
     assert!(
         message.contains("does not export fmi2GetTypesPlatform"),
         "{message}"
+    );
+}
+
+#[test]
+fn a_binary_the_loader_refuses_carries_the_loader_reason() {
+    // The loader's own text (glibc: "<path>: invalid ELF header") is the error's source, so the
+    // CLI's `{:#}` shows why, not just "dlopen failed".
+    let scratch = Scratch::new();
+    let path = scratch.dir.path().join("junk.so");
+    std::fs::write(&path, b"not a shared library").unwrap();
+    let error = Binary::load(&path).err().unwrap();
+    let reason = std::error::Error::source(&error)
+        .and_then(std::error::Error::source)
+        .map(|s| s.to_string())
+        .unwrap_or_default();
+    assert!(reason.contains("junk.so"), "{error:?}");
+    let shown = format!("{:#}", anyhow::Error::from(error));
+    assert!(
+        shown.contains("dlopen failed: ") && shown.contains("junk.so"),
+        "{shown}"
     );
 }
 
