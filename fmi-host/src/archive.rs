@@ -170,14 +170,18 @@ pub fn file_uri(dir: &Path) -> Result<String> {
     use std::os::unix::ffi::OsStrExt;
     let absolute =
         std::path::absolute(dir).with_context(|| format!("absolute path of {}", dir.display()))?;
+    // Everything but the RFC 3986 unreserved characters and the path separator.
+    const ESCAPED: &percent_encoding::AsciiSet = &percent_encoding::NON_ALPHANUMERIC
+        .remove(b'-')
+        .remove(b'.')
+        .remove(b'_')
+        .remove(b'~')
+        .remove(b'/');
     let mut uri = String::from("file://");
-    for &byte in absolute.as_os_str().as_bytes() {
-        if byte.is_ascii_alphanumeric() || b"-._~/".contains(&byte) {
-            uri.push(char::from(byte));
-        } else {
-            uri.push_str(&format!("%{byte:02X}"));
-        }
-    }
+    uri.extend(percent_encoding::percent_encode(
+        absolute.as_os_str().as_bytes(),
+        ESCAPED,
+    ));
     if !uri.ends_with('/') {
         uri.push('/');
     }

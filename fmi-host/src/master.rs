@@ -479,15 +479,9 @@ impl System {
 }
 
 fn progress_bar(visible: bool, steps: usize) -> indicatif::ProgressBar {
-    if !visible {
-        return indicatif::ProgressBar::hidden();
-    }
-    let bar = indicatif::ProgressBar::new(steps as u64);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "co-simulation {bar:40} {pos}/{len} steps ({elapsed} elapsed, {eta} left)",
-        )
-        .expect("a valid template"),
-    );
-    bar
+    stage_files::progress_bar(
+        visible,
+        steps,
+        "co-simulation {bar:40} {pos}/{len} steps ({elapsed} elapsed, {eta} left)",
+    )
 }

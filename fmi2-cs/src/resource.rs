@@ -36,24 +36,19 @@ pub fn resource_directory(uri: &str) -> Result<PathBuf, String> {
     Ok(PathBuf::from(std::ffi::OsString::from_vec(bytes)))
 }
 
+/// Decodes the percent escapes of `s`. A '%' not followed by two hex digits is an error: the
+/// decoder of `percent-encoding` would pass it through, and a wrong path is worse than a refusal.
 pub(crate) fn percent_decode(s: &str) -> Result<Vec<u8>, String> {
     let b = s.as_bytes();
-    let mut out = Vec::with_capacity(b.len());
-    let mut i = 0;
-    while i < b.len() {
-        if b[i] == b'%' {
-            let hex = b
+    if let Some(i) = (0..b.len()).find(|&i| {
+        b[i] == b'%'
+            && !b
                 .get(i + 1..i + 3)
-                .and_then(|h| std::str::from_utf8(h).ok());
-            let value = hex.and_then(|h| u8::from_str_radix(h, 16).ok());
-            out.push(value.ok_or_else(|| format!("invalid percent escape at byte {i}"))?);
-            i += 3;
-        } else {
-            out.push(b[i]);
-            i += 1;
-        }
+                .is_some_and(|h| h.iter().all(u8::is_ascii_hexdigit))
+    }) {
+        return Err(format!("invalid percent escape at byte {i}"));
     }
-    Ok(out)
+    Ok(percent_encoding::percent_decode_str(s).collect())
 }
 
 pub(crate) unsafe fn c_str<'a>(p: fmi2String) -> Option<&'a str> {

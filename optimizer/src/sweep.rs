@@ -449,15 +449,11 @@ fn point_message(record: &SweepRecord) -> String {
 }
 
 fn progress_bar(show: bool, total: usize, done: usize) -> indicatif::ProgressBar {
-    if !show {
-        return indicatif::ProgressBar::hidden();
-    }
-    let bar = indicatif::ProgressBar::new(total as u64);
-    if let Ok(style) = indicatif::ProgressStyle::with_template(
+    let bar = stage_files::progress_bar(
+        show,
+        total,
         "sweep [{elapsed_precise}] {bar:30} {pos}/{len} points, ETA {eta} {msg}",
-    ) {
-        bar.set_style(style);
-    }
+    );
     bar.set_position(done as u64);
     // The ETA must come from this run's pace, not count the points a killed run finished.
     bar.reset_eta();

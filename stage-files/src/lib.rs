@@ -1,5 +1,6 @@
-//! Output files: every file the tool writes goes through [`write_atomically`], so a reader (or a
-//! killed run) never sees half a file.
+//! What the tool puts out while it runs: every file it writes goes through [`write_atomically`], so
+//! a reader (or a killed run) never sees half a file; every progress bar comes from
+//! [`progress_bar`].
 
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
@@ -36,4 +37,18 @@ pub fn sibling_temporary(path: &Path) -> PathBuf {
 pub fn unique_counter() -> u64 {
     static COUNTER: AtomicU64 = AtomicU64::new(0);
     COUNTER.fetch_add(1, Ordering::Relaxed)
+}
+
+/// A progress bar of `len` steps on standard error drawn with the indicatif `template`, or a
+/// hidden one when not `visible` (so callers update it unconditionally).
+pub fn progress_bar(visible: bool, len: usize, template: &str) -> indicatif::ProgressBar {
+    if !visible {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(len as u64);
+    // Every template is a literal of this workspace; a bad one would only lose the styling.
+    if let Ok(style) = indicatif::ProgressStyle::with_template(template) {
+        bar.set_style(style);
+    }
+    bar
 }

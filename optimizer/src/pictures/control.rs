@@ -1,6 +1,6 @@
 //! Control pictures: loop gains of design points, Bode plots of reduced plants.
 
-use crate::pictures::{register_font, FONT};
+use crate::pictures::{write_png, FONT};
 use anyhow::{ensure, Context};
 use fmu_stage::design_point::DesignPoint;
 use nalgebra::Complex;
@@ -238,22 +238,17 @@ fn plot_error(e: impl std::fmt::Display) -> anyhow::Error {
     anyhow::anyhow!("drawing failed: {e}")
 }
 
-/// Draws rows x columns of log-frequency panels into a PNG, written atomically (temp + rename).
+/// Draws rows x columns of log-frequency panels into a PNG, written atomically.
 fn draw_panels(
     path: &Path,
     caption: &str,
     rows: &[Vec<Panel>],
     range_hz: (f64, f64),
 ) -> anyhow::Result<()> {
-    use plotters::prelude::*;
-    register_font();
     let n_cols = rows.iter().map(Vec::len).max().unwrap_or(1);
     let (panel_w, panel_h) = (520u32, 300u32);
     let size = (panel_w * n_cols as u32, panel_h * rows.len() as u32 + 40);
-    let tmp = path.with_extension("tmp.png");
-    {
-        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
-        root.fill(&WHITE).map_err(plot_error)?;
+    write_png(path, size, |root| {
         let root = root.titled(caption, (FONT, 24)).map_err(plot_error)?;
         let areas = root.split_evenly((rows.len(), n_cols));
         for (r, row) in rows.iter().enumerate() {
@@ -261,10 +256,8 @@ fn draw_panels(
                 draw_panel(&areas[r * n_cols + c], panel, range_hz, c == 0)?;
             }
         }
-        root.present().map_err(plot_error)?;
-    }
-    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
-    Ok(())
+        Ok(())
+    })
 }
 
 fn draw_panel<DB: plotters::prelude::DrawingBackend>(

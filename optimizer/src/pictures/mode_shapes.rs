@@ -1,7 +1,7 @@
 //! PNG pictures of mode shapes: the top-surface vertical displacement as a colour map (blue
 //! negative, red positive) with the nodal lines (w = 0) in black.
 
-use crate::pictures::{register_font, FONT};
+use crate::pictures::{write_png, Canvas, FONT};
 use anyhow::{anyhow, Result};
 use plotters::prelude::*;
 use stage_fe::modes::{SurfaceMode, SurfaceModes};
@@ -14,28 +14,30 @@ pub fn plot_flexible_modes(
     count: usize,
 ) -> Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir).map_err(|e| anyhow!("cannot create {}: {e}", dir.display()))?;
-    register_font();
     let mut paths = Vec::new();
     for (i, mode) in surface.flexible.iter().take(count).enumerate() {
         let path = dir.join(format!("flex{:02}.png", i + 1));
-        let tmp = dir.join(format!(".flex{:02}.tmp{}.png", i + 1, std::process::id()));
-        draw_mode(surface, mode, i + 1, &tmp)?;
-        std::fs::rename(&tmp, &path)
-            .map_err(|e| anyhow!("cannot write {}: {e}", path.display()))?;
+        write_png(&path, (640, 640), |root| {
+            draw_mode(surface, mode, i + 1, &path, root)
+        })?;
         paths.push(path);
     }
     Ok(paths)
 }
 
-fn draw_mode(s: &SurfaceModes, mode: &SurfaceMode, number: usize, path: &Path) -> Result<()> {
+fn draw_mode(
+    s: &SurfaceModes,
+    mode: &SurfaceMode,
+    number: usize,
+    path: &Path,
+    root: &Canvas,
+) -> Result<()> {
     let err = |e: &dyn std::fmt::Display| anyhow!("plotting {}: {e}", path.display());
     let mm = |v: f64| v * 1e3;
     let (x0, x1) = (mm(s.x_m[0]), mm(*s.x_m.last().unwrap()));
     let (y0, y1) = (mm(s.y_m[0]), mm(*s.y_m.last().unwrap()));
-    let root = BitMapBackend::new(path, (640, 640)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(&e))?;
     let hz = mode.omega_rad_s / (2.0 * std::f64::consts::PI);
-    let mut chart = ChartBuilder::on(&root)
+    let mut chart = ChartBuilder::on(root)
         .caption(
             format!("flexible mode {number}: {hz:.1} Hz (top surface w)"),
             (FONT, 20),
@@ -90,7 +92,6 @@ fn draw_mode(s: &SurfaceModes, mode: &SurfaceMode, number: usize, path: &Path) -
         (hits.len() >= 2).then(|| PathElement::new(hits[..2].to_vec(), BLACK.stroke_width(2)))
     });
     chart.draw_series(segments).map_err(|e| err(&e))?;
-    root.present().map_err(|e| err(&e))?;
     Ok(())
 }
 

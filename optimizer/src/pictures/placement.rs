@@ -1,8 +1,8 @@
 //! Pictures of placement: the per-point score field over the top surface, the chosen points and the
 //! nodal lines (zero contours) of flexible modes 2-4, one panel per gamma (paper Fig. "case_1_gamma").
 
-use crate::pictures::{register_font, FONT};
-use anyhow::{anyhow, Context, Result};
+use crate::pictures::{write_png, FONT};
+use anyhow::{anyhow, Result};
 use plotters::prelude::*;
 use stage_codesign::placement::{Candidates, Placement, PlacementSettings};
 use stage_fe::modes::{SurfaceMode, SurfaceModes};
@@ -77,14 +77,9 @@ pub fn plot_gamma_sweep(
     placements: &[Placement],
     path: &Path,
 ) -> Result<()> {
-    register_font();
     let cols = placements.len().clamp(1, 4);
     let rows = placements.len().div_ceil(cols).max(1);
-    let tmp = path.with_extension("tmp.png");
-    {
-        let root =
-            BitMapBackend::new(&tmp, (cols as u32 * 330, rows as u32 * 350)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+    write_png(path, (cols as u32 * 330, rows as u32 * 350), |root| {
         for (panel, p) in root.split_evenly((rows, cols)).iter().zip(placements) {
             let s = PlacementSettings {
                 gamma: p.gamma,
@@ -94,9 +89,8 @@ pub fn plot_gamma_sweep(
             draw_panel(panel, modes, &field, p)
                 .map_err(|e| anyhow!("drawing gamma {}: {e}", p.gamma))?;
         }
-        root.present().map_err(|e| anyhow!("{e}"))?;
-    }
-    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))
+        Ok(())
+    })
 }
 
 type Panel<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;

@@ -4,7 +4,7 @@
 
 use super::plan::SweepPlan;
 use super::store::SweepRecord;
-use crate::pictures::{register_font, FONT};
+use crate::pictures::FONT;
 use crate::study::DesignResult;
 use anyhow::{anyhow, Context, Result};
 use stage_fe::spec::THETA_NAMES;
@@ -136,31 +136,18 @@ fn designs_by_chain<'a>(plan: &SweepPlan, records: &'a [SweepRecord]) -> Vec<Cha
 }
 
 fn draw_figure(path: &Path, caption: &str, panels: &[Panel], columns: usize) -> Result<()> {
-    use plotters::prelude::*;
-    register_font();
     let rows = panels.len().div_ceil(columns);
     let (panel_w, panel_h) = (560u32, 380u32);
     let size = (panel_w * columns as u32, panel_h * rows as u32 + 40);
-    // The bitmap backend picks the encoder from the extension, so the temporary keeps ".png".
-    let temporary = stage_files::sibling_temporary(path).with_extension("png");
-    let drawn = (|| -> Result<()> {
-        let root = BitMapBackend::new(&temporary, size).into_drawing_area();
-        root.fill(&WHITE).map_err(plot_error)?;
+    crate::pictures::write_png(path, size, |root| {
         let root = root.titled(caption, (FONT, 24)).map_err(plot_error)?;
         let areas = root.split_evenly((rows, columns));
         for (k, (area, panel)) in areas.iter().zip(panels).enumerate() {
             // Every panel has the same chains: one legend is enough.
             draw_panel(area, panel, k == 0)?;
         }
-        root.present().map_err(plot_error)
-    })();
-    let result = drawn.and_then(|()| {
-        std::fs::rename(&temporary, path).with_context(|| format!("writing {}", path.display()))
-    });
-    if result.is_err() {
-        let _ = std::fs::remove_file(&temporary);
-    }
-    result
+        Ok(())
+    })
 }
 
 fn draw_panel<DB: plotters::prelude::DrawingBackend>(
