@@ -1,12 +1,16 @@
 #!/usr/bin/env bash
 # Installs what the project needs on a fresh Debian machine (idempotent, quiet when all is there):
 # - liblapack-dev, libblas-dev: clarabel's PSD cone (actuator/sensor placement bound);
-# - a Python venv at .venv with fmpy: the external checks of exported FMUs.
+# - a Python venv at .venv with fmpy: the external checks of exported FMUs;
+# - munge, slurmctld, slurmd, slurm-client: the single-node Slurm of the sweep's cluster test
+#   (scripts/slurm-local.sh; SKIP_SLURM=1 skips them and that test).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 
 need_apt=()
-for pkg in liblapack-dev libblas-dev python3-venv; do
+pkgs=(liblapack-dev libblas-dev python3-venv)
+[ "${SKIP_SLURM:-0}" = "1" ] || pkgs+=(munge slurmctld slurmd slurm-client)
+for pkg in "${pkgs[@]}"; do
   dpkg -s "$pkg" >/dev/null 2>&1 || need_apt+=("$pkg")
 done
 # python3-venv is only needed when the interpreter cannot make a venv by itself.
@@ -19,6 +23,14 @@ if [ ${#need_apt[@]} -gt 0 ]; then
   sudo_cmd=""
   [ "$(id -u)" -eq 0 ] || sudo_cmd="sudo"
   $sudo_cmd apt-get update -qq
+  # The daemons' packages must not start services (scripts/slurm-local.sh starts its own, with
+  # its own configuration): without a policy-rc.d, one that denies starts is in place meanwhile.
+  policy=/usr/sbin/policy-rc.d
+  if [ ! -e "$policy" ]; then
+    printf '#!/bin/sh\nexit 101\n' | $sudo_cmd tee "$policy" >/dev/null
+    $sudo_cmd chmod 755 "$policy"
+    trap '$sudo_cmd rm -f "$policy"' EXIT
+  fi
   DEBIAN_FRONTEND=noninteractive $sudo_cmd apt-get install -y -qq "${need_apt[@]}" >/dev/null
 fi
 

@@ -126,6 +126,10 @@ enum Command {
         /// The merged directory (must not hold results yet).
         #[arg(long)]
         out: std::path::PathBuf,
+        /// Exit non-zero if a point of the grid is missing or failed (after writing the merge
+        /// and DIR/merge-report.txt).
+        #[arg(long)]
+        require_complete: bool,
     },
     // ---- co-simulation ----
     /// Co-simulate an SSP 1.0 system of FMUs (fixed step, Jacobi or Gauss-Seidel): CSV of every
@@ -166,6 +170,10 @@ struct SweepArgs {
     /// Number of tasks the chains are split over.
     #[arg(long, default_value_t = 1)]
     tasks: usize,
+    /// Cut each chain into K contiguous omega_high segments, each cold-started at its first point
+    /// (work units chains x segments are spread over --tasks and --jobs).
+    #[arg(long, default_value_t = 1)]
+    segments: usize,
     /// Start every point at the spec's theta_p instead of the previous optimum.
     #[arg(long)]
     no_warm_start: bool,
@@ -185,6 +193,7 @@ impl SweepArgs {
         options.jobs = self.jobs;
         options.shard = plan::Shard::new(self.task_index, self.tasks)?;
         options.warm_start = !self.no_warm_start;
+        options.segments = self.segments;
         options.progress = true;
         Ok(SweepCommand {
             spec: self.spec,
@@ -420,8 +429,15 @@ fn run(command: Command) -> anyhow::Result<()> {
             print!("{}", optimizer::sweep::run_cli(&args.into_command()?)?);
             Ok(())
         }
-        Command::Merge { dirs, out } => {
-            print!("{}", optimizer::sweep::run_merge_cli(&dirs, &out)?);
+        Command::Merge {
+            dirs,
+            out,
+            require_complete,
+        } => {
+            print!(
+                "{}",
+                optimizer::sweep::run_merge_cli(&dirs, &out, require_complete)?
+            );
             Ok(())
         }
         // ---- co-simulation ----

@@ -7,18 +7,21 @@
 //! ([`store`]); `--resume` continues a killed run from those lines (no point lost, none computed
 //! twice); `DIR/sweep.json` (the manifest) pins the spec and the grid, so a resume or a merge of
 //! results from a different spec is refused. Scale-out: chains are independent, so they run in
-//! parallel threads (`jobs`) and split over Slurm array tasks ([`plan::Shard`]); [`merge`]
-//! combines the task directories.
+//! parallel threads (`jobs`) and split over Slurm array tasks ([`plan::Shard`]); one chain can
+//! also be cut into contiguous omega_high segments (`segments`), each warm-started along itself
+//! from a cold start at its first point, so one chain spreads over tasks too; [`merge`] combines
+//! the task directories and reports what is missing ([`report`]).
 
 pub mod plan;
 pub mod plots;
+pub mod report;
 pub mod store;
 
 pub use crate::study::{ChainOptions, ChannelResult, DesignResult};
 
 use crate::spec::{Spec, ThetaP};
 use anyhow::{bail, Context, Result};
-use plan::{point_dir, Chain, RangeOverride, Shard, SweepPlan};
+use plan::{point_dir, Chain, RangeOverride, Shard, SweepPlan, Unit};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -40,6 +43,17 @@ pub struct Manifest {
     /// The ids of the chains this directory computes (all of them after a complete merge).
     pub chains: Vec<String>,
     pub warm_start: bool,
+    /// The segments each chain's points are cut into (`--segments`; 1 in older manifests).
+    #[serde(default = "one")]
+    pub segments: usize,
+    /// The task this directory belongs to (`--task-index/--tasks`; none after a merge and in
+    /// older manifests).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shard: Option<Shard>,
+}
+
+fn one() -> usize {
+    1
 }
 
 impl Manifest {
@@ -53,6 +67,8 @@ impl Manifest {
             Some("a different chain grid ([sweep] gammas/bandwidths_hz)")
         } else if self.warm_start != other.warm_start {
             Some("a different warm-start setting (--no-warm-start)")
+        } else if self.segments != other.segments {
+            Some("a different number of segments (--segments)")
         } else {
             None
         }
@@ -88,8 +104,11 @@ pub struct SweepOptions {
     pub retry_failed: bool,
     /// Chains computed in parallel.
     pub jobs: usize,
-    /// The chains of this task.
+    /// The work units of this task.
     pub shard: Shard,
+    /// Each chain's points cut into this many contiguous segments, each cold-started at its first
+    /// point (1: one warm-started chain).
+    pub segments: usize,
     /// Start each point's geometry optimization at the previous optimum (else at the spec's
     /// theta_p, the "cold" reference of the benchmark).
     pub warm_start: bool,
@@ -106,6 +125,7 @@ impl SweepOptions {
             retry_failed: false,
             jobs: 1,
             shard: Shard::default(),
+            segments: 1,
             warm_start: true,
             progress: false,
         }
@@ -166,15 +186,22 @@ where
 {
     let start = Instant::now();
     let plan = SweepPlan::new(spec, &options.range)?;
-    let selected = options.shard.select(&plan.chains)?;
+    let selected =
+        options
+            .shard
+            .select_units(&plan.chains, plan.omegas_hz.len(), options.segments)?;
+    let mut chain_ids: Vec<String> = selected.iter().map(|u| u.chain.id.clone()).collect();
+    chain_ids.dedup();
     let out = &options.out_dir;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let manifest = Manifest {
         spec_path: spec_path.to_path_buf(),
         spec: spec.clone(),
         plan: plan.clone(),
-        chains: selected.iter().map(|c| c.id.clone()).collect(),
+        chains: chain_ids,
         warm_start: options.warm_start,
+        segments: options.segments,
+        shard: Some(options.shard),
     };
     prepare_directory(out, &manifest, options.resume)?;
     let results_path = out.join(RESULTS_FILE);
@@ -185,10 +212,10 @@ where
         store::write_records(&results_path, &records)?;
         (results, records) = ResultStore::open(&results_path)?;
     }
-    check_records(&manifest, &records, &results_path)?;
+    check_records(&manifest, &selected, &records, &results_path)?;
     manifest.save(out)?;
 
-    let total = selected.len() * plan.omegas_hz.len();
+    let total = selected.iter().map(|u| u.points.len()).sum();
     let bar = progress_bar(options.progress, total, records.len());
     let done_before = records.len();
     let state = Mutex::new(SharedState {
@@ -212,8 +239,8 @@ where
         let workers: Vec<_> = (0..jobs)
             .map(|_| {
                 scope.spawn(|| -> Result<()> {
-                    while let Some(chain) = selected.get(next.fetch_add(1, Ordering::SeqCst)) {
-                        context.run_chain(chain, &evaluate).inspect_err(|_| {
+                    while let Some(unit) = selected.get(next.fetch_add(1, Ordering::SeqCst)) {
+                        context.run_unit(unit, &evaluate).inspect_err(|_| {
                             context.stop.store(true, Ordering::SeqCst);
                         })?;
                     }
@@ -270,6 +297,19 @@ fn prepare_directory(out: &Path, manifest: &Manifest, resume: bool) -> Result<()
                     out.display()
                 );
             }
+            if let (Some(a), Some(b)) = (found.shard, manifest.shard) {
+                if a != b {
+                    bail!(
+                        "cannot resume: the sweep in {} is task {} of {}, this run task {} of {} \
+                         (--task-index/--tasks)",
+                        out.display(),
+                        a.index,
+                        a.count,
+                        b.index,
+                        b.count
+                    );
+                }
+            }
             // A resume may add chains (e.g. complete a partial merge), never drop stored ones.
             if !found.chains.iter().all(|c| manifest.chains.contains(c)) {
                 bail!(
@@ -290,11 +330,18 @@ fn prepare_directory(out: &Path, manifest: &Manifest, resume: bool) -> Result<()
     }
 }
 
-/// Every stored record must be a point of this directory's chains, at most once.
-fn check_records(manifest: &Manifest, records: &[SweepRecord], path: &Path) -> Result<()> {
+/// Every stored record must be a point of this task's work units, at most once.
+fn check_records(
+    manifest: &Manifest,
+    units: &[Unit],
+    records: &[SweepRecord],
+    path: &Path,
+) -> Result<()> {
     let mut seen = BTreeSet::new();
     for r in records {
-        let known = manifest.chains.contains(&r.chain)
+        let known = units
+            .iter()
+            .any(|u| u.chain.id == r.chain && u.points.contains(&r.index))
             && manifest
                 .plan
                 .omegas_hz
@@ -302,7 +349,8 @@ fn check_records(manifest: &Manifest, records: &[SweepRecord], path: &Path) -> R
                 .is_some_and(|w| (w - r.omega_high_hz).abs() < 1e-9);
         if !known {
             bail!(
-                "{}: record chain {} point {} ({} Hz) is not part of this sweep",
+                "{}: record chain {} point {} ({} Hz) is not part of this sweep or task \
+                 (--task-index/--tasks/--segments)",
                 path.display(),
                 r.chain,
                 r.index,
@@ -351,12 +399,14 @@ struct ChainContext<'a> {
 }
 
 impl ChainContext<'_> {
-    /// Runs the missing points of one chain in order, each warm-started from the last design
-    /// before it (computed now or stored by an earlier run).
-    fn run_chain<F>(&self, chain: &Chain, evaluate: &F) -> Result<()>
+    /// Runs the missing points of one work unit (a chain's segment) in order, each warm-started
+    /// from the last design before it in the segment (computed now or stored by an earlier run);
+    /// the segment's first point starts cold.
+    fn run_unit<F>(&self, unit: &Unit, evaluate: &F) -> Result<()>
     where
         F: Fn(&SweepPoint) -> Result<DesignResult>,
     {
+        let chain = unit.chain;
         let stored: Vec<SweepRecord> = {
             let state = self.state.lock().unwrap_or_else(|p| p.into_inner());
             state
@@ -367,7 +417,8 @@ impl ChainContext<'_> {
                 .collect()
         };
         let mut previous: Option<ThetaP> = None;
-        for (index, &omega_high_hz) in self.plan.omegas_hz.iter().enumerate() {
+        for index in unit.points.clone() {
+            let omega_high_hz = self.plan.omegas_hz[index];
             if let Some(done) = stored.iter().find(|r| r.index == index) {
                 if let Some(d) = &done.design {
                     previous = Some(ThetaP::from_array(d.theta_mm));
@@ -517,8 +568,18 @@ pub fn summary_table(summary: &SweepSummary) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "{:<14} {:>7} {:>8} {:>8} {:>8} {:>10} {:>8} {:>6} {:>5} {:>7}",
-        "chain", "w_high", "mass kg", "f1 Hz", "f2 Hz", "J_p+J_o", "bw Hz", "max|S|", "FE", "s"
+        "{:<14} {:>7} {:>8} {:>8} {:>8} {:>10} {:>8} {:>6} {:>5} {:>5} {:>7}",
+        "chain",
+        "w_high",
+        "mass kg",
+        "f1 Hz",
+        "f2 Hz",
+        "J_p+J_o",
+        "bw Hz",
+        "max|S|",
+        "start",
+        "FE",
+        "s"
     );
     for r in &summary.records {
         match &r.design {
@@ -531,7 +592,7 @@ pub fn summary_table(summary: &SweepSummary) -> String {
                 let f = |i: usize| d.flexible_hz.get(i).copied().unwrap_or(f64::NAN);
                 let _ = writeln!(
                     out,
-                    "{:<14} {:>7.1} {:>8.4} {:>8.1} {:>8.1} {:>10.4} {:>8.1} {:>6.2} {:>5} {:>7.1}",
+                    "{:<14} {:>7.1} {:>8.4} {:>8.1} {:>8.1} {:>10.4} {:>8.1} {:>6.2} {:>5} {:>5} {:>7.1}",
                     r.chain,
                     r.omega_high_hz,
                     d.mass_kg,
@@ -540,6 +601,7 @@ pub fn summary_table(summary: &SweepSummary) -> String {
                     d.placement_objective,
                     plots::lowest_bandwidth_hz(d),
                     max_s,
+                    if r.warm_started { "warm" } else { "cold" },
                     d.fe_evaluations,
                     d.seconds
                 );
@@ -579,6 +641,8 @@ pub struct MergeSummary {
     pub records: usize,
     pub chains: Vec<String>,
     pub pictures: Vec<PathBuf>,
+    /// What the merged sweep lacks (missing and failed points) and what the segment starts cost.
+    pub report: report::Completeness,
 }
 
 /// Combines sweep directories of one spec and grid (e.g. the Slurm tasks' directories) into
@@ -597,6 +661,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary> {
     let out_canonical = out.canonicalize().ok();
     let mut merged: Option<Manifest> = None;
     let mut records: Vec<(SweepRecord, &Path)> = Vec::new();
+    let mut task_dirs: Vec<(Shard, PathBuf)> = Vec::new();
     for dir in inputs {
         if out_canonical.is_some() && dir.canonicalize().ok() == out_canonical {
             bail!("merge: the output {} is also an input", out.display());
@@ -607,6 +672,9 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary> {
                 dir.display()
             )
         })?;
+        if let Some(shard) = manifest.shard {
+            task_dirs.push((shard, dir.clone()));
+        }
         match &mut merged {
             None => merged = Some(manifest),
             Some(m) => {
@@ -637,6 +705,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary> {
     let plan = manifest.plan.clone();
     manifest.chains.sort_by_key(|id| plan.chain_position(id));
     manifest.chains.dedup();
+    manifest.shard = None;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     for (record, dir) in &records {
         if let Some(chain) = plan.chain(&record.chain) {
@@ -651,10 +720,13 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary> {
     store::write_records(&results_out, &records)?;
     manifest.save(out)?;
     let pictures = write_tables_and_pictures(out, &plan, &records)?;
+    let report = report::Completeness::new(&plan, manifest.segments, &task_dirs, &records);
+    crate::files::write_atomically(&out.join(report::REPORT_FILE), report.text().as_bytes())?;
     Ok(MergeSummary {
         records: records.len(),
         chains: manifest.chains,
         pictures,
+        report,
     })
 }
 
@@ -696,13 +768,22 @@ pub fn run_cli(command: &SweepCommand) -> Result<String> {
     Ok(text)
 }
 
-/// Runs `optimizer merge`; returns the report for stdout.
-pub fn run_merge_cli(inputs: &[PathBuf], out: &Path) -> Result<String> {
+/// Runs `optimizer merge`; returns the report for stdout. With `require_complete` a sweep with
+/// a missing or failed point is an error (after the merged directory and its report are written).
+pub fn run_merge_cli(inputs: &[PathBuf], out: &Path, require_complete: bool) -> Result<String> {
     let summary = merge(inputs, out)?;
-    Ok(format!(
-        "merged {} point(s) of chains {} into {}\n",
+    let text = format!(
+        "merged {} point(s) of chains {} into {}\n{}",
         summary.records,
         summary.chains.join(", "),
-        out.display()
-    ))
+        out.display(),
+        summary.report.text()
+    );
+    if require_complete && !summary.report.is_complete() {
+        bail!(
+            "{text}the merged sweep is incomplete (see {})",
+            out.join(report::REPORT_FILE).display()
+        );
+    }
+    Ok(text)
 }

@@ -7,7 +7,7 @@ use optimizer::spec::Spec;
 use optimizer::sweep::plan::{RangeOverride, Shard};
 use optimizer::sweep::store::{read_records, SweepRecord, CSV_FILE, RESULTS_FILE};
 use optimizer::sweep::{
-    merge, run_sweep_with, ChannelResult, DesignResult, SweepOptions, SweepPoint,
+    merge, run_merge_cli, run_sweep_with, ChannelResult, DesignResult, SweepOptions, SweepPoint,
 };
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -350,6 +350,104 @@ fn merged_shards_equal_one_parallel_run() {
     .unwrap();
     let err = merge(&[shards[0].clone(), foreign], &tempfile_dir("mixed")).unwrap_err();
     assert!(err.to_string().contains("computed with"), "{err}");
+}
+
+#[test]
+fn segments_split_one_chain_over_tasks_and_the_merge_names_what_is_missing() {
+    let spec = grid_spec("50.0", "120.0");
+    let single = tempfile_dir("seg-single");
+    let mut o = options(&single);
+    o.segments = 2;
+    o.jobs = 2;
+    let summary = run_sweep_with(&spec, &spec_path(), &o, model).unwrap();
+    // 5 points in two segments, 600-580 and 570-560 Hz: each starts cold, then warm along itself.
+    let warm: Vec<bool> = summary.records.iter().map(|r| r.warm_started).collect();
+    assert_eq!(warm, [false, true, true, false, true]);
+    let theta_p = spec.geometry.theta_p.to_array();
+    for (k, r) in summary.records.iter().enumerate() {
+        let d = r.design.as_ref().unwrap();
+        if r.warm_started {
+            let before = summary.records[k - 1].design.as_ref().unwrap();
+            assert_eq!(r.start_theta_mm, before.theta_mm);
+            assert_eq!(d.fe_evaluations, 4);
+        } else {
+            assert_eq!(r.start_theta_mm, theta_p);
+            assert_eq!(
+                d.fe_evaluations, 12,
+                "the cold start's cost is in the record"
+            );
+        }
+    }
+    // Two array tasks, one segment each, merged: the same records as the one process.
+    let tasks: Vec<PathBuf> = (0..2)
+        .map(|index| {
+            let dir = tempfile_dir(&format!("seg-task{index}"));
+            let mut o = options(&dir);
+            o.segments = 2;
+            o.shard = Shard::new(index, 2).unwrap();
+            let s = run_sweep_with(&spec, &spec_path(), &o, model).unwrap();
+            assert_eq!(s.records.len(), [3, 2][index]);
+            dir
+        })
+        .collect();
+    let merged = tempfile_dir("seg-merged");
+    let summary = merge(&tasks, &merged).unwrap();
+    assert!(summary.report.is_complete(), "{}", summary.report.text());
+    assert_eq!(summary.report.cold_fe_evaluations, [12, 12]);
+    assert_eq!(json_lines(&merged), json_lines(&single));
+    let report = std::fs::read_to_string(merged.join("merge-report.txt")).unwrap();
+    assert!(report.starts_with("complete: all 5 point(s)"), "{report}");
+    // Only task 0 merged: task 1's points are named as missing; --require-complete fails.
+    let partial = tempfile_dir("seg-partial");
+    let err = run_merge_cli(&tasks[..1], &partial, true).unwrap_err();
+    let text = format!("{err:#}");
+    assert!(text.contains("INCOMPLETE: 3 of 5"), "{text}");
+    assert!(
+        text.contains("missing: chain g50-bw120 point 3 (570 Hz), task 1 (no directory"),
+        "{text}"
+    );
+    assert!(text.contains("point 4 (560 Hz)"), "{text}");
+    assert!(
+        partial.join("sweep.jsonl").is_file(),
+        "the partial merge is still written"
+    );
+    // A task with a failed point: the merge names it, with the task's directory and the error.
+    let failing = tempfile_dir("seg-failing");
+    let mut o = options(&failing);
+    o.segments = 2;
+    o.shard = Shard::new(1, 2).unwrap();
+    run_sweep_with(&spec, &spec_path(), &o, |p| {
+        if p.omega_high_hz == 560.0 {
+            bail!("infeasible: no design satisfies f_2 >= 560 Hz");
+        }
+        model(p)
+    })
+    .unwrap();
+    let with_failure = tempfile_dir("seg-with-failure");
+    let summary = merge(&[tasks[0].clone(), failing.clone()], &with_failure).unwrap();
+    assert!(!summary.report.is_complete());
+    let text = summary.report.text();
+    assert!(
+        text.contains("failed:  chain g50-bw120 point 4 (560 Hz), task 1 ("),
+        "{text}"
+    );
+    assert!(text.contains("infeasible"), "{text}");
+    // The segmentation and the task are pinned: resuming with others is refused.
+    let mut wrong = options(&tasks[1]);
+    wrong.resume = true;
+    wrong.segments = 2;
+    wrong.shard = Shard::new(0, 2).unwrap();
+    let err = run_sweep_with(&spec, &spec_path(), &wrong, model).unwrap_err();
+    assert!(format!("{err:#}").contains("--task-index"), "{err:#}");
+    wrong.shard = Shard::default();
+    wrong.segments = 1;
+    let err = run_sweep_with(&spec, &spec_path(), &wrong, model).unwrap_err();
+    assert!(format!("{err:#}").contains("--segments"), "{err:#}");
+    // More segments than points, or a task without work, are errors that name the flags.
+    let mut too_many = options(&tempfile_dir("seg-too-many"));
+    too_many.segments = 6;
+    let err = run_sweep_with(&spec, &spec_path(), &too_many, model).unwrap_err();
+    assert!(format!("{err:#}").contains("--segments 6"), "{err:#}");
 }
 
 #[test]

@@ -1,9 +1,11 @@
 //! What a sweep computes: the omega_high points (high to low), the chains of the grid
-//! (gamma x target bandwidth), which chains this task runs, and each point's spec.
+//! (gamma x target bandwidth), the segments each chain's points are cut into (`--segments K`),
+//! which (chain, segment) work units this task runs, and each point's spec.
 
 use crate::spec::{Spec, SweepSpec};
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
+use std::ops::Range;
 use std::path::PathBuf;
 
 /// Command-line overrides of the spec's `[sweep]` range.
@@ -76,6 +78,95 @@ impl Shard {
             );
         }
         Ok(selected)
+    }
+}
+
+/// One work unit: a contiguous segment of one chain's points, warm-started along itself from a
+/// cold start (the spec's theta_p) at its first point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Unit<'a> {
+    pub chain: &'a Chain,
+    /// The segment's position in the chain (0 = the highest omega_high).
+    pub segment: usize,
+    /// The point indices of the segment (into `SweepPlan::omegas_hz`).
+    pub points: Range<usize>,
+}
+
+/// The points `0..points` cut into `count` contiguous segments, high omega_high first; the sizes
+/// differ by at most one (the first segments take the remainder).
+pub fn segment_ranges(points: usize, count: usize) -> Result<Vec<Range<usize>>> {
+    if count == 0 {
+        bail!("--segments must be >= 1");
+    }
+    if count > points {
+        bail!("--segments {count} is more than the sweep's {points} omega_high point(s)");
+    }
+    let (base, extra) = (points / count, points % count);
+    let mut start = 0;
+    Ok((0..count)
+        .map(|s| {
+            let len = base + usize::from(s < extra);
+            let range = start..start + len;
+            start += len;
+            range
+        })
+        .collect())
+}
+
+/// The segment holding point `index` (with `segment_ranges(points, count)`).
+pub fn segment_of(points: usize, count: usize, index: usize) -> Option<usize> {
+    segment_ranges(points, count)
+        .ok()?
+        .iter()
+        .position(|r| r.contains(&index))
+}
+
+impl Shard {
+    /// The work units of this shard: unit u = chain position x `segments` + segment belongs to
+    /// task u mod count (with one segment: chain i in task i mod count, as [`Shard::select`]).
+    pub fn select_units<'a>(
+        &self,
+        chains: &'a [Chain],
+        points: usize,
+        segments: usize,
+    ) -> Result<Vec<Unit<'a>>> {
+        let ranges = segment_ranges(points, segments)?;
+        let units: Vec<Unit> = chains
+            .iter()
+            .flat_map(|chain| {
+                ranges.iter().enumerate().map(move |(segment, r)| Unit {
+                    chain,
+                    segment,
+                    points: r.clone(),
+                })
+            })
+            .enumerate()
+            .filter(|(u, _)| u % self.count == self.index)
+            .map(|(_, unit)| unit)
+            .collect();
+        if units.is_empty() {
+            let all = chains.len() * segments;
+            bail!(
+                "task {} of {} has no work: the grid has {} chain(s) x {segments} segment(s) = \
+                 {all} unit(s) (use --tasks <= {all}, or more --segments)",
+                self.index,
+                self.count,
+                chains.len(),
+            );
+        }
+        Ok(units)
+    }
+
+    /// The task that computes point `index` of the chain at `chain_position`.
+    pub fn task_of(
+        count: usize,
+        chain_position: usize,
+        points: usize,
+        segments: usize,
+        index: usize,
+    ) -> Option<usize> {
+        let segment = segment_of(points, segments, index)?;
+        Some((chain_position * segments + segment) % count.max(1))
     }
 }
 
@@ -231,6 +322,53 @@ mod tests {
         assert!(Shard::new(0, 0).is_err());
         let err = Shard::new(5, 6).unwrap().select(&grid).unwrap_err();
         assert!(err.to_string().contains("no chain"), "{err}");
+    }
+
+    #[test]
+    fn segments_cut_the_points_contiguously_and_units_partition_the_grid() {
+        assert_eq!(segment_ranges(5, 2).unwrap(), [0..3, 3..5]);
+        assert_eq!(segment_ranges(6, 3).unwrap(), [0..2, 2..4, 4..6]);
+        assert_eq!(segment_ranges(4, 1).unwrap(), [0..4]);
+        assert!(segment_ranges(3, 4).is_err());
+        assert!(segment_ranges(3, 0).is_err());
+        let grid = chains(2);
+        let mut seen = Vec::new();
+        for index in 0..3 {
+            for unit in Shard::new(index, 3)
+                .unwrap()
+                .select_units(&grid, 5, 2)
+                .unwrap()
+            {
+                for point in unit.points.clone() {
+                    let task = Shard::task_of(
+                        3,
+                        grid.iter().position(|c| c == unit.chain).unwrap(),
+                        5,
+                        2,
+                        point,
+                    );
+                    assert_eq!(task, Some(index));
+                    seen.push((unit.chain.id.clone(), point));
+                }
+            }
+        }
+        seen.sort();
+        assert_eq!(
+            seen.len(),
+            10,
+            "every point of every chain in exactly one task"
+        );
+        seen.dedup();
+        assert_eq!(seen.len(), 10);
+        // One segment: the units are the chains, as select() spreads them.
+        let units = Shard::new(1, 2).unwrap().select_units(&grid, 5, 1).unwrap();
+        assert_eq!(units.len(), 1);
+        assert_eq!(units[0].chain.id, "c1");
+        let err = Shard::new(4, 5)
+            .unwrap()
+            .select_units(&grid, 5, 2)
+            .unwrap_err();
+        assert!(err.to_string().contains("no work"), "{err}");
     }
 
     #[test]
