@@ -93,6 +93,8 @@ LaunchParameters=use_interactive_step
 SelectType=select/cons_tres
 SelectTypeParameters=CR_CPU
 SchedulerType=sched/backfill
+# Test pending jobs every 2 s (default 60 s): a requeued job starts as soon as it may.
+SchedulerParameters=sched_interval=2,bf_interval=2
 ReturnToService=2
 JobRequeue=1
 # Finished jobs stay visible to scontrol for 10 minutes.
@@ -157,8 +159,35 @@ start() {
     echo "slurm-local: single-node Slurm up (host $(hostname -s), state in $dir; SLURM_CONF=$conf)"
 }
 
+# The slurmstepd processes of this cluster (they write to its slurmd.log) and their children.
+cluster_steps() {
+    local p
+    for p in $(pgrep -x slurmstepd || true); do
+        if ls -l "/proc/$p/fd" 2>/dev/null | grep -q -F "$dir/log/slurmd.log"; then echo "$p"; fi
+    done
+}
+
 stop_all() {
-    # slurmd first (it ends its jobs' steps), then the controller, then munge.
+    # The jobs first: slurmd does not end its jobs when it stops.
+    if [ -f "$conf" ] && alive "$dir/run/slurmctld.pid" && alive "$dir/run/slurmd.pid"; then
+        local jobs
+        jobs=$(SLURM_CONF=$conf squeue --noheader -o '%A' 2>/dev/null | sort -u | tr '\n' ' ')
+        if [ -n "${jobs// /}" ]; then
+            # shellcheck disable=SC2086
+            SLURM_CONF=$conf scancel $jobs 2>/dev/null || true
+            for _ in $(seq 1 100); do
+                [ -z "$(SLURM_CONF=$conf squeue --noheader 2>/dev/null)" ] && break
+                sleep 0.2
+            done
+        fi
+    fi
+    # Steps that outlived that (or a controller that is gone): end them and their processes.
+    local step child
+    for step in $(cluster_steps); do
+        for child in $(pgrep -P "$step" || true); do kill -KILL "$child" 2>/dev/null || true; done
+        kill -KILL "$step" 2>/dev/null || true
+    done
+    # Then slurmd, the controller, munge.
     stop_daemon slurmd
     stop_daemon slurmctld
     stop_daemon munged

@@ -662,16 +662,24 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary> {
     let mut merged: Option<Manifest> = None;
     let mut records: Vec<(SweepRecord, &Path)> = Vec::new();
     let mut task_dirs: Vec<(Shard, PathBuf)> = Vec::new();
+    let mut skipped = Vec::new();
     for dir in inputs {
         if out_canonical.is_some() && dir.canonicalize().ok() == out_canonical {
             bail!("merge: the output {} is also an input", out.display());
         }
-        let manifest = Manifest::load(dir)?.with_context(|| {
-            format!(
-                "{} has no {MANIFEST_FILE}: not a sweep directory",
-                dir.display()
-            )
-        })?;
+        let Some(manifest) = Manifest::load(dir)? else {
+            // A task killed before it wrote its manifest holds nothing: its points are reported
+            // missing. Results without a manifest cannot be placed in the grid.
+            if std::fs::metadata(dir.join(RESULTS_FILE)).is_ok_and(|m| m.len() > 0) || !dir.is_dir()
+            {
+                bail!(
+                    "{} has no {MANIFEST_FILE}: not a sweep directory",
+                    dir.display()
+                );
+            }
+            skipped.push(dir.clone());
+            continue;
+        };
         if let Some(shard) = manifest.shard {
             task_dirs.push((shard, dir.clone()));
         }
@@ -701,7 +709,16 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary> {
             records.push((record, dir));
         }
     }
-    let mut manifest = merged.context("merge needs at least one sweep directory")?;
+    let mut manifest = merged.with_context(|| {
+        format!(
+            "merge: no sweep in {} (no {MANIFEST_FILE}: no task got as far as starting)",
+            inputs
+                .iter()
+                .map(|d| d.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    })?;
     let plan = manifest.plan.clone();
     manifest.chains.sort_by_key(|id| plan.chain_position(id));
     manifest.chains.dedup();
@@ -720,7 +737,8 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary> {
     store::write_records(&results_out, &records)?;
     manifest.save(out)?;
     let pictures = write_tables_and_pictures(out, &plan, &records)?;
-    let report = report::Completeness::new(&plan, manifest.segments, &task_dirs, &records);
+    let mut report = report::Completeness::new(&plan, manifest.segments, &task_dirs, &records);
+    report.skipped = skipped;
     crate::files::write_atomically(&out.join(report::REPORT_FILE), report.text().as_bytes())?;
     Ok(MergeSummary {
         records: records.len(),

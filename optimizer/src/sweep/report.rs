@@ -37,6 +37,8 @@ pub struct Completeness {
     pub cold_fe_evaluations: Vec<usize>,
     pub warm_fe_evaluations: Vec<usize>,
     pub tasks: Option<usize>,
+    /// Input directories without a sweep (a task killed before it started its sweep).
+    pub skipped: Vec<PathBuf>,
 }
 
 impl Completeness {
@@ -146,6 +148,9 @@ impl Completeness {
                 whose(p),
                 p.error.as_deref().unwrap_or("")
             );
+        }
+        for dir in &self.skipped {
+            let _ = writeln!(out, "  skipped: {} (no sweep started there)", dir.display());
         }
         if !self.missing.is_empty() {
             let _ = writeln!(
