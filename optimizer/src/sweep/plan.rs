@@ -328,7 +328,10 @@ mod tests {
     fn segments_cut_the_points_contiguously_and_units_partition_the_grid() {
         assert_eq!(segment_ranges(5, 2).unwrap(), [0..3, 3..5]);
         assert_eq!(segment_ranges(6, 3).unwrap(), [0..2, 2..4, 4..6]);
-        assert_eq!(segment_ranges(4, 1).unwrap(), [0..4]);
+        assert_eq!(
+            segment_ranges(4, 1).unwrap(),
+            vec![Range { start: 0, end: 4 }]
+        );
         assert!(segment_ranges(3, 4).is_err());
         assert!(segment_ranges(3, 0).is_err());
         let grid = chains(2);
