@@ -32,18 +32,18 @@ while :; do
     sleep 1
 done
 t1=$(now)
-slurm_s=$(echo "$t1 - $t0" | bc)
+slurm_s=$(awk "BEGIN { print $t1 - $t0 }")
 echo "slurm: merge job $state, $slurm_s s from submission to merged"
 
 t0=$(now)
 "$bin" sweep --spec "$spec" --out "$out/jobs" --segments "$tasks" --jobs "$tasks" >"$out/jobs.log" 2>&1
-jobs_s=$(echo "$(now) - $t0" | bc)
+jobs_s=$(awk "BEGIN { print $(now) - $t0 }")
 echo "one process --segments $tasks --jobs $tasks: $jobs_s s"
 chain_s=skipped
 if [ "${NO_CHAIN:-0}" != 1 ]; then
     t0=$(now)
     "$bin" sweep --spec "$spec" --out "$out/chain" >"$out/chain.log" 2>&1
-    chain_s=$(echo "$(now) - $t0" | bc)
+    chain_s=$(awk "BEGIN { print $(now) - $t0 }")
     echo "one process, one warm chain: $chain_s s"
 fi
 cat "$out/slurm/merged/merge-report.txt"
