@@ -34,6 +34,10 @@ pub struct SweepArgs {
     /// Number of tasks the chains are split over.
     #[arg(long, default_value_t = 1)]
     tasks: usize,
+    /// Cut each chain into K contiguous omega_high segments, each cold-started at its first point
+    /// (work units chains x segments are spread over --tasks and --jobs).
+    #[arg(long, default_value_t = 1)]
+    segments: usize,
     /// Start every point at the spec's theta_p instead of the previous optimum.
     #[arg(long)]
     no_warm_start: bool,
@@ -53,6 +57,7 @@ impl SweepArgs {
         options.jobs = self.jobs;
         options.shard = plan::Shard::new(self.task_index, self.tasks)?;
         options.warm_start = !self.no_warm_start;
+        options.segments = self.segments;
         options.progress = true;
         Ok(SweepCommand {
             spec: self.spec,
@@ -76,13 +81,17 @@ pub struct MergeArgs {
     /// The merged directory (must not hold results yet).
     #[arg(long)]
     out: std::path::PathBuf,
+    /// Exit non-zero if a point of the grid is missing or failed (after writing the merge
+    /// and DIR/merge-report.txt).
+    #[arg(long)]
+    require_complete: bool,
 }
 
 /// Runs `optimizer merge`; prints the summary.
 pub fn merge(args: MergeArgs) -> anyhow::Result<()> {
     print!(
         "{}",
-        optimizer::sweep::run_merge_cli(&args.dirs, &args.out)?
+        optimizer::sweep::run_merge_cli(&args.dirs, &args.out, args.require_complete)?
     );
     Ok(())
 }
