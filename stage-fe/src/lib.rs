@@ -1,6 +1,6 @@
 //! The finite-element model of a ribbed precision stage, from spec to free-free modes:
 //! spec (TOML; the whole schema, later stages' sections included) -> geometry (closed-form mass)
-//! -> structured MITC4 shell mesh -> sparse K, M assembly -> shift-invert block Lanczos
+//! -> structured hexahedral mesh (8-node solids with incompatible modes) -> sparse K, M assembly -> shift-invert block Lanczos
 //! eigen-solver -> modes (frequencies, mass-normalized shapes, the top-surface modal data the
 //! later stages use) -> VTK output.
 //!
@@ -14,7 +14,7 @@ pub mod memory;
 pub mod mesh;
 pub mod modes;
 pub mod settings;
-pub mod shell;
+pub mod solid;
 pub mod spec;
 pub mod vtk;
 

@@ -1,14 +1,12 @@
-//! Structured shell mesh of the stage that morphs with theta_p (node lines at every rib face and centre line).
+//! Structured hexahedral mesh of the stage that morphs with theta_p.
 //!
-//! The plate is meshed at its mid-surface z = -t_b/2 on the tensor grid of its node lines `x_m` x `y_m`.
-//! Node lines sit at every feature: plate edges, rib faces and centre lines, magnet edges and centres.
-//! Each rib is a vertical shell strip on its centre plane hanging from the plate's node line, its node
-//! rows at z = -t_b/2 (shared with the plate), -t_b, [magnet bottom], -t_b - h_r. Strip elements get
-//! a density factor so the FE mass equals the solid's exactly: the rows inside the plate get 0, the
-//! volume two crossing ribs share is split between them, the volume a magnet occupies gets 0. Their
-//! stiffness is kept (the row inside the plate carries the rib's offset from the mid-surface).
-//! Magnets are rigid bodies: a master node at the magnet's centroid carries its 6x6 rigid mass, and
-//! every plate/rib node inside or on the magnet is slaved to it by a rigid link.
+//! The stage is a union of axis-aligned boxes (plate, ribs, magnets), so it is meshed exactly by the
+//! tensor grid of its feature lines: x and y lines at the plate edges, every rib face and every
+//! magnet edge and centre (the actuator point), z lines at the top surface, the plate bottom, the
+//! magnets' bottom and the ribs' bottom, each segment subdivided. Every grid cell is classified by
+//! its centre: plate, magnet (the magnet wins where it overlaps a rib), rib, or void; the occupied
+//! cells are the elements, so the FE mass equals the solid's exactly and every junction (rib-plate
+//! T, rib crossings, ribs continuing below a magnet) is the solid's own.
 //!
 //! A [`MeshTopology`] fixes the order of the feature lines and the element count of every segment
 //! (from the spec's mesh density, evaluated once). While theta_p changes without reordering the
@@ -16,120 +14,170 @@
 //! the optimizer sees a smooth objective, and assembly reuses its sparsity pattern.
 
 use crate::geometry::{RibPlane, StageGeometry};
-use crate::shell::ShellSection;
-use crate::spec::MeshSpec;
+use crate::solid::{SolidMaterial, NODE_XI};
+use crate::spec::{Material, MeshSpec};
 use anyhow::Result;
 
 /// Coordinates closer than this are the same feature line.
 const MERGE_TOL_M: f64 = 1e-9;
 
-/// One shell element.
+/// One 8-node hexahedron: an axis-aligned box (node order as [`crate::solid::NODE_XI`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Element {
-    pub nodes: [usize; 4],
-    pub section: ShellSection,
-    /// Fraction of the element's solid volume whose mass it carries (see module doc).
-    pub density_factor: f64,
+    pub nodes: [usize; 8],
+    /// Index into [`Mesh::materials`].
+    pub material: usize,
 }
 
-/// A rigid body (magnet): master node and the nodes rigidly linked to it.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RigidBody {
-    pub master: usize,
-    pub mass_kg: f64,
-    /// Principal moments about the centroid (the body's axes are the global axes).
-    pub inertia_kg_m2: [f64; 3],
-    pub slaves: Vec<usize>,
-}
-
-/// The top-surface grid of a stage mesh: the plate's node lines.
+/// The top-surface grid of a stage mesh: the nodes at z = 0.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SurfaceGrid {
     pub x_m: Vec<f64>,
     pub y_m: Vec<f64>,
-    /// Node id of plate node (ix, iy) is `nodes[iy * x_m.len() + ix]`.
+    /// Node id of top-surface node (ix, iy) is `nodes[iy * x_m.len() + ix]`.
     pub nodes: Vec<usize>,
 }
 
-/// A shell mesh with optional rigid bodies.
+/// A hexahedral mesh.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mesh {
     pub nodes_m: Vec<[f64; 3]>,
     pub elements: Vec<Element>,
-    pub rigid_bodies: Vec<RigidBody>,
+    pub materials: Vec<SolidMaterial>,
+    /// Names of the materials, for output (same order).
+    pub material_names: Vec<String>,
     /// Present for stage meshes.
     pub surface: Option<SurfaceGrid>,
 }
 
 impl Mesh {
-    /// A flat rectangle `origin + i/nu edge_u + j/nv edge_v` meshed nu x nv (verification
-    /// meshes: plates, strips in any orientation).
-    pub fn flat_rectangle(
+    /// The box `origin + [0, size]` meshed `counts[0] x counts[1] x counts[2]` (verification meshes:
+    /// plates, beams, walls).
+    pub fn block(
         origin_m: [f64; 3],
-        edge_u_m: [f64; 3],
-        edge_v_m: [f64; 3],
-        nu: usize,
-        nv: usize,
-        section: ShellSection,
+        size_m: [f64; 3],
+        counts: [usize; 3],
+        material: SolidMaterial,
     ) -> Mesh {
-        let mut nodes_m = Vec::with_capacity((nu + 1) * (nv + 1));
-        for j in 0..=nv {
-            for i in 0..=nu {
-                let (a, b) = (i as f64 / nu as f64, j as f64 / nv as f64);
-                nodes_m.push(std::array::from_fn(|k| {
-                    origin_m[k] + a * edge_u_m[k] + b * edge_v_m[k]
-                }));
+        let lines: [Vec<f64>; 3] = std::array::from_fn(|k| {
+            (0..=counts[k])
+                .map(|i| origin_m[k] + size_m[k] * i as f64 / counts[k] as f64)
+                .collect()
+        });
+        let grid = GridBuilder::new(&lines[0], &lines[1], &lines[2]);
+        grid.build(|_| Some(0), vec![material], vec!["block".into()], false)
+    }
+
+    /// Total mass of the elements.
+    pub fn mass_kg(&self) -> f64 {
+        self.elements
+            .iter()
+            .map(|e| self.materials[e.material].rho_kg_m3 * self.element_volume_m3(e))
+            .sum()
+    }
+
+    /// Edge lengths [dx, dy, dz] of an element's box.
+    pub fn element_size_m(&self, e: &Element) -> [f64; 3] {
+        let (lo, hi) = (self.nodes_m[e.nodes[0]], self.nodes_m[e.nodes[6]]);
+        std::array::from_fn(|k| hi[k] - lo[k])
+    }
+
+    fn element_volume_m3(&self, e: &Element) -> f64 {
+        self.element_size_m(e).iter().product()
+    }
+}
+
+/// Builds a hexahedral mesh from occupied cells of a tensor grid.
+struct GridBuilder<'a> {
+    lines: [&'a [f64]; 3],
+}
+
+impl<'a> GridBuilder<'a> {
+    fn new(x: &'a [f64], y: &'a [f64], z: &'a [f64]) -> Self {
+        GridBuilder { lines: [x, y, z] }
+    }
+
+    /// The mesh of the cells whose centre `material_at` assigns a material. With `top_surface`,
+    /// the nodes of the highest z line come first, numbered `iy * nx + ix` (all must be used).
+    fn build(
+        &self,
+        material_at: impl Fn([f64; 3]) -> Option<usize>,
+        materials: Vec<SolidMaterial>,
+        material_names: Vec<String>,
+        top_surface: bool,
+    ) -> Mesh {
+        let [x, y, z] = self.lines;
+        let (nx, ny, nz) = (x.len(), y.len(), z.len());
+        let grid_id = |i: usize, j: usize, k: usize| (k * ny + j) * nx + i;
+        let mut cells = Vec::new();
+        let mut used = vec![false; nx * ny * nz];
+        for k in 0..nz - 1 {
+            for j in 0..ny - 1 {
+                for i in 0..nx - 1 {
+                    let centre = [
+                        0.5 * (x[i] + x[i + 1]),
+                        0.5 * (y[j] + y[j + 1]),
+                        0.5 * (z[k] + z[k + 1]),
+                    ];
+                    if let Some(material) = material_at(centre) {
+                        let corners = NODE_XI.map(|xi| {
+                            let o = |v: f64| usize::from(v > 0.0);
+                            grid_id(i + o(xi[0]), j + o(xi[1]), k + o(xi[2]))
+                        });
+                        corners.iter().for_each(|&c| used[c] = true);
+                        cells.push((corners, material));
+                    }
+                }
             }
         }
-        let id = |i: usize, j: usize| j * (nu + 1) + i;
-        let elements = (0..nv)
-            .flat_map(|j| (0..nu).map(move |i| (i, j)))
-            .map(|(i, j)| Element {
-                nodes: [id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1)],
-                section,
-                density_factor: 1.0,
+        let mut node_of = vec![usize::MAX; nx * ny * nz];
+        let mut nodes_m = Vec::new();
+        let mut number = |g: usize, nodes_m: &mut Vec<[f64; 3]>| {
+            if used[g] && node_of[g] == usize::MAX {
+                let (i, j, k) = (g % nx, (g / nx) % ny, g / (nx * ny));
+                node_of[g] = nodes_m.len();
+                nodes_m.push([x[i], y[j], z[k]]);
+            }
+        };
+        if top_surface {
+            for j in 0..ny {
+                for i in 0..nx {
+                    number(grid_id(i, j, nz - 1), &mut nodes_m);
+                }
+            }
+        }
+        for g in 0..nx * ny * nz {
+            number(g, &mut nodes_m);
+        }
+        let elements = cells
+            .into_iter()
+            .map(|(corners, material)| Element {
+                nodes: corners.map(|c| node_of[c]),
+                material,
             })
             .collect();
+        let surface = top_surface.then(|| SurfaceGrid {
+            x_m: x.to_vec(),
+            y_m: y.to_vec(),
+            nodes: (0..nx * ny).collect(),
+        });
         Mesh {
             nodes_m,
             elements,
-            rigid_bodies: Vec::new(),
-            surface: None,
+            materials,
+            material_names,
+            surface,
         }
     }
-
-    /// Total mass of the elements and rigid bodies.
-    pub fn mass_kg(&self) -> f64 {
-        let shells: f64 = self
-            .elements
-            .iter()
-            .map(|e| {
-                let x = e.nodes.map(|n| self.nodes_m[n]);
-                e.section.rho_kg_m3 * e.density_factor * e.section.thickness_m * quad_area(&x)
-            })
-            .sum();
-        shells + self.rigid_bodies.iter().map(|b| b.mass_kg).sum::<f64>()
-    }
 }
 
-/// Area of a flat quadrilateral (half the cross product of its diagonals).
-pub fn quad_area(x: &[[f64; 3]; 4]) -> f64 {
-    let d1: [f64; 3] = std::array::from_fn(|k| x[2][k] - x[0][k]);
-    let d2: [f64; 3] = std::array::from_fn(|k| x[3][k] - x[1][k]);
-    let c = [
-        d1[1] * d2[2] - d1[2] * d2[1],
-        d1[2] * d2[0] - d1[0] * d2[2],
-        d1[0] * d2[1] - d1[1] * d2[0],
-    ];
-    0.5 * (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt()
-}
-
-/// Ordered, merged feature lines along one axis with the element count of each segment.
+/// Ordered, merged feature lines along one axis with the subdivision of each segment.
 #[derive(Debug, Clone, PartialEq)]
 struct AxisTopology {
     /// Feature labels of each line, in ascending coordinate order.
     labels: Vec<Vec<u32>>,
-    counts: Vec<usize>,
+    /// Per segment: its interior node positions as fractions of its length (ascending in (0, 1)).
+    fractions: Vec<Vec<f64>>,
 }
 
 /// A labelled feature coordinate.
@@ -157,10 +205,13 @@ fn merge_features(mut features: Vec<Feature>) -> (Vec<Vec<u32>>, Vec<f64>) {
 }
 
 impl AxisTopology {
-    fn new(features: Vec<Feature>, counts_of: impl Fn(&[f64]) -> Vec<usize>) -> Self {
+    fn new(
+        features: Vec<Feature>,
+        fractions_of: impl Fn(&[Vec<u32>], &[f64]) -> Vec<Vec<f64>>,
+    ) -> Self {
         let (labels, coords) = merge_features(features);
-        let counts = counts_of(&coords);
-        AxisTopology { labels, counts }
+        let fractions = fractions_of(&labels, &coords);
+        AxisTopology { labels, fractions }
     }
 
     /// Node coordinates of the features `features` under this topology, or `None` when their order
@@ -171,29 +222,120 @@ impl AxisTopology {
             return None;
         }
         let mut out = vec![coords[0]];
-        for (seg, &n) in self.counts.iter().enumerate() {
+        for (seg, fractions) in self.fractions.iter().enumerate() {
             let (a, b) = (coords[seg], coords[seg + 1]);
-            out.extend((1..n).map(|j| a + (b - a) * j as f64 / n as f64));
+            out.extend(fractions.iter().map(|f| a + (b - a) * f));
             out.push(b);
         }
         Some(out)
     }
 }
 
-/// Element counts of the segments between `coords` at a target size.
-fn uniform_counts(coords: &[f64], size_m: f64) -> Vec<usize> {
+/// `n` equal parts.
+fn uniform_fractions(n: usize) -> Vec<f64> {
+    (1..n).map(|j| j as f64 / n as f64).collect()
+}
+
+/// Element count of a length at a target element size.
+fn count_at(length_m: f64, size_m: f64) -> usize {
+    (length_m / size_m - 1e-6).ceil().max(1.0) as usize
+}
+
+/// Subdivision of a segment of `length_m` at the target `size_m`, graded towards either end whose
+/// smallest element size is given (sizes doubling away from it up to `size_m`).
+fn graded_fractions(length_m: f64, size_m: f64, start: Option<f64>, end: Option<f64>) -> Vec<f64> {
+    let ramp = |h_min: Option<f64>| -> Vec<f64> {
+        let mut sizes = Vec::new();
+        let mut h = h_min.unwrap_or(size_m);
+        while h < size_m * (1.0 - 1e-9) {
+            sizes.push(h);
+            h *= 2.0;
+        }
+        sizes
+    };
+    let (left, right) = (ramp(start), ramp(end));
+    let graded: f64 = left.iter().chain(&right).sum();
+    let middle = length_m - graded;
+    if middle < size_m * 0.5 {
+        // Too short to grade (a rib face or another feature line lies close by and bounds the
+        // elements already): uniform at the element size, as lines through a rib cost its whole
+        // length and height.
+        return uniform_fractions(count_at(length_m, size_m));
+    }
+    let n_middle = count_at(middle, size_m);
+    let sizes = left
+        .iter()
+        .copied()
+        .chain(std::iter::repeat_n(middle / n_middle as f64, n_middle))
+        .chain(right.iter().rev().copied());
+    let mut at = 0.0;
+    let mut fractions: Vec<f64> = sizes
+        .map(|h| {
+            at += h;
+            at / length_m
+        })
+        .collect();
+    fractions.pop();
+    fractions
+}
+
+/// Smallest element at a magnet's inner edge relative to the element size. The thin plate bends
+/// sharply where it leaves the stiff magnet (a re-entrant corner of the solid): with uniform 4 mm
+/// elements the twisting first mode of a 1 mm plate converged only linearly (46.3, 46.0, 45.7 Hz
+/// at 4, 3, 2 mm against the graded CalculiX solid's 44.9 Hz).
+const MAGNET_EDGE_GRADING: f64 = 8.0;
+
+/// In-plane subdivision: uniform at the element size, graded towards the magnets' inner edges.
+fn in_plane_fractions(labels: &[Vec<u32>], coords: &[f64], size_m: f64) -> Vec<Vec<f64>> {
+    let half = coords[coords.len() - 1];
+    let refined = |i: usize| {
+        let magnet_edge = labels[i]
+            .iter()
+            .any(|&l| l >= label::MAGNET && (l - label::MAGNET) % 3 != 1);
+        (magnet_edge && coords[i].abs() < half - MERGE_TOL_M)
+            .then_some(size_m / MAGNET_EDGE_GRADING)
+    };
+    let inside_rib = |i: usize| {
+        labels[i].iter().any(|&l| {
+            (label::RIB..label::MAGNET).contains(&l)
+                && (l - label::RIB) % 3 == 0
+                && labels[i + 1].contains(&(l + 2))
+        })
+    };
     coords
         .windows(2)
-        .map(|w| ((w[1] - w[0]) / size_m - 1e-6).ceil().max(1.0) as usize)
+        .enumerate()
+        .map(|(i, w)| {
+            if inside_rib(i) {
+                return uniform_fractions(member_count(
+                    w[1] - w[0],
+                    size_m,
+                    MAX_HALF_SIZE_ELEMENTS,
+                ));
+            }
+            graded_fractions(w[1] - w[0], size_m, refined(i), refined(i + 1))
+        })
         .collect()
+}
+
+/// Up to this many elements, a member (rib width, rib height) is split into elements of at most
+/// half the element size.
+const MAX_HALF_SIZE_ELEMENTS: usize = 4;
+
+/// Elements across a member of `length_m`: at the element size, and up to `max_half` of them no
+/// larger than half of it. A wide rib twists as a thick section, whose warping one or two
+/// elements across cannot follow (8 mm ribs, 4 mm elements: the twisting first mode 3% stiff
+/// with two across, 1.5% with four); a thin rib keeps one element across.
+fn member_count(length_m: f64, size_m: f64, max_half: usize) -> usize {
+    count_at(length_m, size_m).max(count_at(length_m, 0.5 * size_m).min(max_half))
 }
 
 /// Feature labels (stable identities, so a topology can recognise a reordering).
 mod label {
     pub const EDGE: u32 = 0;
-    pub const RIB: u32 = 100; // + 3 * rib index + {0: low face, 1: centre, 2: high face}
+    pub const RIB: u32 = 100; // + 3 * rib index + {0: low face, 2: high face}
     pub const MAGNET: u32 = 1000; // + 3 * magnet index + {0: low edge, 1: centre, 2: high edge}
-    pub const PLATE_MID: u32 = 0;
+    pub const TOP: u32 = 0;
     pub const PLATE_BOTTOM: u32 = 1;
     pub const RIB_BOTTOM: u32 = 2;
     pub const MAGNET_BOTTOM: u32 = 3;
@@ -206,11 +348,7 @@ fn in_plane_features(g: &StageGeometry, plane: RibPlane) -> Vec<Feature> {
     for (i, r) in g.ribs.iter().enumerate().filter(|(_, r)| r.plane == plane) {
         let [lo, hi] = r.across_m();
         let base = label::RIB + 3 * i as u32;
-        f.extend([
-            (base, lo.max(-h)),
-            (base + 1, r.centre_m),
-            (base + 2, hi.min(h)),
-        ]);
+        f.extend([(base, lo.max(-h)), (base + 2, hi.min(h))]);
     }
     for (i, m) in g.magnets.iter().enumerate() {
         let base = label::MAGNET + 3 * i as u32;
@@ -225,15 +363,12 @@ fn in_plane_features(g: &StageGeometry, plane: RibPlane) -> Vec<Feature> {
 
 fn z_features(g: &StageGeometry) -> Vec<Feature> {
     let mut f = vec![
-        (label::PLATE_MID, -0.5 * g.t_b_m),
+        (label::TOP, 0.0),
         (label::PLATE_BOTTOM, -g.t_b_m),
         (label::RIB_BOTTOM, -g.t_b_m - g.h_r_m),
     ];
-    // The magnets' bottom is a rib row only while it cuts the rib (all magnets share it).
     if let Some(m) = g.magnets.first() {
-        if m.min_m[2] > -g.t_b_m - g.h_r_m + MERGE_TOL_M {
-            f.push((label::MAGNET_BOTTOM, m.min_m[2]));
-        }
+        f.push((label::MAGNET_BOTTOM, m.min_m[2]));
     }
     f
 }
@@ -251,11 +386,17 @@ impl MeshTopology {
     pub fn new(geometry: &StageGeometry, mesh: &MeshSpec) -> Self {
         let size_m = mesh.element_size_mm * 1e-3;
         let plane = |p| {
-            AxisTopology::new(in_plane_features(geometry, p), |c| {
-                uniform_counts(c, size_m)
+            AxisTopology::new(in_plane_features(geometry, p), |l, c| {
+                in_plane_fractions(l, c, size_m)
             })
         };
-        let z = AxisTopology::new(z_features(geometry), |c| rib_row_counts(c, size_m, mesh));
+        let t_b_m = geometry.t_b_m;
+        let z = AxisTopology::new(z_features(geometry), |_, c| {
+            z_counts(c, t_b_m, size_m, mesh)
+                .into_iter()
+                .map(uniform_fractions)
+                .collect()
+        });
         MeshTopology {
             x: plane(RibPlane::X),
             y: plane(RibPlane::Y),
@@ -289,233 +430,73 @@ impl MeshTopology {
         };
         let x_m = axis(&self.x, in_plane_features(geometry, RibPlane::X), "x")?;
         let y_m = axis(&self.y, in_plane_features(geometry, RibPlane::Y), "y")?;
-        let z_desc = axis(&self.z, z_features(geometry), "z")?;
-        Ok(StageMesher::new(geometry, x_m, y_m, z_desc.into_iter().rev().collect()).build())
+        let z_m = axis(&self.z, z_features(geometry), "z")?;
+        Ok(stage_mesh(geometry, &x_m, &y_m, &z_m))
     }
 }
 
-/// Rows through the rib: one row inside the plate (mid-surface to bottom), then the rib height split
-/// into at least `min_rib_height_elements`, shared between the segments by length.
-fn rib_row_counts(z_ascending: &[f64], size_m: f64, mesh: &MeshSpec) -> Vec<usize> {
-    let n = z_ascending.len();
-    // Ascending: rib bottom, [magnet bottom], plate bottom, plate mid.
-    let height = z_ascending[n - 2] - z_ascending[0];
-    let total = ((height / size_m - 1e-6).ceil() as usize).max(mesh.min_rib_height_elements);
-    let mut counts: Vec<usize> = z_ascending[..n - 1]
+/// Element counts of the z segments (`z_ascending`: the merged z feature lines). The plate is split
+/// at the element size. Below the plate (ribs and magnets) the total height H is split into at
+/// least `min_rib_height_elements`, but into elements no shorter than half the element size (a
+/// 1 mm rib is a thickening of the plate, not a wall with web modes), shared by length.
+fn z_counts(z_ascending: &[f64], t_b_m: f64, size_m: f64, mesh: &MeshSpec) -> Vec<usize> {
+    let plate_bottom = -t_b_m;
+    let below = |z: f64| z < plate_bottom - MERGE_TOL_M;
+    let height = plate_bottom - z_ascending[0];
+    let total = if height > MERGE_TOL_M {
+        let by_size = (height / size_m - 1e-6).ceil() as usize;
+        let by_min = mesh
+            .min_rib_height_elements
+            .min((2.0 * height / size_m - 1e-6).ceil() as usize);
+        by_size.max(by_min).max(1)
+    } else {
+        0
+    };
+    let mut counts: Vec<usize> = z_ascending
         .windows(2)
-        .map(|w| ((total as f64 * (w[1] - w[0]) / height).round() as usize).max(1))
+        .map(|w| {
+            if below(w[0]) {
+                ((total as f64 * (w[1] - w[0]) / height).round() as usize).max(1)
+            } else {
+                ((w[1] - w[0]) / size_m - 1e-6).ceil().max(1.0) as usize
+            }
+        })
         .collect();
-    let short = total.saturating_sub(counts.iter().sum());
-    counts[0] += short;
-    counts.push(1);
+    let below_segments = z_ascending.windows(2).filter(|w| below(w[0])).count();
+    if below_segments > 0 {
+        let assigned: usize = counts[..below_segments].iter().sum();
+        counts[0] = (counts[0] + total).saturating_sub(assigned).max(1);
+    }
     counts
 }
 
-/// Builds the node and element lists of one stage mesh.
-struct StageMesher<'a> {
-    g: &'a StageGeometry,
-    x_m: Vec<f64>,
-    y_m: Vec<f64>,
-    /// Rib node rows, z_rows[0] = plate mid-surface, descending.
-    z_rows: Vec<f64>,
-    nodes_m: Vec<[f64; 3]>,
-    /// Rib column id of each plate node on a rib line.
-    column: Vec<Option<usize>>,
-}
-
-impl<'a> StageMesher<'a> {
-    fn new(g: &'a StageGeometry, x_m: Vec<f64>, y_m: Vec<f64>, z_rows: Vec<f64>) -> Self {
-        let mut nodes_m = Vec::with_capacity(x_m.len() * y_m.len());
-        for &y in &y_m {
-            for &x in &x_m {
-                nodes_m.push([x, y, z_rows[0]]);
-            }
-        }
-        let column = vec![None; x_m.len() * y_m.len()];
-        StageMesher {
-            g,
-            x_m,
-            y_m,
-            z_rows,
-            nodes_m,
-            column,
-        }
+/// The hexahedral mesh of the stage on the grid lines `x_m`, `y_m`, `z_m` (ascending).
+fn stage_mesh(g: &StageGeometry, x_m: &[f64], y_m: &[f64], z_m: &[f64]) -> Mesh {
+    let as_solid = |m: &Material| SolidMaterial {
+        e_pa: m.e_pa,
+        nu: m.nu,
+        rho_kg_m3: m.rho_kg_m3,
+    };
+    let mut materials = vec![as_solid(&g.material)];
+    let mut names = vec![g.material.name.clone()];
+    if let Some(magnet) = g.magnets.first() {
+        materials.push(as_solid(&magnet.material));
+        names.push(magnet.material.name.clone());
     }
-
-    fn plate_node(&self, ix: usize, iy: usize) -> usize {
-        iy * self.x_m.len() + ix
-    }
-
-    /// Node at row `k` below plate node (ix, iy) (row 0 is the plate node itself).
-    fn column_node(&mut self, ix: usize, iy: usize, k: usize) -> usize {
-        let p = self.plate_node(ix, iy);
-        if k == 0 {
-            return p;
+    const STRUCTURE: usize = 0;
+    const MAGNET: usize = 1;
+    let material_at = |p: [f64; 3]| {
+        if g.in_plate(p) {
+            Some(STRUCTURE)
+        } else if g.in_magnet(p) {
+            Some(MAGNET)
+        } else if g.rib_count(p) > 0 {
+            Some(STRUCTURE)
+        } else {
+            None
         }
-        let first = match self.column[p] {
-            Some(first) => first,
-            None => {
-                let first = self.nodes_m.len();
-                let [x, y, _] = self.nodes_m[p];
-                for &z in &self.z_rows[1..] {
-                    self.nodes_m.push([x, y, z]);
-                }
-                self.column[p] = Some(first);
-                first
-            }
-        };
-        first + k - 1
-    }
-
-    fn build(mut self) -> Mesh {
-        let g = self.g;
-        let material = &g.material;
-        let section = |t: f64| ShellSection {
-            thickness_m: t,
-            e_pa: material.e_pa,
-            nu: material.nu,
-            rho_kg_m3: material.rho_kg_m3,
-        };
-        let (nx, ny) = (self.x_m.len(), self.y_m.len());
-        let mut elements = Vec::new();
-        for iy in 0..ny - 1 {
-            for ix in 0..nx - 1 {
-                elements.push(Element {
-                    nodes: [
-                        self.plate_node(ix, iy),
-                        self.plate_node(ix + 1, iy),
-                        self.plate_node(ix + 1, iy + 1),
-                        self.plate_node(ix, iy + 1),
-                    ],
-                    section: section(g.t_b_m),
-                    density_factor: 1.0,
-                });
-            }
-        }
-        for rib in g.ribs.clone() {
-            let (lines, along_len) = match rib.plane {
-                RibPlane::X => (&self.x_m, ny),
-                RibPlane::Y => (&self.y_m, nx),
-            };
-            let line = lines
-                .iter()
-                .position(|&c| (c - rib.centre_m).abs() <= MERGE_TOL_M)
-                .expect("every rib centre is a node line");
-            let at = |j: usize| match rib.plane {
-                RibPlane::X => (line, j),
-                RibPlane::Y => (j, line),
-            };
-            for j in 0..along_len - 1 {
-                for k in 0..self.z_rows.len() - 1 {
-                    let (a, b) = (at(j), at(j + 1));
-                    let nodes = [
-                        self.column_node(a.0, a.1, k),
-                        self.column_node(b.0, b.1, k),
-                        self.column_node(b.0, b.1, k + 1),
-                        self.column_node(a.0, a.1, k + 1),
-                    ];
-                    let density_factor = self.rib_density_factor(&rib, nodes[0], nodes[2]);
-                    elements.push(Element {
-                        nodes,
-                        section: section(rib.width_m),
-                        density_factor,
-                    });
-                }
-            }
-        }
-        let rigid_bodies = self.rigid_bodies();
-        let surface = SurfaceGrid {
-            nodes: (0..ny)
-                .flat_map(|iy| (0..nx).map(move |ix| iy * nx + ix))
-                .collect(),
-            x_m: self.x_m,
-            y_m: self.y_m,
-        };
-        Mesh {
-            nodes_m: self.nodes_m,
-            elements,
-            rigid_bodies,
-            surface: Some(surface),
-        }
-    }
-
-    /// Mass share of a rib strip element spanning the opposite corner nodes `a`, `b`: its solid box
-    /// (the element extruded across the rib width) is cut at every feature plane, and each piece
-    /// counts 0 inside the plate or a magnet, else 1 / (number of ribs sharing it).
-    fn rib_density_factor(&self, rib: &crate::geometry::Rib, a: usize, b: usize) -> f64 {
-        let (pa, pb) = (self.nodes_m[a], self.nodes_m[b]);
-        let mut lo: [f64; 3] = std::array::from_fn(|k| pa[k].min(pb[k]));
-        let mut hi: [f64; 3] = std::array::from_fn(|k| pa[k].max(pb[k]));
-        let across = if rib.plane == RibPlane::X { 0 } else { 1 };
-        let [c0, c1] = rib.across_m();
-        (lo[across], hi[across]) = (c0.max(-self.g.half_side_m()), c1.min(self.g.half_side_m()));
-        let cuts: [Vec<f64>; 3] = [
-            cut_points(lo[0], hi[0], &self.x_m),
-            cut_points(lo[1], hi[1], &self.y_m),
-            cut_points(lo[2], hi[2], &self.z_rows),
-        ];
-        let volume = (0..3).map(|k| hi[k] - lo[k]).product::<f64>();
-        let mut owned = 0.0;
-        for wx in cuts[0].windows(2) {
-            for wy in cuts[1].windows(2) {
-                for wz in cuts[2].windows(2) {
-                    let p = [
-                        0.5 * (wx[0] + wx[1]),
-                        0.5 * (wy[0] + wy[1]),
-                        0.5 * (wz[0] + wz[1]),
-                    ];
-                    let count = self.g.rib_count(p);
-                    if count > 0 && !self.g.in_plate(p) && !self.g.in_magnet(p) {
-                        owned += (wx[1] - wx[0]) * (wy[1] - wy[0]) * (wz[1] - wz[0]) / count as f64;
-                    }
-                }
-            }
-        }
-        owned / volume
-    }
-
-    /// Slaves every node inside or on a magnet to a new master node at the magnet's centroid.
-    fn rigid_bodies(&mut self) -> Vec<RigidBody> {
-        let tol = 1e-9;
-        let mut bodies = Vec::new();
-        for m in &self.g.magnets {
-            let [a, b, h] = m.size_m();
-            let mass = m.mass_kg();
-            let slaves = (0..self.nodes_m.len())
-                .filter(|&n| {
-                    let p = self.nodes_m[n];
-                    (0..2).all(|k| p[k] >= m.min_m[k] - tol && p[k] <= m.max_m[k] + tol)
-                        && p[2] >= m.min_m[2] - tol
-                })
-                .collect();
-            bodies.push(RigidBody {
-                master: self.nodes_m.len(),
-                mass_kg: mass,
-                inertia_kg_m2: [
-                    mass * (b * b + h * h) / 12.0,
-                    mass * (a * a + h * h) / 12.0,
-                    mass * (a * a + b * b) / 12.0,
-                ],
-                slaves,
-            });
-            self.nodes_m.push(m.centre_m());
-        }
-        bodies
-    }
-}
-
-/// `lo`, the lines strictly inside (lo, hi), `hi`.
-fn cut_points(lo: f64, hi: f64, lines: &[f64]) -> Vec<f64> {
-    let mut v = vec![lo];
-    let mut inner: Vec<f64> = lines
-        .iter()
-        .copied()
-        .filter(|&c| c > lo + MERGE_TOL_M && c < hi - MERGE_TOL_M)
-        .collect();
-    inner.sort_by(f64::total_cmp);
-    v.extend(inner);
-    v.push(hi);
-    v
+    };
+    GridBuilder::new(x_m, y_m, z_m).build(material_at, materials, names, true)
 }
 
 #[cfg(test)]

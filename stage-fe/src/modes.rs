@@ -163,11 +163,11 @@ pub struct ModalAnalysis {
 }
 
 impl ModalAnalysis {
-    /// The 6 DOFs of every mesh node in mode `mode` (index into `eigenvalues`).
-    pub fn node_displacements(&self, mode: usize) -> Vec<[f64; 6]> {
+    /// The displacement of every mesh node in mode `mode` (index into `eigenvalues`).
+    pub fn node_displacements(&self, mode: usize) -> Vec<[f64; 3]> {
         let x: Vec<f64> = self.vectors.col(mode).iter().copied().collect();
         (0..self.mesh.nodes_m.len())
-            .map(|n| self.pattern.node_dofs(&self.mesh, &x, n))
+            .map(|n| self.pattern.node_dofs(&x, n))
             .collect()
     }
 
@@ -357,9 +357,8 @@ impl<S: EigenStep> ModalAnalyzer<S> {
     }
 }
 
-/// The top-surface view: plate node lines, the 3 out-of-plane rigid modes about the centre of mass
-/// (mass-normalized with the FE mass matrix) and the flexible modes' vertical displacement (the
-/// plate mid-surface w equals the top surface's).
+/// The top-surface view: the z = 0 node lines, the 3 out-of-plane rigid modes about the centre of
+/// mass (mass-normalized with the FE mass matrix) and the flexible modes' vertical displacement.
 fn surface_modes(
     mesh: &Mesh,
     pattern: &AssemblyPattern,
@@ -375,7 +374,7 @@ fn surface_modes(
     let w_of = |x: &[f64]| -> Vec<f64> {
         grid.nodes
             .iter()
-            .map(|&n| pattern.node_dofs(mesh, x, n)[2])
+            .map(|&n| pattern.node_dofs(x, n)[2])
             .collect()
     };
     let m_norm2 = |c: usize| -> f64 {

@@ -1,16 +1,15 @@
 //! VTK (.vtu) output of the mesh with every mode as point data, for ParaView.
 //!
-//! An UnstructuredGrid in ASCII XML: the shell elements as quads, the rigid-body masters (magnets) as
-//! vertices, and per mode a 3-component point array of its mass-normalized displacement (use
-//! ParaView's "Warp By Vector" to animate it). Cell data: thickness and mass density factor.
+//! An UnstructuredGrid in ASCII XML: the hexahedra, and per mode a 3-component point array of its
+//! mass-normalized displacement (use ParaView's "Warp By Vector" to animate it). Cell data: the
+//! material index (0 structure, 1 magnets) and its density.
 
 use crate::modes::ModalAnalysis;
 use anyhow::Result;
 use std::fmt::Write as _;
 use std::path::Path;
 
-const VTK_VERTEX: u8 = 1;
-const VTK_QUAD: u8 = 9;
+const VTK_HEXAHEDRON: u8 = 12;
 
 /// Writes `analysis` to `path` atomically (temporary file, then rename).
 pub fn write_vtu(path: &Path, analysis: &ModalAnalysis) -> Result<()> {
@@ -20,8 +19,7 @@ pub fn write_vtu(path: &Path, analysis: &ModalAnalysis) -> Result<()> {
 
 fn vtu_text(a: &ModalAnalysis) -> String {
     let mesh = &a.mesh;
-    let masters: Vec<usize> = mesh.rigid_bodies.iter().map(|b| b.master).collect();
-    let n_cells = mesh.elements.len() + masters.len();
+    let n_cells = mesh.elements.len();
     let mut s = String::new();
     let _ = writeln!(s, "<?xml version=\"1.0\"?>");
     let _ = writeln!(
@@ -47,52 +45,40 @@ fn vtu_text(a: &ModalAnalysis) -> String {
         "<DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">"
     );
     for e in &mesh.elements {
-        let _ = writeln!(
-            s,
-            "{} {} {} {}",
-            e.nodes[0], e.nodes[1], e.nodes[2], e.nodes[3]
-        );
-    }
-    for m in &masters {
-        let _ = writeln!(s, "{m}");
+        let ids: Vec<String> = e.nodes.iter().map(|n| n.to_string()).collect();
+        let _ = writeln!(s, "{}", ids.join(" "));
     }
     let _ = writeln!(
         s,
         "</DataArray>\n<DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">"
     );
-    let quads = mesh.elements.len();
-    for i in 0..quads {
-        let _ = writeln!(s, "{}", 4 * (i + 1));
-    }
-    for i in 0..masters.len() {
-        let _ = writeln!(s, "{}", 4 * quads + i + 1);
+    for i in 0..n_cells {
+        let _ = writeln!(s, "{}", 8 * (i + 1));
     }
     let _ = writeln!(
         s,
         "</DataArray>\n<DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">"
     );
-    for _ in 0..quads {
-        let _ = writeln!(s, "{VTK_QUAD}");
+    for _ in 0..n_cells {
+        let _ = writeln!(s, "{VTK_HEXAHEDRON}");
     }
-    for _ in &masters {
-        let _ = writeln!(s, "{VTK_VERTEX}");
-    }
+    let _ = writeln!(s, "</DataArray>\n</Cells>\n<CellData Scalars=\"material\">");
     let _ = writeln!(
         s,
-        "</DataArray>\n</Cells>\n<CellData Scalars=\"thickness_m\">"
+        "<DataArray type=\"Int32\" Name=\"material\" format=\"ascii\">"
     );
-    cell_array(
-        &mut s,
-        "thickness_m",
-        mesh.elements.iter().map(|e| e.section.thickness_m),
-        masters.len(),
+    for e in &mesh.elements {
+        let _ = writeln!(s, "{}", e.material);
+    }
+    let _ = writeln!(s, "</DataArray>");
+    let _ = writeln!(
+        s,
+        "<DataArray type=\"Float64\" Name=\"density_kg_m3\" format=\"ascii\">"
     );
-    cell_array(
-        &mut s,
-        "density_factor",
-        mesh.elements.iter().map(|e| e.density_factor),
-        masters.len(),
-    );
+    for e in &mesh.elements {
+        let _ = writeln!(s, "{:e}", mesh.materials[e.material].rho_kg_m3);
+    }
+    let _ = writeln!(s, "</DataArray>");
     let _ = writeln!(
         s,
         "</CellData>\n<PointData Vectors=\"{}\">",
@@ -121,18 +107,4 @@ fn mode_name(a: &ModalAnalysis, mode: usize) -> String {
     } else {
         format!("flex{:02}_{hz:.2}Hz", mode - 5)
     }
-}
-
-fn cell_array(s: &mut String, name: &str, values: impl Iterator<Item = f64>, extra: usize) {
-    let _ = writeln!(
-        s,
-        "<DataArray type=\"Float64\" Name=\"{name}\" format=\"ascii\">"
-    );
-    for v in values {
-        let _ = writeln!(s, "{v:e}");
-    }
-    for _ in 0..extra {
-        let _ = writeln!(s, "0");
-    }
-    let _ = writeln!(s, "</DataArray>");
 }

@@ -1,4 +1,5 @@
-//! Free-free plates and strips against classical references (DESIGN.md section 4), solved with the
+//! Free-free plates and strips meshed with the stage's hexahedron (Wilson's incompatible modes,
+//! `stage_fe::solid`) against classical references (DESIGN.md section 4), solved with the
 //! independent reference eigen-solver of `fe_support` (the element is under test here).
 
 mod fe_support;
@@ -7,7 +8,7 @@ use faer::Mat;
 use fe_support::{rel_err, subspace_modes};
 use stage_fe::assembly::{AssemblyPattern, SystemMatrices};
 use stage_fe::mesh::Mesh;
-use stage_fe::shell::ShellSection;
+use stage_fe::solid::SolidMaterial;
 use std::f64::consts::PI;
 
 struct Solved {
@@ -16,15 +17,13 @@ struct Solved {
     phi: Mat<f64>,
 }
 
-fn solve_rectangle(
-    edge_u: [f64; 3],
-    edge_v: [f64; 3],
-    nu: usize,
-    nv: usize,
-    sec: ShellSection,
+fn solve_block(
+    size_m: [f64; 3],
+    counts: [usize; 3],
+    material: SolidMaterial,
     n_modes: usize,
 ) -> Solved {
-    let mesh = Mesh::flat_rectangle([0.0; 3], edge_u, edge_v, nu, nv, sec);
+    let mesh = Mesh::block([0.0; 3], size_m, counts, material);
     let sys = AssemblyPattern::new(&mesh).assemble(&mesh);
     let (lambdas, phi) = subspace_modes(&sys, n_modes, -1.0);
     Solved { sys, lambdas, phi }
@@ -32,17 +31,18 @@ fn solve_rectangle(
 
 /// Free square plate, side a, thickness h: the non-dimensional Omega = omega a^2 sqrt(rho h / D)
 /// of the flexible modes.
-fn square_plate(h_over_a: f64, nu: f64, n: usize) -> (Solved, Vec<f64>) {
+/// `n` x `n` elements in plane, `layers` through the thickness.
+fn square_plate(h_over_a: f64, nu: f64, n: usize, layers: usize) -> (Solved, Vec<f64>) {
     let a = 1.0;
-    let sec = ShellSection {
-        thickness_m: h_over_a * a,
+    let h = h_over_a * a;
+    let material = SolidMaterial {
         e_pa: 200e9,
         nu,
         rho_kg_m3: 7800.0,
     };
-    let s = solve_rectangle([a, 0.0, 0.0], [0.0, a, 0.0], n, n, sec, 20);
-    let d = sec.e_pa * sec.thickness_m.powi(3) / (12.0 * (1.0 - nu * nu));
-    let scale = a * a * (sec.rho_kg_m3 * sec.thickness_m / d).sqrt();
+    let s = solve_block([a, a, h], [n, n, layers], material, 20);
+    let d = material.e_pa * h.powi(3) / (12.0 * (1.0 - nu * nu));
+    let scale = a * a * (material.rho_kg_m3 * h / d).sqrt();
     let omegas = s.lambdas[6..].iter().map(|l| l.sqrt() * scale).collect();
     (s, omegas)
 }
@@ -65,8 +65,8 @@ fn assert_within(label: &str, fe: &[f64], reference: &[f64], tol: f64) {
 #[test]
 fn thin_free_square_plate_matches_kirchhoff_nu_030() {
     // DESIGN.md section 4: converged Kirchhoff values for nu = 0.30 (they reproduce NAFEMS FV12),
-    // first 8 flexible modes within 0.5%; h/a = 1/200, 40 x 40 MITC4 elements.
-    let (s, om) = square_plate(1.0 / 200.0, 0.30, 40);
+    // first 8 flexible modes within 0.5%; h/a = 1/200, 40 x 40 elements, one through the thickness.
+    let (s, om) = square_plate(1.0 / 200.0, 0.30, 40, 1);
     let reference = [
         13.468, 19.596, 24.270, 34.801, 34.801, 61.093, 61.093, 63.686,
     ];
@@ -76,9 +76,10 @@ fn thin_free_square_plate_matches_kirchhoff_nu_030() {
         rel_err(om[3], om[4]) < 1e-8 && rel_err(om[5], om[6]) < 1e-8,
         "{om:?}"
     );
-    // Exactly 6 rigid modes: the 7th eigenvalue is far above the 6th.
+    // Exactly 6 rigid modes: the 7th eigenvalue is far above the 6th (the zero ones come out at
+    // the rounding level of the solid plate's stiff through-thickness direction, ~4e-8 of the 7th).
     assert!(
-        s.lambdas[5].abs() < 1e-8 * s.lambdas[6],
+        s.lambdas[5].abs() < 1e-6 * s.lambdas[6],
         "{:?}",
         &s.lambdas[..8]
     );
@@ -99,7 +100,7 @@ fn thin_free_square_plate_matches_kirchhoff_nu_030() {
 #[test]
 fn thin_free_square_plate_matches_kirchhoff_nu_033() {
     // DESIGN.md section 4: converged Kirchhoff values for nu = 0.33, within 0.5%.
-    let (_, om) = square_plate(1.0 / 200.0, 0.33, 40);
+    let (_, om) = square_plate(1.0 / 200.0, 0.33, 40, 1);
     let reference = [
         13.196, 19.258, 24.410, 34.286, 34.286, 60.948, 60.948, 62.844,
     ];
@@ -112,13 +113,12 @@ fn thin_free_square_plate_matches_kirchhoff_nu_033() {
 fn nafems_fv12_free_thin_square_plate() {
     // NAFEMS FV12 (DESIGN.md section 4): 10 m x 10 m x 0.05 m steel plate (E 200 GPa, nu 0.3,
     // rho 8000), free: 1.622, 2.360, 2.922, 4.190, 4.190, 7.356, 7.356, 7.668 Hz; within 0.5%.
-    let sec = ShellSection {
-        thickness_m: 0.05,
+    let steel = SolidMaterial {
         e_pa: 200e9,
         nu: 0.3,
         rho_kg_m3: 8000.0,
     };
-    let s = solve_rectangle([10.0, 0.0, 0.0], [0.0, 10.0, 0.0], 40, 40, sec, 14);
+    let s = solve_block([10.0, 10.0, 0.05], [40, 40, 1], steel, 14);
     let hz: Vec<f64> = s.lambdas[6..]
         .iter()
         .map(|l| l.sqrt() / (2.0 * PI))
@@ -134,8 +134,11 @@ fn nafems_fv12_free_thin_square_plate() {
 #[test]
 fn thick_free_square_plate_matches_mindlin() {
     // DESIGN.md section 4: Mindlin values at h/a = 1/30, nu = 0.33, kappa = 5/6 (distinct
-    // frequencies; the 4th and 5th are double modes), within 0.5%; 48 x 48 elements.
-    let (_, om) = square_plate(1.0 / 30.0, 0.33, 48);
+    // frequencies; the 4th and 5th are double modes); 48 x 48 x 2 elements (two through the
+    // thickness, so the transverse shear is not constant across it). Within 1%: a 3-D solid is
+    // not a Mindlin plate (no shear correction factor, thickness normal stress), and the two
+    // differ by a few tenths of a percent at this thickness.
+    let (_, om) = square_plate(1.0 / 30.0, 0.33, 48, 2);
     let mut distinct: Vec<f64> = Vec::new();
     for &o in &om {
         if distinct.last().is_none_or(|&l| rel_err(o, l) > 1e-6) {
@@ -145,7 +148,7 @@ fn thick_free_square_plate_matches_mindlin() {
     let reference = [
         12.993, 19.179, 24.283, 33.652, 60.145, 61.130, 66.592, 75.333,
     ];
-    assert_within("Mindlin h/a=1/30", &distinct[..8], &reference, 0.005);
+    assert_within("Mindlin h/a=1/30", &distinct[..8], &reference, 0.01);
 }
 
 /// Free-free Euler-Bernoulli beam roots beta L (any vibration handbook, e.g. Blevins).
@@ -155,8 +158,8 @@ const BEAM_ROOTS: [f64; 4] = [4.730041, 7.853205, 10.995608, 14.137165];
 fn translation_fraction(s: &Solved, mode: usize, dir: usize) -> f64 {
     let v = s.phi.col(mode);
     let mut sel = Mat::zeros(v.nrows(), 1);
-    for n in 0..v.nrows() / 6 {
-        sel[(6 * n + dir, 0)] = v[6 * n + dir];
+    for n in 0..v.nrows() / 3 {
+        sel[(3 * n + dir, 0)] = v[3 * n + dir];
     }
     let m_sel = &s.sys.m * &sel;
     (sel.col(0).transpose() * m_sel.col(0)) / (v.transpose() * (&s.sys.m * v))
@@ -166,15 +169,14 @@ fn translation_fraction(s: &Solved, mode: usize, dir: usize) -> f64 {
 fn free_free_strip_out_of_plane_bending_matches_beam() {
     // A plate strip 1 m x 20 mm x 1 mm with nu = 0 (no anticlastic effect: the plate strip is a
     // beam, EI = E b h^3 / 12): omega = (beta L)^2 sqrt(EI / (rho A L^4)), within 0.5%.
-    let (l, b, h) = (1.0, 0.02, 1e-3);
-    let sec = ShellSection {
-        thickness_m: h,
+    let (l, b, h): (f64, f64, f64) = (1.0, 0.02, 1e-3);
+    let alu = SolidMaterial {
         e_pa: 68.9e9,
         nu: 0.0,
         rho_kg_m3: 2700.0,
     };
-    let s = solve_rectangle([l, 0.0, 0.0], [0.0, b, 0.0], 100, 2, sec, 10);
-    let beam = (sec.e_pa * b * h.powi(3) / 12.0 / (sec.rho_kg_m3 * b * h * l.powi(4))).sqrt();
+    let s = solve_block([l, b, h], [100, 2, 1], alu, 10);
+    let beam = (alu.e_pa * b * h.powi(3) / 12.0 / (alu.rho_kg_m3 * b * h * l.powi(4))).sqrt();
     let fe: Vec<f64> = (6..10).map(|i| s.lambdas[i].sqrt()).collect();
     let reference: Vec<f64> = BEAM_ROOTS.iter().map(|r| r * r * beam).collect();
     assert_within("strip out-of-plane", &fe, &reference, 0.005);
@@ -189,17 +191,16 @@ fn free_free_strip_out_of_plane_bending_matches_beam() {
 #[test]
 fn free_free_strip_in_plane_bending_matches_beam() {
     // A rib-like wall in the xz plane, 1 m long, 5 mm tall, 2.5 mm thick, bending in its own
-    // plane (membrane + drilling): Euler-Bernoulli with I = t H^3 / 12 (H/L = 1/200: shear
-    // deformation < 0.1% on the 4th mode); 5 mm x 1.25 mm elements; within 0.5%.
-    let (l, hh, t) = (1.0, 5e-3, 2.5e-3);
-    let sec = ShellSection {
-        thickness_m: t,
+    // plane: Euler-Bernoulli with I = t H^3 / 12 (H/L = 1/200: shear deformation < 0.1% on the
+    // 4th mode); 5 mm x 1.25 mm elements, one through the wall; within 0.5%.
+    let (l, hh, t): (f64, f64, f64) = (1.0, 5e-3, 2.5e-3);
+    let alu = SolidMaterial {
         e_pa: 68.9e9,
         nu: 0.33,
         rho_kg_m3: 2700.0,
     };
-    let s = solve_rectangle([l, 0.0, 0.0], [0.0, 0.0, hh], 200, 4, sec, 30);
-    let beam = (sec.e_pa * t * hh.powi(3) / 12.0 / (sec.rho_kg_m3 * t * hh * l.powi(4))).sqrt();
+    let s = solve_block([l, t, hh], [200, 1, 4], alu, 30);
+    let beam = (alu.e_pa * t * hh.powi(3) / 12.0 / (alu.rho_kg_m3 * t * hh * l.powi(4))).sqrt();
     let in_plane: Vec<f64> = (6..s.lambdas.len())
         .filter(|&i| translation_fraction(&s, i, 2) + translation_fraction(&s, i, 0) > 0.99)
         .map(|i| s.lambdas[i].sqrt())
