@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # Installs what the project needs on a fresh Debian machine (idempotent, quiet when all is there):
 # - liblapack-dev, libblas-dev: clarabel's PSD cone (actuator/sensor placement bound);
+# - calculix-ccx: the external solid reference (scripts/solid-reference, its self-check in scripts/test.sh);
 # - a Python venv at .venv with fmpy: the external checks of exported FMUs.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 
 need_apt=()
-for pkg in liblapack-dev libblas-dev python3-venv; do
+for pkg in liblapack-dev libblas-dev calculix-ccx python3-venv; do
   dpkg -s "$pkg" >/dev/null 2>&1 || need_apt+=("$pkg")
 done
 # python3-venv is only needed when the interpreter cannot make a venv by itself.
