@@ -183,7 +183,8 @@ def main():
         unknown = set(want) - {d[0] for d in designs}
         if unknown:
             sys.exit("unknown designs: %s" % sorted(unknown))
-        designs = [d for d in designs if d[0] in want]
+        by_name = {d[0]: d for d in designs}
+        designs = [by_name[n] for n in want]      # in the order given
     data = {"designs": []}
     if os.path.exists(args.out) and not args.fresh:
         with open(args.out) as f:
