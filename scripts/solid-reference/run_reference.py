@@ -169,6 +169,43 @@ def solve_design(name, theta, magnets, h_ref, log, use_cache=True):
     }
 
 
+def write_json(done, out):
+    """The reference file, designs in the order of all_designs()."""
+    version = ss.ccx_version()
+    for d in done.values():
+        d.setdefault("ccx_version", version)
+    order = [d[0] for d in all_designs()]
+    data = {
+        "description": "Free-free modes of the stage (DESIGN.md sec. 3) from an independent CalculiX solid "
+                       "model: structured 20-node hexahedra conforming to every face, magnets (case 2) as "
+                       "elastic NdFeB blocks bonded under the plate, ribs continuing below them. flexible_hz: "
+                       "first %d flexible modes at the reference mesh (h_mm in-plane and vertical target size, "
+                       "at least one element across every member); coarse_flexible_hz: the convergence-check "
+                       "mesh, %.1fx coarser in every direction; rel_change = flexible_hz/coarse_flexible_hz - 1 "
+                       "(the change of refining to the reference mesh)." % (N_FLEX, REFINE),
+        "generator_command": "python3 scripts/solid-reference/run_reference.py --fresh --no-cache",
+        "seed": SEED,
+        "lhs": "Latin hypercube of %d points over bounds %s (t_b, w_e, s, w_i, h_r in mm), random.Random(%d), "
+               "rounded to 0.001 mm, magnets on half of them (random permutation)" % (N_LHS, BOUNDS, SEED),
+        "date": datetime.date.today().isoformat(),
+        "ccx_version": version,
+        "ccx_solver": "SPOOLES + ARPACK (shift-invert, sigma = 1 (rad/s)^2), single-threaded",
+        "element_type": ss.ELEMENT,
+        "units": "mm, N, t, s in the deck; Hz, kg, mm here",
+        "materials": {"AL6061": {"E_Pa": 68.9e9, "nu": 0.33, "rho_kg_m3": 2700},
+                      "NDFEB": {"E_Pa": 160e9, "nu": 0.24, "rho_kg_m3": 7500}},
+        "convergence_target": "max |rel_change| over the first 6 flexible modes <= %g" % TOL,
+        "rigid_mode_threshold_hz": ss.RIGID_HZ_MAX,
+        "designs": sorted(done.values(), key=lambda d: order.index(d["name"]) if d["name"] in order else 999),
+    }
+    os.makedirs(os.path.dirname(out), exist_ok=True)
+    tmp = out + ".tmp"
+    with open(tmp, "w") as f:
+        json.dump(data, f, indent=1)
+        f.write("\n")
+    os.replace(tmp, out)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--only", default="", help="comma-separated design names")
@@ -199,36 +236,8 @@ def main():
             log("  %-22s already in %s (use --fresh to recompute)" % (name, os.path.relpath(args.out, ROOT)))
             continue
         done[name] = solve_design(name, theta, magnets, args.h, log, not args.no_cache)
-        order = [d[0] for d in all_designs()]
-        data = {
-            "description": "Free-free modes of the stage (DESIGN.md sec. 3) from an independent CalculiX solid "
-                           "model: structured 20-node hexahedra conforming to every face, magnets (case 2) as "
-                           "elastic NdFeB blocks bonded under the plate, ribs continuing below them. flexible_hz: "
-                           "first %d flexible modes at the reference mesh (h_mm in-plane and vertical target size, "
-                           "at least one element across every member); coarse_flexible_hz: the convergence-check "
-                           "mesh, %.1fx coarser in every direction; rel_change = flexible_hz/coarse_flexible_hz - 1 "
-                           "(the change of refining to the reference mesh)." % (N_FLEX, REFINE),
-            "generator_command": "python3 scripts/solid-reference/run_reference.py --fresh --no-cache",
-            "seed": SEED,
-            "lhs": "Latin hypercube of %d points over bounds %s (t_b, w_e, s, w_i, h_r in mm), random.Random(%d), "
-                   "rounded to 0.001 mm, magnets on half of them (random permutation)" % (N_LHS, BOUNDS, SEED),
-            "date": datetime.date.today().isoformat(),
-            "ccx_version": ss.ccx_version(),
-            "ccx_solver": "SPOOLES + ARPACK (shift-invert, sigma = 1 (rad/s)^2), single-threaded",
-            "element_type": ss.ELEMENT,
-            "units": "mm, N, t, s in the deck; Hz, kg, mm here",
-            "materials": {"AL6061": {"E_Pa": 68.9e9, "nu": 0.33, "rho_kg_m3": 2700},
-                          "NDFEB": {"E_Pa": 160e9, "nu": 0.24, "rho_kg_m3": 7500}},
-            "convergence_target": "max |rel_change| over the first 6 flexible modes <= %g" % TOL,
-            "rigid_mode_threshold_hz": ss.RIGID_HZ_MAX,
-            "designs": sorted(done.values(), key=lambda d: order.index(d["name"]) if d["name"] in order else 999),
-        }
-        os.makedirs(os.path.dirname(args.out), exist_ok=True)
-        tmp = args.out + ".tmp"
-        with open(tmp, "w") as f:
-            json.dump(data, f, indent=1)
-            f.write("\n")
-        os.replace(tmp, args.out)
+        write_json(done, args.out)
+    write_json(done, args.out)
 
 
 if __name__ == "__main__":
