@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs what the project needs on a fresh Debian machine (idempotent, quiet when all is there):
 # - liblapack-dev, libblas-dev: clarabel's PSD cone (actuator/sensor placement bound);
+# - calculix-ccx: the external solid reference (scripts/solid-reference, its self-check in scripts/test.sh);
 # - a Python venv at .venv with fmpy: the external checks of exported FMUs;
 # - munge, slurmctld, slurmd, slurm-client: the single-node Slurm of the sweep's cluster test
 #   (scripts/slurm-local.sh; SKIP_SLURM=1 skips them and that test).
@@ -8,7 +9,7 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 
 need_apt=()
-pkgs=(liblapack-dev libblas-dev python3-venv)
+pkgs=(liblapack-dev libblas-dev calculix-ccx python3-venv)
 [ "${SKIP_SLURM:-0}" = "1" ] || pkgs+=(munge slurmctld slurmd slurm-client)
 for pkg in "${pkgs[@]}"; do
   dpkg -s "$pkg" >/dev/null 2>&1 || need_apt+=("$pkg")
