@@ -1,5 +1,5 @@
 //! `optimizer sweep` end to end with the real design chain on a coarse mesh (20 mm elements, three
-//! points 600, 500, 400 Hz): SIGKILL mid-sweep then `--resume` loses and duplicates no point;
+//! points 500, 400, 300 Hz): SIGKILL mid-sweep then `--resume` loses and duplicates no point;
 //! a finished sweep resumes to nothing; existing results are never overwritten without --resume;
 //! the mass does not increase as omega_high falls.
 
@@ -11,7 +11,7 @@ fn optimizer() -> Command {
     Command::new(env!("CARGO_BIN_EXE_optimizer"))
 }
 
-/// case2-proposed on a coarse mesh, swept 600 -> 400 Hz in 100 Hz steps.
+/// case2-proposed on a coarse mesh, swept 500 -> 300 Hz in 100 Hz steps.
 fn fixture(dir: &Path) -> PathBuf {
     let spec = Path::new(env!("CARGO_MANIFEST_DIR")).join("specs/case2-proposed.toml");
     let text = std::fs::read_to_string(spec).unwrap();
@@ -19,7 +19,7 @@ fn fixture(dir: &Path) -> PathBuf {
     let text = head
         .replace("element_size_mm = 4.0", "element_size_mm = 20.0")
         .replace("min_rib_height_elements = 6", "min_rib_height_elements = 2")
-        + "[sweep]\nfrom_hz = 600.0\nto_hz = 400.0\nstep_hz = 100.0\n";
+        + "[sweep]\nfrom_hz = 500.0\nto_hz = 300.0\nstep_hz = 100.0\n";
     let path = dir.join("coarse-case2.toml");
     std::fs::write(&path, text).unwrap();
     path
@@ -106,7 +106,7 @@ fn sigkill_mid_sweep_then_resume_loses_and_duplicates_nothing() {
         .map(|r| r["omega_high_hz"].as_f64().unwrap())
         .collect();
     omegas.sort_by(|a, b| b.total_cmp(a));
-    assert_eq!(omegas, [600.0, 500.0, 400.0], "each point exactly once");
+    assert_eq!(omegas, [500.0, 400.0, 300.0], "each point exactly once");
     for r in &records {
         assert!(r.get("error").is_none(), "point failed: {r}");
         assert!(out.join(r["fmu"].as_str().unwrap()).is_file());

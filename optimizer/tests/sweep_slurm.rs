@@ -1,6 +1,6 @@
 //! `scripts/sweep-slurm.sh` against a real single-node Slurm (`scripts/slurm-local.sh`: Debian's
 //! munged, slurmctld and slurmd, started and stopped here). The case-2 sweep on a coarse mesh
-//! (20 mm elements, 600 -> 450 Hz in 50 Hz steps: 4 points) runs as a 2-task array job with
+//! (20 mm elements, 450 -> 300 Hz in 50 Hz steps: 4 points) runs as a 2-task array job with
 //! `--segments 2`:
 //!
 //! 1. the merged `sweep.jsonl` equals the one-process run with the same segments (every field but
@@ -172,7 +172,7 @@ fn logs(out: &Path) -> String {
     text
 }
 
-/// case2-proposed on a 20 mm mesh, 600 -> 450 Hz in 50 Hz steps (4 points).
+/// case2-proposed on a 20 mm mesh, 450 -> 300 Hz in 50 Hz steps (4 points).
 fn fixture(dir: &Path) -> PathBuf {
     let spec = Path::new(env!("CARGO_MANIFEST_DIR")).join("specs/case2-proposed.toml");
     let text = std::fs::read_to_string(spec).unwrap();
@@ -180,7 +180,7 @@ fn fixture(dir: &Path) -> PathBuf {
     let text = head
         .replace("element_size_mm = 4.0", "element_size_mm = 20.0")
         .replace("min_rib_height_elements = 6", "min_rib_height_elements = 2")
-        + "[sweep]\nfrom_hz = 600.0\nto_hz = 450.0\nstep_hz = 50.0\n";
+        + "[sweep]\nfrom_hz = 450.0\nto_hz = 300.0\nstep_hz = 50.0\n";
     let path = dir.join("coarse-case2.toml");
     std::fs::write(&path, text).unwrap();
     path
@@ -312,7 +312,7 @@ fn case2_sweep_as_a_slurm_array_matches_one_process_survives_a_requeue_and_repor
     let merged = records(&out.join("merged"));
     assert_eq!(merged, one_process, "merged Slurm tasks = one process");
     assert_optima_agree(&merged, &chain);
-    // The segment starts (600 and 500 Hz) are cold, at the spec's theta_p; their FE evaluations
+    // The segment starts (450 and 350 Hz) are cold, at the spec's theta_p; their FE evaluations
     // are in the records (and the merge report).
     let warm: Vec<bool> = merged
         .iter()
@@ -324,7 +324,7 @@ fn case2_sweep_as_a_slurm_array_matches_one_process_survives_a_requeue_and_repor
     let report = std::fs::read_to_string(out.join("merged/merge-report.txt")).unwrap();
     assert!(report.starts_with("complete: all 4 point(s)"), "{report}");
     timings.push(format!(
-        "FE evaluations: segmented {} (cold start at 500 Hz: {}), one chain {} (warm at 500 Hz: {})",
+        "FE evaluations: segmented {} (cold start at 350 Hz: {}), one chain {} (warm at 350 Hz: {})",
         fe_total(&merged),
         merged[2]["fe_evaluations"],
         fe_total(&chain),
@@ -410,9 +410,9 @@ fn case2_sweep_as_a_slurm_array_matches_one_process_survives_a_requeue_and_repor
             "--segments",
             "2",
             "--from",
-            "600",
+            "450",
             "--to",
-            "550",
+            "400",
             "--step",
             "50",
         ],
@@ -431,7 +431,7 @@ fn case2_sweep_as_a_slurm_array_matches_one_process_survives_a_requeue_and_repor
         "{report}"
     );
     assert!(
-        report.contains("missing: chain g50-bw120 point 1 (550 Hz), task 1"),
+        report.contains("missing: chain g50-bw120 point 1 (400 Hz), task 1"),
         "{report}"
     );
     let merge_log = std::fs::read_to_string(out.join("logs/merge.out")).unwrap();

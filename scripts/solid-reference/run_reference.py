@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Regenerates optimizer/tests/fixtures/solid-reference/reference.json: CalculiX solid models of the
+"""Regenerates stage-fe/tests/fixtures/solid-reference/reference.json: CalculiX solid models of the
 stage at fixed designs, each at a reference mesh and a 30% coarser mesh (convergence check).
 
     python3 scripts/solid-reference/run_reference.py            # all designs (resumes a partial file)
@@ -20,7 +20,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import stage_solid as ss  # noqa: E402
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-OUT = os.path.join(ROOT, "optimizer", "tests", "fixtures", "solid-reference", "reference.json")
+OUT = os.path.join(ROOT, "stage-fe", "tests", "fixtures", "solid-reference", "reference.json")
 
 SEED = 13            # Latin hypercube seed (Python's random.Random, Mersenne Twister)
 N_LHS = 8

@@ -64,7 +64,7 @@ impl SurfaceModes {
     }
 
     /// Vertical displacement of `mode` at an arbitrary top-surface point, by bilinear interpolation
-    /// in the grid cell that contains it (the shell element's own interpolation of w on the plate).
+    /// in the grid cell that contains it (the hexahedron's own interpolation on its top face).
     /// Returns `None` outside the plate.
     pub fn w_at(&self, mode: &SurfaceMode, x_m: f64, y_m: f64) -> Option<f64> {
         let (ix, tx) = locate(&self.x_m, x_m)?;

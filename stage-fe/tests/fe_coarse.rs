@@ -1,6 +1,6 @@
 //! The production eigen-solver on coarse stage meshes, as the geometry-optimization tests use them
-//! (50 mm elements, one row through the rib: sliver elements 0.5 mm x 50 mm in the plate row, so
-//! K - sigma M is conditioned about 1e10), cold and warm-started after tiny design changes.
+//! (50 mm elements, one row through the rib: 1 mm x 50 mm x 50 mm plate elements, so K - sigma M is
+//! badly conditioned), cold and warm-started after tiny design changes.
 //!
 //! Regression: a warm start from the previous design's modes once stalled at relative residuals
 //! 3e-2 after 60 block steps (COBYLA on case 1), while its Lanczos estimates read 1e-20.
@@ -91,9 +91,9 @@ fn warm_chain_and_bound_corners_converge() {
     }
 }
 
-/// The magnets' rigid links must follow the nodes when theta_p moves them: a reused assembly
-/// pattern (one mesh topology) once kept the lever arms of the design it was built for, and two
-/// rigid rotations of case 2 rose to omega^2 = 0.56 (0.12 Hz) after t_b changed by 1 micrometre.
+/// A reused assembly pattern (one mesh topology) must keep the rigid modes exact when theta_p moves
+/// the nodes (with the earlier rigid magnets, frozen lever arms once raised two rigid rotations
+/// of case 2 to 0.12 Hz after t_b changed by 1 micrometre; the elastic magnets keep the check).
 #[test]
 fn reused_pattern_keeps_the_rigid_modes_of_the_magnets_exact() {
     let s = coarse_spec("case2-proposed");

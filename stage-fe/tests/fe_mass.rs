@@ -58,7 +58,7 @@ fn case2_closed_form_mass_matches_hand_computation() {
 
 #[test]
 fn fe_mass_equals_closed_form_mass_and_inertia() {
-    // FE total mass (shell density factors + rigid magnets) equals the exact solid mass, with and
+    // FE total mass (the hexahedra of the plate, ribs and magnets) equals the exact solid mass, with and
     // without magnets, including designs whose +-s ribs run under the magnets, and ribs shorter
     // than the magnets; the FE rigid-body inertia agrees with the closed-form tensor.
     let designs = [
@@ -91,10 +91,10 @@ fn fe_mass_equals_closed_form_mass_and_inertia() {
             for axis in 0..3 {
                 let i_fe = m_inner(&sys.m, r.col(3 + axis), r.col(3 + axis));
                 let i_cf = p.inertia_kg_m2[axis][axis];
-                // The shell model's rib strips lack the rotary inertia of the rib thickness about
-                // vertical axes only through their drilling DOF (none is modelled): tiny.
+                // The consistent mass of a box represents every linear field exactly, so the
+                // rigid rotations carry the solid's exact inertia.
                 assert!(
-                    (i_fe - i_cf).abs() < 2e-3 * i_cf,
+                    (i_fe - i_cf).abs() < 1e-10 * i_cf,
                     "{name} {d:?} axis {axis}: {i_fe} vs {i_cf}"
                 );
             }

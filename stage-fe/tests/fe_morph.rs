@@ -1,8 +1,8 @@
 //! A modal analyzer reuses the mesh topology, assembly pattern and symbolic factorization of its
 //! first design for later designs (the optimizer's inner loop). Reference: a fresh analyzer of the
 //! same design, whose mesh is built from scratch. When the element counts coincide the two meshes
-//! are identical, so the frequencies must agree to solver tolerance; magnets (rigid bodies with
-//! slaved nodes) are included because their rigid links depend on the node coordinates.
+//! are identical, so the frequencies must agree to solver tolerance; with magnets, whose z lines
+//! move with t_b.
 
 use stage_fe::modes::ModalAnalyzer;
 use stage_fe::spec::{Spec, ThetaP};
@@ -20,7 +20,7 @@ fn coarse_case2_baseline() -> Spec {
 fn a_morphed_mesh_with_magnets_gives_the_fresh_analysis() {
     let spec = coarse_case2_baseline();
     let first = ThetaP::from_array([6.0, 5.0, 75.0, 5.0, 30.0]);
-    // Plate and rib height change (the magnets' slaved nodes move in z), counts do not.
+    // Plate and rib height change (the magnets' nodes move in z), counts do not.
     let second = ThetaP::from_array([5.5, 5.0, 75.0, 5.0, 29.0]);
     let mut reused = ModalAnalyzer::new(&spec);
     reused.analyze(&first, None).unwrap();
