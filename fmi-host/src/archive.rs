@@ -96,13 +96,128 @@ impl Archive {
             .map_err(|_| anyhow!("{name} in {} is not UTF-8 text", self.path.display()))
     }
 
-    /// Extracts every entry below `dir` (entries escaping the directory are refused by `zip`).
+    /// Extracts every entry below `dir`. Refused before anything is written: a symlink entry (its
+    /// target would be followed out of the archive: a library or a design point loaded from
+    /// elsewhere), an entry whose path is absolute or leaves `dir` (`..`, zip-slip), more than
+    /// [`MAX_ENTRIES`] entries, or more than [`MAX_EXTRACTED_BYTES`] uncompressed in total.
     pub fn extract(&mut self, dir: &Path) -> Result<()> {
-        self.zip
-            .extract(dir)
-            .with_context(|| format!("extracting {} to {}", self.path.display(), dir.display()))
+        let names = self.checked_entries()?;
+        let root = dir
+            .canonicalize()
+            .with_context(|| format!("resolving {}", dir.display()))?;
+        let mut written: u64 = 0;
+        for (index, relative) in names.into_iter().enumerate() {
+            let mut entry = self
+                .zip
+                .by_index(index)
+                .with_context(|| format!("reading entry {index} of {}", self.path.display()))?;
+            let target = root.join(&relative);
+            if entry.is_dir() {
+                std::fs::create_dir_all(&target)
+                    .with_context(|| format!("creating {}", target.display()))?;
+                continue;
+            }
+            let parent = target.parent().unwrap_or(&root);
+            std::fs::create_dir_all(parent)
+                .with_context(|| format!("creating {}", parent.display()))?;
+            // Nothing extracted is a symlink, but check the resolved parent anyway.
+            let resolved = parent
+                .canonicalize()
+                .with_context(|| format!("resolving {}", parent.display()))?;
+            if !resolved.starts_with(&root) {
+                bail!(
+                    "{}: entry {} would be written outside the extraction folder",
+                    self.path.display(),
+                    relative.display()
+                );
+            }
+            let mut file = std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&target)
+                .with_context(|| {
+                    format!(
+                        "{}: writing entry {} (duplicate entry?)",
+                        self.path.display(),
+                        relative.display()
+                    )
+                })?;
+            let budget = MAX_EXTRACTED_BYTES - written;
+            let copied = std::io::copy(&mut (&mut entry).take(budget + 1), &mut file)
+                .with_context(|| {
+                    format!(
+                        "extracting {} from {} (corrupt archive?)",
+                        relative.display(),
+                        self.path.display()
+                    )
+                })?;
+            if copied > budget {
+                bail!(
+                    "{} unpacks to more than {} bytes (limit MAX_EXTRACTED_BYTES)",
+                    self.path.display(),
+                    MAX_EXTRACTED_BYTES
+                );
+            }
+            written += copied;
+        }
+        Ok(())
+    }
+
+    /// Every entry's relative path, in index order, after the checks `extract` documents.
+    fn checked_entries(&mut self) -> Result<Vec<PathBuf>> {
+        let count = self.zip.len();
+        if count > MAX_ENTRIES {
+            bail!(
+                "{} has {count} entries (limit {MAX_ENTRIES})",
+                self.path.display()
+            );
+        }
+        let mut names = Vec::with_capacity(count);
+        let mut declared: u64 = 0;
+        for index in 0..count {
+            let entry = self
+                .zip
+                .by_index_raw(index)
+                .with_context(|| format!("reading entry {index} of {}", self.path.display()))?;
+            let name = entry.name().to_owned();
+            if entry.is_symlink() {
+                bail!(
+                    "{}: entry {name:?} is a symbolic link; an FMU must not contain links \
+                     (they can point outside the archive)",
+                    self.path.display()
+                );
+            }
+            let relative = entry
+                .enclosed_name()
+                .filter(|p| {
+                    p.components()
+                        .all(|c| matches!(c, std::path::Component::Normal(_)))
+                })
+                .ok_or_else(|| {
+                    anyhow!(
+                        "{}: entry {name:?} leaves the extraction folder (absolute path or '..')",
+                        self.path.display()
+                    )
+                })?;
+            declared = declared.saturating_add(entry.size());
+            names.push(relative);
+        }
+        if declared > MAX_EXTRACTED_BYTES {
+            bail!(
+                "{} declares {declared} bytes uncompressed (limit {MAX_EXTRACTED_BYTES})",
+                self.path.display()
+            );
+        }
+        Ok(names)
     }
 }
+
+/// Largest entry read into memory (`Archive::read`: the model description, the design point), 256 MiB.
+pub const MAX_ENTRY_READ_BYTES: u64 = 256 << 20;
+/// Most entries an archive may have to be extracted.
+pub const MAX_ENTRIES: usize = 10_000;
+/// Most bytes an archive may unpack to (declared sizes and bytes actually written), 2 GiB.
+pub const MAX_EXTRACTED_BYTES: u64 = 2 << 30;
 
 fn read_entry<R: Read + Seek>(
     zip: &mut zip::ZipArchive<R>,
@@ -116,10 +231,18 @@ fn read_entry<R: Read + Seek>(
         }
         Err(e) => return Err(e).with_context(|| format!("reading {name} from {}", path.display())),
     };
-    let mut bytes = Vec::with_capacity(entry.size() as usize);
-    entry
+    // The declared size is the archive's word, not a fact: cap the reservation and the read.
+    let mut bytes = Vec::with_capacity(entry.size().min(1 << 20) as usize);
+    (&mut entry)
+        .take(MAX_ENTRY_READ_BYTES + 1)
         .read_to_end(&mut bytes)
         .with_context(|| format!("reading {name} from {} (corrupt archive?)", path.display()))?;
+    if bytes.len() as u64 > MAX_ENTRY_READ_BYTES {
+        bail!(
+            "{name} in {} is larger than {MAX_ENTRY_READ_BYTES} bytes (limit for an entry read into memory)",
+            path.display()
+        );
+    }
     Ok(bytes)
 }
 
@@ -211,6 +334,79 @@ mod tests {
         assert!(err.contains("has no modelDescription.xml"), "{err}");
         // Only the final file remains: the temporary was renamed.
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    fn zip_with(path: &Path, build: impl FnOnce(&mut zip::ZipWriter<std::fs::File>)) {
+        let mut zip = zip::ZipWriter::new(std::fs::File::create(path).unwrap());
+        build(&mut zip);
+        zip.finish().unwrap();
+    }
+
+    // Issue 17 item 5: a symlinked binary or design point was followed out of the archive.
+    #[test]
+    fn symlink_entries_are_refused_and_nothing_is_written() {
+        let dir = TempDir::new("archive-test").unwrap();
+        let path = dir.path().join("link.fmu");
+        let options = zip::write::SimpleFileOptions::default();
+        zip_with(&path, |zip| {
+            zip.start_file(MODEL_DESCRIPTION, options).unwrap();
+            zip.write_all(b"<x/>").unwrap();
+            zip.add_symlink("binaries/linux64/m.so", "/usr/lib/libc.so.6", options)
+                .unwrap();
+            zip.add_symlink(DESIGN_ENTRY, "/etc/passwd", options)
+                .unwrap();
+        });
+        let out = dir.path().join("out");
+        std::fs::create_dir(&out).unwrap();
+        let err = format!(
+            "{:#}",
+            Archive::open(&path).unwrap().extract(&out).unwrap_err()
+        );
+        assert!(err.contains("symbolic link"), "{err}");
+        assert_eq!(
+            std::fs::read_dir(&out).unwrap().count(),
+            0,
+            "nothing extracted"
+        );
+    }
+
+    #[test]
+    fn entries_leaving_the_extraction_folder_are_refused() {
+        for name in ["../evil.so", "a/../../evil.so", "/tmp/evil.so", "./../evil"] {
+            let dir = TempDir::new("archive-test").unwrap();
+            let path = dir.path().join("slip.fmu");
+            zip_with(&path, |zip| {
+                zip.start_file(name, zip::write::SimpleFileOptions::default())
+                    .unwrap();
+                zip.write_all(b"x").unwrap();
+            });
+            let out = dir.path().join("out");
+            std::fs::create_dir(&out).unwrap();
+            let err = format!(
+                "{:#}",
+                Archive::open(&path).unwrap().extract(&out).unwrap_err()
+            );
+            assert!(
+                err.contains("leaves the extraction folder"),
+                "{name}: {err}"
+            );
+            assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2, "{name}");
+        }
+    }
+
+    #[test]
+    fn a_plain_archive_extracts_with_its_folders() {
+        let dir = TempDir::new("archive-test").unwrap();
+        let path = dir.path().join("ok.fmu");
+        let entries = vec![
+            (MODEL_DESCRIPTION.to_string(), b"<x/>".to_vec()),
+            (DESIGN_ENTRY.to_string(), b"{}".to_vec()),
+        ];
+        write_zip_atomically(&path, &entries).unwrap();
+        let out = dir.path().join("out");
+        std::fs::create_dir(&out).unwrap();
+        Archive::open(&path).unwrap().extract(&out).unwrap();
+        assert_eq!(std::fs::read(out.join(DESIGN_ENTRY)).unwrap(), b"{}");
     }
 
     #[test]
