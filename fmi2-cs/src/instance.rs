@@ -8,6 +8,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 /// Index into [`LOG_CATEGORIES`] (index 0, logStatusWarning, is declared but nothing warns).
 #[derive(Debug, Clone, Copy)]
 pub(crate) enum Category {
+    Warning = 0,
     Error = 1,
     Fatal = 2,
     All = 3,
@@ -38,6 +39,23 @@ pub struct Instance<M: Model> {
 
 pub(crate) type Outcome = Result<(), String>;
 
+/// Layout of a serialized FMU state (fmi2SerializeFMUstate), all little endian: the magic
+/// `FMI2CSST`, the layout version (u16, [`STATE_VERSION`]), the state-machine tag (u16), the
+/// body length (u64), the model's body, and the FNV-1a 64-bit checksum of everything before it.
+pub const SERIALIZED_STATE_LAYOUT: &str =
+    "FMI2CSST | version u16 | machine u16 | body length u64 | body | FNV-1a-64 of the preceding bytes";
+/// The serialized-state layout this wrapper writes and reads.
+pub const STATE_VERSION: u16 = 1;
+const STATE_MAGIC: &[u8; 8] = b"FMI2CSST";
+const STATE_HEADER: usize = 8 + 2 + 2 + 8;
+
+/// FNV-1a, 64 bit: the checksum closing a serialized FMU state (catches every single bit flip).
+pub fn state_checksum(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
 impl<M: Model> Instance<M> {
     pub(crate) fn category_enabled(&self, category: Category) -> bool {
         self.logging_on
@@ -65,6 +83,22 @@ impl<M: Model> Instance<M> {
     pub(crate) fn trace(&self, message: impl FnOnce() -> String) {
         if self.category_enabled(Category::All) {
             self.log(fmi2OK, Category::All, &message());
+        }
+    }
+
+    /// A non-fatal problem (the call returns fmi2Warning or fmi2Discard, no state change):
+    /// logged under logStatusWarning whenever logging is on, whatever the categories.
+    pub(crate) fn warn(&self, function: &str, message: &str) {
+        if self.logging_on {
+            let category = &self.category_names[Category::Warning as usize];
+            call_logger(
+                self.logger,
+                self.environment,
+                &self.name,
+                fmi2Warning,
+                category,
+                &format!("{function}: {message}"),
+            );
         }
     }
 
@@ -123,22 +157,64 @@ impl<M: Model> Instance<M> {
         Ok(())
     }
 
+    /// The serialized FMU state (see [`SERIALIZED_STATE_LAYOUT`]).
     pub(crate) fn serialize(&self, snapshot: &Snapshot<M::State>) -> Vec<u8> {
-        let mut bytes = (snapshot.machine.bit()).to_le_bytes().to_vec();
-        bytes.extend(self.model.state_to_bytes(&snapshot.state));
+        let body = self.model.state_to_bytes(&snapshot.state);
+        let mut bytes = Vec::with_capacity(STATE_HEADER + body.len() + 8);
+        bytes.extend_from_slice(STATE_MAGIC);
+        bytes.extend_from_slice(&STATE_VERSION.to_le_bytes());
+        bytes.extend_from_slice(&snapshot.machine.bit().to_le_bytes());
+        bytes.extend_from_slice(&(body.len() as u64).to_le_bytes());
+        bytes.extend_from_slice(&body);
+        let sum = state_checksum(&bytes);
+        bytes.extend_from_slice(&sum.to_le_bytes());
         bytes
     }
 
+    /// Inverse of `serialize`: refuses a wrong magic or version, a length that disagrees with
+    /// the buffer, a checksum mismatch (any bit flip), an invalid state-machine tag, and whatever
+    /// the model refuses in the body (shapes, non-finite values, an inconsistent time).
     pub(crate) fn deserialize(&self, bytes: &[u8]) -> Result<Snapshot<M::State>, String> {
-        let (head, body) = bytes
-            .split_at_checked(2)
-            .ok_or("the serialized FMU state is truncated")?;
-        let machine = Machine::from_bit(u16::from_le_bytes([head[0], head[1]]))
+        if bytes.len() < STATE_HEADER + 8 {
+            return Err(format!(
+                "the serialized FMU state is truncated ({} bytes, at least {} needed)",
+                bytes.len(),
+                STATE_HEADER + 8
+            ));
+        }
+        if &bytes[..STATE_MAGIC.len()] != STATE_MAGIC {
+            return Err("not a serialized FMU state of this wrapper (bad magic)".into());
+        }
+        let u16_at = |i: usize| u16::from_le_bytes([bytes[i], bytes[i + 1]]);
+        let version = u16_at(8);
+        if version != STATE_VERSION {
+            return Err(format!(
+                "the serialized FMU state has layout version {version} (this FMU reads {STATE_VERSION})"
+            ));
+        }
+        let mut len = [0u8; 8];
+        len.copy_from_slice(&bytes[12..20]);
+        let body_len = u64::from_le_bytes(len);
+        let expected = (STATE_HEADER as u64 + 8).checked_add(body_len);
+        if expected != Some(bytes.len() as u64) {
+            return Err(format!(
+                "the serialized FMU state is truncated or padded: {} bytes, its header says {}",
+                bytes.len(),
+                expected.map_or("more than 2^64".to_string(), |e| e.to_string())
+            ));
+        }
+        let (payload, sum) = bytes.split_at(bytes.len() - 8);
+        let mut stored = [0u8; 8];
+        stored.copy_from_slice(sum);
+        if u64::from_le_bytes(stored) != state_checksum(payload) {
+            return Err("the serialized FMU state is corrupt (checksum mismatch)".into());
+        }
+        let machine = Machine::from_bit(u16_at(10))
             .filter(|&m| m != Machine::Fatal) // never snapshotted: no call is legal in Fatal
             .ok_or("the serialized FMU state has an invalid state-machine tag")?;
         Ok(Snapshot {
             machine,
-            state: self.model.state_from_bytes(body)?,
+            state: self.model.state_from_bytes(&payload[STATE_HEADER..])?,
         })
     }
 
@@ -233,14 +309,13 @@ pub(crate) fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
         .unwrap_or_else(|| "unknown panic".into())
 }
 
-/// Runs `body` on the instance behind `c` if `function` is allowed in its current state
-/// (`allowed`, a [`mask`]). NULL instance -> fmi2Error; illegal call -> log + fmi2Error + error
-/// state; `Err` -> log + fmi2Error + error state; panic -> log + fmi2Fatal + fatal state.
-pub(crate) unsafe fn guarded<M: Model>(
+/// [`guarded`] for a body that may end non-fatally: `Ok(fmi2Warning)` or `Ok(fmi2Discard)` is
+/// returned as is and leaves the state machine where it was (the body logs why).
+pub(crate) unsafe fn guarded_status<M: Model>(
     c: fmi2Component,
     function: &'static str,
     allowed: u16,
-    body: impl FnOnce(&mut Instance<M>) -> Outcome,
+    body: impl FnOnce(&mut Instance<M>) -> Result<fmi2Status, String>,
 ) -> fmi2Status {
     if c.is_null() {
         return fmi2Error;
@@ -258,7 +333,7 @@ pub(crate) unsafe fn guarded<M: Model>(
             return fmi2Error;
         }
         match body(inst) {
-            Ok(()) => fmi2OK,
+            Ok(status) => status,
             Err(message) => {
                 inst.fail(function, &message);
                 fmi2Error
@@ -277,4 +352,16 @@ pub(crate) unsafe fn guarded<M: Model>(
         }));
         fmi2Fatal
     })
+}
+
+/// Runs `body` on the instance behind `c` if `function` is allowed in its current state
+/// (`allowed`, a [`mask`]). NULL instance -> fmi2Error; illegal call -> log + fmi2Error + error
+/// state; `Err` -> log + fmi2Error + error state; panic -> log + fmi2Fatal + fatal state.
+pub(crate) unsafe fn guarded<M: Model>(
+    c: fmi2Component,
+    function: &'static str,
+    allowed: u16,
+    body: impl FnOnce(&mut Instance<M>) -> Outcome,
+) -> fmi2Status {
+    guarded_status::<M>(c, function, allowed, |inst| body(inst).map(|()| fmi2OK))
 }

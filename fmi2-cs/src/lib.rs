@@ -34,18 +34,18 @@ use std::ffi::{c_char, c_int, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 pub use fmi2_abi::*;
-pub use instance::Instance;
+pub use instance::{state_checksum, Instance, SERIALIZED_STATE_LAYOUT, STATE_VERSION};
 pub use resource::resource_directory;
 pub use state::Machine;
 
 use instance::{
-    c_text, call_logger, guarded, no_variables_of_type, non_null, slice, slice_mut, Category,
-    Snapshot,
+    c_text, call_logger, guarded, guarded_status, no_variables_of_type, non_null, slice, slice_mut,
+    Category, Snapshot,
 };
 use resource::c_str;
 use state::mask;
 
-use fmi2Status::{fmi2Error, fmi2Fatal, fmi2OK};
+use fmi2Status::{fmi2Discard, fmi2Error, fmi2Fatal, fmi2OK, fmi2Warning};
 
 // ---------------------------------------------------------------------------------------------
 // Inquire platform and version, logging
@@ -65,23 +65,40 @@ pub unsafe fn fmi2SetDebugLogging<M: Model>(
     nCategories: usize,
     categories: *const fmi2String,
 ) -> fmi2Status {
-    guarded::<M>(c, "fmi2SetDebugLogging", mask::SET_DEBUG_LOGGING, |inst| {
+    // An unknown category is not fatal: the known ones are applied, the unknown ones are named
+    // in a warning and the call returns fmi2Warning (the instance stays in its state).
+    guarded_status::<M>(c, "fmi2SetDebugLogging", mask::SET_DEBUG_LOGGING, |inst| {
         let on = loggingOn != fmi2False;
         let names = slice(categories, nCategories, "categories")?;
         let mut indices = Vec::with_capacity(names.len());
+        let mut unknown = Vec::new();
         for &name in names {
             let name = c_str(name).ok_or("a category is NULL or not UTF-8")?;
-            let index = LOG_CATEGORIES.iter().position(|(n, _)| *n == name);
-            indices.push(index.ok_or_else(|| format!("unknown log category {name:?}"))?);
+            match LOG_CATEGORIES.iter().position(|(n, _)| *n == name) {
+                Some(index) => indices.push(index),
+                None => unknown.push(format!("{name:?}")),
+            }
         }
-        if indices.is_empty() {
+        if names.is_empty() {
             inst.logging_on = on;
             inst.categories = [on; LOG_CATEGORIES.len()];
         } else {
             inst.logging_on |= on;
             indices.into_iter().for_each(|i| inst.categories[i] = on);
         }
-        Ok(())
+        if unknown.is_empty() {
+            return Ok(fmi2OK);
+        }
+        let known: Vec<&str> = LOG_CATEGORIES.iter().map(|(n, _)| *n).collect();
+        inst.warn(
+            "fmi2SetDebugLogging",
+            &format!(
+                "unknown log category {} ignored (known: {})",
+                unknown.join(", "),
+                known.join(", ")
+            ),
+        );
+        Ok(fmi2Warning)
     })
 }
 
@@ -537,6 +554,14 @@ pub unsafe fn fmi2DoStep<M: Model>(
                 "currentCommunicationPoint {t:.17e} differs from the FMU time {now:.17e}"
             ));
         }
+        let limit = inst.model.max_step_size_s();
+        if h > limit {
+            return Err(format!(
+                "communicationStepSize {h} s exceeds this FMU's limit of {limit} s per fmi2DoStep \
+                 ({}); split the step",
+                inst.model.max_step_reason()
+            ));
+        }
         let t_end = t + h;
         if let Some(stop) = inst.stop_time_s.filter(|&stop| t_end > stop + tolerance) {
             return Err(format!("the step to t = {t_end} passes stopTime {stop}"));
@@ -556,11 +581,14 @@ pub unsafe fn fmi2GetStatus<M: Model>(
     s: c_int,
     value: *mut fmi2Status,
 ) -> fmi2Status {
-    guarded::<M>(c, "fmi2GetStatus", mask::GET_STATUS, |_| {
+    // FMI 2.0 section 4.2.3: a status that is not available is fmi2Discard, not an error.
+    guarded_status::<M>(c, "fmi2GetStatus", mask::GET_STATUS, |inst| {
         non_null(value, "value")?;
-        Err(format!(
-            "status kind {s} not available: fmi2DoStep never returns fmi2Pending"
-        ))
+        inst.warn(
+            "fmi2GetStatus",
+            &format!("status kind {s} not available: fmi2DoStep never returns fmi2Pending"),
+        );
+        Ok(fmi2Discard)
     })
 }
 

@@ -86,6 +86,15 @@ pub trait Model: Sized {
     fn time_s(&self) -> f64;
     /// How far `currentCommunicationPoint` may be from [`Model::time_s`] (master rounding).
     fn time_tolerance_s(&self) -> f64;
+    /// The largest communication step one fmi2DoStep accepts (the work of a step grows with its
+    /// size; a larger one is refused with fmi2Error before any work). Default: unbounded.
+    fn max_step_size_s(&self) -> f64 {
+        f64::INFINITY
+    }
+    /// Why [`Model::max_step_size_s`] is what it is (quoted in the refusal).
+    fn max_step_reason(&self) -> String {
+        String::new()
+    }
     /// Advances to `t_end_s` (> current time) with the inputs held.
     fn do_step(&mut self, t_end_s: f64) -> Result<(), String>;
 

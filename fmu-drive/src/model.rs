@@ -30,6 +30,9 @@ pub struct Drive {
 
 /// Relative time tolerance of communication points (absorbs masters that accumulate steps).
 const TIME_SNAP: f64 = 1e-9;
+/// Most RK4 steps one `advance` (one fmi2DoStep) runs: bounds the work of a huge step (about a
+/// second of work); a larger step is refused before any work.
+pub const MAX_INTERNAL_STEPS: f64 = 1e7;
 
 const STATE_MAGIC: &[u8; 8] = b"DRIVE\x00\x00\x01";
 
@@ -109,8 +112,10 @@ impl Drive {
             let n = (h / self.state.parameters.max_internal_step_s)
                 .ceil()
                 .max(1.0);
-            if n > 1e9 {
-                return Err(format!("a step of {h} s needs {n} internal steps"));
+            if n > MAX_INTERNAL_STEPS {
+                return Err(format!(
+                    "a step of {h} s needs {n} internal steps (limit MAX_INTERNAL_STEPS = {MAX_INTERNAL_STEPS:e} per fmi2DoStep); split the step"
+                ));
             }
             let i_ref = self.current_reference_a();
             for _ in 0..n as u64 {

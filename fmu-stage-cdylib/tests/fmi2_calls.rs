@@ -6,7 +6,7 @@ mod common;
 
 use common::*;
 use fmu_stage::variables::variables;
-use fmu_stage_binary::fmi2Status::{fmi2Error, fmi2Fatal, fmi2OK};
+use fmu_stage_binary::fmi2Status::{fmi2Discard, fmi2Error, fmi2Fatal, fmi2OK, fmi2Warning};
 use fmu_stage_binary::*;
 use std::ffi::CString;
 use std::ptr::{null, null_mut};
@@ -281,6 +281,23 @@ fn illegal_call_matrix() {
     );
 }
 
+// Issue 17 item 10: fmi2GetStatus(fmi2DoStepStatus) in StepComplete put the instance into the
+// Error state; an unavailable status is fmi2Discard and stepping goes on.
+#[test]
+fn an_unavailable_status_is_discard_and_not_an_error_state() {
+    let fmu = Fmu::instantiate(&design());
+    fmu.initialize();
+    assert_eq!(fmu.step(0.0, 1e-3), fmi2OK);
+    for kind in [fmi2DoStepStatus, fmi2PendingStatus, 99] {
+        let mut value = fmi2OK;
+        assert_eq!(
+            unsafe { fmi2GetStatus(fmu.c, kind, &mut value) },
+            fmi2Discard
+        );
+    }
+    assert_eq!(fmu.step(1e-3, 1e-3), fmi2OK, "{:?}", fmu.messages());
+}
+
 #[test]
 fn an_illegal_call_leaves_the_error_state_until_reset() {
     let fmu = Fmu::instantiate(&design());
@@ -552,14 +569,20 @@ fn logging_honours_logging_on_and_categories_and_passes_percent_signs_verbatim()
         fmu.messages()
     );
     unsafe {
+        // Issue 17 item 10: an unknown category is a warning, not an error state.
         assert_eq!(
             fmi2SetDebugLogging(fmu.c, 1, 1, [unknown.as_ptr()].as_ptr()),
-            fmi2Error
+            fmi2Warning
         );
     }
     let last = fmu.log.lock().unwrap().last().cloned().unwrap();
-    assert_eq!((last.0, last.1.as_str()), (fmi2Error, "logStatusError"));
+    assert_eq!((last.0, last.1.as_str()), (fmi2Warning, "logStatusWarning"));
     assert!(last.2.contains("unknown log category \"logEverything\""));
+    assert_eq!(
+        fmu.step(2e-3, 1e-3),
+        fmi2OK,
+        "still stepping after the warning"
+    );
 
     // An instance created with loggingOn = true traces its lifecycle; the resource path of the
     // tests contains "%" and a space, which must arrive unformatted (the FMU passes "%s", msg).

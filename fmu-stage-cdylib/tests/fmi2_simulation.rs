@@ -15,6 +15,124 @@ use fmu_stage_binary::*;
 use nalgebra::{DMatrix, DVector};
 use std::ptr::null_mut;
 
+/// Recomputes the checksum closing a serialized FMU state (after a deliberate patch).
+fn reseal(bytes: &mut [fmi2Byte]) {
+    let n = bytes.len();
+    let raw: Vec<u8> = bytes[..n - 8].iter().map(|&b| b as u8).collect();
+    let sum = fmi2_cs::state_checksum(&raw).to_le_bytes();
+    for (b, s) in bytes[n - 8..].iter_mut().zip(sum) {
+        *b = s as fmi2Byte;
+    }
+}
+
+/// A serialized FMU state of `fmu` after a few steps.
+fn serialized_after_steps(fmu: &Fmu) -> Vec<fmi2Byte> {
+    fmu.initialize();
+    for k in 0..20 {
+        assert_eq!(fmu.step(k as f64 * 1e-3, 1e-3), fmi2OK);
+    }
+    let (mut state, mut size) = (null_mut(), 0);
+    unsafe {
+        assert_eq!(fmi2GetFMUstate(fmu.c, &mut state), fmi2OK);
+        assert_eq!(fmi2SerializedFMUstateSize(fmu.c, state, &mut size), fmi2OK);
+        let mut bytes = vec![0 as fmi2Byte; size];
+        assert_eq!(
+            fmi2SerializeFMUstate(fmu.c, state, bytes.as_mut_ptr(), size),
+            fmi2OK
+        );
+        bytes
+    }
+}
+
+// Issue 17 item 4: 36-71 of 100 bit-flipped state buffers were accepted. Every single bit flip
+// (of every byte) is refused now, by the checksum or the header.
+#[test]
+fn every_bit_flip_of_a_serialized_state_is_refused() {
+    let dp = common::design();
+    let fmu = Fmu::instantiate(&dp);
+    let bytes = serialized_after_steps(&fmu);
+    let target = Fmu::instantiate(&dp);
+    for i in 0..bytes.len() {
+        for bit in 0..8 {
+            let mut flipped = bytes.clone();
+            flipped[i] ^= (1u8 << bit) as fmi2Byte;
+            let mut s = null_mut();
+            let status = unsafe {
+                fmi2DeSerializeFMUstate(target.c, flipped.as_ptr(), flipped.len(), &mut s)
+            };
+            assert_eq!(status, fmi2Error, "byte {i} bit {bit} accepted");
+            unsafe { fmi2Reset(target.c) };
+        }
+    }
+    let mut s = null_mut();
+    let status = unsafe { fmi2DeSerializeFMUstate(target.c, bytes.as_ptr(), bytes.len(), &mut s) };
+    assert_eq!(
+        status,
+        fmi2OK,
+        "the intact buffer loads: {:?}",
+        target.messages()
+    );
+}
+
+// Issue 17 item 4: a state whose time (or start time) was patched to -1e9 was accepted and the
+// next fmi2DoStep(0.001, 5e-5) never returned. Refused now, even with a valid checksum.
+#[test]
+fn a_state_with_a_patched_time_is_refused_even_when_resealed() {
+    let dp = common::design();
+    let fmu = Fmu::instantiate(&dp);
+    let bytes = serialized_after_steps(&fmu);
+    // Layout: 20-byte wrapper header, then the stage body: magic (8), GUID length (8), GUID,
+    // four lengths (32), start time, time.
+    let guid_len = u64::from_le_bytes(std::array::from_fn(|k| bytes[28 + k] as u8)) as usize;
+    let start_at = 20 + 16 + guid_len + 32;
+    for (name, at) in [("start time", start_at), ("time", start_at + 8)] {
+        let mut patched = bytes.clone();
+        for (b, v) in patched[at..at + 8].iter_mut().zip((-1e9f64).to_le_bytes()) {
+            *b = v as fmi2Byte;
+        }
+        reseal(&mut patched);
+        let target = Fmu::instantiate(&dp);
+        let mut s = null_mut();
+        let status =
+            unsafe { fmi2DeSerializeFMUstate(target.c, patched.as_ptr(), patched.len(), &mut s) };
+        assert_eq!(status, fmi2Error, "{name} patched to -1e9 accepted");
+        assert!(
+            target.messages().iter().any(|m| m.contains("inconsistent")),
+            "{name}: {:?}",
+            target.messages()
+        );
+    }
+}
+
+// Issue 17 item 4: fmi2DoStep with h = 1e9, 1e300 or DBL_MAX ran without end. Refused at once
+// (fmi2Error naming the limit); a step just within the limit still runs.
+#[test]
+fn huge_communication_steps_are_refused_quickly() {
+    let dp = common::design();
+    let started = std::time::Instant::now();
+    for h in [1e9, 1e300, f64::MAX, 1e3] {
+        let fmu = Fmu::instantiate(&dp);
+        fmu.initialize();
+        assert_eq!(fmu.step(0.0, h), fmi2Error, "h = {h}");
+        assert!(
+            fmu.messages()
+                .iter()
+                .any(|m| m.contains("MAX_TICKS_PER_STEP")),
+            "{:?}",
+            fmu.messages()
+        );
+    }
+    assert!(
+        started.elapsed().as_secs_f64() < 5.0,
+        "{:?}",
+        started.elapsed()
+    );
+    let fmu = Fmu::instantiate(&dp);
+    fmu.initialize();
+    let limit = fmu_stage::model::MAX_TICKS_PER_STEP as f64 * dp.sample_time_s;
+    assert_eq!(fmu.step(0.0, 0.5 * limit.min(2.0)), fmi2OK);
+}
+
 /// Input schedule: (time, variable, value), applied when the communication point reaches `time`.
 fn schedule() -> Vec<(f64, &'static str, f64)> {
     vec![
@@ -325,7 +443,10 @@ fn fmu_state_get_set_and_serialize_reproduce_the_trajectory_bit_for_bit() {
         let nan_state = Fmu::instantiate(&dp);
         let mut poisoned = bytes.clone();
         let nan = f64::NAN.to_le_bytes().map(|b| b as fmi2Byte);
-        poisoned[size - 8..].copy_from_slice(&nan);
+        // The NaN goes into the body's last number; the checksum is recomputed so the model's
+        // own check is what refuses it.
+        poisoned[size - 16..size - 8].copy_from_slice(&nan);
+        reseal(&mut poisoned);
         assert_eq!(
             fmi2DeSerializeFMUstate(nan_state.c, poisoned.as_ptr(), size, &mut s),
             fmi2Error

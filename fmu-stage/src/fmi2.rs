@@ -73,6 +73,18 @@ impl fmi2_cs::Model for StageModel {
         GRID_SNAP * self.sample_time_s()
     }
 
+    fn max_step_size_s(&self) -> f64 {
+        crate::model::MAX_TICKS_PER_STEP as f64 * self.sample_time_s()
+    }
+
+    fn max_step_reason(&self) -> String {
+        format!(
+            "{} controller ticks of {} s, MAX_TICKS_PER_STEP",
+            crate::model::MAX_TICKS_PER_STEP,
+            self.sample_time_s()
+        )
+    }
+
     fn do_step(&mut self, t_end_s: f64) -> Result<(), String> {
         StageModel::do_step(self, t_end_s)
     }

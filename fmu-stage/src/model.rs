@@ -21,6 +21,11 @@ use crate::variables::{guid, variables, Role, Variables};
 /// The realizations of `controller::continuous` have order 2 or 3.
 const MAX_CONTROLLER_ORDER: usize = 4;
 
+/// Most controller ticks one `do_step` runs (fmi2DoStep's bound: a step's work is linear in
+/// h / Ts, so h = 1e300 would never return). At the 20 kHz of the fixtures this is a 100 s step,
+/// about 0.3 s of work for a few modes; a larger step is refused before any work.
+pub const MAX_TICKS_PER_STEP: u64 = 2_000_000;
+
 /// Fraction of the sample time within which a time counts as a grid instant.
 pub const GRID_SNAP: f64 = 1e-6;
 
@@ -241,6 +246,13 @@ impl Model {
         }
         let ts = self.plan.sample_time_s;
         let (k_end, offset_end) = grid_position(t_end_s - self.state.start_time_s, ts);
+        let ticks = k_end.saturating_sub(self.state.tick);
+        if ticks > MAX_TICKS_PER_STEP {
+            return Err(format!(
+                "a step to t = {t_end_s} takes {ticks} controller ticks of {ts} s \
+                 (limit MAX_TICKS_PER_STEP = {MAX_TICKS_PER_STEP} per fmi2DoStep); split the step"
+            ));
+        }
         // Stops at (k_end, offset_end): a tick due exactly there stays pending for the next step.
         while (self.state.tick, self.state.offset_s) < (k_end, offset_end) {
             if self.state.tick_pending {
@@ -473,6 +485,18 @@ impl Model {
             && (!state.tick_pending || state.offset_s == 0.0);
         if !(all_finite && on_grid) {
             return Err("the serialized FMU state holds non-finite or inconsistent values".into());
+        }
+        // The time must be where the grid position says (start + tick Ts + offset), up to the
+        // master rounding the grid absorbs; a patched time or start would make the next step
+        // run from somewhere else entirely (or for ever).
+        let ts = self.plan.sample_time_s;
+        let grid_time = state.start_time_s + state.tick as f64 * ts + state.offset_s;
+        let tolerance = 2.0 * GRID_SNAP * ts + 1e-12 * grid_time.abs().max(state.time_s.abs());
+        if state.time_s < state.start_time_s || (grid_time - state.time_s).abs() > tolerance {
+            return Err(format!(
+                "the serialized FMU state is inconsistent: time {} s but start {} s + {} ticks of {ts} s + {} s",
+                state.time_s, state.start_time_s, state.tick, state.offset_s
+            ));
         }
         if r.at != bytes.len() {
             return Err(format!(
