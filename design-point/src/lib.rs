@@ -11,11 +11,27 @@
 //! - `t_y`: n_channels x n_sensors (sensor readings -> channel coordinates).
 
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
 use std::fmt;
 
 /// The value of [`DesignPoint::schema`] this version reads and writes.
 pub const SCHEMA: &str = "stage-design-point/1";
+
+/// Most modes a design point may retain: the validation's continuous closed loop is a dense
+/// matrix of about 2 n_modes states (eigenvalues and matrix exponentials), so 10^6 modes asked
+/// for 32 TB and 2,000 took minutes; the co-design retains tens.
+pub const MAX_MODES: usize = 500;
+/// Most actuators, and most sensors, of a design point.
+pub const MAX_POINTS: usize = 256;
+/// Shortest controller sample time (10 MHz): every fmi2DoStep runs h / sample_time_s ticks.
+pub const MIN_SAMPLE_TIME_S: f64 = 1e-7;
+/// Longest controller sample time.
+pub const MAX_SAMPLE_TIME_S: f64 = 1.0;
+/// Highest modal natural frequency, rad/s (2 pi x 10 MHz).
+pub const MAX_OMEGA_RAD_S: f64 = 2.0 * std::f64::consts::PI * 1e7;
+/// Largest modal damping ratio (structural modes have a few percent; 10 is heavily overdamped).
+pub const MAX_ZETA: f64 = 10.0;
+/// The channels of the rigid-body modes, by name (the FMU's setpoint.<name> / position.<name>).
+pub const RIGID_CHANNEL_NAMES: [&str; 3] = ["z", "theta_x", "theta_y"];
 
 /// One stage design in closed loop.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -83,8 +99,9 @@ pub struct Controller {
     pub zlp: f64,
 }
 
-/// Where the design point came from. Extra keys are kept (tools may add their own).
+/// Where the design point came from. Unknown keys are refused, as in every other object.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
 pub struct Provenance {
     /// The spec the design was made from (path or name).
     pub spec: String,
@@ -93,8 +110,6 @@ pub struct Provenance {
     pub mass_kg: f64,
     pub flexible_hz: Vec<f64>,
     pub tool_version: String,
-    #[serde(flatten)]
-    pub extra: BTreeMap<String, serde_json::Value>,
 }
 
 /// A design point that fails validation; the message names the offending field.
@@ -153,6 +168,12 @@ impl DesignPoint {
             if points.is_empty() {
                 return invalid(format!("{field} is empty"));
             }
+            if points.len() > MAX_POINTS {
+                return invalid(format!(
+                    "{field} has {} entries (limit MAX_POINTS = {MAX_POINTS})",
+                    points.len()
+                ));
+            }
             for (i, p) in points.iter().enumerate() {
                 check_finite(&format!("{field}[{i}].x_m"), p.x_m)?;
                 check_finite(&format!("{field}[{i}].y_m"), p.y_m)?;
@@ -175,12 +196,25 @@ impl DesignPoint {
                 self.sample_time_s
             ));
         }
+        if !(MIN_SAMPLE_TIME_S..=MAX_SAMPLE_TIME_S).contains(&self.sample_time_s) {
+            return invalid(format!(
+                "sample_time_s = {} s is outside [{MIN_SAMPLE_TIME_S}, {MAX_SAMPLE_TIME_S}] s \
+                 (MIN_SAMPLE_TIME_S, MAX_SAMPLE_TIME_S)",
+                self.sample_time_s
+            ));
+        }
         Ok(())
     }
 
     fn validate_modes(&self) -> Result<(), DesignPointError> {
         if self.modes.is_empty() {
             return invalid("modes is empty".into());
+        }
+        if self.modes.len() > MAX_MODES {
+            return invalid(format!(
+                "modes has {} entries (limit MAX_MODES = {MAX_MODES})",
+                self.modes.len()
+            ));
         }
         let mut seen_flexible = false;
         for (i, m) in self.modes.iter().enumerate() {
@@ -191,6 +225,18 @@ impl DesignPoint {
             }
             if m.zeta < 0.0 {
                 return invalid(format!("modes[{i}].zeta is negative"));
+            }
+            if m.zeta > MAX_ZETA {
+                return invalid(format!(
+                    "modes[{i}].zeta = {} exceeds MAX_ZETA = {MAX_ZETA}",
+                    m.zeta
+                ));
+            }
+            if m.omega_rad_s > MAX_OMEGA_RAD_S {
+                return invalid(format!(
+                    "modes[{i}].omega_rad_s = {} exceeds MAX_OMEGA_RAD_S = {MAX_OMEGA_RAD_S:.4e}",
+                    m.omega_rad_s
+                ));
             }
             if m.omega_rad_s == 0.0 && seen_flexible {
                 return invalid(format!(
@@ -225,6 +271,28 @@ impl DesignPoint {
                     ch.mode, self.modes[ch.mode].label
                 ));
             }
+            if let Some(other) = self.channels[..k].iter().position(|o| o.mode == ch.mode) {
+                return invalid(format!(
+                    "{field} and channels[{other}] both control mode {} ({:?}); one channel per mode",
+                    ch.mode, self.modes[ch.mode].label
+                ));
+            }
+            let rigid_mode = self.modes[ch.mode].omega_rad_s == 0.0;
+            let rigid_name = RIGID_CHANNEL_NAMES.contains(&ch.name.as_str());
+            if rigid_mode && !rigid_name {
+                return invalid(format!(
+                    "{field}.name {:?} controls the rigid mode {:?}; a rigid channel is named one of {}",
+                    ch.name,
+                    self.modes[ch.mode].label,
+                    RIGID_CHANNEL_NAMES.join(", ")
+                ));
+            }
+            if rigid_name && !rigid_mode {
+                return invalid(format!(
+                    "{field}.name {:?} is a rigid-channel name but mode {} ({:?}) is flexible",
+                    ch.name, ch.mode, self.modes[ch.mode].label
+                ));
+            }
             if !(ch.to_physical.is_finite() && ch.to_physical != 0.0) {
                 return invalid(format!("{field}.to_physical must be finite and non-zero"));
             }
@@ -246,6 +314,14 @@ impl DesignPoint {
                 return invalid(format!(
                     "{field}.controller.wi_rad_s must be >= 0 and finite, got {}",
                     c.wi_rad_s
+                ));
+            }
+        }
+        for (i, m) in self.modes.iter().enumerate() {
+            if m.controlled && !self.channels.iter().any(|c| c.mode == i) {
+                return invalid(format!(
+                    "modes[{i}] ({:?}) is marked controlled but no channel controls it",
+                    m.label
                 ));
             }
         }
@@ -282,4 +358,85 @@ fn check_matrix(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fixture() -> DesignPoint {
+        let text = include_str!("../../tests/fixtures/design-point.json");
+        DesignPoint::from_json(text).unwrap()
+    }
+
+    fn refused(point: &DesignPoint, needle: &str) {
+        let err = point.validate().unwrap_err().to_string();
+        assert!(err.contains(needle), "expected {needle:?} in: {err}");
+    }
+
+    // Issue 17 item 1: 10^6 modes exported and aborted validate-fmu (a 32 TB allocation).
+    #[test]
+    fn too_many_modes_are_refused_before_any_work() {
+        let mut p = fixture();
+        let extra = p.modes.last().unwrap().clone();
+        p.modes.resize(MAX_MODES + 1, extra);
+        p.b = vec![vec![0.0; p.n_actuators()]; p.n_modes()];
+        p.c = vec![vec![0.0; p.n_modes()]; p.n_sensors()];
+        refused(&p, "MAX_MODES");
+    }
+
+    // Issue 17 item 3: sample_time_s = 1e-12 exported; validate-fmu and simulate then ran for
+    // minutes.
+    #[test]
+    fn sample_times_outside_the_bounds_are_refused() {
+        for ts in [1e-12, 1e-8, 2.0] {
+            let mut p = fixture();
+            p.sample_time_s = ts;
+            refused(&p, "MIN_SAMPLE_TIME_S");
+        }
+    }
+
+    // Issue 17 item 7: what export-fmu wrote and validate-fmu refused, or what made no sense.
+    #[test]
+    fn channel_names_modes_and_absurd_parameters_are_refused() {
+        let mut p = fixture();
+        p.channels[0].name = "zz".into();
+        refused(&p, "a rigid channel is named one of z, theta_x, theta_y");
+
+        let mut p = fixture();
+        p.channels[3].name = "z".into();
+        p.channels[0].name = "q0".into();
+        refused(&p, "rigid mode");
+
+        let mut p = fixture();
+        p.channels[3].mode = 2;
+        refused(&p, "one channel per mode");
+
+        let mut p = fixture();
+        p.channels.pop();
+        p.t_u.iter_mut().for_each(|r| {
+            r.pop();
+        });
+        p.t_y.pop();
+        refused(&p, "marked controlled but no channel controls it");
+
+        let mut p = fixture();
+        p.modes[3].zeta = 1e6;
+        refused(&p, "MAX_ZETA");
+
+        let mut p = fixture();
+        p.modes[3].omega_rad_s = 1e12;
+        refused(&p, "MAX_OMEGA_RAD_S");
+    }
+
+    #[test]
+    fn unknown_provenance_keys_are_refused() {
+        let mut value: serde_json::Value =
+            serde_json::from_str(include_str!("../../tests/fixtures/design-point.json")).unwrap();
+        value["provenance"]["surprise"] = serde_json::json!(1);
+        let err = DesignPoint::from_json(&value.to_string())
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("unknown field `surprise`"), "{err}");
+    }
 }

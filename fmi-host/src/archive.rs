@@ -231,6 +231,12 @@ fn read_entry<R: Read + Seek>(
         }
         Err(e) => return Err(e).with_context(|| format!("reading {name} from {}", path.display())),
     };
+    if entry.is_symlink() {
+        bail!(
+            "{name} in {} is a symbolic link; an FMU must not contain links (they can point outside the archive)",
+            path.display()
+        );
+    }
     // The declared size is the archive's word, not a fact: cap the reservation and the read.
     let mut bytes = Vec::with_capacity(entry.size().min(1 << 20) as usize);
     (&mut entry)

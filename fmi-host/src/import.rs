@@ -29,11 +29,19 @@ pub fn read_model_description(archive: &mut Archive) -> Result<ModelDescription>
 
 impl Fmu {
     /// Opens the FMU at `path`. Errors name the problem: not a zip, no modelDescription.xml,
-    /// no Co-Simulation interface, no linux64 binary, a binary missing an FMI function.
+    /// a model description that fails `ModelDescription::validate`, no Co-Simulation interface, no linux64 binary, a binary missing an FMI function.
     pub fn open(path: &Path) -> Result<Fmu> {
         let mut archive = Archive::open(path)?;
         let description = read_model_description(&mut archive)
             .with_context(|| format!("reading the model description of {}", path.display()))?;
+        // The checks validate-fmu runs (FMI version, unique value references, causality and
+        // variability, ...): an FMU it refuses is not simulated either.
+        description.validate().map_err(|e| {
+            anyhow!(
+                "the model description of {} is invalid: {e}",
+                path.display()
+            )
+        })?;
         let model_identifier = description
             .co_simulation
             .as_ref()

@@ -3,8 +3,9 @@
 //!
 //! Input table: header `time,<input names>`, then rows of numbers. Inputs are piecewise constant:
 //! at communication point t the row in force is the last one with time <= t (so of two rows with
-//! the same time, the later applies from that time on: a step). Before the first row the first
-//! row's values apply.
+//! the same time, the later applies from that time on: a step). The first row must be at t <= 0
+//! (a table starting later is refused rather than applied from t = 0 unannounced), and every
+//! input column appears once.
 
 use crate::binary::Instance;
 use crate::import::Fmu;
@@ -41,6 +42,15 @@ impl InputTable {
         if names.is_empty() {
             bail!("input CSV line 1: no input columns after \"time\"");
         }
+        for (k, name) in names.iter().enumerate() {
+            if name.is_empty() || name == "time" || names[..k].contains(name) {
+                bail!(
+                    "input CSV line 1: column {} {name:?} is empty, \"time\" again or a duplicate \
+                     (each input appears once)",
+                    k + 2
+                );
+            }
+        }
         let mut rows: Vec<(f64, Vec<f64>)> = Vec::new();
         for (index, line) in lines {
             let line_no = index + 1;
@@ -67,6 +77,12 @@ impl InputTable {
                 })
                 .collect::<Result<Vec<f64>>>()?;
             let time = numbers[0];
+            if rows.is_empty() && time > 0.0 {
+                bail!(
+                    "input CSV line {line_no}: the first row is at t = {time} s; the simulation \
+                     starts at 0, so add a row at time 0 with the initial values"
+                );
+            }
             if let Some((previous, _)) = rows.last() {
                 if time < *previous {
                     bail!("input CSV line {line_no}: time {time} is earlier than the previous row's {previous} (times must not decrease)");
@@ -139,6 +155,12 @@ impl SimulationResult {
     }
 }
 
+/// Most communication steps of one simulation (each is a row of outputs held in memory).
+pub const MAX_COMMUNICATION_STEPS: usize = 10_000_000;
+/// Most controller ticks a simulation of a stage FMU may take in total (stop time / the design
+/// point's sample time): bounds the run time whatever the communication step.
+pub const MAX_SIMULATED_TICKS: f64 = 1e8;
+
 /// Communication points 0, h, 2h, ..., stop (computed as k h, so they do not drift; the last
 /// interval is shorter when stop is not a multiple of h).
 pub fn communication_points(stop_time_s: f64, step_s: f64) -> Result<Vec<f64>> {
@@ -156,8 +178,11 @@ pub fn communication_points(stop_time_s: f64, step_s: f64) -> Result<Vec<f64>> {
     } else {
         ratio.floor() as usize
     };
-    if n_full > 100_000_000 {
-        bail!("{n_full} communication steps are too many (stop time / step)");
+    if n_full > MAX_COMMUNICATION_STEPS {
+        bail!(
+            "{n_full} communication steps are too many (stop time / step; limit \
+             MAX_COMMUNICATION_STEPS = {MAX_COMMUNICATION_STEPS}: every point is a row of the result)"
+        );
     }
     let mut points: Vec<f64> = (0..=n_full).map(|k| k as f64 * step_s).collect();
     let last = *points.last().expect("at least t = 0");
@@ -231,6 +256,17 @@ pub fn simulate(
     input: Option<&InputTable>,
 ) -> Result<SimulationResult> {
     let points = communication_points(settings.stop_time_s, settings.step_s)?;
+    if let Ok(point) = fmu.design_point() {
+        let ticks = settings.stop_time_s / point.sample_time_s;
+        if ticks > MAX_SIMULATED_TICKS {
+            bail!(
+                "a stop time of {} s is {ticks:.3e} controller ticks of {} s (limit \
+                 MAX_SIMULATED_TICKS = {MAX_SIMULATED_TICKS:e})",
+                settings.stop_time_s,
+                point.sample_time_s
+            );
+        }
+    }
     let outputs = fmu.variables_with(Causality::Output);
     let output_names: Vec<String> = outputs.iter().map(|v| v.name.clone()).collect();
     let output_refs: Vec<u32> = outputs
@@ -319,7 +355,18 @@ mod tests {
             ("t,u\n0,1\n", "first column must be \"time\""),
             ("time,u\n0,1\n0.2\n", "line 3: 1 fields"),
             ("time,u\n0,x\n", "u = \"x\" is not a finite number"),
-            ("time,u\n1,0\n0.5,0\n", "line 3: time 0.5 is earlier"),
+            ("time,u\n0,0\n1,0\n0.5,0\n", "line 4: time 0.5 is earlier"),
+            // Issue 17 item 8: a duplicated column was accepted (the last won) and a first row
+            // at t = 0.005 was applied from t = 0.
+            (
+                "time,u,u\n0,1,2\n",
+                "column 3 \"u\" is empty, \"time\" again or a duplicate",
+            ),
+            ("time,u,time\n0,1,2\n", "a duplicate"),
+            (
+                "time,u\n0.005,1\n",
+                "line 2: the first row is at t = 0.005 s",
+            ),
             ("time,u\n", "no rows"),
         ];
         for (text, expected) in cases {

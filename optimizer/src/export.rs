@@ -50,6 +50,22 @@ pub fn binary_or_override(
 
 /// Every entry of the FMU of `point`, in archive order.
 pub fn fmu_entries(point: &DesignPoint, binary: &[u8]) -> Result<Vec<(String, Vec<u8>)>> {
+    // Refuse what validate-fmu would refuse: the design point's own checks, and the three rigid
+    // channels its stepping check steps (setpoint.z / theta_x / theta_y).
+    point
+        .validate()
+        .map_err(|e| anyhow!("the design point cannot be exported: {e}"))?;
+    let missing: Vec<&str> = fmu_stage::design_point::RIGID_CHANNEL_NAMES
+        .iter()
+        .copied()
+        .filter(|name| !point.channels.iter().any(|c| c.name == *name))
+        .collect();
+    if !missing.is_empty() {
+        bail!(
+            "the design point cannot be exported: no channel {} (an FMU has the rigid channels z, theta_x and theta_y)",
+            missing.join(", ")
+        );
+    }
     let description = fmu_stage::variables::model_description(point);
     description
         .validate()

@@ -168,7 +168,6 @@ fn hand_made_design_point() -> DesignPoint {
             mass_kg: MASS_KG,
             flexible_hz: vec![FLEX_HZ],
             tool_version: env!("CARGO_PKG_VERSION").into(),
-            extra: Default::default(),
         },
     }
 }

@@ -192,3 +192,152 @@ fn export_and_validate_cli_report_failures() {
     );
     assert!(message.contains("t_u"), "{message}");
 }
+
+/// The fixture's entries with `resources/design.json` replaced by `text`.
+fn with_design_text(text: String) -> Vec<(String, Vec<u8>)> {
+    let mut entries = Scratch::fixture_entries();
+    for (name, bytes) in entries.iter_mut() {
+        if name == DESIGN_ENTRY {
+            *bytes = text.clone().into_bytes();
+        }
+    }
+    entries
+}
+
+// Issue 17 items 1 and 3: an FMU carrying a design point with too many modes (10^6 aborted
+// validate-fmu) or sample_time_s = 1e-12 (minutes in validate-fmu and simulate) now fails the
+// design point check at once, before any extraction or stepping.
+#[test]
+fn design_points_past_the_resource_limits_fail_validation_quickly() {
+    let scratch = Scratch::new();
+    let limit = fmu_stage::design_point::MAX_MODES;
+    let mut many: serde_json::Value = serde_json::from_str(&fixture().to_json()).unwrap();
+    let last = many["modes"].as_array().unwrap().last().unwrap().clone();
+    many["modes"] = serde_json::Value::Array(vec![last; limit + 1]);
+    let mut tiny = fixture();
+    tiny.sample_time_s = 1e-12;
+    for (name, text, needle) in [
+        ("many-modes", many.to_string(), "MAX_MODES"),
+        ("tiny-ts", tiny.to_json(), "MIN_SAMPLE_TIME_S"),
+    ] {
+        let path = scratch.write(name, &with_design_text(text));
+        let started = std::time::Instant::now();
+        let report = validate_fmu(&path, &SteppingSettings::default());
+        assert!(started.elapsed().as_secs_f64() < 10.0, "{name}");
+        let check = report
+            .checks
+            .iter()
+            .find(|c| c.name == "design point")
+            .unwrap();
+        assert!(!check.passed && check.detail.contains(needle), "{check:?}");
+        // The FMU itself refuses to instantiate it, so simulate fails too.
+        let fmu = Fmu::open(&path).unwrap();
+        let settings = SimulationSettings {
+            stop_time_s: 0.01,
+            step_s: 1e-3,
+            parameters: Vec::new(),
+        };
+        let err = format!("{:#}", simulate(&fmu, &settings, None).unwrap_err());
+        assert!(err.contains(needle), "{name}: {err}");
+    }
+}
+
+// Issue 17 item 6: simulate ran FMUs that validate-fmu rejects (fmiVersion="1.0", a duplicate
+// value reference). Opening an FMU runs the same model-description checks now.
+#[test]
+fn simulate_refuses_model_descriptions_that_validation_refuses() {
+    let scratch = Scratch::new();
+    let xml_of = |entries: &[(String, Vec<u8>)]| {
+        let (_, bytes) = entries
+            .iter()
+            .find(|(n, _)| n == MODEL_DESCRIPTION)
+            .unwrap();
+        String::from_utf8(bytes.clone()).unwrap()
+    };
+    let entries = Scratch::fixture_entries();
+    let xml = xml_of(&entries);
+    assert!(xml.contains("fmiVersion=\"2.0\"") && xml.contains("valueReference=\"1\""));
+    for (name, patched) in [
+        (
+            "fmi-1",
+            xml.replacen("fmiVersion=\"2.0\"", "fmiVersion=\"1.0\"", 1),
+        ),
+        (
+            "duplicate-vr",
+            xml.replacen("valueReference=\"1\"", "valueReference=\"0\"", 1),
+        ),
+    ] {
+        let mut altered = entries.clone();
+        for (entry, bytes) in altered.iter_mut() {
+            if entry == MODEL_DESCRIPTION {
+                *bytes = patched.clone().into_bytes();
+            }
+        }
+        let path = scratch.write(name, &altered);
+        let message = open_error(&path);
+        assert!(
+            message.contains("model description") && message.contains("invalid"),
+            "{name}: {message}"
+        );
+        assert!(!validate_fmu(&path, &SteppingSettings::default()).passed());
+    }
+}
+
+// Issue 17 item 5, end to end: a symlinked binary was loaded (its constructor ran) and a
+// symlinked design.json read an outside file; both are refused by validate-fmu and simulate.
+#[test]
+fn symlink_entries_are_refused_by_validate_and_simulate() {
+    use std::io::Write;
+    let scratch = Scratch::new();
+    let entries = Scratch::fixture_entries();
+    for link in [binary_entry("stage"), DESIGN_ENTRY.to_string()] {
+        let path = scratch.dir.path().join("link.fmu");
+        let mut zip = zip::ZipWriter::new(std::fs::File::create(&path).unwrap());
+        let options = zip::write::SimpleFileOptions::default();
+        for (name, bytes) in &entries {
+            if *name == link {
+                zip.add_symlink(name.as_str(), "/etc/passwd", options)
+                    .unwrap();
+            } else {
+                zip.start_file(name.as_str(), options).unwrap();
+                zip.write_all(bytes).unwrap();
+            }
+        }
+        zip.finish().unwrap();
+        let message = open_error(&path);
+        assert!(message.contains("symbolic link"), "{link}: {message}");
+        let report = validate_fmu(&path, &SteppingSettings::default());
+        assert!(!report.passed(), "{link}");
+        assert!(
+            report.to_text().contains("symbolic link"),
+            "{}",
+            report.to_text()
+        );
+    }
+}
+
+// Issue 17 item 7: export-fmu wrote FMUs its own validation refuses.
+#[test]
+fn export_refuses_design_points_validation_would_refuse() {
+    let binary = optimizer::export::fmu_binary().unwrap();
+    let mut renamed = fixture();
+    renamed.channels[0].name = "zz".into();
+    let mut doubled = fixture();
+    doubled.channels[3].mode = 2;
+    let mut damped = fixture();
+    damped.modes[3].zeta = 1e6;
+    let mut fast = fixture();
+    fast.modes[3].omega_rad_s = 1e12;
+    for (name, point, needle) in [
+        ("zz", renamed, "rigid channel is named"),
+        ("two channels", doubled, "one channel per mode"),
+        ("zeta", damped, "MAX_ZETA"),
+        ("omega", fast, "MAX_OMEGA_RAD_S"),
+    ] {
+        let err = optimizer::export::fmu_entries(&point, &binary)
+            .err()
+            .unwrap_or_else(|| panic!("{name} exported"))
+            .to_string();
+        assert!(err.contains(needle), "{name}: {err}");
+    }
+}
