@@ -398,6 +398,9 @@ fn min_damping_ratio(poles: &[Complex<f64>]) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
+/// Most controller ticks the stepping check runs over all its channel steps.
+pub const MAX_STEPPING_TICKS: f64 = 5e7;
+
 /// Steps each rigid channel of the FMU's setpoint and compares its positions with the continuous
 /// closed loop of `point` (the design point the FMU carries).
 pub fn stepping_check(
@@ -405,6 +408,30 @@ pub fn stepping_check(
     point: &DesignPoint,
     settings: &SteppingSettings,
 ) -> Result<SteppingReport> {
+    // Bounded before any work: the modes (the closed loop is a dense matrix of ~2 n_modes
+    // states), and the controller ticks per communication step and in total.
+    if point.n_modes() > fmu_stage::design_point::MAX_MODES {
+        bail!(
+            "stepping check: {} modes (limit MAX_MODES = {})",
+            point.n_modes(),
+            fmu_stage::design_point::MAX_MODES
+        );
+    }
+    let ticks_per_step = settings.communication_step_s / point.sample_time_s;
+    let ticks = settings.duration_s / point.sample_time_s * point.n_channels() as f64;
+    if !(ticks_per_step <= fmu_stage::model::MAX_TICKS_PER_STEP as f64
+        && ticks <= MAX_STEPPING_TICKS)
+    {
+        bail!(
+            "stepping check: sample time {} s against communication step {} s and {} s per \
+             channel is {ticks_per_step:.3e} ticks per step and {ticks:.3e} in all (limits \
+             MAX_TICKS_PER_STEP = {}, MAX_STEPPING_TICKS = {MAX_STEPPING_TICKS:e})",
+            point.sample_time_s,
+            settings.communication_step_s,
+            settings.duration_s,
+            fmu_stage::model::MAX_TICKS_PER_STEP
+        );
+    }
     let closed_loop = ClosedLoop::new(point);
     let poles = closed_loop.poles()?;
     let spectral_abscissa = poles.iter().map(|p| p.re).fold(f64::NEG_INFINITY, f64::max);
