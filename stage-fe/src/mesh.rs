@@ -298,7 +298,7 @@ fn in_plane_fractions(labels: &[Vec<u32>], coords: &[f64], size_m: f64) -> Vec<V
     let inside_rib = |i: usize| {
         labels[i].iter().any(|&l| {
             (label::RIB..label::MAGNET).contains(&l)
-                && (l - label::RIB) % 3 == 0
+                && (l - label::RIB).is_multiple_of(3)
                 && labels[i + 1].contains(&(l + 2))
         })
     };

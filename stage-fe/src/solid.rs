@@ -88,9 +88,7 @@ fn elasticity(material: &SolidMaterial) -> [[f64; 6]; 6] {
     let mu = e / (2.0 * (1.0 + nu));
     let mut d = [[0.0; 6]; 6];
     for i in 0..3 {
-        for j in 0..3 {
-            d[i][j] = lambda;
-        }
+        d[i][..3].fill(lambda);
         d[i][i] = lambda + 2.0 * mu;
         d[3 + i][3 + i] = mu;
     }
@@ -116,11 +114,11 @@ pub fn shape_functions(xi: [f64; 3]) -> [f64; 8] {
 /// `3 * component + bubble`).
 fn strain_matrices(xi: [f64; 3], inv_j: [f64; 3]) -> ([[f64; 24]; 6], [[f64; N_INTERNAL]; 6]) {
     let mut b_c = [[0.0; 24]; 6];
-    for a in 0..8 {
+    for (a, node) in NODE_XI.iter().enumerate() {
         let grad: [f64; 3] = std::array::from_fn(|k| {
-            let mut g = 0.5 * NODE_XI[a][k] * inv_j[k];
+            let mut g = 0.5 * node[k] * inv_j[k];
             for l in (0..3).filter(|&l| l != k) {
-                g *= 0.5 * (1.0 + NODE_XI[a][l] * xi[l]);
+                g *= 0.5 * (1.0 + node[l] * xi[l]);
             }
             g
         });
