@@ -45,6 +45,7 @@ pub fn synthetic_surface() -> SurfaceModes {
         label: label.into(),
         omega_rad_s: omega,
         w,
+        symmetry: None,
     };
     let rigid = vec![
         mode("z", 0.0, field(&|_, _| 1.0 / mass_kg.sqrt())),

@@ -16,6 +16,7 @@ pub mod modes;
 pub mod settings;
 pub mod solid;
 pub mod spec;
+pub mod symmetry;
 pub mod vtk;
 
 pub use assembly::{AssemblyPattern, SystemMatrices};
@@ -28,4 +29,5 @@ pub use modes::{
 };
 pub use settings::{ControlSpec, Method, OptimizationSpec, PlacementSettings, Rect, Search};
 pub use spec::{Spec, ThetaP, THETA_NAMES};
+pub use symmetry::SymmetryClass;
 pub use vtk::write_vtu;

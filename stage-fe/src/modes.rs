@@ -5,6 +5,7 @@ use crate::assembly::{AssemblyPattern, SystemMatrices};
 use crate::geometry::{MassProperties, StageGeometry};
 use crate::mesh::{Mesh, MeshTopology};
 use crate::spec::{Spec, ThetaP};
+use crate::symmetry::SymmetryClass;
 use anyhow::{anyhow, bail, Context, Result};
 use faer::{Mat, MatRef};
 use serde::{Deserialize, Serialize};
@@ -25,6 +26,9 @@ pub struct SurfaceMode {
     /// Natural frequency (0 for the rigid modes).
     pub omega_rad_s: f64,
     pub w: Vec<f64>,
+    /// The mode's mirror-symmetry class, when the analysis knows it (the quarter-model path).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub symmetry: Option<SymmetryClass>,
 }
 
 /// The top-surface view of a modal analysis: what placement and the reduced model need.
@@ -391,6 +395,7 @@ fn surface_modes(
                 label: label.to_string(),
                 omega_rad_s: 0.0,
                 w: w_of(&x),
+                symmetry: None,
             }
         })
         .collect();
@@ -401,6 +406,7 @@ fn surface_modes(
                 label: format!("flex{}", i - 5),
                 omega_rad_s: eigenvalues[i].max(0.0).sqrt(),
                 w: w_of(&x),
+                symmetry: None,
             }
         })
         .collect();
@@ -433,6 +439,7 @@ mod tests {
             label: "t".into(),
             omega_rad_s: 1.0,
             w,
+            symmetry: None,
         };
         let s = SurfaceModes {
             x_m,

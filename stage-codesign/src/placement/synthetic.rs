@@ -50,6 +50,7 @@ pub fn plate_modes(n: usize, side_m: f64, mass_kg: f64, asymmetry: f64) -> Surfa
             label: label.into(),
             omega_rad_s,
             w: w.iter().map(|v| v / norm).collect(),
+            symmetry: None,
         }
     };
     let rigid = vec![
