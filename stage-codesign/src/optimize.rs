@@ -14,7 +14,6 @@
 //! margins (1 - f/f_low >= 0, f/f_high - 1 >= 0), so all quantities are O(1).
 
 use anyhow::{anyhow, bail, Context, Result};
-use faer::Mat;
 use serde::Serialize;
 use stage_fe::geometry::StageGeometry;
 use stage_fe::mesh::{Mesh, MeshTopology};
@@ -386,40 +385,34 @@ pub fn eigenvalue_sensitivities_with(
     let lambdas = &analysis.eigenvalues[6..];
     let clusters: Vec<std::ops::Range<usize>> =
         modes.iter().map(|&m| cluster_of(lambdas, m)).collect();
-    // Every column any constrained cluster needs.
-    let lo_col = clusters.iter().map(|c| c.start).min().unwrap_or(0);
-    let hi_col = clusters.iter().map(|c| c.end).max().unwrap_or(0);
-    let phi = analysis.vectors.subcols(6 + lo_col, hi_col - lo_col);
+    // Every mode any constrained cluster needs.
+    let lo = clusters.iter().map(|c| c.start).min().unwrap_or(0);
+    let hi = clusters.iter().map(|c| c.end).max().unwrap_or(0);
+    let needed: Vec<usize> = (lo..hi).collect();
     let bounds = spec.geometry.bounds.to_array();
     let theta = analysis.theta.to_array();
     let mut result = vec![[0.0; 5]; modes.len()];
     for k in 0..5 {
-        let [lo, hi] = bounds[k];
-        let plus = (theta[k] + step_mm[k]).min(hi);
-        let minus = (theta[k] - step_mm[k]).max(lo);
+        let [lo_k, hi_k] = bounds[k];
+        let plus = (theta[k] + step_mm[k]).min(hi_k);
+        let minus = (theta[k] - step_mm[k]).max(lo_k);
         if plus <= minus {
             continue; // a fixed variable
         }
-        let projected = |value: f64| -> Result<(Mat<f64>, Mat<f64>)> {
+        let terms = |value: f64| -> Result<Vec<(f64, f64)>> {
             let mut t = theta;
             t[k] = value;
-            let mesh = perturbed_mesh(spec, topology, &analysis.mesh, &ThetaP::from_array(t))?;
-            let sys = analysis.pattern.assemble(&mesh);
-            let kp = phi.transpose() * (&sys.k * phi);
-            let mp = phi.transpose() * (&sys.m * phi);
-            Ok((kp, mp))
+            let mesh = perturbed_mesh(spec, topology, analysis, &ThetaP::from_array(t))?;
+            Ok(analysis.rayleigh_terms(&mesh, &needed))
         };
-        let (k_plus, m_plus) = projected(plus)?;
-        let (k_minus, m_minus) = projected(minus)?;
+        let (at_plus, at_minus) = (terms(plus)?, terms(minus)?);
         let h = plus - minus;
         for (out, cluster) in result.iter_mut().zip(&clusters) {
             let r = cluster.len();
             let mut trace = 0.0;
             for c in cluster.clone() {
-                let i = c - lo_col;
-                let dk = (k_plus[(i, i)] - k_minus[(i, i)]) / h;
-                let dm = (m_plus[(i, i)] - m_minus[(i, i)]) / h;
-                trace += dk - lambdas[c] * dm;
+                let ((k_p, m_p), (k_m, m_m)) = (at_plus[c - lo], at_minus[c - lo]);
+                trace += (k_p - k_m) / h - lambdas[c] * (m_p - m_m) / h;
             }
             out[k] = trace / r as f64;
         }
@@ -441,15 +434,17 @@ fn cluster_of(lambdas: &[f64], mode: usize) -> std::ops::Range<usize> {
     start..end
 }
 
-/// The mesh of `theta` under `topology`, checked to have the connectivity of `reference`.
+/// The solved mesh of `theta` under `topology`, checked to have the connectivity of the mesh
+/// `analysis` was solved on.
 fn perturbed_mesh(
     spec: &Spec,
     topology: &MeshTopology,
-    reference: &Mesh,
+    analysis: &ModalAnalysis,
     theta: &ThetaP,
 ) -> Result<Mesh> {
-    let mesh = topology
-        .mesh(&StageGeometry::new(spec, theta)?)
+    let reference = &analysis.mesh;
+    let mesh = analysis
+        .model_mesh(topology, &StageGeometry::new(spec, theta)?)
         .with_context(|| {
             format!(
                 "sensitivity perturbation to theta_p = {:?} mm",
@@ -580,7 +575,7 @@ fn optimum_analysis<S: EigenStep>(
     let theta = ThetaP::from_array(best.theta_mm);
     if let Some(analysis) = best_analysis {
         let geometry = StageGeometry::new(spec, &theta)?;
-        let own_mesh = MeshTopology::new(&geometry, &spec.mesh).mesh(&geometry)?;
+        let own_mesh = analysis.model_mesh(&MeshTopology::new(&geometry, &spec.mesh), &geometry)?;
         if analysis.theta == theta && analysis.mesh == own_mesh {
             return Ok((analysis, false));
         }

@@ -1,6 +1,7 @@
 //! Assembly of element matrices into faer sparse K and M, with the sparsity pattern computed once per mesh topology.
 //!
-//! DOFs: 3 translations per node, `3 * node + d`. K and M share one pattern (both triangles, sorted
+//! DOFs: 3 translations per node, `3 * node + d` (DOFs held at zero, the mirror-plane conditions
+//! of a quarter model, are left out and the rest numbered in the same order). K and M share one pattern (both triangles, sorted
 //! row indices), so the eigen-solver can form K - sigma M value by value. The pattern and the
 //! element-to-value scatter map depend only on the mesh connectivity; [`AssemblyPattern::assemble`]
 //! refills the values for moved nodes.
@@ -19,9 +20,13 @@ const ELEMENT_NODES: usize = 8;
 /// The sparsity pattern of K and M and the scatter map of every element.
 pub struct AssemblyPattern {
     symbolic: SymbolicSparseColMat<usize>,
-    n_nodes: usize,
-    /// Per element: value offset of block (i, j): column 3 n_j + d_j starts at col_ptr, then
-    /// `3 * pos[i][j]` is the position of node n_i in that column.
+    /// Per node and direction: its DOF in the assembled system, or `None` where it is fixed
+    /// (a mirror-plane condition of a quarter model).
+    dof_of: Vec<[Option<usize>; NODE_DOFS]>,
+    /// Per node and direction: its place among the node's free DOFs (rows of a column).
+    rank: Vec<[usize; NODE_DOFS]>,
+    /// Per element: value offset of block (i, j): every free column of node n_j starts at
+    /// col_ptr, then `pos[i][j]` is where node n_i's free DOFs begin in that column.
     pos: Vec<[[usize; ELEMENT_NODES]; ELEMENT_NODES]>,
 }
 
@@ -32,9 +37,30 @@ pub struct SystemMatrices {
 }
 
 impl AssemblyPattern {
-    /// The pattern of `mesh` (depends only on its connectivity).
+    /// The pattern of `mesh` (depends only on its connectivity), every DOF free.
     pub fn new(mesh: &Mesh) -> Self {
+        Self::with_fixed(mesh, |_| [false; NODE_DOFS])
+    }
+
+    /// The pattern of `mesh` with the DOFs `fixed(node)[d]` held at zero (eliminated).
+    pub fn with_fixed(mesh: &Mesh, fixed: impl Fn(usize) -> [bool; NODE_DOFS]) -> Self {
         let n_nodes = mesh.nodes_m.len();
+        let mut dof_of = vec![[None; NODE_DOFS]; n_nodes];
+        let mut rank = vec![[0; NODE_DOFS]; n_nodes];
+        let mut n_free = 0;
+        for node in 0..n_nodes {
+            let fixed = fixed(node);
+            let mut r = 0;
+            for d in 0..NODE_DOFS {
+                rank[node][d] = r;
+                if !fixed[d] {
+                    dof_of[node][d] = Some(n_free);
+                    n_free += 1;
+                    r += 1;
+                }
+            }
+        }
+        let free_count = |a: usize| dof_of[a].iter().flatten().count();
         // Node adjacency (including the diagonal), sorted.
         let mut adj: Vec<Vec<usize>> = (0..n_nodes).map(|i| vec![i]).collect();
         for e in &mesh.elements {
@@ -46,19 +72,33 @@ impl AssemblyPattern {
             list.sort_unstable();
             list.dedup();
         }
-        let mut col_ptr = Vec::with_capacity(NODE_DOFS * n_nodes + 1);
+        // Offset of each adjacent node's rows within a column of node b.
+        let offsets: Vec<Vec<usize>> = adj
+            .iter()
+            .map(|list| {
+                let mut at = 0;
+                list.iter()
+                    .map(|&a| {
+                        let o = at;
+                        at += free_count(a);
+                        o
+                    })
+                    .collect()
+            })
+            .collect();
+        let mut col_ptr = Vec::with_capacity(n_free + 1);
         let mut row_idx = Vec::new();
         col_ptr.push(0);
-        for list in &adj {
-            for _ in 0..NODE_DOFS {
+        for (b, list) in adj.iter().enumerate() {
+            for _ in 0..free_count(b) {
                 row_idx.extend(
                     list.iter()
-                        .flat_map(|&a| (0..NODE_DOFS).map(move |d| NODE_DOFS * a + d)),
+                        .flat_map(|&a| dof_of[a].iter().flatten().copied()),
                 );
                 col_ptr.push(row_idx.len());
             }
         }
-        let position = |a: usize, b: usize| adj[b].binary_search(&a).expect("adjacent");
+        let position = |a: usize, b: usize| offsets[b][adj[b].binary_search(&a).expect("adjacent")];
         let pos = mesh
             .elements
             .iter()
@@ -66,18 +106,18 @@ impl AssemblyPattern {
                 std::array::from_fn(|i| std::array::from_fn(|j| position(e.nodes[i], e.nodes[j])))
             })
             .collect();
-        let n = NODE_DOFS * n_nodes;
-        let symbolic = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
+        let symbolic = SymbolicSparseColMat::new_checked(n_free, n_free, col_ptr, None, row_idx);
         AssemblyPattern {
             symbolic,
-            n_nodes,
+            dof_of,
+            rank,
             pos,
         }
     }
 
     /// Number of DOFs of the assembled system.
     pub fn dofs(&self) -> usize {
-        NODE_DOFS * self.n_nodes
+        self.symbolic.nrows()
     }
 
     pub fn symbolic(&self) -> &SymbolicSparseColMat<usize> {
@@ -110,14 +150,19 @@ impl AssemblyPattern {
             let t = &el.nodes;
             for j in 0..ELEMENT_NODES {
                 for dj in 0..NODE_DOFS {
-                    let col = NODE_DOFS * t[j] + dj;
+                    let Some(col) = self.dof_of[t[j]][dj] else {
+                        continue;
+                    };
                     let (kr, mr) = (&ke[NODE_DOFS * j + dj], &me[NODE_DOFS * j + dj]);
                     for i in 0..ELEMENT_NODES {
-                        let base = col_ptr[col] + NODE_DOFS * p[i][j];
+                        let base = col_ptr[col] + p[i][j];
+                        let (free, rank) = (&self.dof_of[t[i]], &self.rank[t[i]]);
                         for di in 0..NODE_DOFS {
-                            // Element matrices are symmetric: row (i, di) of column (j, dj).
-                            kv[base + di] += kr[NODE_DOFS * i + di];
-                            mv[base + di] += mr[NODE_DOFS * i + di];
+                            if free[di].is_some() {
+                                // Element matrices are symmetric: row (i, di) of column (j, dj).
+                                kv[base + rank[di]] += kr[NODE_DOFS * i + di];
+                                mv[base + rank[di]] += mr[NODE_DOFS * i + di];
+                            }
                         }
                     }
                 }
@@ -130,18 +175,22 @@ impl AssemblyPattern {
     }
 
     /// The 6 rigid-body motions of the assembled model (translations x, y, z; rotations about the
-    /// x, y, z axes through `centre_m`), as an n x 6 matrix.
+    /// x, y, z axes through `centre_m`), as an n x 6 matrix (their free DOFs).
     pub fn rigid_body_modes(&self, mesh: &Mesh, centre_m: [f64; 3]) -> Mat<f64> {
         let mut r = Mat::zeros(self.dofs(), 6);
         for (node, x) in mesh.nodes_m.iter().enumerate() {
             let p: [f64; 3] = std::array::from_fn(|k| x[k] - centre_m[k]);
             for k in 0..3 {
-                r[(NODE_DOFS * node + k, k)] = 1.0;
                 // Rotation about axis k: u = e_k x p.
                 let e: [f64; 3] = std::array::from_fn(|i| if i == k { 1.0 } else { 0.0 });
                 let u = cross(e, p);
-                for i in 0..3 {
-                    r[(NODE_DOFS * node + i, 3 + k)] = u[i];
+                for (i, (&u_i, dof)) in u.iter().zip(self.dof_of[node]).enumerate() {
+                    if let Some(dof) = dof {
+                        r[(dof, 3 + k)] = u_i;
+                        if i == k {
+                            r[(dof, k)] = 1.0;
+                        }
+                    }
                 }
             }
         }
@@ -149,8 +198,9 @@ impl AssemblyPattern {
     }
 
     /// The displacement of node `node` in the assembled vector `x`.
+    /// Fixed DOFs read as zero.
     pub fn node_dofs(&self, x: &[f64], node: usize) -> [f64; NODE_DOFS] {
-        std::array::from_fn(|d| x[NODE_DOFS * node + d])
+        std::array::from_fn(|d| self.dof_of[node][d].map_or(0.0, |dof| x[dof]))
     }
 }
 

@@ -22,12 +22,12 @@ pub mod vtk;
 pub use assembly::{AssemblyPattern, SystemMatrices};
 pub use eigen::{EigenError, EigenSettings, SparseEigenSolver};
 pub use geometry::StageGeometry;
-pub use mesh::{Mesh, MeshTopology};
+pub use mesh::{Mesh, MeshModel, MeshTopology};
 pub use modes::{
-    sparse_solver, EigenSolution, EigenStep, EigenStepFactory, ModalAnalysis, ModalAnalyzer,
-    ModesSummary, SurfaceMode, SurfaceModes,
+    sparse_solver, EigenSolution, EigenStep, EigenStepFactory, FullView, ModalAnalysis,
+    ModalAnalyzer, ModeRef, ModelPart, ModesSummary, SolvedModel, SurfaceMode, SurfaceModes,
 };
 pub use settings::{ControlSpec, Method, OptimizationSpec, PlacementSettings, Rect, Search};
-pub use spec::{Spec, ThetaP, THETA_NAMES};
+pub use spec::{ModelChoice, Spec, ThetaP, THETA_NAMES};
 pub use symmetry::SymmetryClass;
 pub use vtk::write_vtu;

@@ -172,12 +172,18 @@ impl<'a> GridBuilder<'a> {
 }
 
 /// Ordered, merged feature lines along one axis with the subdivision of each segment.
+///
+/// A mirrored axis (the in-plane axes of a stage symmetric about the origin) holds the half
+/// `[0, h]` only, its first line the centre line 0, and its nodes are the half's mirrored: the
+/// mesh is exactly symmetric and has a node line on the mirror plane, so a quarter of it is a
+/// quarter model of the whole (see [`MeshTopology::quarter_mesh`]).
 #[derive(Debug, Clone, PartialEq)]
 struct AxisTopology {
     /// Feature labels of each line, in ascending coordinate order.
     labels: Vec<Vec<u32>>,
     /// Per segment: its interior node positions as fractions of its length (ascending in (0, 1)).
     fractions: Vec<Vec<f64>>,
+    mirrored: bool,
 }
 
 /// A labelled feature coordinate.
@@ -204,28 +210,66 @@ fn merge_features(mut features: Vec<Feature>) -> (Vec<Vec<u32>>, Vec<f64>) {
     (labels, coords)
 }
 
+/// The features of the half `[0, h]` with the centre line, when `features` are mirror-symmetric
+/// about 0; `None` otherwise.
+fn mirror_half(features: &[Feature]) -> Option<Vec<Feature>> {
+    let (_, coords) = merge_features(features.to_vec());
+    let n = coords.len();
+    let symmetric = (0..n).all(|i| (coords[i] + coords[n - 1 - i]).abs() <= MERGE_TOL_M);
+    symmetric.then(|| {
+        let mut half: Vec<Feature> = features
+            .iter()
+            .copied()
+            .filter(|f| f.1 > MERGE_TOL_M)
+            .collect();
+        half.push((label::CENTRE, 0.0));
+        half
+    })
+}
+
 impl AxisTopology {
+    /// The topology of `features`; with `mirror`, a mirrored one when they are symmetric.
     fn new(
         features: Vec<Feature>,
+        mirror: bool,
         fractions_of: impl Fn(&[Vec<u32>], &[f64]) -> Vec<Vec<f64>>,
     ) -> Self {
-        let (labels, coords) = merge_features(features);
+        let half = mirror.then(|| mirror_half(&features)).flatten();
+        let mirrored = half.is_some();
+        let (labels, coords) = merge_features(half.unwrap_or(features));
         let fractions = fractions_of(&labels, &coords);
-        AxisTopology { labels, fractions }
+        AxisTopology {
+            labels,
+            fractions,
+            mirrored,
+        }
     }
 
     /// Node coordinates of the features `features` under this topology, or `None` when their order
-    /// differs from the topology's.
+    /// differs from the topology's (or a mirrored topology meets features that are not symmetric).
     fn nodes(&self, features: Vec<Feature>) -> Option<Vec<f64>> {
-        let (labels, coords) = merge_features(features);
+        let features = if self.mirrored {
+            mirror_half(&features)?
+        } else {
+            features
+        };
+        let (labels, mut coords) = merge_features(features);
         if labels != self.labels {
             return None;
+        }
+        if self.mirrored {
+            coords[0] = 0.0;
         }
         let mut out = vec![coords[0]];
         for (seg, fractions) in self.fractions.iter().enumerate() {
             let (a, b) = (coords[seg], coords[seg + 1]);
             out.extend(fractions.iter().map(|f| a + (b - a) * f));
             out.push(b);
+        }
+        if self.mirrored {
+            let mut full: Vec<f64> = out[1..].iter().rev().map(|v| -v).collect();
+            full.extend(out);
+            return Some(full);
         }
         Some(out)
     }
@@ -302,6 +346,14 @@ fn in_plane_fractions(labels: &[Vec<u32>], coords: &[f64], size_m: f64) -> Vec<V
                 && labels[i + 1].contains(&(l + 2))
         })
     };
+    // The half of a rib centred on the mirror plane (a mirrored axis): the centre line, then the
+    // rib's high face.
+    let inside_centre_rib = |i: usize| {
+        labels[i].contains(&label::CENTRE)
+            && labels[i + 1]
+                .iter()
+                .any(|&l| (label::RIB..label::MAGNET).contains(&l) && (l - label::RIB) % 3 == 2)
+    };
     coords
         .windows(2)
         .enumerate()
@@ -312,6 +364,10 @@ fn in_plane_fractions(labels: &[Vec<u32>], coords: &[f64], size_m: f64) -> Vec<V
                     size_m,
                     MAX_HALF_SIZE_ELEMENTS,
                 ));
+            }
+            if inside_centre_rib(i) {
+                let whole = member_count(2.0 * (w[1] - w[0]), size_m, MAX_HALF_SIZE_ELEMENTS);
+                return uniform_fractions(whole.div_ceil(2));
             }
             graded_fractions(w[1] - w[0], size_m, refined(i), refined(i + 1))
         })
@@ -333,6 +389,8 @@ fn member_count(length_m: f64, size_m: f64, max_half: usize) -> usize {
 /// Feature labels (stable identities, so a topology can recognise a reordering).
 mod label {
     pub const EDGE: u32 = 0;
+    /// The mirror plane's line of a mirrored axis.
+    pub const CENTRE: u32 = 50;
     pub const RIB: u32 = 100; // + 3 * rib index + {0: low face, 2: high face}
     pub const MAGNET: u32 = 1000; // + 3 * magnet index + {0: low edge, 1: centre, 2: high edge}
     pub const TOP: u32 = 0;
@@ -373,6 +431,14 @@ fn z_features(g: &StageGeometry) -> Vec<Feature> {
     f
 }
 
+/// Which model of the stage a mesh is: the whole stage, or its quarter x >= 0, y >= 0 (solved
+/// per symmetry class).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MeshModel {
+    Full,
+    Quarter,
+}
+
 /// The fixed part of a stage mesh: feature order and element counts per segment.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MeshTopology {
@@ -386,12 +452,12 @@ impl MeshTopology {
     pub fn new(geometry: &StageGeometry, mesh: &MeshSpec) -> Self {
         let size_m = mesh.element_size_mm * 1e-3;
         let plane = |p| {
-            AxisTopology::new(in_plane_features(geometry, p), |l, c| {
+            AxisTopology::new(in_plane_features(geometry, p), true, |l, c| {
                 in_plane_fractions(l, c, size_m)
             })
         };
         let t_b_m = geometry.t_b_m;
-        let z = AxisTopology::new(z_features(geometry), |_, c| {
+        let z = AxisTopology::new(z_features(geometry), false, |_, c| {
             z_counts(c, t_b_m, size_m, mesh)
                 .into_iter()
                 .map(uniform_fractions)
@@ -416,8 +482,43 @@ impl MeshTopology {
             && self.z.nodes(z_features(geometry)).is_some()
     }
 
+    /// Is the mesh mirror-symmetric about x = 0 and y = 0 with node lines on both planes (so
+    /// [`MeshTopology::quarter_mesh`] exists)?
+    pub fn is_mirror_symmetric(&self) -> bool {
+        self.x.mirrored && self.y.mirrored
+    }
+
+    /// The mesh of `geometry` under this topology, whole or its quarter.
+    pub fn model_mesh(&self, geometry: &StageGeometry, model: MeshModel) -> Result<Mesh> {
+        match model {
+            MeshModel::Full => self.mesh(geometry),
+            MeshModel::Quarter => self.quarter_mesh(geometry),
+        }
+    }
+
+    /// The quarter x >= 0, y >= 0 of the mesh of `geometry` (a mirror-symmetric topology): its
+    /// elements are exactly the whole mesh's in that quarter, cells on the mirror planes split
+    /// by the centre lines.
+    pub fn quarter_mesh(&self, geometry: &StageGeometry) -> Result<Mesh> {
+        if !self.is_mirror_symmetric() {
+            anyhow::bail!(
+                "the stage is not mirror-symmetric about x = 0 and y = 0, so it has no quarter \
+                 model (use the full model)"
+            );
+        }
+        let (x_m, y_m, z_m) = self.lines(geometry)?;
+        let quarter = |lines: &[f64]| lines[lines.len() / 2..].to_vec();
+        Ok(stage_mesh(geometry, &quarter(&x_m), &quarter(&y_m), &z_m))
+    }
+
     /// The mesh of `geometry` under this topology.
     pub fn mesh(&self, geometry: &StageGeometry) -> Result<Mesh> {
+        let (x_m, y_m, z_m) = self.lines(geometry)?;
+        Ok(stage_mesh(geometry, &x_m, &y_m, &z_m))
+    }
+
+    /// The node lines along x, y and z of `geometry` under this topology.
+    fn lines(&self, geometry: &StageGeometry) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>)> {
         let axis = |topology: &AxisTopology, features: Vec<Feature>, name: &str| {
             let (labels, coords) = merge_features(features.clone());
             topology.nodes(features).ok_or_else(|| {
@@ -431,7 +532,7 @@ impl MeshTopology {
         let x_m = axis(&self.x, in_plane_features(geometry, RibPlane::X), "x")?;
         let y_m = axis(&self.y, in_plane_features(geometry, RibPlane::Y), "y")?;
         let z_m = axis(&self.z, z_features(geometry), "z")?;
-        Ok(stage_mesh(geometry, &x_m, &y_m, &z_m))
+        Ok((x_m, y_m, z_m))
     }
 }
 

@@ -3,11 +3,12 @@
 
 use crate::assembly::{AssemblyPattern, SystemMatrices};
 use crate::geometry::{MassProperties, StageGeometry};
-use crate::mesh::{Mesh, MeshTopology};
-use crate::spec::{Spec, ThetaP};
-use crate::symmetry::SymmetryClass;
+use crate::mesh::{Element, Mesh, MeshModel, MeshTopology};
+use crate::solid::NODE_XI;
+use crate::spec::{ModelChoice, Spec, ThetaP};
+use crate::symmetry::{image_count, mirrored_lines, mirrored_surface, SymmetryClass};
 use anyhow::{anyhow, bail, Context, Result};
-use faer::{Mat, MatRef};
+use faer::{ColRef, Mat, MatRef};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 use std::time::Instant;
@@ -104,7 +105,8 @@ fn locate(lines: &[f64], v: f64) -> Option<(usize, f64)> {
 /// The production implementation is the sparse shift-invert solver of `crate::eigen`; tests plug in
 /// independent reference solvers through the same interface.
 pub trait EigenStep: Send {
-    /// `rigid_basis` spans the 6 rigid-body motions; `warm_start` holds a previous design's modes.
+    /// `rigid_basis` spans the rigid-body motions of the model (6 for the whole stage, 1 or 2
+    /// for a symmetry class of the quarter model); `warm_start` holds a previous design's modes.
     fn solve(
         &mut self,
         system: &SystemMatrices,
@@ -112,11 +114,14 @@ pub trait EigenStep: Send {
         rigid_basis: MatRef<'_, f64>,
         warm_start: Option<MatRef<'_, f64>>,
     ) -> Result<EigenSolution>;
+
+    /// How many threads one solve may use (the quarter model runs its classes side by side).
+    fn set_threads(&mut self, _threads: usize) {}
 }
 
 /// What an [`EigenStep`] returns.
 pub struct EigenSolution {
-    /// omega^2 ascending, the 6 rigid modes first.
+    /// omega^2 ascending, the rigid modes first.
     pub eigenvalues: Vec<f64>,
     /// M-orthonormal vectors, n x n_modes.
     pub vectors: Mat<f64>,
@@ -134,10 +139,61 @@ pub struct Timings {
     /// solver's symbolic analysis running beside the assembly.
     pub setup_s: f64,
     pub mesh_s: f64,
+    /// Assembly of K and M (the quarter model: summed over its classes, which assemble in
+    /// parallel inside the eigen stage).
     pub assembly_s: f64,
-    /// The whole eigen-solve, factorization included.
+    /// The whole eigen-solve, factorization included (the quarter model: the wall time of its
+    /// parallel class solves, their assembly included).
     pub eigen_s: f64,
+    /// Numeric factorizations of K - sigma M (summed over the classes).
     pub factorization_s: f64,
+}
+
+/// The `model` of a [`ModesSummary`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SolvedModel {
+    /// The whole stage in one eigenproblem.
+    Full,
+    /// A quarter of the stage, one eigenproblem per symmetry class.
+    Quarter,
+}
+
+impl SolvedModel {
+    fn mesh_model(self) -> MeshModel {
+        match self {
+            SolvedModel::Full => MeshModel::Full,
+            SolvedModel::Quarter => MeshModel::Quarter,
+        }
+    }
+
+    /// Copies of the solved mesh in the whole stage.
+    fn multiplicity(self) -> f64 {
+        match self {
+            SolvedModel::Full => 1.0,
+            SolvedModel::Quarter => 4.0,
+        }
+    }
+}
+
+/// One eigenproblem of an analysis: the whole stage, or one symmetry class of its quarter.
+#[derive(Clone)]
+pub struct ModelPart {
+    pub symmetry: Option<SymmetryClass>,
+    pub pattern: Arc<AssemblyPattern>,
+    /// omega^2: the part's rigid modes first, then its flexible modes ascending.
+    pub eigenvalues: Vec<f64>,
+    /// Mode vectors over the part's DOFs, orthonormal in the part's own mass matrix (a quarter's
+    /// vectors have mass 1/4 over the whole stage); a warm start for the next analysis.
+    pub vectors: Mat<f64>,
+    pub n_rigid: usize,
+}
+
+/// Where a mode of the merged spectrum lives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ModeRef {
+    pub part: usize,
+    pub column: usize,
 }
 
 /// The result of one modal analysis.
@@ -146,33 +202,62 @@ pub struct ModalAnalysis {
     pub theta: ThetaP,
     /// Closed-form mass of the solid.
     pub mass_kg: f64,
-    /// Total mass of the FE model.
+    /// Total mass of the FE model (the whole stage).
     pub fe_mass_kg: f64,
     pub mass_properties: MassProperties,
     pub rigid_hz: Vec<f64>,
     pub flexible_hz: Vec<f64>,
+    /// DOFs of the whole stage's mesh (the quarter path solves about a quarter of them per class).
     pub dofs: usize,
     pub seconds: f64,
     pub timings: Timings,
     /// The top-surface view (placement candidates are `surface.grid_points()`).
     pub surface: SurfaceModes,
-    /// omega^2 of every computed mode (6 rigid first).
+    /// omega^2 of the merged spectrum: the 6 rigid modes, then the lowest flexible modes.
     pub eigenvalues: Vec<f64>,
-    /// Mode vectors over the assembled DOFs (n x (6 + flexible)), M-orthonormal; a warm start
-    /// for the next analysis.
-    pub vectors: Mat<f64>,
-    /// The mesh and its DOF map, to expand vectors to mesh nodes (VTK, plots).
+    /// The part and column of each entry of `eigenvalues`.
+    pub modes: Vec<ModeRef>,
+    pub model: SolvedModel,
+    /// The solved mesh: the whole stage or its quarter x >= 0, y >= 0.
     pub mesh: Mesh,
-    pub pattern: Arc<AssemblyPattern>,
+    pub parts: Vec<ModelPart>,
 }
 
 impl ModalAnalysis {
-    /// The displacement of every mesh node in mode `mode` (index into `eigenvalues`).
-    pub fn node_displacements(&self, mode: usize) -> Vec<[f64; 3]> {
-        let x: Vec<f64> = self.vectors.col(mode).iter().copied().collect();
-        (0..self.mesh.nodes_m.len())
-            .map(|n| self.pattern.node_dofs(&x, n))
+    /// The symmetry class of mode `mode` (index into `eigenvalues`), if the analysis knows it.
+    pub fn symmetry(&self, mode: usize) -> Option<SymmetryClass> {
+        self.parts[self.modes[mode].part].symmetry
+    }
+
+    /// The solved mesh of `geometry` under `topology` for this analysis' model: what a
+    /// re-analysis of a changed design assembles with `parts`' patterns.
+    pub fn model_mesh(&self, topology: &MeshTopology, geometry: &StageGeometry) -> Result<Mesh> {
+        topology.model_mesh(geometry, self.model.mesh_model())
+    }
+
+    /// `phi^T K phi` and `phi^T M phi` of the flexible modes `flexible` (0-based) on `mesh` (the
+    /// solved mesh moved to another design, same connectivity), each with its part's matrices:
+    /// the Rayleigh quotient's terms whose design derivatives give the eigenvalues'.
+    pub fn rayleigh_terms(&self, mesh: &Mesh, flexible: &[usize]) -> Vec<(f64, f64)> {
+        let mut systems: Vec<Option<SystemMatrices>> =
+            (0..self.parts.len()).map(|_| None).collect();
+        flexible
+            .iter()
+            .map(|&f| {
+                let ModeRef { part, column } = self.modes[6 + f];
+                let system =
+                    systems[part].get_or_insert_with(|| self.parts[part].pattern.assemble(mesh));
+                let phi = self.parts[part].vectors.col(column);
+                let k = phi.transpose() * (&system.k * phi);
+                let m = phi.transpose() * (&system.m * phi);
+                (k, m)
+            })
             .collect()
+    }
+
+    /// The whole stage's mesh, and the displacements of its nodes in each mode.
+    pub fn full_view(&self) -> FullView<'_> {
+        FullView::new(self)
     }
 
     /// The JSON summary the CLI prints (the contract other tools read).
@@ -185,10 +270,115 @@ impl ModalAnalysis {
             com_m: self.mass_properties.com_m,
             rigid_hz: self.rigid_hz.clone(),
             flexible_hz: self.flexible_hz.clone(),
+            flexible_symmetry: (6..self.eigenvalues.len())
+                .map(|m| self.symmetry(m))
+                .collect::<Option<Vec<_>>>(),
+            model: self.model,
             dofs: self.dofs,
             seconds: self.seconds,
             timings: self.timings,
         }
+    }
+}
+
+/// The whole stage's mesh with, per node, the solved node it images (a quarter model's nodes
+/// mirrored into the other three quarters).
+pub struct FullView<'a> {
+    analysis: &'a ModalAnalysis,
+    pub mesh: Mesh,
+    /// Per whole-mesh node: (solved node, mirrored in x = 0, mirrored in y = 0).
+    source: Vec<(usize, bool, bool)>,
+}
+
+impl<'a> FullView<'a> {
+    fn new(analysis: &'a ModalAnalysis) -> Self {
+        let solved = &analysis.mesh;
+        if analysis.model == SolvedModel::Full {
+            return FullView {
+                analysis,
+                mesh: solved.clone(),
+                source: (0..solved.nodes_m.len())
+                    .map(|n| (n, false, false))
+                    .collect(),
+            };
+        }
+        let images = [(false, false), (true, false), (false, true), (true, true)];
+        let mut image_of = vec![[usize::MAX; 4]; solved.nodes_m.len()];
+        let mut nodes_m = Vec::new();
+        let mut source = Vec::new();
+        for (k, &(mx, my)) in images.iter().enumerate() {
+            for (n, p) in solved.nodes_m.iter().enumerate() {
+                let on_plane = (mx && p[0] == 0.0) || (my && p[1] == 0.0);
+                image_of[n][k] = if on_plane {
+                    // The node is its own image in that plane.
+                    let base = usize::from(mx && p[0] != 0.0) + 2 * usize::from(my && p[1] != 0.0);
+                    image_of[n][base]
+                } else {
+                    nodes_m.push([
+                        if mx { -p[0] } else { p[0] },
+                        if my { -p[1] } else { p[1] },
+                        p[2],
+                    ]);
+                    source.push((n, mx, my));
+                    nodes_m.len() - 1
+                };
+            }
+        }
+        let mut elements = Vec::with_capacity(4 * solved.elements.len());
+        for (k, &(mx, my)) in images.iter().enumerate() {
+            for e in &solved.elements {
+                // Corner c of the image box is the image of the solved corner whose local
+                // coordinates are c's reflected.
+                let nodes = std::array::from_fn(|c| {
+                    let xi = NODE_XI[c];
+                    let want = [
+                        if mx { -xi[0] } else { xi[0] },
+                        if my { -xi[1] } else { xi[1] },
+                        xi[2],
+                    ];
+                    let from = NODE_XI
+                        .iter()
+                        .position(|x| *x == want)
+                        .expect("a hexahedron corner");
+                    image_of[e.nodes[from]][k]
+                });
+                elements.push(Element {
+                    nodes,
+                    material: e.material,
+                });
+            }
+        }
+        FullView {
+            analysis,
+            mesh: Mesh {
+                nodes_m,
+                elements,
+                materials: solved.materials.clone(),
+                material_names: solved.material_names.clone(),
+                surface: None,
+            },
+            source,
+        }
+    }
+
+    /// The displacement of every whole-mesh node in mode `mode` (index into `eigenvalues`),
+    /// mass-normalized over the whole stage.
+    pub fn node_displacements(&self, mode: usize) -> Vec<[f64; 3]> {
+        let a = self.analysis;
+        let ModeRef { part, column } = a.modes[mode];
+        let part = &a.parts[part];
+        let x: Vec<f64> = part.vectors.col(column).iter().copied().collect();
+        let scale = 1.0 / a.model.multiplicity().sqrt();
+        self.source
+            .iter()
+            .map(|&(n, mx, my)| {
+                let u = part.pattern.node_dofs(&x, n).map(|v| v * scale);
+                match part.symmetry {
+                    Some(class) => class.image_displacement(u, mx, my),
+                    None => u,
+                }
+            })
+            .collect()
     }
 }
 
@@ -202,13 +392,17 @@ pub struct ModesSummary {
     pub com_m: [f64; 3],
     pub rigid_hz: Vec<f64>,
     pub flexible_hz: Vec<f64>,
+    /// The symmetry class of each flexible mode (the quarter path; absent for the full model).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flexible_symmetry: Option<Vec<SymmetryClass>>,
+    pub model: SolvedModel,
     pub dofs: usize,
     pub seconds: f64,
     pub timings: Timings,
 }
 
-/// A reusable modal analyzer: keeps the mesh topology, the assembly pattern and the eigen-solver's
-/// symbolic factorization while theta_p changes, so an optimization loop only pays for values.
+/// A reusable modal analyzer: keeps the mesh topology, the assembly patterns and the eigen-solvers'
+/// symbolic factorizations while theta_p changes, so an optimization loop only pays for values.
 pub struct ModalAnalyzer<S: EigenStep> {
     spec: Spec,
     factory: EigenStepFactory<S>,
@@ -217,12 +411,37 @@ pub struct ModalAnalyzer<S: EigenStep> {
 
 struct TopologyState<S> {
     topology: MeshTopology,
-    pattern: Arc<AssemblyPattern>,
-    solver: S,
+    model: SolvedModel,
+    parts: Vec<PartState<S>>,
 }
 
-/// Frequencies below this are rigid-body modes; a 7th mode below it means a mechanism.
+struct PartState<S> {
+    symmetry: Option<SymmetryClass>,
+    pattern: Arc<AssemblyPattern>,
+    solver: S,
+    /// Modes (rigid included) the next solve asks for: adapted from solve to solve.
+    n_modes: usize,
+}
+
+/// What one part's solve returns.
+struct PartSolution {
+    eigenvalues: Vec<f64>,
+    vectors: Mat<f64>,
+    factorization_s: f64,
+    assembly_s: f64,
+    /// `r^T M r` of each rigid-basis column of the part (index into the 6 rigid motions).
+    rigid_mass: Vec<(usize, f64)>,
+    /// The rigid-basis columns of the part, over its DOFs (for the surface view).
+    rigid_basis: Mat<f64>,
+}
+
+/// Frequencies below this are rigid-body modes; one more mode below it means a mechanism.
 const RIGID_LIMIT_HZ: f64 = 1.0;
+/// Extra modes each symmetry class computes beyond its share of the merged spectrum.
+const CLASS_MARGIN_MODES: usize = 2;
+/// Rounds of "ask a class for more modes" before giving up (each round at least doubles the
+/// shortfall's margin; two suffice in practice).
+const MAX_CLASS_ROUNDS: usize = 6;
 
 impl<S: EigenStep> ModalAnalyzer<S> {
     pub fn with_solver(spec: &Spec, factory: EigenStepFactory<S>) -> Self {
@@ -244,181 +463,519 @@ impl<S: EigenStep> ModalAnalyzer<S> {
         theta: &ThetaP,
         warm_start: Option<&ModalAnalysis>,
     ) -> Result<ModalAnalysis> {
+        let geometry = StageGeometry::new(&self.spec, theta)?;
+        self.analyze_geometry(&geometry, theta, warm_start)
+    }
+
+    /// Modal analysis of a stage layout (`theta` labels the result). The quarter path needs a
+    /// layout symmetric about x = 0 and y = 0; any other is solved whole.
+    pub fn analyze_geometry(
+        &mut self,
+        geometry: &StageGeometry,
+        theta: &ThetaP,
+        warm_start: Option<&ModalAnalysis>,
+    ) -> Result<ModalAnalysis> {
         let start = Instant::now();
         let mut timings = Timings::default();
-        let geometry = StageGeometry::new(&self.spec, theta)?;
         let n_flexible = self.spec.modes.flexible_modes;
-        let n_modes = 6 + n_flexible;
         let reuse = self
             .state
             .as_ref()
-            .is_some_and(|s| s.topology.matches(&geometry));
-        let (mesh, system) = if reuse {
-            let state = self.state.as_ref().expect("checked above");
-            let t = Instant::now();
-            let mesh = state.topology.mesh(&geometry)?;
+            .is_some_and(|s| s.topology.matches(geometry));
+        let t = Instant::now();
+        if !reuse {
+            let topology = MeshTopology::new(geometry, &self.spec.mesh);
+            let model = match self.spec.modes.model {
+                ModelChoice::Auto if topology.is_mirror_symmetric() => SolvedModel::Quarter,
+                _ => SolvedModel::Full,
+            };
+            let mesh = topology.model_mesh(geometry, model.mesh_model())?;
             timings.mesh_s = t.elapsed().as_secs_f64();
-            let t = Instant::now();
-            let system = state.pattern.assemble(&mesh);
-            timings.assembly_s = t.elapsed().as_secs_f64();
-            (mesh, system)
-        } else {
-            let t = Instant::now();
-            let topology = MeshTopology::new(&geometry, &self.spec.mesh);
-            let mesh = topology.mesh(&geometry)?;
-            timings.mesh_s = t.elapsed().as_secs_f64();
-            let pattern = Arc::new(AssemblyPattern::new(&mesh));
-            // The eigen-solver's symbolic work needs only the pattern: it runs on a second thread
-            // while this one assembles.
-            let factory = self.factory;
-            let (solver, system, assembly_s) = std::thread::scope(|scope| {
-                let setup = scope.spawn(|| factory(&pattern, n_modes));
-                let t = Instant::now();
-                let system = pattern.assemble(&mesh);
-                let assembly_s = t.elapsed().as_secs_f64();
-                let solver = setup
-                    .join()
-                    .map_err(|_| anyhow!("eigen-solver set-up panicked"));
-                (solver, system, assembly_s)
-            });
+            let parts = self.set_up_parts(&mesh, model, n_flexible)?;
             self.state = Some(TopologyState {
                 topology,
-                pattern,
-                solver: solver??,
+                model,
+                parts,
             });
-            timings.assembly_s = assembly_s;
-            timings.setup_s = t.elapsed().as_secs_f64() - timings.mesh_s - assembly_s;
-            (mesh, system)
-        };
+            timings.setup_s = t.elapsed().as_secs_f64() - timings.mesh_s;
+        }
         let state = self.state.as_mut().expect("state set above");
-        let mass_properties = geometry.mass_properties();
-        let rigid = state.pattern.rigid_body_modes(&mesh, mass_properties.com_m);
-        let dofs = state.pattern.dofs();
-        // Only the previous flexible modes: its rigid modes are the rigid basis of a mesh whose
-        // nodes have moved, so after a larger step they survive the solver's filter as junk
-        // columns that only widen the block (19 instead of 16 columns per solve).
-        let warm = warm_start
-            .map(|w| w.vectors.as_ref())
-            .filter(|v| v.nrows() == dofs && v.ncols() > 6)
-            .map(|v| v.subcols(6, v.ncols() - 6));
         let t = Instant::now();
-        let EigenSolution {
-            eigenvalues,
-            vectors,
-            factorization_s,
-        } = state
-            .solver
-            .solve(&system, n_modes, rigid.as_ref(), warm)
-            .with_context(|| {
-                format!(
-                    "modal analysis of theta_p = {:?} mm ({dofs} DOFs)",
-                    theta.to_array()
-                )
-            })?;
+        let mesh = state
+            .topology
+            .model_mesh(geometry, state.model.mesh_model())?;
+        if reuse {
+            timings.mesh_s = t.elapsed().as_secs_f64();
+        }
+        let mass_properties = geometry.mass_properties();
+        let t = Instant::now();
+        let solved = solve_parts(
+            &mut state.parts,
+            &mesh,
+            mass_properties.com_m,
+            n_flexible,
+            warm_start,
+        )
+        .with_context(|| {
+            format!(
+                "modal analysis of theta_p = {:?} mm ({} DOFs)",
+                theta.to_array(),
+                state.parts.iter().map(|p| p.pattern.dofs()).sum::<usize>()
+            )
+        })?;
         timings.eigen_s = t.elapsed().as_secs_f64();
-        timings.factorization_s = factorization_s;
-        let hz: Vec<f64> = eigenvalues
+        timings.assembly_s = solved.iter().map(|s| s.assembly_s).sum();
+        timings.factorization_s = solved.iter().map(|s| s.factorization_s).sum();
+        if state.model == SolvedModel::Full {
+            timings.eigen_s -= timings.assembly_s;
+        }
+        let modes = merged_spectrum(&solved, n_flexible);
+        let eigenvalues: Vec<f64> = modes
             .iter()
-            .map(|&l| l.max(0.0).sqrt() / (2.0 * std::f64::consts::PI))
+            .map(|m| solved[m.part].eigenvalues[m.column])
             .collect();
-        if hz.len() < n_modes {
-            bail!(
-                "the eigen-solver returned {} modes, {n_modes} were asked for",
-                hz.len()
-            );
-        }
-        if hz[6] < RIGID_LIMIT_HZ || hz[5] >= RIGID_LIMIT_HZ {
-            bail!(
-                "the FE model does not have exactly 6 rigid-body modes (frequencies {:?} Hz)",
-                &hz[..8]
-            );
-        }
+        let hz: Vec<f64> = eigenvalues.iter().map(|&l| hz_of(l)).collect();
+        let model = state.model;
         let surface = surface_modes(
             &mesh,
-            &state.pattern,
-            &system,
-            &rigid,
+            model,
+            &state.parts,
+            &solved,
+            &modes,
             &eigenvalues,
-            &vectors,
             &mass_properties,
         )?;
+        let parts: Vec<ModelPart> = state
+            .parts
+            .iter()
+            .zip(solved)
+            .map(|(p, s)| ModelPart {
+                symmetry: p.symmetry,
+                pattern: p.pattern.clone(),
+                n_rigid: s.rigid_basis.ncols(),
+                eigenvalues: s.eigenvalues,
+                vectors: s.vectors,
+            })
+            .collect();
+        let multiplicity = model.multiplicity();
+        let dofs = match model {
+            SolvedModel::Full => parts[0].pattern.dofs(),
+            SolvedModel::Quarter => 3 * mesh.nodes_m.iter().map(|&p| image_count(p)).sum::<usize>(),
+        };
         Ok(ModalAnalysis {
             theta: *theta,
             mass_kg: mass_properties.mass_kg,
-            fe_mass_kg: mesh.mass_kg(),
+            fe_mass_kg: multiplicity * mesh.mass_kg(),
             mass_properties,
             rigid_hz: hz[..6].to_vec(),
-            flexible_hz: hz[6..n_modes].to_vec(),
+            flexible_hz: hz[6..].to_vec(),
             dofs,
             seconds: start.elapsed().as_secs_f64(),
             timings,
             surface,
             eigenvalues,
-            vectors,
+            modes,
+            model,
             mesh,
-            pattern: state.pattern.clone(),
+            parts,
+        })
+    }
+
+    /// Patterns and eigen-solvers of the parts of a new topology (the solvers' symbolic work runs
+    /// side by side).
+    fn set_up_parts(
+        &self,
+        mesh: &Mesh,
+        model: SolvedModel,
+        n_flexible: usize,
+    ) -> Result<Vec<PartState<S>>> {
+        let classes: Vec<Option<SymmetryClass>> = match model {
+            SolvedModel::Full => vec![None],
+            SolvedModel::Quarter => SymmetryClass::ALL.iter().copied().map(Some).collect(),
+        };
+        let factory = self.factory;
+        let threads = worker_threads(classes.len());
+        let set_up = |symmetry: Option<SymmetryClass>| -> Result<PartState<S>> {
+            let pattern = Arc::new(match symmetry {
+                None => AssemblyPattern::new(mesh),
+                Some(class) => AssemblyPattern::with_fixed(mesh, |n| {
+                    let p = mesh.nodes_m[n];
+                    class.fixed_components(p[0] == 0.0, p[1] == 0.0)
+                }),
+            });
+            let n_modes = match symmetry {
+                None => 6 + n_flexible,
+                Some(class) => {
+                    class.rigid_columns().len() + n_flexible.div_ceil(4) + CLASS_MARGIN_MODES
+                }
+            };
+            let mut solver = factory(&pattern, n_modes)?;
+            solver.set_threads(threads.solve);
+            Ok(PartState {
+                symmetry,
+                pattern,
+                solver,
+                n_modes,
+            })
+        };
+        std::thread::scope(|scope| {
+            let handles: Vec<_> = classes
+                .iter()
+                .map(|&c| scope.spawn(move || set_up(c)))
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| {
+                    h.join()
+                        .map_err(|_| anyhow!("eigen-solver set-up panicked"))?
+                })
+                .collect()
         })
     }
 }
 
-/// The top-surface view: the z = 0 node lines, the 3 out-of-plane rigid modes about the centre of
-/// mass (mass-normalized with the FE mass matrix) and the flexible modes' vertical displacement.
-fn surface_modes(
+/// How the solves share the machine's cores.
+struct WorkerThreads {
+    /// Parts solved at once.
+    workers: usize,
+    /// Threads each solve may use.
+    solve: usize,
+}
+
+fn worker_threads(parts: usize) -> WorkerThreads {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let workers = cores.min(parts).max(1);
+    WorkerThreads {
+        workers,
+        solve: (cores / workers).max(1),
+    }
+}
+
+fn hz_of(lambda: f64) -> f64 {
+    lambda.max(0.0).sqrt() / (2.0 * std::f64::consts::PI)
+}
+
+/// Solves every part, then asks the symmetry classes whose computed modes stop below the merged
+/// spectrum's cut-off for more, until the merged lowest `n_flexible` flexible modes provably
+/// contain every class's modes below the cut-off: a class whose highest computed mode lies at or
+/// above the cut-off has no uncomputed mode below it.
+fn solve_parts<S: EigenStep>(
+    parts: &mut [PartState<S>],
     mesh: &Mesh,
-    pattern: &AssemblyPattern,
-    system: &SystemMatrices,
-    rigid: &Mat<f64>,
+    com_m: [f64; 3],
+    n_flexible: usize,
+    warm_start: Option<&ModalAnalysis>,
+) -> Result<Vec<PartSolution>> {
+    let warm: Vec<Option<MatRef<'_, f64>>> =
+        parts.iter().map(|p| warm_vectors(warm_start, p)).collect();
+    let all: Vec<usize> = (0..parts.len()).collect();
+    let mut solved: Vec<Option<PartSolution>> = (0..parts.len()).map(|_| None).collect();
+    let mut pending = all.clone();
+    for _round in 0..MAX_CLASS_ROUNDS {
+        let results = solve_in_parallel(parts, &pending, mesh, com_m, &warm, &solved)?;
+        for (i, r) in pending.iter().zip(results) {
+            solved[*i] = Some(r);
+        }
+        let done: Vec<&PartSolution> = solved.iter().map(|s| s.as_ref().expect("solved")).collect();
+        pending = short_parts(parts, &done, n_flexible);
+        if pending.is_empty() {
+            adapt_requests(parts, &done, n_flexible);
+            return Ok(solved.into_iter().map(|s| s.expect("solved")).collect());
+        }
+        for &i in &pending {
+            let have = parts[i].n_modes;
+            parts[i].n_modes = have + (have / 2).max(CLASS_MARGIN_MODES);
+        }
+    }
+    bail!("the symmetry classes did not cover the lowest {n_flexible} flexible modes after {MAX_CLASS_ROUNDS} rounds")
+}
+
+/// The previous analysis' flexible vectors of the same part, as a warm start. Only flexible
+/// ones: its rigid modes are the rigid basis of a mesh whose nodes have moved, so after a larger
+/// step they survive the solver's filter as junk columns that only widen the block.
+fn warm_vectors<'a, S>(
+    warm: Option<&'a ModalAnalysis>,
+    part: &PartState<S>,
+) -> Option<MatRef<'a, f64>> {
+    let previous = warm?
+        .parts
+        .iter()
+        .find(|w| w.symmetry == part.symmetry && w.pattern.dofs() == part.pattern.dofs())?;
+    let v = previous.vectors.as_ref();
+    (v.ncols() > previous.n_rigid)
+        .then(|| v.subcols(previous.n_rigid, v.ncols() - previous.n_rigid))
+}
+
+/// Solves the parts `which` on the worker threads. A part solved before (a re-solve for more
+/// modes) starts from its own vectors.
+fn solve_in_parallel<S: EigenStep>(
+    parts: &mut [PartState<S>],
+    which: &[usize],
+    mesh: &Mesh,
+    com_m: [f64; 3],
+    warm: &[Option<MatRef<'_, f64>>],
+    previous: &[Option<PartSolution>],
+) -> Result<Vec<PartSolution>> {
+    let threads = worker_threads(which.len());
+    let mut jobs: Vec<(usize, &mut PartState<S>)> = parts
+        .iter_mut()
+        .enumerate()
+        .filter(|(i, _)| which.contains(i))
+        .collect();
+    for (_, p) in jobs.iter_mut() {
+        p.solver.set_threads(threads.solve);
+    }
+    let queue = std::sync::Mutex::new(jobs.iter_mut().collect::<Vec<_>>());
+    let results = std::sync::Mutex::new(Vec::new());
+    std::thread::scope(|scope| {
+        for _ in 0..threads.workers {
+            scope.spawn(|| loop {
+                let Some((i, part)) = queue.lock().expect("queue").pop() else {
+                    break;
+                };
+                let own = previous[*i].as_ref().map(|s| {
+                    let r = s.rigid_basis.ncols();
+                    s.vectors.as_ref().subcols(r, s.vectors.ncols() - r)
+                });
+                let result = solve_part(part, mesh, com_m, own.or(warm[*i]));
+                results.lock().expect("results").push((*i, result));
+            });
+        }
+    });
+    let mut results = results.into_inner().expect("results");
+    results.sort_by_key(|(i, _)| *i);
+    results
+        .into_iter()
+        .map(|(i, r)| {
+            r.with_context(|| match parts[i].symmetry {
+                Some(class) => format!("symmetry class {class} of the quarter model"),
+                None => "the whole stage".to_string(),
+            })
+        })
+        .collect()
+}
+
+/// Assembles and solves one part.
+fn solve_part<S: EigenStep>(
+    part: &mut PartState<S>,
+    mesh: &Mesh,
+    com_m: [f64; 3],
+    warm: Option<MatRef<'_, f64>>,
+) -> Result<PartSolution> {
+    let t = Instant::now();
+    let system = part.pattern.assemble(mesh);
+    let assembly_s = t.elapsed().as_secs_f64();
+    let all_rigid = part.pattern.rigid_body_modes(mesh, com_m);
+    let columns: Vec<usize> = match part.symmetry {
+        Some(class) => class.rigid_columns().to_vec(),
+        None => (0..6).collect(),
+    };
+    let rigid_basis = Mat::from_fn(all_rigid.nrows(), columns.len(), |i, j| {
+        all_rigid[(i, columns[j])]
+    });
+    let rigid_mass = columns
+        .iter()
+        .enumerate()
+        .map(|(j, &c)| {
+            let r = rigid_basis.col(j);
+            let mr = &system.m * r;
+            (c, r.transpose() * &mr)
+        })
+        .collect();
+    let warm = warm.filter(|v| v.nrows() == part.pattern.dofs());
+    let EigenSolution {
+        eigenvalues,
+        vectors,
+        factorization_s,
+    } = part
+        .solver
+        .solve(&system, part.n_modes, rigid_basis.as_ref(), warm)?;
+    if eigenvalues.len() < part.n_modes {
+        bail!(
+            "the eigen-solver returned {} modes, {} were asked for",
+            eigenvalues.len(),
+            part.n_modes
+        );
+    }
+    let n_rigid = columns.len();
+    if hz_of(eigenvalues[n_rigid]) < RIGID_LIMIT_HZ {
+        bail!(
+            "the FE model has more than its {n_rigid} rigid-body modes (a mechanism: frequencies {:?} Hz)",
+            eigenvalues.iter().take(n_rigid + 2).map(|&l| hz_of(l)).collect::<Vec<_>>()
+        );
+    }
+    Ok(PartSolution {
+        eigenvalues,
+        vectors,
+        factorization_s,
+        assembly_s,
+        rigid_mass,
+        rigid_basis,
+    })
+}
+
+/// The flexible modes of all parts, ascending (ties: part order).
+fn flexible_by_frequency(solved: &[&PartSolution]) -> Vec<(f64, ModeRef)> {
+    let mut all: Vec<(f64, ModeRef)> = solved
+        .iter()
+        .enumerate()
+        .flat_map(|(part, s)| {
+            let r = s.rigid_basis.ncols();
+            (r..s.eigenvalues.len())
+                .map(move |column| (s.eigenvalues[column], ModeRef { part, column }))
+        })
+        .collect();
+    all.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.part.cmp(&b.1.part)));
+    all
+}
+
+/// The parts that may be missing modes below the cut-off (the `n_flexible`-th merged flexible
+/// eigenvalue): their highest computed mode lies below it.
+fn short_parts<S>(
+    parts: &[PartState<S>],
+    solved: &[&PartSolution],
+    n_flexible: usize,
+) -> Vec<usize> {
+    let all = flexible_by_frequency(solved);
+    let Some(&(cutoff, _)) = all.get(n_flexible.saturating_sub(1)) else {
+        return (0..parts.len()).collect();
+    };
+    if parts.len() == 1 {
+        return Vec::new();
+    }
+    solved
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| s.eigenvalues.last().is_some_and(|&top| top < cutoff))
+        .map(|(i, _)| i)
+        .collect()
+}
+
+/// Sets each class's next request to the modes it contributed plus a margin.
+fn adapt_requests<S>(parts: &mut [PartState<S>], solved: &[&PartSolution], n_flexible: usize) {
+    if parts.len() == 1 {
+        return;
+    }
+    let all = flexible_by_frequency(solved);
+    for (i, part) in parts.iter_mut().enumerate() {
+        let used = all
+            .iter()
+            .take(n_flexible)
+            .filter(|(_, m)| m.part == i)
+            .count();
+        part.n_modes = solved[i].rigid_basis.ncols() + used + CLASS_MARGIN_MODES;
+    }
+}
+
+/// The merged spectrum: the rigid modes of every part (in the order of the 6 rigid motions),
+/// then the lowest `n_flexible` flexible modes of all parts.
+fn merged_spectrum(solved: &[PartSolution], n_flexible: usize) -> Vec<ModeRef> {
+    let refs: Vec<&PartSolution> = solved.iter().collect();
+    let mut rigid: Vec<(usize, ModeRef)> = solved
+        .iter()
+        .enumerate()
+        .flat_map(|(part, s)| {
+            s.rigid_mass
+                .iter()
+                .enumerate()
+                .map(move |(column, &(motion, _))| (motion, ModeRef { part, column }))
+        })
+        .collect();
+    rigid.sort_by_key(|(motion, _)| *motion);
+    rigid
+        .into_iter()
+        .map(|(_, m)| m)
+        .chain(
+            flexible_by_frequency(&refs)
+                .into_iter()
+                .take(n_flexible)
+                .map(|(_, m)| m),
+        )
+        .collect()
+}
+
+/// The top-surface view: the z = 0 node lines of the whole stage, the 3 out-of-plane rigid modes
+/// about the centre of mass (mass-normalized with the FE mass matrix) and the flexible modes'
+/// vertical displacement; the quarter model's mirrored into the whole surface.
+fn surface_modes<S>(
+    mesh: &Mesh,
+    model: SolvedModel,
+    parts: &[PartState<S>],
+    solved: &[PartSolution],
+    modes: &[ModeRef],
     eigenvalues: &[f64],
-    vectors: &Mat<f64>,
     mass: &MassProperties,
 ) -> Result<SurfaceModes> {
     let Some(grid) = &mesh.surface else {
         bail!("the mesh has no top-surface grid");
     };
-    let w_of = |x: &[f64]| -> Vec<f64> {
-        grid.nodes
+    let multiplicity = model.multiplicity();
+    // w over the whole surface of the part vector x, scaled by `scale`.
+    let surface_w = |part: usize, x: ColRef<'_, f64>, scale: f64| -> Vec<f64> {
+        let x: Vec<f64> = x.iter().map(|v| v * scale).collect();
+        let w: Vec<f64> = grid
+            .nodes
             .iter()
-            .map(|&n| pattern.node_dofs(x, n)[2])
-            .collect()
+            .map(|&n| parts[part].pattern.node_dofs(&x, n)[2])
+            .collect();
+        match parts[part].symmetry {
+            Some(class) => mirrored_surface(&w, grid.x_m.len(), grid.y_m.len(), class),
+            None => w,
+        }
     };
-    let m_norm2 = |c: usize| -> f64 {
-        let mc = &system.m * rigid.col(c);
-        rigid.col(c).transpose() * &mc
+    // The rigid motion `motion` (0..6): its part, basis column and mass over the whole stage.
+    let rigid_motion = |motion: usize| -> Result<(usize, usize, f64)> {
+        solved
+            .iter()
+            .enumerate()
+            .find_map(|(part, s)| {
+                s.rigid_mass
+                    .iter()
+                    .position(|&(m, _)| m == motion)
+                    .map(|j| (part, j, multiplicity * s.rigid_mass[j].1))
+            })
+            .ok_or_else(|| anyhow!("no part carries rigid motion {motion}"))
     };
-    // Rigid basis columns: 2 = z translation, 3 = rotation about x, 4 = rotation about y.
-    let rigid_modes = [("z", 2), ("theta_x", 3), ("theta_y", 4)]
+    let rigid = [("z", 2), ("theta_x", 3), ("theta_y", 4)]
         .iter()
-        .map(|&(label, c)| {
-            let norm = m_norm2(c).sqrt();
-            let x: Vec<f64> = rigid.col(c).iter().map(|v| v / norm).collect();
-            SurfaceMode {
+        .map(|&(label, motion)| {
+            let (part, j, mass) = rigid_motion(motion)?;
+            Ok(SurfaceMode {
                 label: label.to_string(),
                 omega_rad_s: 0.0,
-                w: w_of(&x),
-                symmetry: None,
-            }
+                w: surface_w(part, solved[part].rigid_basis.col(j), 1.0 / mass.sqrt()),
+                symmetry: parts[part].symmetry,
+            })
         })
-        .collect();
-    let flexible = (6..eigenvalues.len())
+        .collect::<Result<Vec<_>>>()?;
+    let flexible = (6..modes.len())
         .map(|i| {
-            let x: Vec<f64> = vectors.col(i).iter().copied().collect();
+            let ModeRef { part, column } = modes[i];
             SurfaceMode {
                 label: format!("flex{}", i - 5),
                 omega_rad_s: eigenvalues[i].max(0.0).sqrt(),
-                w: w_of(&x),
-                symmetry: None,
+                w: surface_w(
+                    part,
+                    solved[part].vectors.col(column),
+                    1.0 / multiplicity.sqrt(),
+                ),
+                symmetry: parts[part].symmetry,
             }
         })
         .collect();
+    let lines = |l: &[f64]| match model {
+        SolvedModel::Full => l.to_vec(),
+        SolvedModel::Quarter => mirrored_lines(l),
+    };
     Ok(SurfaceModes {
-        x_m: grid.x_m.clone(),
-        y_m: grid.y_m.clone(),
-        rigid: rigid_modes,
+        x_m: lines(&grid.x_m),
+        y_m: lines(&grid.y_m),
+        rigid,
         flexible,
-        mass_kg: mesh.mass_kg(),
+        mass_kg: multiplicity * mesh.mass_kg(),
         com_m: mass.com_m,
-        ixx_kg_m2: m_norm2(3),
-        iyy_kg_m2: m_norm2(4),
+        ixx_kg_m2: rigid_motion(3)?.2,
+        iyy_kg_m2: rigid_motion(4)?.2,
     })
 }
 

@@ -295,6 +295,20 @@ pub struct ModesSpec {
     /// Number of flexible modes (at least 12).
     #[serde(default = "default_flexible_modes")]
     pub flexible_modes: usize,
+    /// Which model is solved: "auto" (default) solves a stage symmetric about x = 0 and y = 0 as
+    /// four quarter models, one per symmetry class, and any other as the whole; "full" always
+    /// solves the whole stage (for checking).
+    #[serde(default)]
+    pub model: ModelChoice,
+}
+
+/// The `[modes] model` key.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ModelChoice {
+    #[default]
+    Auto,
+    Full,
 }
 
 fn default_flexible_modes() -> usize {
@@ -305,6 +319,7 @@ impl Default for ModesSpec {
     fn default() -> Self {
         ModesSpec {
             flexible_modes: default_flexible_modes(),
+            model: ModelChoice::default(),
         }
     }
 }

@@ -56,3 +56,171 @@ impl std::fmt::Display for SymmetryClass {
         f.write_str(self.name())
     }
 }
+
+impl SymmetryClass {
+    /// The columns of the rigid-body basis (translations x, y, z, rotations about x, y, z; see
+    /// [`crate::AssemblyPattern::rigid_body_modes`]) that belong to this class.
+    pub fn rigid_columns(self) -> &'static [usize] {
+        match self {
+            Self::SS => &[2],
+            Self::SA => &[1, 3],
+            Self::AS => &[0, 4],
+            Self::AA => &[5],
+        }
+    }
+
+    /// The displacement components held at zero on a node of the quarter model lying on the
+    /// plane x = 0 (`on_x0`) and/or y = 0. Even about a plane, the displacement normal to it
+    /// vanishes there; odd about it, the two in-plane components do.
+    pub fn fixed_components(self, on_x0: bool, on_y0: bool) -> [bool; 3] {
+        let mut fixed = [false; 3];
+        let mut hold = |on: bool, odd: bool, normal: usize| {
+            if on {
+                for (d, f) in fixed.iter_mut().enumerate() {
+                    *f |= if odd { d != normal } else { d == normal };
+                }
+            }
+        };
+        hold(on_x0, self.odd_in_x(), 0);
+        hold(on_y0, self.odd_in_y(), 1);
+        fixed
+    }
+
+    /// The displacement at the mirror image of a point, from the displacement `u` at the point:
+    /// `mirror_x` / `mirror_y` say which planes the image is reflected in.
+    pub fn image_displacement(self, u: [f64; 3], mirror_x: bool, mirror_y: bool) -> [f64; 3] {
+        let mut v = u;
+        let mut reflect = |mirrored: bool, odd: bool, normal: usize| {
+            if mirrored {
+                v[normal] = -v[normal];
+                if odd {
+                    v.iter_mut().for_each(|c| *c = -*c);
+                }
+            }
+        };
+        reflect(mirror_x, self.odd_in_x(), 0);
+        reflect(mirror_y, self.odd_in_y(), 1);
+        v
+    }
+}
+
+/// The lines of the whole stage from the lines of its quarter (`quarter[0] == 0`, ascending).
+pub fn mirrored_lines(quarter: &[f64]) -> Vec<f64> {
+    let mut full: Vec<f64> = quarter[1..].iter().rev().map(|v| -v).collect();
+    full.extend_from_slice(quarter);
+    full
+}
+
+/// The vertical displacement on the whole top-surface grid (`w[iy * nx + ix]`, the mirrored
+/// lines) from its values on the quarter's grid (`nx_q` x `ny_q`), for a field of `class`.
+pub fn mirrored_surface(
+    quarter_w: &[f64],
+    nx_q: usize,
+    ny_q: usize,
+    class: SymmetryClass,
+) -> Vec<f64> {
+    let (nx, ny) = (2 * nx_q - 1, 2 * ny_q - 1);
+    let fold = |i: usize, n_q: usize, odd: bool| {
+        let centre = n_q - 1;
+        let sign = if odd && i < centre { -1.0 } else { 1.0 };
+        (i.abs_diff(centre), sign)
+    };
+    let mut w = Vec::with_capacity(nx * ny);
+    for iy in 0..ny {
+        let (jy, sy) = fold(iy, ny_q, class.odd_in_y());
+        for ix in 0..nx {
+            let (jx, sx) = fold(ix, nx_q, class.odd_in_x());
+            w.push(sx * sy * quarter_w[jy * nx_q + jx]);
+        }
+    }
+    w
+}
+
+/// How many images a node of the quarter model has in the whole stage: 4, 2 on one mirror
+/// plane, 1 on both.
+pub fn image_count(p: [f64; 3]) -> usize {
+    (if p[0] == 0.0 { 1 } else { 2 }) * (if p[1] == 0.0 { 1 } else { 2 })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_six_rigid_motions_fall_into_the_classes_their_planes_allow() {
+        // Rigid motion k at a point p (centre at the origin): translations, then e_k x p.
+        let rigid = |k: usize, p: [f64; 3]| -> [f64; 3] {
+            match k {
+                0 => [1.0, 0.0, 0.0],
+                1 => [0.0, 1.0, 0.0],
+                2 => [0.0, 0.0, 1.0],
+                3 => [0.0, -p[2], p[1]],
+                4 => [p[2], 0.0, -p[0]],
+                _ => [-p[1], p[0], 0.0],
+            }
+        };
+        let points = [
+            [0.0, 0.3, -0.2],
+            [0.4, 0.0, 0.1],
+            [0.0, 0.0, 0.5],
+            [0.2, 0.7, -0.1],
+        ];
+        for class in SymmetryClass::ALL {
+            for k in 0..6 {
+                let allowed = points.iter().all(|&p| {
+                    let fixed = class.fixed_components(p[0] == 0.0, p[1] == 0.0);
+                    let u = rigid(k, p);
+                    (0..3).all(|d| !fixed[d] || u[d] == 0.0)
+                });
+                // The motion is also the class's field: its image equals the motion there.
+                let mirrors = points.iter().all(|&p| {
+                    [(true, false), (false, true), (true, true)]
+                        .iter()
+                        .all(|&(mx, my)| {
+                            let q = [
+                                if mx { -p[0] } else { p[0] },
+                                if my { -p[1] } else { p[1] },
+                                p[2],
+                            ];
+                            class.image_displacement(rigid(k, p), mx, my) == rigid(k, q)
+                        })
+                });
+                assert_eq!(
+                    allowed,
+                    class.rigid_columns().contains(&k),
+                    "{class} motion {k}"
+                );
+                assert_eq!(
+                    mirrors,
+                    class.rigid_columns().contains(&k),
+                    "{class} motion {k}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_mirrored_surface_is_even_or_odd_as_its_class_says() {
+        let (nx_q, ny_q) = (3, 2);
+        let x_q = [0.0, 1.0, 2.0];
+        let y_q = [0.0, 0.5];
+        let f = |x: f64, y: f64| (1.0 + x * x) * (2.0 + y * y);
+        for class in SymmetryClass::ALL {
+            let odd = |v: f64, is_odd: bool| if is_odd { v } else { 1.0 };
+            let g = |x: f64, y: f64| {
+                f(x.abs(), y.abs()) * odd(x, class.odd_in_x()) * odd(y, class.odd_in_y())
+            };
+            let quarter: Vec<f64> = y_q
+                .iter()
+                .flat_map(|&y| x_q.iter().map(move |&x| g(x, y)))
+                .collect();
+            let w = mirrored_surface(&quarter, nx_q, ny_q, class);
+            let (x, y) = (mirrored_lines(&x_q), mirrored_lines(&y_q));
+            let expect: Vec<f64> = y
+                .iter()
+                .flat_map(|&y| x.iter().map(move |&x| g(x, y)))
+                .collect();
+            assert_eq!(w, expect, "{class}");
+        }
+    }
+}

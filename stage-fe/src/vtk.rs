@@ -18,7 +18,9 @@ pub fn write_vtu(path: &Path, analysis: &ModalAnalysis) -> Result<()> {
 }
 
 fn vtu_text(a: &ModalAnalysis) -> String {
-    let mesh = &a.mesh;
+    // The whole stage (a quarter model mirrored into the other three quarters).
+    let view = a.full_view();
+    let mesh = &view.mesh;
     let n_cells = mesh.elements.len();
     let mut s = String::new();
     let _ = writeln!(s, "<?xml version=\"1.0\"?>");
@@ -90,7 +92,7 @@ fn vtu_text(a: &ModalAnalysis) -> String {
             "<DataArray type=\"Float64\" Name=\"{}\" NumberOfComponents=\"3\" format=\"ascii\">",
             mode_name(a, mode)
         );
-        for d in a.node_displacements(mode) {
+        for d in view.node_displacements(mode) {
             let _ = writeln!(s, "{:e} {:e} {:e}", d[0], d[1], d[2]);
         }
         let _ = writeln!(s, "</DataArray>");

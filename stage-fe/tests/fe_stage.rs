@@ -23,29 +23,28 @@ fn analyze(s: &Spec, theta: [f64; 5]) -> ModalAnalysis {
         .unwrap()
 }
 
-/// max |Phi^T M Phi - I| and the largest ||K phi|| / ||K||_max of the rigid modes.
-fn orthonormality_and_rigid_residual(s: &Spec, a: &ModalAnalysis) -> (f64, f64) {
-    let geometry = stage_fe::geometry::StageGeometry::new(s, &a.theta).unwrap();
-    let mesh = stage_fe::mesh::MeshTopology::new(&geometry, &s.mesh)
-        .mesh(&geometry)
-        .unwrap();
-    let sys = a.pattern.assemble(&mesh);
-    let phi = &a.vectors;
-    let g = phi.transpose() * (&sys.m * phi);
+/// max |Phi^T M Phi - I| and the largest ||K phi|| / ||K||_max of the rigid modes, over every
+/// solved part (the whole stage, or each symmetry class of its quarter).
+fn orthonormality_and_rigid_residual(_s: &Spec, a: &ModalAnalysis) -> (f64, f64) {
     let mut ortho: f64 = 0.0;
-    for i in 0..g.nrows() {
-        for j in 0..g.ncols() {
-            ortho = ortho.max((g[(i, j)] - if i == j { 1.0 } else { 0.0 }).abs());
-        }
-    }
-    let kmax = sys.k.val().iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-    let rigid: Mat<f64> = phi.subcols(0, 6).to_owned();
-    let kr = &sys.k * &rigid;
     let mut res: f64 = 0.0;
-    for c in 0..6 {
-        let num = kr.col(c).norm_l2();
-        let den = kmax * rigid.col(c).norm_l2();
-        res = res.max(num / den);
+    for part in &a.parts {
+        let sys = part.pattern.assemble(&a.mesh);
+        let phi = &part.vectors;
+        let g = phi.transpose() * (&sys.m * phi);
+        for i in 0..g.nrows() {
+            for j in 0..g.ncols() {
+                ortho = ortho.max((g[(i, j)] - if i == j { 1.0 } else { 0.0 }).abs());
+            }
+        }
+        let kmax = sys.k.val().iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        let rigid: Mat<f64> = phi.subcols(0, part.n_rigid).to_owned();
+        let kr = &sys.k * &rigid;
+        for c in 0..part.n_rigid {
+            let num = kr.col(c).norm_l2();
+            let den = kmax * rigid.col(c).norm_l2();
+            res = res.max(num / den);
+        }
     }
     (ortho, res)
 }

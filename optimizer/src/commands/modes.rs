@@ -2,8 +2,10 @@
 
 use anyhow::Result;
 use optimizer::pictures::mode_shapes::plot_flexible_modes;
-use stage_fe::modes::{sparse_solver, EigenStep, EigenStepFactory, ModalAnalyzer, ModesSummary};
-use stage_fe::spec::{Spec, ThetaP};
+use stage_fe::modes::{
+    sparse_solver, EigenStep, EigenStepFactory, ModalAnalyzer, ModesSummary, SolvedModel,
+};
+use stage_fe::spec::{ModelChoice, Spec, ThetaP};
 use std::time::Instant;
 
 // The arguments of `optimizer modes`.
@@ -24,6 +26,10 @@ pub struct ModesArgs {
     /// Write PNG pictures of the first flexible mode shapes into this directory.
     #[arg(long)]
     plot: Option<std::path::PathBuf>,
+    /// Solve the whole stage in one eigenproblem instead of four quarter models (the spec's
+    /// `[modes] model = "full"`; for checking).
+    #[arg(long)]
+    full: bool,
 }
 
 impl From<ModesArgs> for ModesOptions {
@@ -34,6 +40,7 @@ impl From<ModesArgs> for ModesOptions {
             json: a.json,
             vtk: a.vtk,
             plot: a.plot,
+            full: a.full,
         }
     }
 }
@@ -47,6 +54,7 @@ pub struct ModesOptions {
     pub json: bool,
     pub vtk: Option<std::path::PathBuf>,
     pub plot: Option<std::path::PathBuf>,
+    pub full: bool,
 }
 
 /// Number of flexible modes `--plot` draws.
@@ -57,7 +65,10 @@ pub fn run_modes_with<S: EigenStep>(
     opts: &ModesOptions,
     factory: EigenStepFactory<S>,
 ) -> Result<String> {
-    let spec = Spec::load(&opts.spec)?;
+    let mut spec = Spec::load(&opts.spec)?;
+    if opts.full {
+        spec.modes.model = ModelChoice::Full;
+    }
     let theta = match &opts.theta {
         Some(text) => ThetaP::parse_csv(text)?,
         None => spec.geometry.theta_p,
@@ -67,6 +78,9 @@ pub fn run_modes_with<S: EigenStep>(
     let mut analyzer = ModalAnalyzer::with_solver(&spec, factory);
     let mut analysis = analyzer.analyze(&theta, None)?;
     analysis.seconds = start.elapsed().as_secs_f64();
+    if spec.modes.model == ModelChoice::Auto && analysis.model == SolvedModel::Full {
+        eprintln!("note: the design is not mirror-symmetric about x = 0 and y = 0; solved the whole stage");
+    }
     if let Some(path) = &opts.vtk {
         stage_fe::vtk::write_vtu(path, &analysis)?;
     }
@@ -106,7 +120,15 @@ fn summary_table(
         "mass {:.4} kg (closed form), {:.4} kg (FE)",
         s.mass_kg, s.fe_mass_kg
     );
-    let _ = writeln!(out, "{} DOFs, {:.3} s", s.dofs, s.seconds);
+    let model = match s.model {
+        SolvedModel::Full => "the whole stage",
+        SolvedModel::Quarter => "four quarter models, one per symmetry class",
+    };
+    let _ = writeln!(
+        out,
+        "{} DOFs, solved as {model}, {:.3} s",
+        s.dofs, s.seconds
+    );
     let _ = writeln!(
         out,
         "rigid modes [Hz]: {}",
@@ -116,9 +138,13 @@ fn summary_table(
             .collect::<Vec<_>>()
             .join(" ")
     );
-    let _ = writeln!(out, " mode  frequency [Hz]");
+    let _ = writeln!(out, " mode  frequency [Hz]  symmetry");
     for (i, f) in s.flexible_hz.iter().enumerate() {
-        let _ = writeln!(out, " {:>4}  {f:>12.2}", i + 1);
+        let class = s
+            .flexible_symmetry
+            .as_ref()
+            .map_or(String::new(), |c| c[i].to_string());
+        let _ = writeln!(out, " {:>4}  {f:>14.2}  {class}", i + 1);
     }
     if let Some(p) = vtk {
         let _ = writeln!(out, "wrote {}", p.display());

@@ -39,7 +39,12 @@ fn draw_mode(
     let hz = mode.omega_rad_s / (2.0 * std::f64::consts::PI);
     let mut chart = ChartBuilder::on(root)
         .caption(
-            format!("flexible mode {number}: {hz:.1} Hz (top surface w)"),
+            match mode.symmetry {
+                Some(class) => {
+                    format!("flexible mode {number}: {hz:.1} Hz, symmetry {class} (top surface w)")
+                }
+                None => format!("flexible mode {number}: {hz:.1} Hz (top surface w)"),
+            },
             (FONT, 20),
         )
         .margin(12)

@@ -18,10 +18,15 @@ impl EigenStep for SparseEigenSolver {
     fn solve(
         &mut self,
         system: &SystemMatrices,
-        _n_modes: usize,
+        n_modes: usize,
         rigid_basis: MatRef<'_, f64>,
         warm_start: Option<MatRef<'_, f64>>,
     ) -> Result<EigenSolution> {
+        if self.settings().n_modes != n_modes {
+            let settings = self.settings().clone().n_modes(n_modes);
+            self.set_settings(settings)
+                .map_err(|e| anyhow!("eigen-solver: {e}"))?;
+        }
         let k = system.k.as_ref();
         let m = system.m.as_ref();
         let pairs = match SparseEigenSolver::solve(self, k, m, Some(rigid_basis), warm_start) {
@@ -66,6 +71,12 @@ impl EigenStep for SparseEigenSolver {
             vectors: pairs.vectors,
             factorization_s: pairs.stats.factorization_seconds,
         })
+    }
+
+    fn set_threads(&mut self, threads: usize) {
+        let settings = self.settings().clone().solve_threads(threads);
+        // Only the thread count changes, which the settings' validation always accepts.
+        let _ = self.set_settings(settings);
     }
 }
 
