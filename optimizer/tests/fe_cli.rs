@@ -99,3 +99,114 @@ fn vtk_and_plots_are_written() {
     assert_eq!(&png[1..4], b"PNG");
     assert!(String::from_utf8_lossy(&out.stdout).contains("mode"));
 }
+
+/// The reproducers of issue 17 (items 2 and 9): meshes too fine or too coarse to analyze are
+/// refused before anything is allocated, with the number that is wrong; a coarse but legal mesh
+/// gets a warning with its element count.
+#[test]
+fn mesh_size_is_bounded_before_anything_is_allocated() {
+    let spec = spec_path("case1-proposed");
+    let text = std::fs::read_to_string(&spec).unwrap();
+    let dir = std::env::temp_dir().join(format!("fe-cli-mesh-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let variant = |name: &str, from: &str, to: &str| {
+        assert!(text.contains(from), "{from}");
+        let path = dir.join(name);
+        std::fs::write(&path, text.replace(from, to)).unwrap();
+        path.to_str().unwrap().to_string()
+    };
+    let refused = [
+        (
+            variant(
+                "fine.toml",
+                "element_size_mm = 4.0",
+                "element_size_mm = 0.01",
+            ),
+            "above the limit of 2000000",
+        ),
+        (
+            variant("huge.toml", "plate_side_mm = 300.0", "plate_side_mm = 1e6"),
+            "above the limit of 2000000",
+        ),
+        (
+            variant(
+                "coarse.toml",
+                "element_size_mm = 4.0",
+                "element_size_mm = 1e6",
+            ),
+            "too coarse for the 300 mm plate",
+        ),
+        (
+            variant(
+                "tall.toml",
+                "min_rib_height_elements = 6",
+                "min_rib_height_elements = 1000000",
+            ),
+            "min_rib_height_elements = 1000000 must lie in [1, 64]",
+        ),
+    ];
+    for (path, needle) in &refused {
+        let start = std::time::Instant::now();
+        let out = optimizer(&["modes", "--spec", path, "--json"]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{path} accepted");
+        assert!(err.contains(needle), "{path}: {err}");
+        assert!(
+            start.elapsed().as_secs() < 30,
+            "{path}: refused only after {:?}",
+            start.elapsed()
+        );
+    }
+    // The limit is the user's: the default mesh under a 5000-DOF limit is refused with its size.
+    let out = optimizer(&["modes", "--spec", &spec, "--max-dofs", "5000", "--json"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("at least") && err.contains("5000"),
+        "{err}"
+    );
+    // Legal but coarse: analyzed, with a warning that says how coarse.
+    let coarse = variant(
+        "c40.toml",
+        "element_size_mm = 4.0",
+        "element_size_mm = 40.0",
+    );
+    let out = optimizer(&["modes", "--spec", &coarse, "--json"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("warning") && err.contains("7.5 elements across"),
+        "{err}"
+    );
+}
+
+#[test]
+fn the_quarter_path_reports_symmetry_classes_and_matches_full() {
+    let spec = spec_path("case2-proposed");
+    let run = |extra: &[&str]| -> serde_json::Value {
+        let mut args = vec!["modes", "--spec", &spec, "--json"];
+        args.extend_from_slice(extra);
+        let out = optimizer(&args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let quarter = run(&[]);
+    let full = run(&["--full"]);
+    assert_eq!(quarter["model"], "quarter");
+    assert_eq!(full["model"], "full");
+    assert!(full.get("flexible_symmetry").is_none());
+    let classes = quarter["flexible_symmetry"].as_array().unwrap();
+    let hz = |v: &serde_json::Value| -> Vec<f64> {
+        serde_json::from_value(v["flexible_hz"].clone()).unwrap()
+    };
+    assert_eq!(classes.len(), hz(&quarter).len());
+    // The case-2 stage's first mode is the twist (odd about both planes).
+    assert_eq!(classes[0], "AA");
+    for (a, b) in hz(&quarter).iter().zip(hz(&full)) {
+        assert!((a - b).abs() < 1e-6 * b, "{a} vs {b}");
+    }
+    assert_eq!(quarter["dofs"], full["dofs"]);
+}

@@ -245,6 +245,29 @@ impl AxisTopology {
         }
     }
 
+    /// Node lines along the axis (of the whole stage for a mirrored axis).
+    fn line_count(&self) -> usize {
+        let half = 1 + self.fractions.iter().map(|f| f.len() + 1).sum::<usize>();
+        if self.mirrored {
+            2 * half - 1
+        } else {
+            half
+        }
+    }
+
+    /// Node lines from the line labelled `label` to the last one.
+    fn lines_from(&self, label: u32) -> usize {
+        let first = self
+            .labels
+            .iter()
+            .position(|l| l.contains(&label))
+            .unwrap_or(0);
+        1 + self.fractions[first..]
+            .iter()
+            .map(|f| f.len() + 1)
+            .sum::<usize>()
+    }
+
     /// Node coordinates of the features `features` under this topology, or `None` when their order
     /// differs from the topology's (or a mirrored topology meets features that are not symmetric).
     fn nodes(&self, features: Vec<Feature>) -> Option<Vec<f64>> {
@@ -480,6 +503,29 @@ impl MeshTopology {
                 .nodes(in_plane_features(geometry, RibPlane::Y))
                 .is_some()
             && self.z.nodes(z_features(geometry)).is_some()
+    }
+
+    /// Bounds on the whole stage's DOFs, from the node lines alone (before any mesh is built):
+    /// the plate's nodes (every grid node from the top down to the plate bottom) and every grid
+    /// node.
+    pub fn dof_bounds(&self) -> (usize, usize) {
+        let (nx, ny) = (self.x.line_count(), self.y.line_count());
+        let plate = nx * ny * self.z.lines_from(label::PLATE_BOTTOM);
+        let grid = nx * ny * self.z.line_count();
+        (3 * plate, 3 * grid)
+    }
+
+    /// Refuses a topology whose mesh would exceed `max_dofs` (the plate's DOFs alone do).
+    pub fn check_size(&self, max_dofs: usize) -> Result<()> {
+        let (plate, grid) = self.dof_bounds();
+        if plate > max_dofs {
+            anyhow::bail!(
+                "the mesh would have at least {plate} DOFs (the plate alone; up to {grid} with \
+                 ribs and magnets), above the limit of {max_dofs} ([mesh] max_dofs, or \
+                 `--max-dofs` of `optimizer modes`): coarsen mesh.element_size_mm or raise the limit"
+            );
+        }
+        Ok(())
     }
 
     /// Is the mesh mirror-symmetric about x = 0 and y = 0 with node lines on both planes (so

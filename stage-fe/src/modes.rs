@@ -485,6 +485,7 @@ impl<S: EigenStep> ModalAnalyzer<S> {
         let t = Instant::now();
         if !reuse {
             let topology = MeshTopology::new(geometry, &self.spec.mesh);
+            topology.check_size(self.spec.mesh.max_dofs)?;
             let model = match self.spec.modes.model {
                 ModelChoice::Auto if topology.is_mirror_symmetric() => SolvedModel::Quarter,
                 _ => SolvedModel::Full,

@@ -267,7 +267,25 @@ pub struct MeshSpec {
     /// Minimum number of elements through the rib height.
     #[serde(default = "default_rib_height_elements")]
     pub min_rib_height_elements: usize,
+    /// Largest mesh (DOFs of the whole stage, estimated before anything is allocated) the modal
+    /// analysis accepts; a finer mesh is refused with its estimate.
+    #[serde(default = "default_max_dofs")]
+    pub max_dofs: usize,
 }
+
+/// 2 million DOFs: about 9x the finest stage of the bounds at the default mesh (thick plate,
+/// wide deep ribs: 222,000 DOFs), some GB of memory for the factorizations.
+fn default_max_dofs() -> usize {
+    2_000_000
+}
+
+/// Fewest elements across the plate side a mesh may have: a coarser one resolves no mode shape.
+pub const MIN_ELEMENTS_ACROSS: f64 = 4.0;
+/// Below this many elements across the plate side, the spec gets a warning (the default 4 mm
+/// mesh has 75 across the 300 mm plate and stays within 2% of the solid reference).
+pub const WARN_ELEMENTS_ACROSS: f64 = 30.0;
+/// Most elements through the rib height a spec may ask for.
+pub const MAX_RIB_HEIGHT_ELEMENTS: usize = 64;
 
 /// 4 mm: about 0.45% discretization error on the 10th flexible mode of the case-1 stage
 /// (refinement study in tests/fe_stage.rs; 5 mm gives about 0.7%).
@@ -284,6 +302,7 @@ impl Default for MeshSpec {
         MeshSpec {
             element_size_mm: default_element_size_mm(),
             min_rib_height_elements: default_rib_height_elements(),
+            max_dofs: default_max_dofs(),
         }
     }
 }
@@ -393,8 +412,26 @@ impl Spec {
             m.material.validate("magnets.material")?;
         }
         positive("mesh.element_size_mm", self.mesh.element_size_mm)?;
-        if self.mesh.min_rib_height_elements == 0 {
-            bail!("mesh.min_rib_height_elements must be >= 1");
+        let across = self.geometry.plate_side_mm / self.mesh.element_size_mm;
+        if across < MIN_ELEMENTS_ACROSS {
+            bail!(
+                "mesh.element_size_mm = {} is too coarse for the {} mm plate: {across:.2} elements \
+                 across it, at least {MIN_ELEMENTS_ACROSS} are needed (element_size_mm <= {}); the \
+                 default 4 mm gives {:.0} across",
+                self.mesh.element_size_mm,
+                self.geometry.plate_side_mm,
+                self.geometry.plate_side_mm / MIN_ELEMENTS_ACROSS,
+                self.geometry.plate_side_mm / 4.0
+            );
+        }
+        if !(1..=MAX_RIB_HEIGHT_ELEMENTS).contains(&self.mesh.min_rib_height_elements) {
+            bail!(
+                "mesh.min_rib_height_elements = {} must lie in [1, {MAX_RIB_HEIGHT_ELEMENTS}]",
+                self.mesh.min_rib_height_elements
+            );
+        }
+        if self.mesh.max_dofs < 1000 {
+            bail!("mesh.max_dofs = {} must be >= 1000", self.mesh.max_dofs);
         }
         if self.modes.flexible_modes < 12 {
             bail!(
@@ -406,6 +443,26 @@ impl Spec {
             sweep.validate()?;
         }
         Ok(())
+    }
+}
+
+impl Spec {
+    /// What is legal in the spec but likely not what the user wants (printed by the CLI).
+    pub fn warnings(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        let across = self.geometry.plate_side_mm / self.mesh.element_size_mm;
+        if across < WARN_ELEMENTS_ACROSS {
+            out.push(format!(
+                "mesh.element_size_mm = {} gives only {across:.1} elements across the {} mm plate \
+                 (fewer than {WARN_ELEMENTS_ACROSS}): expect frequency errors of several percent \
+                 or more; the default 4 mm gives {:.0} across and stays within 2% of the solid \
+                 reference",
+                self.mesh.element_size_mm,
+                self.geometry.plate_side_mm,
+                self.geometry.plate_side_mm / 4.0
+            ));
+        }
+        out
     }
 }
 

@@ -122,7 +122,7 @@ fn compare(name: &str, size_mm: f64, theta: [f64; 5]) {
     let all = clusters(hz);
     // The last cluster may be cut by the mode count (half of a double mode is in the list, and
     // which combination of the pair is arbitrary): its frequencies are compared, not its shapes.
-    for cluster in all[..all.len() - 1].to_vec() {
+    for cluster in &all[..all.len() - 1] {
         let basis: Vec<Vec<f64>> = cluster
             .clone()
             .map(|m| shape(&quarter_view, 6 + m, true))

@@ -30,6 +30,10 @@ pub struct ModesArgs {
     /// `[modes] model = "full"`; for checking).
     #[arg(long)]
     full: bool,
+    /// Largest mesh accepted, in DOFs of the whole stage (default: the spec's
+    /// `[mesh] max_dofs`, 2,000,000).
+    #[arg(long)]
+    max_dofs: Option<usize>,
 }
 
 impl From<ModesArgs> for ModesOptions {
@@ -41,6 +45,7 @@ impl From<ModesArgs> for ModesOptions {
             vtk: a.vtk,
             plot: a.plot,
             full: a.full,
+            max_dofs: a.max_dofs,
         }
     }
 }
@@ -55,6 +60,7 @@ pub struct ModesOptions {
     pub vtk: Option<std::path::PathBuf>,
     pub plot: Option<std::path::PathBuf>,
     pub full: bool,
+    pub max_dofs: Option<usize>,
 }
 
 /// Number of flexible modes `--plot` draws.
@@ -68,6 +74,12 @@ pub fn run_modes_with<S: EigenStep>(
     let mut spec = Spec::load(&opts.spec)?;
     if opts.full {
         spec.modes.model = ModelChoice::Full;
+    }
+    if let Some(max_dofs) = opts.max_dofs {
+        spec.mesh.max_dofs = max_dofs;
+    }
+    for warning in spec.warnings() {
+        eprintln!("warning: {warning}");
     }
     let theta = match &opts.theta {
         Some(text) => ThetaP::parse_csv(text)?,

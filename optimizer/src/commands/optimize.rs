@@ -47,6 +47,9 @@ pub struct OptimizeOptions {
 /// Runs `optimizer optimize`; returns what goes to stdout (progress goes to stderr).
 pub fn run_optimize(opts: &OptimizeOptions) -> Result<String> {
     let spec = Spec::load(&opts.spec)?;
+    for warning in spec.warnings() {
+        eprintln!("warning: {warning}");
+    }
     let table = spec.optimization.as_ref().ok_or_else(|| {
         anyhow!(
             "spec {} has no [optimization] table (the constraints of eq. 2)",
