@@ -5,7 +5,7 @@
 use crate::archive::{self, Archive, TempDir};
 use crate::binary::{Binary, Instance, InstanceSpec};
 use anyhow::{anyhow, bail, Context, Result};
-use fmu_stage::design_point::DesignPoint;
+use design_point::DesignPoint;
 use model_description::{Causality, ModelDescription, ScalarVariable};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;

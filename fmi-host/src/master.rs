@@ -28,7 +28,7 @@ use std::collections::HashMap;
 use std::path::Path;
 
 /// The coupling scheme.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Scheme {
     Jacobi,
     GaussSeidel,

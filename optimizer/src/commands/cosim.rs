@@ -25,7 +25,7 @@ pub struct CosimArgs {
     #[arg(long)]
     step: Option<f64>,
     #[arg(long, value_enum, default_value = "jacobi")]
-    scheme: fmi_host::master::Scheme,
+    scheme: SchemeArg,
     /// Start every signal at 0 and exchange only after the first step (fmpy's simulate_ssp).
     #[arg(long)]
     no_initial_exchange: bool,
@@ -40,6 +40,22 @@ pub struct CosimArgs {
     output: Option<std::path::PathBuf>,
 }
 
+/// `--scheme`: the command-line names of [`fmi_host::Scheme`] (the library has no clap).
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum SchemeArg {
+    Jacobi,
+    GaussSeidel,
+}
+
+impl From<SchemeArg> for fmi_host::Scheme {
+    fn from(scheme: SchemeArg) -> Self {
+        match scheme {
+            SchemeArg::Jacobi => fmi_host::Scheme::Jacobi,
+            SchemeArg::GaussSeidel => fmi_host::Scheme::GaussSeidel,
+        }
+    }
+}
+
 /// Runs `optimizer cosim`.
 pub fn run(a: CosimArgs) -> anyhow::Result<()> {
     optimizer::cosim::run_cli(&optimizer::cosim::CliArgs {
@@ -50,7 +66,7 @@ pub fn run(a: CosimArgs) -> anyhow::Result<()> {
         bandwidth_hz: a.bandwidth,
         stop_time_s: a.stop_time,
         step_s: a.step,
-        scheme: a.scheme,
+        scheme: a.scheme.into(),
         no_initial_exchange: a.no_initial_exchange,
         order: a.order,
         record: a.record,
