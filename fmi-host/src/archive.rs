@@ -2,8 +2,8 @@
 //! `resources/` and `documentation/`. Writing (deflate, atomic) and extraction to a temporary
 //! directory that is removed when dropped.
 
-use anyhow::{anyhow, bail, Context, Result};
-use stage_files::{sibling_temporary, unique_counter};
+use crate::error::{bail, invalid, Context, Error, Result};
+use stage_files::sibling_temporary;
 use std::io::{Read, Seek, Write};
 use std::path::{Path, PathBuf};
 
@@ -43,14 +43,20 @@ fn write_zip(path: &Path, entries: &[(String, Vec<u8>)]) -> Result<()> {
     for (name, bytes) in entries {
         zip.start_file(name.as_str(), options)
             .with_context(|| format!("adding {name} to {}", path.display()))?;
-        zip.write_all(bytes)?;
+        zip.write_all(bytes)
+            .with_context(|| format!("writing {name} to {}", path.display()))?;
     }
-    let mut writer = zip.finish()?;
-    writer.flush()?;
+    let writing = || format!("writing {}", path.display());
+    let mut writer = zip.finish().with_context(writing)?;
+    writer.flush().with_context(writing)?;
     writer
         .into_inner()
-        .map_err(|e| anyhow!("flushing {}: {}", path.display(), e.error()))?
-        .sync_all()?;
+        .map_err(|e| Error::Io {
+            context: format!("flushing {}", path.display()),
+            source: e.into_error(),
+        })?
+        .sync_all()
+        .with_context(writing)?;
     Ok(())
 }
 
@@ -93,7 +99,7 @@ impl Archive {
     /// `read` as UTF-8 text.
     pub fn read_text(&mut self, name: &str) -> Result<String> {
         String::from_utf8(self.read(name)?)
-            .map_err(|_| anyhow!("{name} in {} is not UTF-8 text", self.path.display()))
+            .map_err(|_| invalid!("{name} in {} is not UTF-8 text", self.path.display()))
     }
 
     /// Extracts every entry below `dir`. Refused before anything is written: a symlink entry (its
@@ -194,7 +200,7 @@ impl Archive {
                         .all(|c| matches!(c, std::path::Component::Normal(_)))
                 })
                 .ok_or_else(|| {
-                    anyhow!(
+                    invalid!(
                         "{}: entry {name:?} leaves the extraction folder (absolute path or '..')",
                         self.path.display()
                     )
@@ -252,44 +258,30 @@ fn read_entry<R: Read + Seek>(
     Ok(bytes)
 }
 
-/// A fresh directory under the system temporary directory, removed with its contents on drop.
+/// A fresh directory under the system temporary directory (`tempfile`), removed with its
+/// contents on drop, on every path out of the code that holds it.
 #[derive(Debug)]
 pub struct TempDir {
-    path: PathBuf,
+    dir: tempfile::TempDir,
 }
 
 impl TempDir {
+    /// A new directory `<prefix>-<random>` under [`std::env::temp_dir`].
     pub fn new(prefix: &str) -> Result<Self> {
-        let base = std::env::temp_dir();
-        for _ in 0..100 {
-            let nanos = std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .map_or(0, |d| d.subsec_nanos());
-            let path = base.join(format!(
-                "{prefix}-{}-{}-{nanos}",
-                std::process::id(),
-                unique_counter()
-            ));
-            match std::fs::create_dir(&path) {
-                Ok(()) => return Ok(TempDir { path }),
-                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
-                Err(e) => return Err(e).with_context(|| format!("creating {}", path.display())),
-            }
-        }
-        bail!(
-            "cannot create a temporary directory under {}",
-            base.display()
-        )
+        let dir = tempfile::Builder::new()
+            .prefix(&format!("{prefix}-"))
+            .tempdir()
+            .with_context(|| {
+                format!(
+                    "cannot create a temporary directory under {}",
+                    std::env::temp_dir().display()
+                )
+            })?;
+        Ok(TempDir { dir })
     }
 
     pub fn path(&self) -> &Path {
-        &self.path
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.path);
+        self.dir.path()
     }
 }
 

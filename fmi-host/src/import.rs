@@ -4,7 +4,7 @@
 
 use crate::archive::{self, Archive, TempDir};
 use crate::binary::{Binary, Instance, InstanceSpec};
-use anyhow::{anyhow, bail, Context, Result};
+use crate::error::{bail, invalid, Context, Result};
 use design_point::DesignPoint;
 use model_description::{Causality, ModelDescription, ScalarVariable};
 use std::path::{Path, PathBuf};
@@ -24,7 +24,7 @@ pub struct Fmu {
 /// Reads and parses `modelDescription.xml` of an opened archive.
 pub fn read_model_description(archive: &mut Archive) -> Result<ModelDescription> {
     let xml = archive.read_text(archive::MODEL_DESCRIPTION)?;
-    model_description::read(&xml).map_err(|e| anyhow!("{e}"))
+    Ok(model_description::read(&xml)?)
 }
 
 impl Fmu {
@@ -36,18 +36,15 @@ impl Fmu {
             .with_context(|| format!("reading the model description of {}", path.display()))?;
         // The checks validate-fmu runs (FMI version, unique value references, causality and
         // variability, ...): an FMU it refuses is not simulated either.
-        description.validate().map_err(|e| {
-            anyhow!(
-                "the model description of {} is invalid: {e}",
-                path.display()
-            )
-        })?;
+        description
+            .validate()
+            .with_context(|| format!("the model description of {} is invalid", path.display()))?;
         let model_identifier = description
             .co_simulation
             .as_ref()
             .map(|cs| cs.model_identifier.clone())
             .ok_or_else(|| {
-                anyhow!(
+                invalid!(
                     "{} has no CoSimulation interface (FMI 2.0 CS required)",
                     path.display()
                 )
@@ -134,7 +131,7 @@ impl Fmu {
                     .iter()
                     .map(|v| v.name.as_str())
                     .collect();
-                anyhow!(
+                invalid!(
                     "the FMU has no variable {name:?} (it has: {})",
                     known.join(", ")
                 )

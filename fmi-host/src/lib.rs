@@ -7,6 +7,8 @@
 //! - [`simulate`]: fixed-step simulation with input tables,
 //! - [`ssp`], [`master`]: SSP 1.0 system structures and the co-simulation master over them.
 
+mod error;
+
 pub mod archive;
 pub mod binary;
 pub mod import;
@@ -16,6 +18,7 @@ pub mod ssp;
 
 pub use archive::{Archive, TempDir};
 pub use binary::{Binary, CallError, Instance, InstanceSpec, LoadError, LogRecord, Status};
+pub use error::{Error, Result};
 pub use import::Fmu;
 pub use master::{CosimSettings, Scheme, System};
 pub use simulate::{simulate, InputTable, SimulationResult, SimulationSettings};

@@ -19,10 +19,10 @@
 
 use crate::archive::{Archive, TempDir};
 use crate::binary::Instance;
+use crate::error::{bail, invalid, Context, Result};
 use crate::import::Fmu;
 use crate::simulate::{communication_points, set_parameters, SimulationResult};
 use crate::ssp::{self, Kind, ParameterValue, SignalType, SystemStructure};
-use anyhow::{anyhow, bail, Context, Result};
 use model_description::{BaseType, Causality};
 use std::collections::HashMap;
 use std::path::Path;
@@ -220,7 +220,9 @@ impl System {
                     .get(&(element, connector))
                     .copied()
                     .ok_or_else(|| {
-                        anyhow!("{text}: component {element:?} declares no connector {connector:?}")
+                        invalid!(
+                            "{text}: component {element:?} declares no connector {connector:?}"
+                        )
                     })
             };
             let (start_kind, start_type, start_vr) =
@@ -254,7 +256,7 @@ impl System {
         }
         for p in &structure.parameters {
             let index = *component_index.get(p.component.as_str()).ok_or_else(|| {
-                anyhow!(
+                invalid!(
                     "parameter {}.{}: there is no component named {:?}",
                     p.component,
                     p.variable,
@@ -319,7 +321,7 @@ impl System {
                 .components
                 .iter()
                 .position(|c| &c.name == name)
-                .ok_or_else(|| anyhow!("--order: there is no component named {name:?}"))?;
+                .ok_or_else(|| invalid!("--order: there is no component named {name:?}"))?;
             if indices.contains(&index) {
                 bail!("--order names {name:?} twice");
             }
@@ -360,7 +362,7 @@ impl System {
                     .enumerate()
                     .filter(|(_, c)| full.starts_with(&format!("{}.", c.name)))
                     .max_by_key(|(_, c)| c.name.len())
-                    .ok_or_else(|| anyhow!("record {full:?}: no component of that name"))?;
+                    .ok_or_else(|| invalid!("record {full:?}: no component of that name"))?;
                 let name = &full[component.name.len() + 1..];
                 let variable = self.fmus[self.wiring[index].fmu]
                     .variable(name)

@@ -8,10 +8,9 @@
 //! input column appears once.
 
 use crate::binary::Instance;
+use crate::error::{bail, invalid, Context, Result, WithContext};
 use crate::import::Fmu;
-use anyhow::{anyhow, bail, Context, Result};
 use model_description::{BaseType, Causality};
-use std::fmt::Write as _;
 
 /// A piecewise-constant input table.
 #[derive(Debug, Clone, PartialEq)]
@@ -22,47 +21,59 @@ pub struct InputTable {
 }
 
 impl InputTable {
-    /// Parses CSV text with a `time,<names>` header; errors name the line.
+    /// Parses CSV text (the `csv` crate: quoted fields, surrounding blanks trimmed, blank lines
+    /// skipped) with a `time,<names>` header; errors name the line.
     pub fn parse_csv(text: &str) -> Result<InputTable> {
-        let mut lines = text
-            .lines()
-            .enumerate()
-            .filter(|(_, l)| !l.trim().is_empty());
-        let (_, header) = lines
+        let mut reader = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .flexible(true)
+            .trim(csv::Trim::All)
+            .from_reader(text.as_bytes());
+        let mut records = reader.records().filter(|record| {
+            // A line of blanks only (one empty field after trimming) is no row.
+            !matches!(record, Ok(r) if r.len() == 1 && r[0].is_empty())
+        });
+        let line_of = |record: &csv::StringRecord| record.position().map_or(0, |p| p.line());
+        let header = records
             .next()
-            .ok_or_else(|| anyhow!("input CSV is empty (expected a header time,<input names>)"))?;
-        let columns: Vec<&str> = header.split(',').map(str::trim).collect();
+            .ok_or_else(|| invalid!("input CSV is empty (expected a header time,<input names>)"))?
+            .context("input CSV line 1")?;
+        let columns: Vec<&str> = header.iter().collect();
+        let line_no = line_of(&header);
         if columns.first() != Some(&"time") {
             bail!(
-                "input CSV line 1: the first column must be \"time\", got {:?}",
+                "input CSV line {line_no}: the first column must be \"time\", got {:?}",
                 columns.first().unwrap_or(&"")
             );
         }
         let names: Vec<String> = columns[1..].iter().map(|s| s.to_string()).collect();
         if names.is_empty() {
-            bail!("input CSV line 1: no input columns after \"time\"");
+            bail!("input CSV line {line_no}: no input columns after \"time\"");
         }
         for (k, name) in names.iter().enumerate() {
             if name.is_empty() || name == "time" || names[..k].contains(name) {
                 bail!(
-                    "input CSV line 1: column {} {name:?} is empty, \"time\" again or a duplicate \
-                     (each input appears once)",
+                    "input CSV line {line_no}: column {} {name:?} is empty, \"time\" again or a \
+                     duplicate (each input appears once)",
                     k + 2
                 );
             }
         }
         let mut rows: Vec<(f64, Vec<f64>)> = Vec::new();
-        for (index, line) in lines {
-            let line_no = index + 1;
-            let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-            if fields.len() != columns.len() {
+        for record in records {
+            let record = record.map_err(|e| {
+                let line = e.position().map_or(0, |p| p.line());
+                e.with(format!("input CSV line {line}"))
+            })?;
+            let line_no = line_of(&record);
+            if record.len() != columns.len() {
                 bail!(
                     "input CSV line {line_no}: {} fields, the header has {}",
-                    fields.len(),
+                    record.len(),
                     columns.len()
                 );
             }
-            let numbers = fields
+            let numbers = record
                 .iter()
                 .zip(&columns)
                 .map(|(f, column)| {
@@ -70,7 +81,7 @@ impl InputTable {
                         .ok()
                         .filter(|v| v.is_finite())
                         .ok_or_else(|| {
-                            anyhow!(
+                            invalid!(
                                 "input CSV line {line_no}: {column} = {f:?} is not a finite number"
                             )
                         })
@@ -132,26 +143,23 @@ impl SimulationResult {
             .names
             .iter()
             .position(|n| n == name)
-            .ok_or_else(|| anyhow!("the simulation has no output {name:?}"))?;
+            .ok_or_else(|| invalid!("the simulation has no output {name:?}"))?;
         Ok(self.rows.iter().map(|r| r[index]).collect())
     }
 
-    /// CSV text: header `time,<output names>`, values in shortest round-trip (scientific) form.
+    /// CSV text (the `csv` crate: a name with a comma or quote is quoted): header
+    /// `time,<output names>`, values in shortest round-trip form (time plain, outputs scientific).
     pub fn to_csv(&self) -> String {
-        let mut text = String::from("time");
-        for name in &self.names {
-            text.push(',');
-            text.push_str(name);
-        }
-        text.push('\n');
+        let mut writer = csv::Writer::from_writer(Vec::new());
+        let header = std::iter::once("time").chain(self.names.iter().map(String::as_str));
+        // Writing to memory cannot fail: the only errors of a csv::Writer are its writer's.
+        writer.write_record(header).expect("writing to memory");
         for (t, row) in self.time_s.iter().zip(&self.rows) {
-            let _ = write!(text, "{t}");
-            for v in row {
-                let _ = write!(text, ",{v:e}");
-            }
-            text.push('\n');
+            let fields = std::iter::once(t.to_string()).chain(row.iter().map(|v| format!("{v:e}")));
+            writer.write_record(fields).expect("writing to memory");
         }
-        text
+        let bytes = writer.into_inner().expect("writing to memory");
+        String::from_utf8(bytes).expect("CSV of UTF-8 names and numbers is UTF-8")
     }
 }
 
@@ -213,7 +221,7 @@ pub fn set_parameters(
             BaseType::Real => {
                 let value: f64 = text
                     .parse()
-                    .map_err(|_| anyhow!("parameter {name}: {text:?} is not a number"))?;
+                    .map_err(|_| invalid!("parameter {name}: {text:?} is not a number"))?;
                 instance.set_real(&reference, &[value])?;
             }
             BaseType::Boolean => {
@@ -373,6 +381,45 @@ mod tests {
             let err = InputTable::parse_csv(text).unwrap_err().to_string();
             assert!(err.contains(expected), "{text:?}: {err}");
         }
+    }
+
+    #[test]
+    fn quoted_fields_crlf_and_blank_lines_are_read_by_the_csv_reader() {
+        let table =
+            InputTable::parse_csv("\"time\",\"u\"\r\n\r\n0,1\r\n  \r\n1,\"2\"\r\n").unwrap();
+        assert_eq!(table.names, vec!["u".to_string()]);
+        assert_eq!(table.rows, vec![(0.0, vec![1.0]), (1.0, vec![2.0])]);
+        let err = InputTable::parse_csv("time,u\n\n0,1\n0,nan\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("line 4: u = \"nan\" is not a finite number"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn a_row_of_empty_fields_is_refused() {
+        let err = InputTable::parse_csv("time,u\n0,1\n,\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("line 3: time = \"\" is not a finite number"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn result_csv_quotes_names_that_need_it() {
+        let result = SimulationResult {
+            names: vec!["a.b".into(), "c,d".into()],
+            time_s: vec![0.0, 0.5],
+            rows: vec![vec![1.0, -2.5], vec![0.125, 3.0]],
+        };
+        assert_eq!(
+            result.to_csv(),
+            "time,a.b,\"c,d\"\n0,1e0,-2.5e0\n0.5,1.25e-1,3e0\n"
+        );
     }
 
     #[test]

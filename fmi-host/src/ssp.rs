@@ -12,7 +12,7 @@
 //! refused with an error naming it, never ignored. Elements are matched by local name (the
 //! namespace prefix is not checked).
 
-use anyhow::{anyhow, bail, Context, Result};
+use crate::error::{bail, invalid, Context, Error, Result};
 use quick_xml::events::{BytesStart, Event};
 use std::fmt::Write as _;
 
@@ -108,7 +108,7 @@ impl Node {
 
     fn required(&self, name: &str) -> Result<&str> {
         self.attribute(name)
-            .ok_or_else(|| anyhow!("<{}> has no {name} attribute", self.name))
+            .ok_or_else(|| invalid!("<{}> has no {name} attribute", self.name))
     }
 
     fn children_named<'a>(&'a self, name: &'a str) -> impl Iterator<Item = &'a Node> + 'a {
@@ -125,17 +125,25 @@ fn local_name(qualified: &[u8]) -> String {
     name.rsplit(':').next().unwrap_or_default().to_string()
 }
 
+/// A quick-xml error as the source of `context`.
+fn xml_error(context: &str, source: impl Into<quick_xml::Error>) -> Error {
+    Error::Xml {
+        context: context.to_string(),
+        source: source.into(),
+    }
+}
+
 fn node_of(start: &BytesStart) -> Result<Node> {
     let mut attributes = Vec::new();
     for attribute in start.attributes() {
-        let attribute = attribute.map_err(|e| anyhow!("malformed XML attribute: {e}"))?;
+        let attribute = attribute.map_err(|e| xml_error("malformed XML attribute", e))?;
         let key = String::from_utf8_lossy(attribute.key.as_ref()).into_owned();
         if key.starts_with("xmlns") {
             continue;
         }
         let value = attribute
             .unescape_value()
-            .map_err(|e| anyhow!("malformed XML attribute value: {e}"))?
+            .map_err(|e| xml_error("malformed XML attribute value", e))?
             .into_owned();
         attributes.push((local_name(key.as_bytes()), value));
     }
@@ -162,24 +170,24 @@ fn parse_tree(xml: &str) -> Result<Node> {
                 let node = stack.pop().expect("balanced by the reader");
                 stack
                     .last_mut()
-                    .ok_or_else(|| anyhow!("unbalanced XML"))?
+                    .ok_or_else(|| invalid!("unbalanced XML"))?
                     .children
                     .push(node);
             }
             Ok(Event::Eof) => break,
             Ok(_) => {}
-            Err(e) => bail!("malformed XML at byte {position}: {e}"),
+            Err(e) => return Err(xml_error(&format!("malformed XML at byte {position}"), e)),
         }
     }
     let mut document = stack
         .pop()
         .filter(|_| stack.is_empty())
-        .ok_or_else(|| anyhow!("malformed XML: unclosed elements at the end of the document"))?;
+        .ok_or_else(|| invalid!("malformed XML: unclosed elements at the end of the document"))?;
     document
         .children
         .pop()
         .filter(|_| document.children.is_empty())
-        .ok_or_else(|| anyhow!("the XML document must have exactly one root element"))
+        .ok_or_else(|| invalid!("the XML document must have exactly one root element"))
 }
 
 fn signal_type_of(name: &str) -> Option<SignalType> {
@@ -246,7 +254,7 @@ fn parse_component(node: &Node) -> Result<Component> {
 fn parse_connection(node: &Node) -> Result<Connection> {
     let attribute = |name: &str| -> Result<String> {
         node.attribute(name).map(str::to_string).ok_or_else(|| {
-            anyhow!(
+            invalid!(
                 "a connection without {name}: connections to the system's own connectors are not supported"
             )
         })
@@ -276,24 +284,24 @@ fn parse_connection(node: &Node) -> Result<Connection> {
 fn parse_parameter(node: &Node) -> Result<Parameter> {
     let full = node.required("name")?;
     let (component, variable) = full.split_once('.').ok_or_else(|| {
-        anyhow!("parameter {full:?}: expected <component>.<variable> (system-level binding)")
+        invalid!("parameter {full:?}: expected <component>.<variable> (system-level binding)")
     })?;
     let typed = node
         .children
         .iter()
         .find(|c| signal_type_of(&c.name).is_some())
-        .ok_or_else(|| anyhow!("parameter {full:?}: no Real, Integer or Boolean value"))?;
+        .ok_or_else(|| invalid!("parameter {full:?}: no Real, Integer or Boolean value"))?;
     let text = typed.required("value")?;
     let value = match signal_type_of(&typed.name).expect("checked") {
         SignalType::Real => ParameterValue::Real(
             text.parse()
                 .ok()
                 .filter(|v: &f64| v.is_finite())
-                .ok_or_else(|| anyhow!("parameter {full:?}: {text:?} is not a finite number"))?,
+                .ok_or_else(|| invalid!("parameter {full:?}: {text:?} is not a finite number"))?,
         ),
         SignalType::Integer => ParameterValue::Integer(
             text.parse()
-                .map_err(|_| anyhow!("parameter {full:?}: {text:?} is not an integer"))?,
+                .map_err(|_| invalid!("parameter {full:?}: {text:?} is not an integer"))?,
         ),
         SignalType::Boolean => ParameterValue::Boolean(match text {
             "true" | "1" => true,
@@ -352,7 +360,7 @@ pub fn parse_ssd(xml: &str) -> Result<SystemStructure> {
     }
     let system = root
         .child("System")
-        .ok_or_else(|| anyhow!("SystemStructure.ssd has no <ssd:System>"))?;
+        .ok_or_else(|| invalid!("SystemStructure.ssd has no <ssd:System>"))?;
     if system.child("Connectors").is_some() {
         bail!(
             "system {:?}: system-level connectors are not supported (connect components directly)",
@@ -383,7 +391,7 @@ pub fn parse_ssd(xml: &str) -> Result<SystemStructure> {
             .and_then(|e| e.attribute(name))
             .map(|t| {
                 t.parse::<f64>()
-                    .map_err(|_| anyhow!("DefaultExperiment {name}={t:?} is not a number"))
+                    .map_err(|_| invalid!("DefaultExperiment {name}={t:?} is not a number"))
             })
             .transpose()
     };

@@ -106,7 +106,7 @@ pub fn write_fmu(point: &DesignPoint, out_path: &Path) -> Result<()> {
     }
     let binary = fmu_binary()?;
     let entries = fmu_entries(point, &binary)?;
-    write_zip_atomically(out_path, &entries)
+    Ok(write_zip_atomically(out_path, &entries)?)
 }
 
 fn escape_html(text: &str) -> String {

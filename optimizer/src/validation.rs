@@ -629,11 +629,12 @@ pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuR
     let mut archive = match Archive::open(path) {
         Ok(a) => a,
         Err(e) => {
-            report.checks.push(check("archive", Err(e)));
+            report.checks.push(check("archive", Err(e.into())));
             return report;
         }
     };
-    let description = fmi_host::import::read_model_description(&mut archive);
+    let description =
+        fmi_host::import::read_model_description(&mut archive).map_err(anyhow::Error::from);
     let identifier = description
         .as_ref()
         .ok()
@@ -680,6 +681,7 @@ pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuR
     ));
     let point = archive
         .read_text(DESIGN_ENTRY)
+        .map_err(anyhow::Error::from)
         .and_then(|t| DesignPoint::from_json(&t).map_err(anyhow::Error::from));
     report.checks.push(check(
         "design point",
@@ -715,7 +717,7 @@ pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuR
     let fmu = match Fmu::open(path) {
         Ok(fmu) => fmu,
         Err(e) => {
-            report.checks.push(check("binary", Err(e)));
+            report.checks.push(check("binary", Err(e.into())));
             return report;
         }
     };
