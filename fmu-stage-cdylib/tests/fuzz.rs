@@ -1,8 +1,9 @@
 //! A fuzz harness of our own over the FMU's C API (issue 17): random call sequences with random,
 //! often hostile arguments (huge, negative, NaN step sizes; unknown value references; unknown log
-//! categories; mutated serialized states), fixed seed, bounded in count and in time. Holds: no call
-//! panics (no fmi2Fatal), every call returns in bounded time, an accepted serialized state is one
-//! the FMU wrote, and fmi2Reset always recovers the instance.
+//! categories; mutated serialized states), fixed seed (`fastrand`'s generator, as in
+//! tests/tests/fuzz_archive.rs), bounded in count and in time. Holds: no call panics (no
+//! fmi2Fatal), every call returns in bounded time, an accepted serialized state is one the FMU
+//! wrote, and fmi2Reset always recovers the instance.
 
 mod common;
 
@@ -13,37 +14,25 @@ use std::ffi::CString;
 use std::ptr::null_mut;
 use std::time::{Duration, Instant};
 
-/// xorshift64*: fixed seed, reproducible sequences.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
-    }
-    fn below(&mut self, n: u64) -> u64 {
-        self.next() % n
-    }
-    fn real(&mut self) -> f64 {
-        const SPECIAL: [f64; 10] = [
-            0.0,
-            -0.0,
-            1e-4,
-            -1.0,
-            1e3,
-            1e9,
-            1e300,
-            f64::MAX,
-            f64::NAN,
-            f64::INFINITY,
-        ];
-        match self.below(3) {
-            0 => SPECIAL[self.below(SPECIAL.len() as u64) as usize],
-            1 => (self.below(1000) as f64) * 1e-5,
-            _ => f64::from_bits(self.next()),
-        }
+/// A hostile real: a special value (signed zeros, huge, NaN, infinite), a small step-like value,
+/// or any bit pattern.
+fn real(rng: &mut fastrand::Rng) -> f64 {
+    const SPECIAL: [f64; 10] = [
+        0.0,
+        -0.0,
+        1e-4,
+        -1.0,
+        1e3,
+        1e9,
+        1e300,
+        f64::MAX,
+        f64::NAN,
+        f64::INFINITY,
+    ];
+    match rng.u64(..3) {
+        0 => SPECIAL[rng.usize(..SPECIAL.len())],
+        1 => (rng.u64(..1000) as f64) * 1e-5,
+        _ => f64::from_bits(rng.u64(..)),
     }
 }
 
@@ -65,7 +54,7 @@ fn random_call_sequences_never_panic_hang_or_accept_forged_states() {
         CString::new("").unwrap(),
     ];
     let n_real = fmu_stage::variables::variables(&dp).real.len() as u64;
-    let mut rng = Rng(0x5eed_0017);
+    let mut rng = fastrand::Rng::with_seed(0x5eed_0017);
     let started = Instant::now();
     let mut calls = 0usize;
     let mut saved: Vec<Vec<fmi2Byte>> = Vec::new();
@@ -73,20 +62,26 @@ fn random_call_sequences_never_panic_hang_or_accept_forged_states() {
         let fmu = Fmu::instantiate_with(&uri, &res.guid, fmi2CoSimulation).unwrap();
         let mut time = 0.0f64;
         for _ in 0..CALLS_PER_SEQUENCE {
-            let call = rng.below(14);
+            let call = rng.u64(..14);
             let before = Instant::now();
             let status = unsafe {
                 match call {
-                    0 => fmi2SetupExperiment(fmu.c, 0, 0.0, 0.0, rng.below(2) as i32, rng.real()),
+                    0 => {
+                        fmi2SetupExperiment(fmu.c, 0, 0.0, 0.0, rng.u64(..2) as i32, real(&mut rng))
+                    }
                     1 => fmi2EnterInitializationMode(fmu.c),
                     2 => fmi2ExitInitializationMode(fmu.c),
                     3 | 4 => {
                         // Mostly on the FMU's time, sometimes anywhere.
-                        let t = if rng.below(4) == 0 { rng.real() } else { time };
-                        let h = if rng.below(2) == 0 {
-                            1e-4 * (1 + rng.below(20)) as f64
+                        let t = if rng.u64(..4) == 0 {
+                            real(&mut rng)
                         } else {
-                            rng.real()
+                            time
+                        };
+                        let h = if rng.u64(..2) == 0 {
+                            1e-4 * (1 + rng.u64(..20)) as f64
+                        } else {
+                            real(&mut rng)
                         };
                         let status = fmi2DoStep(fmu.c, t, h, 0);
                         if status == fmi2OK {
@@ -95,23 +90,23 @@ fn random_call_sequences_never_panic_hang_or_accept_forged_states() {
                         status
                     }
                     5 => {
-                        let vr = rng.below(n_real + 3) as u32;
-                        fmi2SetReal(fmu.c, &vr, 1, &rng.real())
+                        let vr = rng.u64(..n_real + 3) as u32;
+                        fmi2SetReal(fmu.c, &vr, 1, &real(&mut rng))
                     }
                     6 => {
-                        let vr = rng.below(n_real + 3) as u32;
+                        let vr = rng.u64(..n_real + 3) as u32;
                         fmi2GetReal(fmu.c, &vr, 1, &mut 0.0)
                     }
                     7 => {
-                        let k = rng.below(categories.len() as u64) as usize;
+                        let k = rng.u64(..categories.len() as u64) as usize;
                         fmi2SetDebugLogging(
                             fmu.c,
-                            rng.below(2) as i32,
+                            rng.u64(..2) as i32,
                             1,
                             [categories[k].as_ptr()].as_ptr(),
                         )
                     }
-                    8 => fmi2GetStatus(fmu.c, rng.below(5) as i32, &mut fmi2OK),
+                    8 => fmi2GetStatus(fmu.c, rng.u64(..5) as i32, &mut fmi2OK),
                     9 => {
                         let mut state = null_mut();
                         let mut status = fmi2GetFMUstate(fmu.c, &mut state);
@@ -132,17 +127,17 @@ fn random_call_sequences_never_panic_hang_or_accept_forged_states() {
                         status
                     }
                     10 if !saved.is_empty() => {
-                        let k = rng.below(saved.len() as u64) as usize;
+                        let k = rng.u64(..saved.len() as u64) as usize;
                         let mut bytes = saved[k].clone();
-                        let mutated = rng.below(2) == 0;
+                        let mutated = rng.u64(..2) == 0;
                         if mutated {
-                            match rng.below(3) {
+                            match rng.u64(..3) {
                                 0 => {
-                                    let i = rng.below(bytes.len() as u64) as usize;
-                                    bytes[i] ^= (1u8 << rng.below(8)) as fmi2Byte;
+                                    let i = rng.u64(..bytes.len() as u64) as usize;
+                                    bytes[i] ^= (1u8 << rng.u64(..8)) as fmi2Byte;
                                 }
-                                1 => bytes.truncate(rng.below(bytes.len() as u64) as usize),
-                                _ => bytes.push(rng.next() as fmi2Byte),
+                                1 => bytes.truncate(rng.u64(..bytes.len() as u64) as usize),
+                                _ => bytes.push(rng.u64(..) as fmi2Byte),
                             }
                         }
                         let mut state = null_mut();

@@ -17,19 +17,17 @@ pub use check::{Problem, ValidationError};
 pub use naming::is_structured_name;
 pub use types::*;
 
-use std::fmt;
-
-/// The XML could not be written or read; the message says where.
-#[derive(Debug, Clone, PartialEq)]
-pub struct XmlError(pub String);
-
-impl fmt::Display for XmlError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "modelDescription.xml: {}", self.0)
-    }
+/// The XML could not be written or read; the XML library's error (which says where) is the
+/// source, so `{:#}` through anyhow shows it.
+#[derive(Debug, thiserror::Error)]
+pub enum XmlError {
+    /// Serializing the document failed.
+    #[error("modelDescription.xml: cannot be written")]
+    Write(#[from] quick_xml::SeError),
+    /// The text is not XML or not an FMI 2.0 model description.
+    #[error("modelDescription.xml: not a readable FMI 2.0 model description")]
+    Read(#[from] quick_xml::DeError),
 }
-
-impl std::error::Error for XmlError {}
 
 const DECLARATION: &str = "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
 
@@ -38,14 +36,14 @@ pub fn write(md: &ModelDescription) -> Result<String, XmlError> {
     let mut body = String::new();
     let mut serializer = quick_xml::se::Serializer::new(&mut body);
     serializer.indent(' ', 2);
-    serde::Serialize::serialize(md, serializer).map_err(|e| XmlError(e.to_string()))?;
+    serde::Serialize::serialize(md, serializer)?;
     Ok(format!("{DECLARATION}{body}\n"))
 }
 
 /// Parses a document written by us or any other FMI 2.0 tool (unknown elements such as
 /// `VendorAnnotations`, `ModelExchange` or `Annotations` are skipped).
 pub fn read(xml: &str) -> Result<ModelDescription, XmlError> {
-    quick_xml::de::from_str(xml).map_err(|e| XmlError(e.to_string()))
+    Ok(quick_xml::de::from_str(xml)?)
 }
 
 impl ModelDescription {

@@ -75,7 +75,7 @@ pub fn fmu_entries(point: &DesignPoint, binary: &[u8]) -> Result<Vec<(String, Ve
         .as_ref()
         .map(|cs| cs.model_identifier.clone())
         .ok_or_else(|| anyhow!("the generated model description has no CoSimulation element"))?;
-    let xml = model_description::write(&description).map_err(|e| anyhow!("{e}"))?;
+    let xml = model_description::write(&description)?;
     Ok(vec![
         (archive::MODEL_DESCRIPTION.to_string(), xml.into_bytes()),
         (archive::binary_entry(&model_identifier), binary.to_vec()),

@@ -1,7 +1,7 @@
 //! A fuzz harness of our own over the importer's archive handling (issue 17): mutated FMUs (bit
 //! flips, truncations, spliced garbage) and archives of hostile entries (paths leaving the
 //! folder, absolute paths, symlinks, directories named like files), fixed seed, bounded in count
-//! and time. Holds: opening never panics, nothing is ever written outside the extraction folder,
+//! and time (the seeded generator is `fastrand`'s, as in fmu-stage-cdylib/tests/fuzz.rs). Holds: opening never panics, nothing is ever written outside the extraction folder,
 //! no link is ever extracted, and every refusal names its reason.
 
 mod common;
@@ -11,20 +11,6 @@ use fmi_host::archive::Archive;
 use fmi_host::import::Fmu;
 use std::io::Write;
 use std::time::{Duration, Instant};
-
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
-    }
-    fn below(&mut self, n: u64) -> u64 {
-        self.next() % n
-    }
-}
 
 const MUTATIONS: usize = 150;
 const HOSTILE: usize = 150;
@@ -51,29 +37,29 @@ fn listing(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
 fn mutated_fmus_open_or_fail_cleanly() {
     let scratch = Scratch::new();
     let good = std::fs::read(scratch.export(&common::fixture(), "good")).unwrap();
-    let mut rng = Rng(0xa5c1_0017);
+    let mut rng = fastrand::Rng::with_seed(0xa5c1_0017);
     let started = Instant::now();
     let mut opened = 0;
     for k in 0..MUTATIONS {
         let mut bytes = good.clone();
-        match rng.below(4) {
+        match rng.u64(..4) {
             0 => {
-                for _ in 0..1 + rng.below(8) {
-                    let i = rng.below(bytes.len() as u64) as usize;
-                    bytes[i] ^= 1 << rng.below(8);
+                for _ in 0..1 + rng.u64(..8) {
+                    let i = rng.u64(..bytes.len() as u64) as usize;
+                    bytes[i] ^= 1 << rng.u64(..8);
                 }
             }
-            1 => bytes.truncate(rng.below(bytes.len() as u64) as usize),
+            1 => bytes.truncate(rng.u64(..bytes.len() as u64) as usize),
             2 => {
                 // Garbage into the central directory (the archive's tail).
-                let tail = bytes.len().saturating_sub(1 + rng.below(400) as usize);
+                let tail = bytes.len().saturating_sub(1 + rng.u64(..400) as usize);
                 for b in &mut bytes[tail..] {
-                    *b = rng.next() as u8;
+                    *b = rng.u64(..) as u8;
                 }
             }
             _ => {
-                let i = rng.below(bytes.len() as u64) as usize;
-                let junk: Vec<u8> = (0..rng.below(64)).map(|_| rng.next() as u8).collect();
+                let i = rng.u64(..bytes.len() as u64) as usize;
+                let junk: Vec<u8> = (0..rng.u64(..64)).map(|_| rng.u64(..) as u8).collect();
                 bytes.splice(i..i, junk);
             }
         }
@@ -110,7 +96,7 @@ fn hostile_entries_never_escape_the_extraction_folder() {
     let scratch = Scratch::new();
     let outside = scratch.dir.path().join("outside");
     std::fs::create_dir(&outside).unwrap();
-    let mut rng = Rng(0x0bad_f00d);
+    let mut rng = fastrand::Rng::with_seed(0x0bad_f00d);
     let started = Instant::now();
     for k in 0..HOSTILE {
         // Each archive sits two levels below `outside`, so every escape lands inside `outside`.
@@ -121,13 +107,13 @@ fn hostile_entries_never_escape_the_extraction_folder() {
         let mut zip = zip::ZipWriter::new(std::fs::File::create(&path).unwrap());
         let options = zip::write::SimpleFileOptions::default();
         let mut used = Vec::new();
-        for _ in 0..1 + rng.below(4) {
-            let name = NAMES[rng.below(NAMES.len() as u64) as usize];
+        for _ in 0..1 + rng.u64(..4) {
+            let name = NAMES[rng.u64(..NAMES.len() as u64) as usize];
             if used.contains(&name) {
                 continue;
             }
             used.push(name);
-            if rng.below(4) == 0 {
+            if rng.u64(..4) == 0 {
                 let _ = zip.add_symlink(name, "/etc/passwd", options);
             } else if name.ends_with('/') {
                 let _ = zip.add_directory(name, options);

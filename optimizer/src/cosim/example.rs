@@ -72,7 +72,7 @@ pub fn drive_fmu_entries(binary: &[u8]) -> Result<Vec<(String, Vec<u8>)>> {
     description
         .validate()
         .map_err(|e| anyhow!("the drive's model description is invalid: {e}"))?;
-    let xml = model_description::write(&description).map_err(|e| anyhow!("{e}"))?;
+    let xml = model_description::write(&description)?;
     Ok(vec![
         (MODEL_DESCRIPTION.to_string(), xml.into_bytes()),
         (
