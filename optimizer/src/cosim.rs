@@ -1,7 +1,7 @@
 //! System-level co-simulation: the stage FMU next to motor-drive FMUs in an SSP 1.0 system.
 //!
 //! - [`fmi_host::ssp`]: `SystemStructure.ssd` as plain data (read and written),
-//! - [`fmi_host::master`]: the fixed-step Jacobi / Gauss-Seidel master over the libloading importer,
+//! - [`fmi_host::System`]: the fixed-step Jacobi / Gauss-Seidel master over the libloading importer,
 //! - [`example`]: the ready stage + one-drive-per-actuator system of `optimizer cosim --example`,
 //! - [`reference`]: the monolithic linear reference the co-simulation converges to.
 
@@ -9,7 +9,7 @@ pub mod example;
 pub mod reference;
 
 use anyhow::{anyhow, bail, Context, Result};
-use fmi_host::master::{CosimSettings, Scheme, System};
+use fmi_host::{CosimSettings, Scheme, System};
 use fmu_stage::design_point::DesignPoint;
 use stage_files::write_atomically;
 use std::path::PathBuf;

@@ -6,7 +6,7 @@
 //! from the copy embedded into the optimizer at build time (see `build.rs`).
 
 use anyhow::{anyhow, bail, Context, Result};
-use fmi_host::archive::{self, write_zip_atomically};
+use fmi_host::{binary_entry, write_zip_atomically, DESIGN_ENTRY, MODEL_DESCRIPTION};
 use fmu_stage::design_point::DesignPoint;
 use model_description::{ModelDescription, VariableKind};
 use std::borrow::Cow;
@@ -77,10 +77,10 @@ pub fn fmu_entries(point: &DesignPoint, binary: &[u8]) -> Result<Vec<(String, Ve
         .ok_or_else(|| anyhow!("the generated model description has no CoSimulation element"))?;
     let xml = model_description::write(&description)?;
     Ok(vec![
-        (archive::MODEL_DESCRIPTION.to_string(), xml.into_bytes()),
-        (archive::binary_entry(&model_identifier), binary.to_vec()),
+        (MODEL_DESCRIPTION.to_string(), xml.into_bytes()),
+        (binary_entry(&model_identifier), binary.to_vec()),
         (
-            archive::DESIGN_ENTRY.to_string(),
+            DESIGN_ENTRY.to_string(),
             (point.to_json() + "\n").into_bytes(),
         ),
         (

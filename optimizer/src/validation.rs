@@ -8,8 +8,8 @@
 //! agree to within the sample-and-hold effect, which shrinks linearly with the sample time.
 
 use anyhow::{bail, Context, Result};
-use fmi_host::import::Fmu;
-use fmi_host::simulate::{setpoint_step, SimulationResult};
+use fmi_host::Fmu;
+use fmi_host::{setpoint_step, SimulationResult};
 use fmu_stage::controller;
 use fmu_stage::design_point::DesignPoint;
 use nalgebra::{Complex, DMatrix, DVector};
@@ -586,8 +586,8 @@ impl FmuReport {
 
 /// Entries every FMU exported by this tool has (besides its binary).
 const REQUIRED_ENTRIES: [&str; 3] = [
-    fmi_host::archive::MODEL_DESCRIPTION,
-    fmi_host::archive::DESIGN_ENTRY,
+    fmi_host::MODEL_DESCRIPTION,
+    fmi_host::DESIGN_ENTRY,
     "documentation/index.html",
 ];
 
@@ -620,7 +620,7 @@ fn check(name: &'static str, result: Result<String>) -> Check {
 /// rules), binary (loads, all 34 functions), design point and GUID, then the stepping check.
 /// Later checks that need an earlier one's result are skipped when it failed.
 pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuReport {
-    use fmi_host::archive::{binary_entry, Archive, DESIGN_ENTRY};
+    use fmi_host::{binary_entry, Archive, DESIGN_ENTRY};
     let mut report = FmuReport {
         fmu: path.display().to_string(),
         checks: Vec::new(),
@@ -633,8 +633,7 @@ pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuR
             return report;
         }
     };
-    let description =
-        fmi_host::import::read_model_description(&mut archive).map_err(anyhow::Error::from);
+    let description = fmi_host::read_model_description(&mut archive).map_err(anyhow::Error::from);
     let identifier = description
         .as_ref()
         .ok()
@@ -726,7 +725,7 @@ pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuR
         Ok(format!(
             "{} loads, all {} FMI 2.0 CS functions present, fmi2GetVersion = {}",
             binary_entry(fmu.model_identifier()),
-            fmi_host::binary::FMI2_CS_FUNCTIONS.len(),
+            fmi_host::FMI2_CS_FUNCTIONS.len(),
             fmu.binary().version()
         )),
     ));

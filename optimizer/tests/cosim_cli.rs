@@ -21,7 +21,7 @@ fn text(bytes: &[u8]) -> String {
 
 #[test]
 fn example_is_written_and_runs_with_both_schemes() {
-    let dir = fmi_host::archive::TempDir::new("cosim-cli").unwrap();
+    let dir = fmi_host::TempDir::new("cosim-cli").unwrap();
     let out = dir.path().to_str().unwrap();
     let design = fixture();
     let written = optimizer(&[

@@ -5,8 +5,8 @@
 //!
 //! Run: `cargo bench -p stage-integration-tests --bench fmu_steps`.
 
-use fmi_host::archive::{write_zip_atomically, TempDir};
-use fmi_host::import::Fmu;
+use fmi_host::Fmu;
+use fmi_host::{write_zip_atomically, TempDir};
 use fmu_stage::design_point::DesignPoint;
 use model_description::Causality;
 use optimizer::export::{fmu_binary, fmu_entries};

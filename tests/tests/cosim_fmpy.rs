@@ -7,8 +7,8 @@
 mod common;
 
 use common::{assert_fmpy_validates, fixture, fmpy_python, parse_csv, run_python, Scratch};
-use fmi_host::archive::write_zip_atomically;
-use fmi_host::master::{CosimSettings, Scheme, System};
+use fmi_host::write_zip_atomically;
+use fmi_host::{CosimSettings, Scheme, System};
 use optimizer::cosim::example::{drive_binary, drive_fmu_entries, example_entries, ExampleOptions};
 use std::path::PathBuf;
 

@@ -6,11 +6,11 @@
 mod common;
 
 use common::{fixture, Scratch};
-use fmi_host::archive::write_zip_atomically;
-use fmi_host::import::Fmu;
-use fmi_host::master::{CosimSettings, Scheme, System};
-use fmi_host::simulate::{simulate, InputTable, SimulationResult, SimulationSettings};
 use fmi_host::ssp::SSD_ENTRY;
+use fmi_host::write_zip_atomically;
+use fmi_host::Fmu;
+use fmi_host::{simulate, InputTable, SimulationResult, SimulationSettings};
+use fmi_host::{CosimSettings, Scheme, System};
 use optimizer::cosim::example::{example_entries, ExampleOptions};
 use optimizer::cosim::reference::{monolithic_response, DriveModel};
 use std::path::PathBuf;

@@ -7,8 +7,8 @@
 mod common;
 
 use common::{assert_fmpy_validates, fixture, fmpy_python, parse_csv, run_python as run, Scratch};
-use fmi_host::import::Fmu;
-use fmi_host::simulate::{simulate, InputTable, SimulationSettings};
+use fmi_host::Fmu;
+use fmi_host::{simulate, InputTable, SimulationSettings};
 use std::path::PathBuf;
 
 #[test]

@@ -4,8 +4,8 @@
 mod common;
 
 use common::{fixture, started, step_through, Scratch};
-use fmi_host::binary::{Binary, Instance, InstanceSpec};
-use fmi_host::import::Fmu;
+use fmi_host::Fmu;
+use fmi_host::{Binary, Instance, InstanceSpec};
 
 fn resident_kib() -> u64 {
     let status = std::fs::read_to_string("/proc/self/status").unwrap();
@@ -21,14 +21,14 @@ fn load_instantiate_free_unload_cycles_do_not_leak() {
     let library = scratch.dir.path().join("cycle_stage.so");
     let guid = {
         let fmu = Fmu::open(&scratch.export(&fixture(), "stage")).unwrap();
-        let entry = fmi_host::archive::binary_entry(fmu.model_identifier());
+        let entry = fmi_host::binary_entry(fmu.model_identifier());
         std::fs::copy(fmu.extracted_dir().join(entry), &library).unwrap();
         fmu.description().guid.clone()
     };
     let resources = scratch.dir.path().join("resources");
     std::fs::create_dir_all(&resources).unwrap();
     std::fs::write(resources.join("design.json"), fixture().to_json()).unwrap();
-    let resource_uri = fmi_host::archive::file_uri(&resources).unwrap();
+    let resource_uri = fmi_host::file_uri(&resources).unwrap();
     let is_mapped = || {
         std::fs::read_to_string("/proc/self/maps")
             .unwrap()

@@ -3,10 +3,10 @@
 mod common;
 
 use common::{fixture, Scratch};
-use fmi_host::archive::{binary_entry, DESIGN_ENTRY, MODEL_DESCRIPTION};
-use fmi_host::binary::Binary;
-use fmi_host::import::Fmu;
-use fmi_host::simulate::{simulate, InputTable, SimulationSettings};
+use fmi_host::Binary;
+use fmi_host::Fmu;
+use fmi_host::{binary_entry, DESIGN_ENTRY, MODEL_DESCRIPTION};
+use fmi_host::{simulate, InputTable, SimulationSettings};
 use optimizer::validation::{validate_fmu, SteppingSettings};
 
 fn open_error(path: &std::path::Path) -> String {

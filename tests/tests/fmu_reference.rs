@@ -5,8 +5,8 @@
 mod common;
 
 use common::{fixture, fixture_with_sample_time, Scratch};
-use fmi_host::import::Fmu;
-use fmi_host::simulate::setpoint_step;
+use fmi_host::setpoint_step;
+use fmi_host::Fmu;
 use optimizer::validation::{stepping_check, ClosedLoop, SteppingSettings};
 
 fn z_error(scratch: &Scratch, sample_time_s: f64) -> f64 {

@@ -7,7 +7,7 @@
 mod common;
 
 use common::Scratch;
-use fmi_host::binary::{Binary, Instance, InstanceSpec, Status};
+use fmi_host::{Binary, Instance, InstanceSpec, Status};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

@@ -4,7 +4,7 @@
 mod common;
 
 use common::{fixture, started, step_through, Scratch};
-use fmi_host::import::Fmu;
+use fmi_host::Fmu;
 
 fn open_fixture(scratch: &Scratch) -> Fmu {
     Fmu::open(&scratch.export(&fixture(), "stage")).unwrap()

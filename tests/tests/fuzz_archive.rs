@@ -7,8 +7,8 @@
 mod common;
 
 use common::Scratch;
-use fmi_host::archive::Archive;
-use fmi_host::import::Fmu;
+use fmi_host::Archive;
+use fmi_host::Fmu;
 use std::io::Write;
 use std::time::{Duration, Instant};
 

@@ -1,8 +1,8 @@
 //! `optimizer simulate`: steps an FMU and writes every output as CSV.
 
 use anyhow::{anyhow, Context, Result};
-use fmi_host::import::Fmu;
-use fmi_host::simulate::{simulate, InputTable, SimulationSettings};
+use fmi_host::Fmu;
+use fmi_host::{simulate, InputTable, SimulationSettings};
 use stage_files::write_atomically;
 use std::path::PathBuf;
 

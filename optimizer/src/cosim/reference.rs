@@ -8,7 +8,7 @@
 //! Ts / `substeps` (error O((w dt)^4), far below the co-simulation errors it is compared with).
 
 use anyhow::{bail, Result};
-use fmi_host::simulate::SimulationResult;
+use fmi_host::SimulationResult;
 use fmu_drive::DriveParameters;
 use fmu_stage::controller::{self, SisoSs};
 use fmu_stage::design_point::DesignPoint;

@@ -1,7 +1,7 @@
 //! Helpers shared by the FMU tests: the hand-made fixture and FMUs exported from it.
 #![allow(dead_code)]
 
-use fmi_host::archive::{write_zip_atomically, TempDir};
+use fmi_host::{write_zip_atomically, TempDir};
 use fmu_stage::design_point::DesignPoint;
 use optimizer::export::{fmu_binary, fmu_entries};
 use std::path::PathBuf;
@@ -52,8 +52,8 @@ pub fn fixture_with_sample_time(sample_time_s: f64) -> DesignPoint {
     point
 }
 
-use fmi_host::binary::Instance;
-use fmi_host::import::Fmu;
+use fmi_host::Fmu;
+use fmi_host::Instance;
 
 /// Value references of `names`.
 pub fn references(fmu: &Fmu, names: &[&str]) -> Vec<u32> {
