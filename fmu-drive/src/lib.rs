@@ -4,15 +4,16 @@
 //! One FMU instance is one actuator channel (a four-actuator stage uses four instances of the
 //! same FMU): the channel count is then a property of the system structure, not of the drive.
 //!
-//! - [`parameters`]: the documented parameters and the current-loop PI design,
+//! - `parameters` ([`DriveParameters`]): the documented parameters and the current-loop PI design,
 //! - [`variables`]: the variable table (single source of names and value references) and the
 //!   modelDescription.xml,
-//! - [`model`]: the dynamics (current-loop PI, L-R coil, back-EMF, saturations) and the
+//! - `model` ([`Drive`]): the dynamics (current-loop PI, L-R coil, back-EMF, saturations) and the
 //!   [`fmi2_cs::Model`] implementation.
 
-pub mod model;
-pub mod parameters;
-pub mod variables;
-
-pub use model::{Drive, DriveState};
+// The public surface; `variables` stays a namespace (the FMU's variable table and description).
+pub use model::{Drive, DriveState, MAX_INTERNAL_STEPS};
 pub use parameters::DriveParameters;
+
+mod model;
+mod parameters;
+pub mod variables;

@@ -8,8 +8,8 @@ mod common;
 use common::*;
 use fmu_stage::controller;
 use fmu_stage::design_point::DesignPoint;
-use fmu_stage::model::Model;
 use fmu_stage::variables::variables;
+use fmu_stage::Model;
 use fmu_stage_binary::fmi2Status::{fmi2Error, fmi2OK};
 use fmu_stage_binary::*;
 use nalgebra::{DMatrix, DVector};
@@ -129,7 +129,7 @@ fn huge_communication_steps_are_refused_quickly() {
     );
     let fmu = Fmu::instantiate(&dp);
     fmu.initialize();
-    let limit = fmu_stage::model::MAX_TICKS_PER_STEP as f64 * dp.sample_time_s;
+    let limit = fmu_stage::MAX_TICKS_PER_STEP as f64 * dp.sample_time_s;
     assert_eq!(fmu.step(0.0, 0.5 * limit.min(2.0)), fmi2OK);
 }
 

@@ -419,9 +419,7 @@ pub fn stepping_check(
     }
     let ticks_per_step = settings.communication_step_s / point.sample_time_s;
     let ticks = settings.duration_s / point.sample_time_s * point.n_channels() as f64;
-    if !(ticks_per_step <= fmu_stage::model::MAX_TICKS_PER_STEP as f64
-        && ticks <= MAX_STEPPING_TICKS)
-    {
+    if !(ticks_per_step <= fmu_stage::MAX_TICKS_PER_STEP as f64 && ticks <= MAX_STEPPING_TICKS) {
         bail!(
             "stepping check: sample time {} s against communication step {} s and {} s per \
              channel is {ticks_per_step:.3e} ticks per step and {ticks:.3e} in all (limits \
@@ -429,7 +427,7 @@ pub fn stepping_check(
             point.sample_time_s,
             settings.communication_step_s,
             settings.duration_s,
-            fmu_stage::model::MAX_TICKS_PER_STEP
+            fmu_stage::MAX_TICKS_PER_STEP
         );
     }
     let closed_loop = ClosedLoop::new(point);

@@ -137,7 +137,7 @@ mod tests {
         let ts = point.sample_time_s;
         let step_m = 1e-6;
 
-        let mut fmu = fmu_stage::model::Model::new(&point);
+        let mut fmu = fmu_stage::Model::new(&point);
         let setpoint = fmu.variables().real_vr("setpoint.z").unwrap();
         let position = fmu.variables().real_vr("position.z").unwrap();
         fmu.set_real(setpoint, step_m).unwrap();
