@@ -11,7 +11,6 @@
 //! - `t_y`: n_channels x n_sensors (sensor readings -> channel coordinates).
 
 use serde::{Deserialize, Serialize};
-use std::fmt;
 
 /// The value of [`DesignPoint::schema`] this version reads and writes.
 pub const SCHEMA: &str = "stage-design-point/1";
@@ -112,27 +111,26 @@ pub struct Provenance {
     pub tool_version: String,
 }
 
-/// A design point that fails validation; the message names the offending field.
-#[derive(Debug, Clone, PartialEq)]
-pub struct DesignPointError(pub String);
-
-impl fmt::Display for DesignPointError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "invalid design point: {}", self.0)
-    }
+/// A design point that cannot be read or fails validation.
+#[derive(Debug, thiserror::Error)]
+pub enum DesignPointError {
+    /// Not JSON of the design point's shape: serde_json's error itself (line, column,
+    /// category), shown in the message (so it is not also a `source`, which would repeat it).
+    #[error("invalid design point: malformed JSON: {0}")]
+    Json(serde_json::Error),
+    /// A field fails validation; the message names it.
+    #[error("invalid design point: {0}")]
+    Invalid(String),
 }
 
-impl std::error::Error for DesignPointError {}
-
 fn invalid<T>(message: String) -> Result<T, DesignPointError> {
-    Err(DesignPointError(message))
+    Err(DesignPointError::Invalid(message))
 }
 
 impl DesignPoint {
     /// Parses and validates a design point from JSON text.
     pub fn from_json(text: &str) -> Result<Self, DesignPointError> {
-        let point: DesignPoint = serde_json::from_str(text)
-            .map_err(|e| DesignPointError(format!("malformed JSON: {e}")))?;
+        let point: DesignPoint = serde_json::from_str(text).map_err(DesignPointError::Json)?;
         point.validate()?;
         Ok(point)
     }
@@ -372,6 +370,18 @@ mod tests {
     fn refused(point: &DesignPoint, needle: &str) {
         let err = point.validate().unwrap_err().to_string();
         assert!(err.contains(needle), "expected {needle:?} in: {err}");
+    }
+
+    #[test]
+    fn malformed_json_keeps_serde_json_error() {
+        let err = DesignPoint::from_json("{\"schema\": ").unwrap_err();
+        let DesignPointError::Json(json) = &err else {
+            panic!("{err:?}")
+        };
+        assert!(json.is_eof() && json.line() == 1, "{json:?}");
+        assert!(err
+            .to_string()
+            .starts_with("invalid design point: malformed JSON: EOF"));
     }
 
     // Issue 17 item 1: 10^6 modes exported and aborted validate-fmu (a 32 TB allocation).
