@@ -17,16 +17,17 @@ pub use check::{Problem, ValidationError};
 pub use naming::is_structured_name;
 pub use types::*;
 
-/// The XML could not be written or read; the XML library's error (which says where) is the
-/// source, so `{:#}` through anyhow shows it.
+/// The XML could not be written or read: quick-xml's error itself, which says where. It is
+/// shown in the message and not also a `source`: quick-xml's errors show their own causes, so a
+/// chain would repeat them.
 #[derive(Debug, thiserror::Error)]
 pub enum XmlError {
     /// Serializing the document failed.
-    #[error("modelDescription.xml: cannot be written")]
-    Write(#[from] quick_xml::SeError),
+    #[error("modelDescription.xml: {0}")]
+    Write(quick_xml::SeError),
     /// The text is not XML or not an FMI 2.0 model description.
-    #[error("modelDescription.xml: not a readable FMI 2.0 model description")]
-    Read(#[from] quick_xml::DeError),
+    #[error("modelDescription.xml: {0}")]
+    Read(quick_xml::DeError),
 }
 
 const DECLARATION: &str = "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
@@ -36,14 +37,14 @@ pub fn write(md: &ModelDescription) -> Result<String, XmlError> {
     let mut body = String::new();
     let mut serializer = quick_xml::se::Serializer::new(&mut body);
     serializer.indent(' ', 2);
-    serde::Serialize::serialize(md, serializer)?;
+    serde::Serialize::serialize(md, serializer).map_err(XmlError::Write)?;
     Ok(format!("{DECLARATION}{body}\n"))
 }
 
 /// Parses a document written by us or any other FMI 2.0 tool (unknown elements such as
 /// `VendorAnnotations`, `ModelExchange` or `Annotations` are skipped).
 pub fn read(xml: &str) -> Result<ModelDescription, XmlError> {
-    Ok(quick_xml::de::from_str(xml)?)
+    quick_xml::de::from_str(xml).map_err(XmlError::Read)
 }
 
 impl ModelDescription {
