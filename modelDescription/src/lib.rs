@@ -17,19 +17,18 @@ pub use check::{Problem, ValidationError};
 pub use naming::is_structured_name;
 pub use types::*;
 
-use std::fmt;
-
-/// The XML could not be written or read; the message says where.
-#[derive(Debug, Clone, PartialEq)]
-pub struct XmlError(pub String);
-
-impl fmt::Display for XmlError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "modelDescription.xml: {}", self.0)
-    }
+/// The XML could not be written or read: quick-xml's error itself, which says where. It is
+/// shown in the message and not also a `source`: quick-xml's errors show their own causes, so a
+/// chain would repeat them.
+#[derive(Debug, thiserror::Error)]
+pub enum XmlError {
+    /// Serializing the document failed.
+    #[error("modelDescription.xml: {0}")]
+    Write(quick_xml::SeError),
+    /// The text is not XML or not an FMI 2.0 model description.
+    #[error("modelDescription.xml: {0}")]
+    Read(quick_xml::DeError),
 }
-
-impl std::error::Error for XmlError {}
 
 const DECLARATION: &str = "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
 
@@ -38,14 +37,14 @@ pub fn write(md: &ModelDescription) -> Result<String, XmlError> {
     let mut body = String::new();
     let mut serializer = quick_xml::se::Serializer::new(&mut body);
     serializer.indent(' ', 2);
-    serde::Serialize::serialize(md, serializer).map_err(|e| XmlError(e.to_string()))?;
+    serde::Serialize::serialize(md, serializer).map_err(XmlError::Write)?;
     Ok(format!("{DECLARATION}{body}\n"))
 }
 
 /// Parses a document written by us or any other FMI 2.0 tool (unknown elements such as
 /// `VendorAnnotations`, `ModelExchange` or `Annotations` are skipped).
 pub fn read(xml: &str) -> Result<ModelDescription, XmlError> {
-    quick_xml::de::from_str(xml).map_err(|e| XmlError(e.to_string()))
+    quick_xml::de::from_str(xml).map_err(XmlError::Read)
 }
 
 impl ModelDescription {

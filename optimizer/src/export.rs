@@ -6,7 +6,7 @@
 //! from the copy embedded into the optimizer at build time (see `build.rs`).
 
 use anyhow::{anyhow, bail, Context, Result};
-use fmi_host::archive::{self, write_zip_atomically};
+use fmi_host::{binary_entry, write_zip_atomically, DESIGN_ENTRY, MODEL_DESCRIPTION};
 use fmu_stage::design_point::DesignPoint;
 use model_description::{ModelDescription, VariableKind};
 use std::borrow::Cow;
@@ -75,12 +75,12 @@ pub fn fmu_entries(point: &DesignPoint, binary: &[u8]) -> Result<Vec<(String, Ve
         .as_ref()
         .map(|cs| cs.model_identifier.clone())
         .ok_or_else(|| anyhow!("the generated model description has no CoSimulation element"))?;
-    let xml = model_description::write(&description).map_err(|e| anyhow!("{e}"))?;
+    let xml = model_description::write(&description)?;
     Ok(vec![
-        (archive::MODEL_DESCRIPTION.to_string(), xml.into_bytes()),
-        (archive::binary_entry(&model_identifier), binary.to_vec()),
+        (MODEL_DESCRIPTION.to_string(), xml.into_bytes()),
+        (binary_entry(&model_identifier), binary.to_vec()),
         (
-            archive::DESIGN_ENTRY.to_string(),
+            DESIGN_ENTRY.to_string(),
             (point.to_json() + "\n").into_bytes(),
         ),
         (
@@ -106,7 +106,7 @@ pub fn write_fmu(point: &DesignPoint, out_path: &Path) -> Result<()> {
     }
     let binary = fmu_binary()?;
     let entries = fmu_entries(point, &binary)?;
-    write_zip_atomically(out_path, &entries)
+    Ok(write_zip_atomically(out_path, &entries)?)
 }
 
 fn escape_html(text: &str) -> String {

@@ -8,8 +8,8 @@
 //! agree to within the sample-and-hold effect, which shrinks linearly with the sample time.
 
 use anyhow::{bail, Context, Result};
-use fmi_host::import::Fmu;
-use fmi_host::simulate::{setpoint_step, SimulationResult};
+use fmi_host::Fmu;
+use fmi_host::{setpoint_step, SimulationResult};
 use fmu_stage::controller;
 use fmu_stage::design_point::DesignPoint;
 use nalgebra::{Complex, DMatrix, DVector};
@@ -419,9 +419,7 @@ pub fn stepping_check(
     }
     let ticks_per_step = settings.communication_step_s / point.sample_time_s;
     let ticks = settings.duration_s / point.sample_time_s * point.n_channels() as f64;
-    if !(ticks_per_step <= fmu_stage::model::MAX_TICKS_PER_STEP as f64
-        && ticks <= MAX_STEPPING_TICKS)
-    {
+    if !(ticks_per_step <= fmu_stage::MAX_TICKS_PER_STEP as f64 && ticks <= MAX_STEPPING_TICKS) {
         bail!(
             "stepping check: sample time {} s against communication step {} s and {} s per \
              channel is {ticks_per_step:.3e} ticks per step and {ticks:.3e} in all (limits \
@@ -429,7 +427,7 @@ pub fn stepping_check(
             point.sample_time_s,
             settings.communication_step_s,
             settings.duration_s,
-            fmu_stage::model::MAX_TICKS_PER_STEP
+            fmu_stage::MAX_TICKS_PER_STEP
         );
     }
     let closed_loop = ClosedLoop::new(point);
@@ -586,8 +584,8 @@ impl FmuReport {
 
 /// Entries every FMU exported by this tool has (besides its binary).
 const REQUIRED_ENTRIES: [&str; 3] = [
-    fmi_host::archive::MODEL_DESCRIPTION,
-    fmi_host::archive::DESIGN_ENTRY,
+    fmi_host::MODEL_DESCRIPTION,
+    fmi_host::DESIGN_ENTRY,
     "documentation/index.html",
 ];
 
@@ -620,7 +618,7 @@ fn check(name: &'static str, result: Result<String>) -> Check {
 /// rules), binary (loads, all 34 functions), design point and GUID, then the stepping check.
 /// Later checks that need an earlier one's result are skipped when it failed.
 pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuReport {
-    use fmi_host::archive::{binary_entry, Archive, DESIGN_ENTRY};
+    use fmi_host::{binary_entry, Archive, DESIGN_ENTRY};
     let mut report = FmuReport {
         fmu: path.display().to_string(),
         checks: Vec::new(),
@@ -629,11 +627,11 @@ pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuR
     let mut archive = match Archive::open(path) {
         Ok(a) => a,
         Err(e) => {
-            report.checks.push(check("archive", Err(e)));
+            report.checks.push(check("archive", Err(e.into())));
             return report;
         }
     };
-    let description = fmi_host::import::read_model_description(&mut archive);
+    let description = fmi_host::read_model_description(&mut archive).map_err(anyhow::Error::from);
     let identifier = description
         .as_ref()
         .ok()
@@ -680,6 +678,7 @@ pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuR
     ));
     let point = archive
         .read_text(DESIGN_ENTRY)
+        .map_err(anyhow::Error::from)
         .and_then(|t| DesignPoint::from_json(&t).map_err(anyhow::Error::from));
     report.checks.push(check(
         "design point",
@@ -715,7 +714,7 @@ pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuR
     let fmu = match Fmu::open(path) {
         Ok(fmu) => fmu,
         Err(e) => {
-            report.checks.push(check("binary", Err(e)));
+            report.checks.push(check("binary", Err(e.into())));
             return report;
         }
     };
@@ -724,7 +723,7 @@ pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuR
         Ok(format!(
             "{} loads, all {} FMI 2.0 CS functions present, fmi2GetVersion = {}",
             binary_entry(fmu.model_identifier()),
-            fmi_host::binary::FMI2_CS_FUNCTIONS.len(),
+            fmi_host::FMI2_CS_FUNCTIONS.len(),
             fmu.binary().version()
         )),
     ));

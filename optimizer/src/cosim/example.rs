@@ -9,11 +9,11 @@
 
 use crate::export::{binary_or_override, fmu_binary, fmu_entries};
 use anyhow::{anyhow, bail, Context, Result};
-use fmi_host::archive::{binary_entry, write_zip_atomically, MODEL_DESCRIPTION};
 use fmi_host::ssp::{
     Component, Connection, Connector, Kind, Parameter, ParameterValue, SignalType, SystemStructure,
     SSD_ENTRY,
 };
+use fmi_host::{binary_entry, write_zip_atomically, MODEL_DESCRIPTION};
 use fmu_drive::DriveParameters;
 use fmu_stage::design_point::DesignPoint;
 use std::borrow::Cow;
@@ -72,7 +72,7 @@ pub fn drive_fmu_entries(binary: &[u8]) -> Result<Vec<(String, Vec<u8>)>> {
     description
         .validate()
         .map_err(|e| anyhow!("the drive's model description is invalid: {e}"))?;
-    let xml = model_description::write(&description).map_err(|e| anyhow!("{e}"))?;
+    let xml = model_description::write(&description)?;
     Ok(vec![
         (MODEL_DESCRIPTION.to_string(), xml.into_bytes()),
         (
