@@ -11,6 +11,7 @@
 pub mod control_step;
 pub mod cosim;
 pub mod export;
+pub mod imported;
 pub mod pictures;
 pub mod place;
 pub mod study;

@@ -21,7 +21,9 @@ pub enum ModesSource {
         path: PathBuf,
         theta: Option<String>,
     },
-    /// A modal result written as JSON (`SurfaceModes`), placed with default settings.
+    /// A modal result written as JSON (`SurfaceModes`), placed with default settings; or a modal
+    /// model of an external FE tool (`.frd`, `.vtu`, modal-model `.toml`: crate `modal-import`),
+    /// placed with its settings and domains.
     File(PathBuf),
 }
 
@@ -77,7 +79,7 @@ impl PlaceReport {
 
 /// Runs the command.
 pub fn run(req: &PlaceRequest) -> Result<()> {
-    let (modes, mut settings) = resolve(&req.source)?;
+    let (modes, mut settings, imported) = resolve(&req.source)?;
     let modes = &modes;
     if let Some(g) = req.gamma {
         settings.gamma = g;
@@ -85,11 +87,24 @@ pub fn run(req: &PlaceRequest) -> Result<()> {
     if req.general {
         settings.search = Search::General;
     }
-    let placement = place(modes, &settings)?;
-    let sweep = gamma_sweep(modes, &settings, &req.sweep)?;
+    if let (Some(m), false) = (&imported, req.json) {
+        eprint!("{}", crate::imported::ImportSummary::new(m).text());
+    }
+    let (placement, sweep) = match &imported {
+        Some(m) => {
+            let at = |gamma: f64| {
+                crate::imported::place_imported(m, &PlacementSettings { gamma, ..settings.clone() })
+                    .with_context(|| format!("placement at gamma = {gamma}"))
+            };
+            let sweep = req.sweep.iter().map(|&g| at(g)).collect::<Result<Vec<_>>>()?;
+            (crate::imported::place_imported(m, &settings)?, sweep)
+        }
+        None => (place(modes, &settings)?, gamma_sweep(modes, &settings, &req.sweep)?),
+    };
     let report = PlaceReport::new(placement, sweep);
     if let Some(dir) = &req.out {
-        write_outputs(dir, modes, &settings, &report)?;
+        let mask = imported.as_ref().map(|m| m.on_surface.as_slice());
+        write_outputs(dir, modes, &settings, &report, mask)?;
     }
     if req.json {
         println!("{}", serde_json::to_string(&report)?);
@@ -99,13 +114,20 @@ pub fn run(req: &PlaceRequest) -> Result<()> {
     Ok(())
 }
 
-/// The modal result and the placement settings of a source.
-fn resolve(source: &ModesSource) -> Result<(SurfaceModes, PlacementSettings)> {
+/// The modal result and the placement settings of a source (and the imported model, for a
+/// modal model of an external FE tool).
+fn resolve(
+    source: &ModesSource,
+) -> Result<(SurfaceModes, PlacementSettings, Option<modal_import::ImportedModel>)> {
     match source {
-        ModesSource::File(path) => Ok((load_modes(path)?, PlacementSettings::default())),
+        ModesSource::File(path) if crate::imported::is_modal_model(path) => {
+            let model = crate::imported::load(path)?;
+            Ok((model.surface.clone(), model.placement.clone(), Some(model)))
+        }
+        ModesSource::File(path) => Ok((load_modes(path)?, PlacementSettings::default(), None)),
         ModesSource::Spec { path, theta } => {
             let analyzed = analyze_spec(path, theta.as_deref())?;
-            Ok((analyzed.analysis.surface, analyzed.placement))
+            Ok((analyzed.analysis.surface, analyzed.placement, None))
         }
     }
 }
@@ -174,6 +196,7 @@ fn write_outputs(
     modes: &SurfaceModes,
     settings: &PlacementSettings,
     report: &PlaceReport,
+    on_surface: Option<&[bool]>,
 ) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     stage_files::write_atomically(
@@ -190,7 +213,7 @@ fn write_outputs(
     } else {
         "gamma_sweep.png"
     };
-    figures::plot_gamma_sweep(modes, settings, panels, &dir.join(name))?;
+    figures::plot_gamma_sweep_on(modes, settings, panels, on_surface, &dir.join(name))?;
     plot_plants(
         modes,
         settings,

@@ -14,11 +14,15 @@ use std::path::PathBuf;
 #[derive(clap::Args)]
 pub struct ControlArgs {
     /// Stage spec, e.g. optimizer/specs/case1-proposed.toml.
-    #[arg(long)]
-    spec: std::path::PathBuf,
+    #[arg(long, required_unless_present = "modes", conflicts_with = "modes")]
+    spec: Option<std::path::PathBuf>,
     /// Design vector t_b,w_e,s,w_i,h_r in mm (default: the spec's theta_p).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, requires = "spec")]
     theta: Option<String>,
+    /// Or a modal model of an external FE tool instead of --spec/--theta: a modal-model .toml, or
+    /// a .frd / .vtu (with an optional .toml of the same stem next to it).
+    #[arg(long)]
+    modes: Option<std::path::PathBuf>,
     /// Output directory.
     #[arg(long, default_value = "out/control")]
     out: std::path::PathBuf,
@@ -29,8 +33,13 @@ pub struct ControlArgs {
 
 /// Runs `optimizer control`; prints the report table and the out directory.
 pub fn run(args: ControlArgs) -> anyhow::Result<()> {
+    if let Some(modes) = &args.modes {
+        return run_imported(modes, &args.out, args.compare.as_deref());
+    }
     let command = ControlCommand {
-        spec: args.spec,
+        spec: args
+            .spec
+            .ok_or_else(|| anyhow::anyhow!("control needs --spec or --modes"))?,
         theta: args.theta,
         out_dir: args.out,
         compare: args.compare,
@@ -100,4 +109,31 @@ pub fn run_control_command(command: &ControlCommand) -> anyhow::Result<ControlOu
         )?;
     }
     Ok(outcome)
+}
+
+/// `optimizer control --modes FILE`: the chain on an imported modal model (placement with its
+/// settings and domains, control design), the same outputs as with a spec plus `import.json`,
+/// `placement.json`, `placement.png` and `modes/`.
+fn run_imported(
+    modes: &std::path::Path,
+    out_dir: &std::path::Path,
+    compare: Option<&std::path::Path>,
+) -> anyhow::Result<()> {
+    let model = optimizer::imported::load(modes)?;
+    eprint!("{}", optimizer::imported::ImportSummary::new(&model).text());
+    let run =
+        optimizer::imported::run_chain(&model, out_dir, &optimizer::imported::ChainOptions::default())?;
+    if let Some(other_path) = compare {
+        let text = std::fs::read_to_string(other_path)
+            .with_context(|| format!("reading {}", other_path.display()))?;
+        let other = DesignPoint::from_json(&text)
+            .with_context(|| format!("--compare {}", other_path.display()))?;
+        plot_loop_gains(
+            &[(model.name.as_str(), &run.control.point), (other.name.as_str(), &other)],
+            &out_dir.join("loop-gains-compare.png"),
+        )?;
+    }
+    print!("{}", run.control.report.summary());
+    println!("wrote {}", out_dir.display());
+    Ok(())
 }

@@ -4,7 +4,12 @@
 #[derive(clap::Args)]
 pub struct ExportFmuArgs {
     /// The design point JSON.
-    design: std::path::PathBuf,
+    #[arg(required_unless_present = "modes", conflicts_with = "modes")]
+    design: Option<std::path::PathBuf>,
+    /// Or a modal model of an external FE tool (.toml, .frd, .vtu): placement and control design
+    /// with its settings, then the FMU of that design point.
+    #[arg(long)]
+    modes: Option<std::path::PathBuf>,
     /// The FMU to write (must end in .fmu).
     #[arg(short, long)]
     output: std::path::PathBuf,
@@ -12,5 +17,16 @@ pub struct ExportFmuArgs {
 
 /// Runs `optimizer export-fmu`.
 pub fn run(args: ExportFmuArgs) -> anyhow::Result<()> {
-    optimizer::export::export_fmu(&args.design, &args.output)
+    match (&args.design, &args.modes) {
+        (Some(design), _) => optimizer::export::export_fmu(design, &args.output),
+        (None, Some(modes)) => {
+            let model = optimizer::imported::load(modes)?;
+            let placement =
+                optimizer::imported::place_imported(&model, &model.placement)?;
+            let request = optimizer::imported::control_request(&model, &placement, None);
+            let outcome = optimizer::control_step::run_control(&request)?;
+            optimizer::export::write_fmu(&outcome.point, &args.output)
+        }
+        (None, None) => anyhow::bail!("export-fmu needs a design point or --modes"),
+    }
 }

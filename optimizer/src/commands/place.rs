@@ -11,7 +11,8 @@ pub struct PlaceArgs {
     /// Design t_b,w_e,s,w_i,h_r in mm (default: the spec's geometry.theta_p).
     #[arg(long, requires = "spec")]
     theta: Option<String>,
-    /// Or a modal result to place on (SurfaceModes JSON), with default settings.
+    /// Or a modal result to place on: SurfaceModes JSON (default settings), or a modal model of an
+    /// external FE tool (.frd, .vtu, or a modal-model .toml with its settings and domains).
     #[arg(long)]
     modes: Option<std::path::PathBuf>,
     /// Weight of the uncontrolled modes (default: the settings' gamma, 50).

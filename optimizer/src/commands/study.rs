@@ -6,7 +6,12 @@ use stage_codesign::optimize::Method;
 #[derive(clap::Args)]
 pub struct StudyArgs {
     /// case1, case2, or a study TOML file naming two specs (e.g. optimizer/specs/case1-study.toml).
-    case: String,
+    #[arg(required_unless_present = "modes", conflicts_with = "modes")]
+    case: Option<String>,
+    /// Or the chain without geometry optimization on a modal model of an external FE tool (.toml,
+    /// .frd, .vtu): placement -> control -> design point -> FMU -> validation (default out/<name>).
+    #[arg(long, conflicts_with_all = ["method", "element_size_mm"])]
+    modes: Option<std::path::PathBuf>,
     /// Output directory (default: out/<case>).
     #[arg(long)]
     out: Option<std::path::PathBuf>,
@@ -23,8 +28,39 @@ pub struct StudyArgs {
 
 /// Runs `optimizer study`; prints the summary (or study.json with --json).
 pub fn run(args: StudyArgs) -> anyhow::Result<()> {
+    if let Some(modes) = &args.modes {
+        let model = optimizer::imported::load(modes)?;
+        let out = args
+            .out
+            .clone()
+            .unwrap_or_else(|| std::path::Path::new("out").join(&model.name));
+        let study = optimizer::imported::run_study(&model, &out, !args.json)?;
+        if args.json {
+            println!("{}", serde_json::to_string(&study)?);
+        } else {
+            eprint!("{}", study.import.text());
+            for (name, c) in &study.channels {
+                println!(
+                    "{name:>8}: bandwidth {:7.2} Hz, ||S|| {:.3}, stable {}",
+                    c.bandwidth_hz, c.max_sensitivity, c.stable
+                );
+            }
+            println!(
+                "MIMO stable {}, max sigma(S) {:.3}; FMU {} validated: {}; wrote {}",
+                study.mimo_stable,
+                study.mimo_max_sensitivity,
+                study.fmu.display(),
+                study.fmu_validated,
+                out.display()
+            );
+        }
+        anyhow::ensure!(study.fmu_validated, "the FMU failed validation (see validation.json)");
+        return Ok(());
+    }
     let request = optimizer::study::StudyRequest {
-        source: args.case,
+        source: args
+            .case
+            .ok_or_else(|| anyhow::anyhow!("study needs a case or --modes"))?,
         out_dir: args.out,
         method: args.method,
         element_size_mm: args.element_size_mm,

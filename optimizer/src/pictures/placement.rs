@@ -77,16 +77,32 @@ pub fn plot_gamma_sweep(
     placements: &[Placement],
     path: &Path,
 ) -> Result<()> {
+    plot_gamma_sweep_on(modes, settings, placements, None, path)
+}
+
+/// [`plot_gamma_sweep`] on a surface that need not fill its grid: grid nodes whose `on_surface`
+/// entry is false (an imported surface's holes and outline) are drawn grey. Panels follow the
+/// surface's aspect ratio.
+pub fn plot_gamma_sweep_on(
+    modes: &SurfaceModes,
+    settings: &PlacementSettings,
+    placements: &[Placement],
+    on_surface: Option<&[bool]>,
+    path: &Path,
+) -> Result<()> {
     let cols = placements.len().clamp(1, 4);
     let rows = placements.len().div_ceil(cols).max(1);
-    write_png(path, (cols as u32 * 330, rows as u32 * 350), |root| {
+    let span = |l: &[f64]| (l[l.len() - 1] - l[0]).abs().max(f64::MIN_POSITIVE);
+    let ratio = (span(&modes.y_m) / span(&modes.x_m)).clamp(0.25, 4.0);
+    let height = (310.0 * ratio).round() as u32 + 40;
+    write_png(path, (cols as u32 * 330, rows as u32 * height), |root| {
         for (panel, p) in root.split_evenly((rows, cols)).iter().zip(placements) {
             let s = PlacementSettings {
                 gamma: p.gamma,
                 ..settings.clone()
             };
             let field = Candidates::on_grid(modes, &s, None)?;
-            draw_panel(panel, modes, &field, p)
+            draw_panel(panel, modes, &field, p, on_surface)
                 .map_err(|e| anyhow!("drawing gamma {}: {e}", p.gamma))?;
         }
         Ok(())
@@ -100,6 +116,7 @@ fn draw_panel(
     modes: &SurfaceModes,
     field: &Candidates,
     p: &Placement,
+    on_surface: Option<&[bool]>,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let (x0, x1) = (modes.x_m[0], modes.x_m[modes.nx() - 1]);
     let (y0, y1) = (modes.y_m[0], modes.y_m[modes.ny() - 1]);
@@ -140,10 +157,12 @@ fn draw_panel(
     chart.draw_series(field.score.iter().enumerate().map(|(k, s)| {
         let ((xa, xb), (ya, yb)) = (half(&modes.x_m, k % nx), half(&modes.y_m, k / nx));
         let t = s / scale;
-        Rectangle::new(
-            [(xa, ya), (xb, yb)],
-            diverging(t.signum() * t.abs().sqrt()).filled(),
-        )
+        let colour = if on_surface.is_some_and(|m| !m[k]) {
+            RGBColor(200, 200, 200)
+        } else {
+            diverging(t.signum() * t.abs().sqrt())
+        };
+        Rectangle::new([(xa, ya), (xb, yb)], colour.filled())
     }))?;
     for mode in modes.flexible.iter().skip(1).take(3) {
         let blue = RGBColor(20, 60, 220).stroke_width(2);
