@@ -155,12 +155,16 @@ impl Face {
         let (mut r, mut s) = if triangle { (1.0 / 3.0, 1.0 / 3.0) } else { (0.0, 0.0) };
         let size = (b[1] - b[0]).max(b[3] - b[2]).max(f64::MIN_POSITIVE);
         let h = 1e-6;
-        for _ in 0..30 {
+        // Newton on the face's map; stop at rounding level or when the residual stops falling.
+        let mut last = f64::INFINITY;
+        for _ in 0..40 {
             let x = map(r, s);
             let f = [x[0] - p[0], x[1] - p[1]];
-            if f[0].hypot(f[1]) <= 1e-12 * size {
+            let res = f[0].hypot(f[1]);
+            if res <= 4.0 * f64::EPSILON * size || res >= last {
                 break;
             }
+            last = res;
             let (xr1, xr0) = (map(r + h, s), map(r - h, s));
             let (xs1, xs0) = (map(r, s + h), map(r, s - h));
             let j = [
