@@ -105,7 +105,10 @@ pub fn parse(path: &Path, text: &str) -> Result<MeshModes> {
                 if displacement[i].is_some() {
                     return Err(ImportError::DuplicateNodes {
                         path: path.to_path_buf(),
-                        what: format!("node {id} has two displacements in mode {}", modes.len() + 1),
+                        what: format!(
+                            "node {id} has two displacements in mode {}",
+                            modes.len() + 1
+                        ),
                     });
                 }
                 displacement[i] = Some([values[0], values[1], values[2]]);
@@ -306,7 +309,10 @@ impl<'a, I: Iterator<Item = (usize, &'a str)>> Parser<'a, I> {
             if nodes.len() != n {
                 return Err(self.format(
                     no,
-                    &format!("element of type {ty} with {} nodes, {n} expected", nodes.len()),
+                    &format!(
+                        "element of type {ty} with {} nodes, {n} expected",
+                        nodes.len()
+                    ),
                 ));
             }
         }

@@ -334,14 +334,20 @@ pub fn import_mesh(spec: &ModalModelSpec, mesh: &MeshModes) -> Result<ImportedMo
     if flexible.iter().any(|m| m.frequency_hz < 0.0) {
         return Err(missing(format!(
             "a mode at {} Hz: negative frequencies beyond the rigid limit",
-            flexible.iter().find(|m| m.frequency_hz < 0.0).map_or(0.0, |m| m.frequency_hz)
+            flexible
+                .iter()
+                .find(|m| m.frequency_hz < 0.0)
+                .map_or(0.0, |m| m.frequency_hz)
         )));
     }
     flexible.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
     let wanted = spec.flexible_modes.unwrap_or(flexible.len());
     let needed = wanted.max(spec.placement.retained_flexible);
     if flexible.len() < needed {
-        let why = if spec.flexible_modes.is_some_and(|n| n >= spec.placement.retained_flexible) {
+        let why = if spec
+            .flexible_modes
+            .is_some_and(|n| n >= spec.placement.retained_flexible)
+        {
             "flexible_modes"
         } else {
             "placement.retained_flexible"
@@ -359,18 +365,30 @@ pub fn import_mesh(spec: &ModalModelSpec, mesh: &MeshModes) -> Result<ImportedMo
     let extent = model_size(mesh);
     let tol_file = spec.surface.tolerance.unwrap_or(1e-6 * extent);
     if !(tol_file.is_finite() && tol_file > 0.0) {
-        return Err(spec_err(format!("surface.tolerance = {tol_file} must be positive")));
+        return Err(spec_err(format!(
+            "surface.tolerance = {tol_file} must be positive"
+        )));
     }
     let nodes = select_surface(spec, mesh, &has_values, tol_file)?;
     let surface = Surface::new(mesh, nodes, scale, spec.surface.origin, tol_file * scale)?;
     let grid = match spec.surface.grid_step {
         Some(h) if h.is_finite() && h > 0.0 => GridChoice::Step(h * scale),
-        Some(h) => return Err(spec_err(format!("surface.grid_step = {h} must be positive"))),
+        Some(h) => {
+            return Err(spec_err(format!(
+                "surface.grid_step = {h} must be positive"
+            )))
+        }
         None => GridChoice::NodeLines,
     };
     let fields: Vec<Vec<f64>> = flex_vectors
         .iter()
-        .map(|v| surface.nodes.iter().map(|&n| v[n].expect("selected")[2]).collect())
+        .map(|v| {
+            surface
+                .nodes
+                .iter()
+                .map(|&n| v[n].expect("selected")[2])
+                .collect()
+        })
         .collect();
     let resampled = surface.resample(mesh, grid, &fields)?;
     // Rigid modes.
@@ -424,7 +442,10 @@ pub fn import_mesh(spec: &ModalModelSpec, mesh: &MeshModes) -> Result<ImportedMo
         .map(|(k, label)| SurfaceMode {
             label: label.to_string(),
             omega_rad_s: 0.0,
-            w: grid_points.iter().map(|&(x, y)| frame_mass.rigid_w(x, y)[k]).collect(),
+            w: grid_points
+                .iter()
+                .map(|&(x, y)| frame_mass.rigid_w(x, y)[k])
+                .collect(),
             symmetry: None,
         })
         .collect();
@@ -454,12 +475,20 @@ pub fn import_mesh(spec: &ModalModelSpec, mesh: &MeshModes) -> Result<ImportedMo
             .enumerate()
             .map(|(k, v)| {
                 if v.len() < 3 {
-                    return Err(spec_err(format!("domains.{side}[{k}] has {} vertices, a polygon needs 3", v.len())));
+                    return Err(spec_err(format!(
+                        "domains.{side}[{k}] has {} vertices, a polygon needs 3",
+                        v.len()
+                    )));
                 }
                 if v.iter().flatten().any(|c| !c.is_finite()) {
-                    return Err(spec_err(format!("domains.{side}[{k}] has a non-finite vertex")));
+                    return Err(spec_err(format!(
+                        "domains.{side}[{k}] has a non-finite vertex"
+                    )));
                 }
-                Ok(Polygon { vertices: v.clone() }.transformed(surface.origin, scale))
+                Ok(Polygon {
+                    vertices: v.clone(),
+                }
+                .transformed(surface.origin, scale))
             })
             .collect()
     };
@@ -496,9 +525,12 @@ pub fn import_mesh(spec: &ModalModelSpec, mesh: &MeshModes) -> Result<ImportedMo
 fn model_size(mesh: &MeshModes) -> f64 {
     let mut size: f64 = 0.0;
     for k in 0..3 {
-        let (lo, hi) = mesh.coords.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), c| {
-            (a.min(c[k]), b.max(c[k]))
-        });
+        let (lo, hi) = mesh
+            .coords
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), c| {
+                (a.min(c[k]), b.max(c[k]))
+            });
         if hi > lo {
             size = size.max(hi - lo);
         }
@@ -528,13 +560,17 @@ fn select_surface(
                 .into_iter()
                 .map(|id| {
                     mesh.index_of(id).ok_or_else(|| {
-                        missing(format!("node {id} of set {set} ({}) is not in the file", deck.display()))
+                        missing(format!(
+                            "node {id} of set {set} ({}) is not in the file",
+                            deck.display()
+                        ))
                     })
                 })
                 .collect::<Result<_>>()?,
             None => {
                 let Some((_, field)) = mesh.point_scalars.iter().find(|(n, _)| n == set) else {
-                    let names: Vec<&str> = mesh.point_scalars.iter().map(|(n, _)| n.as_str()).collect();
+                    let names: Vec<&str> =
+                        mesh.point_scalars.iter().map(|(n, _)| n.as_str()).collect();
                     return Err(missing(format!(
                         "no node set {set:?}: no point field of that name (fields: {names:?}); for a CalculiX file give surface.node_set_file (the .inp with the *NSET)"
                     )));

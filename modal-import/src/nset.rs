@@ -40,10 +40,17 @@ fn parse_node_set(path: &Path, text: &str, name: &str, depth: usize) -> Result<V
             continue;
         }
         let Some(generate) = active else { continue };
-        let tokens: Vec<&str> = t.split(',').map(str::trim).filter(|s| !s.is_empty()).collect();
+        let tokens: Vec<&str> = t
+            .split(',')
+            .map(str::trim)
+            .filter(|s| !s.is_empty())
+            .collect();
         let bad = |tok: &str| ImportError::Format {
             path: path.to_path_buf(),
-            what: format!("line {}: {tok:?} in *NSET {name} is not a node number", no + 1),
+            what: format!(
+                "line {}: {tok:?} in *NSET {name} is not a node number",
+                no + 1
+            ),
         };
         if generate {
             let n: Vec<u64> = tokens
@@ -88,8 +95,14 @@ mod tests {
         let deck = "*NODE\n1,0,0,0\n*NSET, NSET=Top\n1, 2,\n3\n*nset,nset=TOP,generate\n10,14,2\n\
                     *NSET,NSET=BOTH\nTOP, 20\n*STEP\n";
         let p = Path::new("deck.inp");
-        assert_eq!(parse_node_set(p, deck, "top", 0).unwrap(), vec![1, 2, 3, 10, 12, 14]);
-        assert_eq!(parse_node_set(p, deck, "BOTH", 0).unwrap(), vec![1, 2, 3, 10, 12, 14, 20]);
+        assert_eq!(
+            parse_node_set(p, deck, "top", 0).unwrap(),
+            vec![1, 2, 3, 10, 12, 14]
+        );
+        assert_eq!(
+            parse_node_set(p, deck, "BOTH", 0).unwrap(),
+            vec![1, 2, 3, 10, 12, 14, 20]
+        );
         let e = parse_node_set(p, deck, "NOPE", 0).unwrap_err().to_string();
         assert!(e.contains("no *NSET, NSET=NOPE"), "{e}");
     }

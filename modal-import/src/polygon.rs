@@ -80,7 +80,14 @@ mod tests {
     #[test]
     fn l_shape_contains_and_symmetry() {
         let l = Polygon {
-            vertices: vec![[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [1.0, 1.0], [1.0, 2.0], [0.0, 2.0]],
+            vertices: vec![
+                [0.0, 0.0],
+                [2.0, 0.0],
+                [2.0, 1.0],
+                [1.0, 1.0],
+                [1.0, 2.0],
+                [0.0, 2.0],
+            ],
         };
         assert!(l.contains(0.5, 1.5, 1e-9));
         assert!(l.contains(1.5, 0.5, 1e-9));

@@ -69,10 +69,7 @@ pub fn fit_rigid_modes(
         modes[k][used[row / 3]].expect("filtered")[row % 3]
     });
     let target = |f: &dyn Fn([f64; 3]) -> [f64; 3]| {
-        DVector::from_iterator(
-            3 * used.len(),
-            used.iter().flat_map(|&n| f(coords_m[n])),
-        )
+        DVector::from_iterator(3 * used.len(), used.iter().flat_map(|&n| f(coords_m[n])))
     };
     // Unit translations and unit rotations about the x and y axes through the file's origin.
     let tx = target(&|_| [1.0, 0.0, 0.0]);
@@ -92,7 +89,11 @@ pub fn fit_rigid_modes(
     let (ax, az, arx, ary) = (solve(&tx)?, solve(&tz)?, solve(&rx)?, solve(&ry)?);
     let mass = az.norm_squared();
     // t_z^T M r_x = int rho y; t_z^T M r_y = -int rho x; t_x^T M r_y = int rho z.
-    let com = [-az.dot(&ary) / mass, az.dot(&arx) / mass, ax.dot(&ary) / mass];
+    let com = [
+        -az.dot(&ary) / mass,
+        az.dot(&arx) / mass,
+        ax.dot(&ary) / mass,
+    ];
     let ixx = arx.norm_squared() - mass * (com[1] * com[1] + com[2] * com[2]);
     let iyy = ary.norm_squared() - mass * (com[0] * com[0] + com[2] * com[2]);
     if residual > 1e-3 {
@@ -164,7 +165,14 @@ mod tests {
         let pts: Vec<([f64; 3], f64)> = (0..12)
             .map(|k| {
                 let k = k as f64;
-                ([0.1 * (k * 0.7).sin() + 0.02, 0.05 * (k * 1.3).cos(), 0.01 * k - 0.03], 0.1 + 0.01 * k)
+                (
+                    [
+                        0.1 * (k * 0.7).sin() + 0.02,
+                        0.05 * (k * 1.3).cos(),
+                        0.01 * k - 0.03,
+                    ],
+                    0.1 + 0.01 * k,
+                )
             })
             .collect();
         let n = pts.len();
@@ -186,19 +194,33 @@ mod tests {
         let inv_sqrt = &eig.eigenvectors
             * DMatrix::from_diagonal(&eig.eigenvalues.map(|l| 1.0 / l.sqrt()))
             * eig.eigenvectors.transpose();
-        let q = DMatrix::from_fn(6, 6, |i, j| ((i * 7 + j * 3) as f64).sin()).qr().q();
+        let q = DMatrix::from_fn(6, 6, |i, j| ((i * 7 + j * 3) as f64).sin())
+            .qr()
+            .q();
         let phi = &r * inv_sqrt * q;
         let check = phi.transpose() * &m * &phi;
         assert!((check - DMatrix::identity(6, 6)).norm() < 1e-10);
         let modes: Vec<Vec<Option<[f64; 3]>>> = (0..6)
-            .map(|k| (0..n).map(|i| Some([phi[(3 * i, k)], phi[(3 * i + 1, k)], phi[(3 * i + 2, k)]])).collect())
+            .map(|k| {
+                (0..n)
+                    .map(|i| Some([phi[(3 * i, k)], phi[(3 * i + 1, k)], phi[(3 * i + 2, k)]]))
+                    .collect()
+            })
             .collect();
         let coords: Vec<[f64; 3]> = pts.iter().map(|p| p.0).collect();
         let fit = fit_rigid_modes(Path::new("t"), &coords, &modes).unwrap();
         let mass: f64 = pts.iter().map(|p| p.1).sum();
-        let com: Vec<f64> = (0..3).map(|d| pts.iter().map(|p| p.1 * p.0[d]).sum::<f64>() / mass).collect();
-        let ixx: f64 = pts.iter().map(|(p, w)| w * ((p[1] - com[1]).powi(2) + (p[2] - com[2]).powi(2))).sum();
-        let iyy: f64 = pts.iter().map(|(p, w)| w * ((p[0] - com[0]).powi(2) + (p[2] - com[2]).powi(2))).sum();
+        let com: Vec<f64> = (0..3)
+            .map(|d| pts.iter().map(|p| p.1 * p.0[d]).sum::<f64>() / mass)
+            .collect();
+        let ixx: f64 = pts
+            .iter()
+            .map(|(p, w)| w * ((p[1] - com[1]).powi(2) + (p[2] - com[2]).powi(2)))
+            .sum();
+        let iyy: f64 = pts
+            .iter()
+            .map(|(p, w)| w * ((p[0] - com[0]).powi(2) + (p[2] - com[2]).powi(2)))
+            .sum();
         let f = fit.properties;
         assert!((f.mass_kg - mass).abs() < 1e-12 * mass);
         for d in 0..3 {
@@ -210,9 +232,13 @@ mod tests {
         // A flexible-looking "rigid" mode is refused.
         let mut bent = modes.clone();
         bent[2][0] = Some([0.0, 0.0, 5.0]);
-        let e = fit_rigid_modes(Path::new("t"), &coords, &bent).unwrap_err().to_string();
+        let e = fit_rigid_modes(Path::new("t"), &coords, &bent)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("not rigid-body motions"), "{e}");
-        let e = fit_rigid_modes(Path::new("t"), &coords, &modes[..5]).unwrap_err().to_string();
+        let e = fit_rigid_modes(Path::new("t"), &coords, &modes[..5])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("5 rigid-body modes"), "{e}");
     }
 }

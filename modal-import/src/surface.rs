@@ -121,7 +121,12 @@ const QUAD_CORNERS: [[f64; 2]; 4] = [[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.
 
 impl Face {
     fn new(kind: FaceKind, nodes: Vec<usize>, points: Vec<[f64; 2]>) -> Self {
-        let mut bbox = [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY];
+        let mut bbox = [
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
         for p in &points {
             bbox[0] = bbox[0].min(p[0]);
             bbox[1] = bbox[1].max(p[0]);
@@ -152,7 +157,11 @@ impl Face {
             x
         };
         let triangle = matches!(self.kind, FaceKind::Tri3 | FaceKind::Tri6);
-        let (mut r, mut s) = if triangle { (1.0 / 3.0, 1.0 / 3.0) } else { (0.0, 0.0) };
+        let (mut r, mut s) = if triangle {
+            (1.0 / 3.0, 1.0 / 3.0)
+        } else {
+            (0.0, 0.0)
+        };
         let size = (b[1] - b[0]).max(b[3] - b[2]).max(f64::MIN_POSITIVE);
         let h = 1e-6;
         // Newton on the face's map; stop at rounding level or when the residual stops falling.
@@ -269,7 +278,10 @@ impl Surface {
                 if !seen.insert(key) {
                     continue;
                 }
-                let pts = face_nodes.iter().map(|&n| to_frame(mesh.coords[n])).collect();
+                let pts = face_nodes
+                    .iter()
+                    .map(|&n| to_frame(mesh.coords[n]))
+                    .collect();
                 faces.push(Face::new(kind, face_nodes, pts));
             }
         }
@@ -293,7 +305,9 @@ impl Surface {
                 && p[1] >= lo[1] - self.tol_m
                 && p[1] <= hi[1] + self.tol_m;
         }
-        self.faces.iter().any(|f| f.weights_at(p, self.tol_m).is_some())
+        self.faces
+            .iter()
+            .any(|f| f.weights_at(p, self.tol_m).is_some())
     }
 
     fn bbox(&self) -> ([f64; 2], [f64; 2]) {
@@ -308,7 +322,12 @@ impl Surface {
     }
 
     /// Resamples nodal fields (one value per surface node, per field) onto a tensor grid.
-    pub fn resample(&self, mesh: &MeshModes, grid: GridChoice, fields: &[Vec<f64>]) -> Result<Resampled> {
+    pub fn resample(
+        &self,
+        mesh: &MeshModes,
+        grid: GridChoice,
+        fields: &[Vec<f64>],
+    ) -> Result<Resampled> {
         let (lo, hi) = self.bbox();
         let (x_m, y_m) = match grid {
             GridChoice::NodeLines => (
@@ -329,12 +348,19 @@ impl Surface {
         // Surface nodes sitting on grid nodes keep their own values.
         let mut at_node: HashMap<(usize, usize), usize> = HashMap::new();
         for (k, p) in self.points.iter().enumerate() {
-            if let (Some(i), Some(j)) = (find_line(&x_m, p[0], self.tol_m), find_line(&y_m, p[1], self.tol_m)) {
+            if let (Some(i), Some(j)) = (
+                find_line(&x_m, p[0], self.tol_m),
+                find_line(&y_m, p[1], self.tol_m),
+            ) {
                 at_node.entry((i, j)).or_insert(k);
             }
         }
-        let local: HashMap<usize, usize> =
-            self.nodes.iter().enumerate().map(|(k, &n)| (n, k)).collect();
+        let local: HashMap<usize, usize> = self
+            .nodes
+            .iter()
+            .enumerate()
+            .map(|(k, &n)| (n, k))
+            .collect();
         let n_grid = nx * ny;
         let mut values = vec![vec![0.0; n_grid]; fields.len()];
         let mut on_surface = vec![true; n_grid];
@@ -356,7 +382,12 @@ impl Surface {
                 match hit {
                     Some((face, w)) => {
                         for (v, f) in values.iter_mut().zip(fields) {
-                            v[g] = face.nodes.iter().zip(&w).map(|(n, wi)| wi * f[local[n]]).sum();
+                            v[g] = face
+                                .nodes
+                                .iter()
+                                .zip(&w)
+                                .map(|(n, wi)| wi * f[local[n]])
+                                .sum();
                         }
                     }
                     None => {
@@ -474,19 +505,33 @@ mod tests {
             (FaceKind::Tri3, vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]),
             (
                 FaceKind::Tri6,
-                vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [0.5, 0.0], [0.5, 0.5], [0.0, 0.5]],
+                vec![
+                    [0.0, 0.0],
+                    [1.0, 0.0],
+                    [0.0, 1.0],
+                    [0.5, 0.0],
+                    [0.5, 0.5],
+                    [0.0, 0.5],
+                ],
             ),
             (FaceKind::Quad4, QUAD_CORNERS.to_vec()),
             (
                 FaceKind::Quad8,
-                [QUAD_CORNERS.to_vec(), vec![[0.0, -1.0], [1.0, 0.0], [0.0, 1.0], [-1.0, 0.0]]].concat(),
+                [
+                    QUAD_CORNERS.to_vec(),
+                    vec![[0.0, -1.0], [1.0, 0.0], [0.0, 1.0], [-1.0, 0.0]],
+                ]
+                .concat(),
             ),
         ];
         for (kind, local) in nodes {
             for (i, p) in local.iter().enumerate() {
                 let n = shape(kind, p[0], p[1]);
                 for (j, v) in n.iter().enumerate() {
-                    assert!((v - if i == j { 1.0 } else { 0.0 }).abs() < 1e-14, "{kind:?}");
+                    assert!(
+                        (v - if i == j { 1.0 } else { 0.0 }).abs() < 1e-14,
+                        "{kind:?}"
+                    );
                 }
             }
             let s: f64 = shape(kind, 0.2, 0.3).iter().sum();

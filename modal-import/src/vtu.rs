@@ -152,7 +152,9 @@ pub fn parse(path: &Path, text: &str) -> Result<MeshModes> {
         )));
     }
     if pieces != 1 {
-        return Err(fmt(format!("{pieces} Pieces: the neutral format has exactly one")));
+        return Err(fmt(format!(
+            "{pieces} Pieces: the neutral format has exactly one"
+        )));
     }
     let section = |s: &str| sections.get(s).map(Vec::as_slice).unwrap_or(&[]);
     let numbers = |a: &Array| -> Result<Vec<f64>> {
@@ -187,11 +189,19 @@ pub fn parse(path: &Path, text: &str) -> Result<MeshModes> {
     check_duplicate_points(path, &coords)?;
     // Cells (optional).
     let cell_array = |name: &str| section("cells").iter().find(|a| a.name == name);
-    let cells = match (cell_array("connectivity"), cell_array("offsets"), cell_array("types")) {
+    let cells = match (
+        cell_array("connectivity"),
+        cell_array("offsets"),
+        cell_array("types"),
+    ) {
         (Some(c), Some(o), Some(t)) => {
             let (c, o, t) = (numbers(c)?, numbers(o)?, numbers(t)?);
             if o.len() != t.len() {
-                return Err(fmt(format!("{} cell offsets but {} cell types", o.len(), t.len())));
+                return Err(fmt(format!(
+                    "{} cell offsets but {} cell types",
+                    o.len(),
+                    t.len()
+                )));
             }
             let mut start = 0usize;
             let mut cells = Vec::with_capacity(t.len());
@@ -202,7 +212,9 @@ pub fn parse(path: &Path, text: &str) -> Result<MeshModes> {
                 }
                 let nodes: Vec<usize> = c[start..end].iter().map(|&v| v as usize).collect();
                 if let Some(&bad) = nodes.iter().find(|&&n| n >= n_points) {
-                    return Err(fmt(format!("cell {k} refers to point {bad}, the file has {n_points}")));
+                    return Err(fmt(format!(
+                        "cell {k} refers to point {bad}, the file has {n_points}"
+                    )));
                 }
                 let kind = CellKind::from_vtk(ty as u8);
                 if kind.node_count().is_some_and(|n| n != nodes.len()) {
@@ -248,7 +260,10 @@ pub fn parse(path: &Path, text: &str) -> Result<MeshModes> {
         )));
     }
     if let Some((k, m)) = masses.iter().enumerate().find(|(_, m)| **m <= 0.0) {
-        return Err(fmt(format!("modal_mass of mode_{} is {m}: must be > 0", k + 1)));
+        return Err(fmt(format!(
+            "modal_mass of mode_{} is {m}: must be > 0",
+            k + 1
+        )));
     }
     let point_data = section("point");
     let mut modes = Vec::with_capacity(frequencies.len());
@@ -278,7 +293,11 @@ pub fn parse(path: &Path, text: &str) -> Result<MeshModes> {
         .map(|a| {
             let v = numbers(a)?;
             if v.len() != n_points {
-                return Err(fmt(format!("PointData {:?} has {} values for {n_points} points", a.name, v.len())));
+                return Err(fmt(format!(
+                    "PointData {:?} has {} values for {n_points} points",
+                    a.name,
+                    v.len()
+                )));
             }
             Ok((a.name.clone(), v))
         })
@@ -347,7 +366,10 @@ pub fn write(
     };
     s.push_str("<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\">\n<UnstructuredGrid>\n<FieldData>\n");
     for (name, values) in [
-        ("frequency_hz", modes.iter().map(|m| m.frequency_hz).collect::<Vec<_>>()),
+        (
+            "frequency_hz",
+            modes.iter().map(|m| m.frequency_hz).collect::<Vec<_>>(),
+        ),
         ("modal_mass", modes.iter().map(|m| m.modal_mass).collect()),
     ] {
         let _ = writeln!(

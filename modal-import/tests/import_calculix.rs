@@ -42,13 +42,21 @@ fn frequencies_and_mass_normalization_agree_with_calculix() {
     let fit = model.rigid_fit.unwrap();
     assert!(fit.residual < 1e-4, "rigid fit residual {}", fit.residual);
     let mass = num(&r["mass_kg"]);
-    assert!((model.mass.mass_kg / mass - 1.0).abs() < 1e-5, "{} vs {mass}", model.mass.mass_kg);
+    assert!(
+        (model.mass.mass_kg / mass - 1.0).abs() < 1e-5,
+        "{} vs {mass}",
+        model.mass.mass_kg
+    );
     let ccx_mass = num(&r["ccx_total_effective_mass_kg"][2]);
     assert!((model.mass.mass_kg / ccx_mass - 1.0).abs() < 1e-5);
     // Centre of mass (below the plate's top by the ribs) and inertia of the solid.
     let com = &r["com_m"];
     for k in 0..3 {
-        assert!((model.mass.com_m[k] - num(&com[k])).abs() < 1e-6, "com {k}: {}", model.mass.com_m[k]);
+        assert!(
+            (model.mass.com_m[k] - num(&com[k])).abs() < 1e-6,
+            "com {k}: {}",
+            model.mass.com_m[k]
+        );
     }
     assert!((model.mass.ixx_kg_m2 / num(&r["ixx_kg_m2"]) - 1.0).abs() < 1e-4);
     assert!((model.mass.iyy_kg_m2 / num(&r["iyy_kg_m2"]) - 1.0).abs() < 1e-4);
@@ -86,13 +94,23 @@ fn the_surface_is_the_top_face_and_keeps_the_nodal_values() {
     for &n in top.iter().step_by(97) {
         let [x, y, _] = mesh.coords[n];
         let (ix, iy) = (
-            s.x_m.iter().position(|&v| (v - x * 1e-3).abs() < 1e-9).unwrap(),
-            s.y_m.iter().position(|&v| (v - y * 1e-3).abs() < 1e-9).unwrap(),
+            s.x_m
+                .iter()
+                .position(|&v| (v - x * 1e-3).abs() < 1e-9)
+                .unwrap(),
+            s.y_m
+                .iter()
+                .position(|&v| (v - y * 1e-3).abs() < 1e-9)
+                .unwrap(),
         );
         for (k, mode) in s.flexible.iter().enumerate() {
             let file = mesh.modes[6 + k].displacement[n].unwrap()[2] / 1000f64.sqrt();
             let w = mode.w[iy * nx + ix];
-            assert!((w - file).abs() <= 1e-15 * file.abs(), "mode {k} node {}: {w} vs {file}", mesh.node_ids[n]);
+            assert!(
+                (w - file).abs() <= 1e-15 * file.abs(),
+                "mode {k} node {}: {w} vs {file}",
+                mesh.node_ids[n]
+            );
         }
     }
     // The twisting first mode: antisymmetric in x and in y, zero on the centre lines.

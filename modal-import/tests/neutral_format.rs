@@ -11,7 +11,9 @@ use modal_import::{frd, import, ImportError};
 use std::path::{Path, PathBuf};
 
 fn fixture(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/ribbed-plate").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/ribbed-plate")
+        .join(name)
 }
 
 struct Scratch(PathBuf);
@@ -60,7 +62,11 @@ fn write_top_surface(path: &Path, scale: &dyn Fn(usize) -> f64) -> usize {
         .modes
         .iter()
         .enumerate()
-        .map(|(k, m)| top.iter().map(|&n| m.displacement[n].unwrap().map(|v| v * scale(k))).collect())
+        .map(|(k, m)| {
+            top.iter()
+                .map(|&n| m.displacement[n].unwrap().map(|v| v * scale(k)))
+                .collect()
+        })
         .collect();
     let modes: Vec<ModeOut> = mesh
         .modes
@@ -96,7 +102,12 @@ fn the_calculix_surface_through_the_neutral_format_gives_the_same_model() {
     assert_eq!(from_vtu.surface_faces, faces);
     assert_eq!(from_vtu.surface.x_m, from_frd.surface.x_m);
     assert_eq!(from_vtu.surface.y_m, from_frd.surface.y_m);
-    for (a, b) in from_vtu.surface.flexible.iter().zip(&from_frd.surface.flexible) {
+    for (a, b) in from_vtu
+        .surface
+        .flexible
+        .iter()
+        .zip(&from_frd.surface.flexible)
+    {
         assert_eq!(a.omega_rad_s, b.omega_rad_s);
         assert!(close(&a.w, &b.w, 1e-14), "{}", a.label);
     }
@@ -111,7 +122,12 @@ fn the_calculix_surface_through_the_neutral_format_gives_the_same_model() {
         ..fixture_spec()
     })
     .unwrap();
-    for (a, b) in normalized.surface.flexible.iter().zip(&from_frd.surface.flexible) {
+    for (a, b) in normalized
+        .surface
+        .flexible
+        .iter()
+        .zip(&from_frd.surface.flexible)
+    {
         assert!(close(&a.w, &b.w, 1e-14), "{}", a.label);
     }
     for (a, b) in normalized.surface.rigid.iter().zip(&from_frd.surface.rigid) {
@@ -121,12 +137,34 @@ fn the_calculix_surface_through_the_neutral_format_gives_the_same_model() {
 
 /// A structured 20-node brick mesh of `[0, lx] x [0, ly] x [-lz, 0]`, `nx x ny x 1` cells, minus
 /// the cells for which `hole(i, j)` holds; every mode's displacement is (0, 0, f_k(x, y)).
-fn brick_mesh(nx: usize, ny: usize, hole: &dyn Fn(usize, usize) -> bool, fields: &[&dyn Fn(f64, f64) -> f64]) -> MeshModes {
+fn brick_mesh(
+    nx: usize,
+    ny: usize,
+    hole: &dyn Fn(usize, usize) -> bool,
+    fields: &[&dyn Fn(f64, f64) -> f64],
+) -> MeshModes {
     let (lx, ly, lz) = (30.0, 20.0, 2.0);
     const HEX20: [(usize, usize, usize); 20] = [
-        (0, 0, 0), (2, 0, 0), (2, 2, 0), (0, 2, 0), (0, 0, 2), (2, 0, 2), (2, 2, 2), (0, 2, 2),
-        (1, 0, 0), (2, 1, 0), (1, 2, 0), (0, 1, 0), (1, 0, 2), (2, 1, 2), (1, 2, 2), (0, 1, 2),
-        (0, 0, 1), (2, 0, 1), (2, 2, 1), (0, 2, 1),
+        (0, 0, 0),
+        (2, 0, 0),
+        (2, 2, 0),
+        (0, 2, 0),
+        (0, 0, 2),
+        (2, 0, 2),
+        (2, 2, 2),
+        (0, 2, 2),
+        (1, 0, 0),
+        (2, 1, 0),
+        (1, 2, 0),
+        (0, 1, 0),
+        (1, 0, 2),
+        (2, 1, 2),
+        (1, 2, 2),
+        (0, 1, 2),
+        (0, 0, 1),
+        (2, 0, 1),
+        (2, 2, 1),
+        (0, 2, 1),
     ];
     let mut ids = std::collections::HashMap::new();
     let mut coords = Vec::new();
@@ -162,7 +200,10 @@ fn brick_mesh(nx: usize, ny: usize, hole: &dyn Fn(usize, usize) -> bool, fields:
         .map(|(k, f)| RawMode {
             frequency_hz: 100.0 * (k + 1) as f64,
             modal_mass: Some(1.0),
-            displacement: coords.iter().map(|c| Some([0.0, 0.0, f(c[0], c[1])])).collect(),
+            displacement: coords
+                .iter()
+                .map(|c| Some([0.0, 0.0, f(c[0], c[1])]))
+                .collect(),
         })
         .collect();
     MeshModes {
@@ -193,7 +234,8 @@ fn brick_spec() -> ModalModelSpec {
 fn resampling_on_an_arbitrary_grid_reproduces_a_quadratic_field_exactly() {
     // Quadratic fields are in the span of the 8-node faces: the resampled values must be the
     // field itself at every grid node, also between the FE nodes.
-    let f1 = |x: f64, y: f64| 1.0 + 0.1 * x - 0.2 * y + 0.003 * x * y + 0.002 * x * x - 0.004 * y * y;
+    let f1 =
+        |x: f64, y: f64| 1.0 + 0.1 * x - 0.2 * y + 0.003 * x * y + 0.002 * x * x - 0.004 * y * y;
     let f2 = |x: f64, y: f64| (x - 15.0) * (y - 10.0) * 1e-2;
     let mesh = brick_mesh(3, 2, &|_, _| false, &[&f1, &f2]);
     let mut spec = brick_spec();
@@ -203,10 +245,19 @@ fn resampling_on_an_arbitrary_grid_reproduces_a_quadratic_field_exactly() {
     assert!(s.nx() > 10 && s.ny() > 10);
     // The frame's origin is the surface's centre (15, 10) mm.
     assert_eq!(model.origin_m, [0.015, 0.01]);
-    for (mode, f) in s.flexible.iter().zip([&f1 as &dyn Fn(f64, f64) -> f64, &f2]) {
+    for (mode, f) in s
+        .flexible
+        .iter()
+        .zip([&f1 as &dyn Fn(f64, f64) -> f64, &f2])
+    {
         for (k, (x, y)) in s.grid_points().into_iter().enumerate() {
             let want = f(x * 1e3 + 15.0, y * 1e3 + 10.0);
-            assert!((mode.w[k] - want).abs() < 1e-12, "{}: ({x}, {y}) {} vs {want}", mode.label, mode.w[k]);
+            assert!(
+                (mode.w[k] - want).abs() < 1e-12,
+                "{}: ({x}, {y}) {} vs {want}",
+                mode.label,
+                mode.w[k]
+            );
         }
     }
     // Rigid modes from the mass table about the centre of mass.
@@ -234,14 +285,21 @@ fn a_surface_with_a_notch_is_not_a_candidate_there() {
     // Only grid nodes strictly inside the notch (x > 5 mm, y > 10/3 mm from the surface centre)
     // are off the surface; its boundary lines belong to the neighbouring faces.
     assert!(!off.is_empty());
-    assert!(off.iter().all(|&(x, y)| x > 0.005 - 1e-12 && y > 0.02 / 6.0 - 1e-12));
+    assert!(off
+        .iter()
+        .all(|&(x, y)| x > 0.005 - 1e-12 && y > 0.02 / 6.0 - 1e-12));
     assert!(!model.contains(0.012, 0.008));
     assert!(model.contains(-0.012, 0.008));
     assert!(model.admissible(false, -0.012, 0.008));
 }
 
 /// The error of importing `text` (a modified neutral file) with the fixture's spec.
-fn vtu_error(scratch: &Scratch, name: &str, text: &str, spec: impl Fn(&mut ModalModelSpec)) -> String {
+fn vtu_error(
+    scratch: &Scratch,
+    name: &str,
+    text: &str,
+    spec: impl Fn(&mut ModalModelSpec),
+) -> String {
     let path = scratch.path(name);
     std::fs::write(&path, text).unwrap();
     let mut s = ModalModelSpec {
@@ -263,10 +321,23 @@ fn files_without_what_is_needed_are_clear_errors() {
     let text = std::fs::read_to_string(&good).unwrap();
     let keep = |_: &mut ModalModelSpec| {};
 
-    let e = vtu_error(&scratch, "nofreq.vtu", &text.replace("Name=\"frequency_hz\"", "Name=\"f\""), keep);
-    assert!(e.contains("no frequencies") && e.contains("frequency_hz"), "{e}");
+    let e = vtu_error(
+        &scratch,
+        "nofreq.vtu",
+        &text.replace("Name=\"frequency_hz\"", "Name=\"f\""),
+        keep,
+    );
+    assert!(
+        e.contains("no frequencies") && e.contains("frequency_hz"),
+        "{e}"
+    );
 
-    let e = vtu_error(&scratch, "nomass.vtu", &text.replace("Name=\"modal_mass\"", "Name=\"m\""), keep);
+    let e = vtu_error(
+        &scratch,
+        "nomass.vtu",
+        &text.replace("Name=\"modal_mass\"", "Name=\"m\""),
+        keep,
+    );
     assert!(e.contains("no modal masses"), "{e}");
 
     // A NaN in mode 9's displacements.
@@ -276,18 +347,41 @@ fn files_without_what_is_needed_are_clear_errors() {
     let end = start + nan[start..].find(' ').unwrap();
     nan.replace_range(start..end, "NaN");
     let e = vtu_error(&scratch, "nan.vtu", &nan, keep);
-    assert!(e.contains("not a finite number") && e.contains("mode_9"), "{e}");
+    assert!(
+        e.contains("not a finite number") && e.contains("mode_9"),
+        "{e}"
+    );
 
-    let e = vtu_error(&scratch, "nomode.vtu", &text.replace("Name=\"mode_4\"", "Name=\"shape_4\""), keep);
+    let e = vtu_error(
+        &scratch,
+        "nomode.vtu",
+        &text.replace("Name=\"mode_4\"", "Name=\"shape_4\""),
+        keep,
+    );
     assert!(e.contains("no PointData \"mode_4\""), "{e}");
 
-    let e = vtu_error(&scratch, "binary.vtu", &text.replace("Name=\"mode_2\" NumberOfComponents=\"3\" format=\"ascii\"", "Name=\"mode_2\" NumberOfComponents=\"3\" format=\"binary\""), keep);
+    let e = vtu_error(
+        &scratch,
+        "binary.vtu",
+        &text.replace(
+            "Name=\"mode_2\" NumberOfComponents=\"3\" format=\"ascii\"",
+            "Name=\"mode_2\" NumberOfComponents=\"3\" format=\"binary\"",
+        ),
+        keep,
+    );
     assert!(e.contains("only ASCII"), "{e}");
 
     // Fewer modes than asked: the file has 12 flexible modes.
     let e = vtu_error(&scratch, "few.vtu", &text, |s| s.flexible_modes = Some(20));
-    assert!(e.contains("fewer modes than asked") && e.contains("12 flexible modes") && e.contains("20 asked (flexible_modes)"), "{e}");
-    let e = vtu_error(&scratch, "few2.vtu", &text, |s| s.placement.retained_flexible = 14);
+    assert!(
+        e.contains("fewer modes than asked")
+            && e.contains("12 flexible modes")
+            && e.contains("20 asked (flexible_modes)"),
+        "{e}"
+    );
+    let e = vtu_error(&scratch, "few2.vtu", &text, |s| {
+        s.placement.retained_flexible = 14
+    });
     assert!(e.contains("14 asked (placement.retained_flexible)"), "{e}");
 
     // Duplicate points: the second point moved onto the first.
@@ -295,15 +389,27 @@ fn files_without_what_is_needed_are_clear_errors() {
     let open = pts + text[pts..].find("ascii\">").unwrap() + 7;
     let nums: Vec<&str> = text[open..].split(' ').take(6).collect();
     let first3 = nums[..3].join(" ");
-    let dup = format!("{}{} {}{}", &text[..open], first3, first3, &text[open + nums.join(" ").len()..]);
+    let dup = format!(
+        "{}{} {}{}",
+        &text[..open],
+        first3,
+        first3,
+        &text[open + nums.join(" ").len()..]
+    );
     let e = vtu_error(&scratch, "dup.vtu", &dup, keep);
-    assert!(e.contains("duplicate nodes") && e.contains("points 0 and 1"), "{e}");
+    assert!(
+        e.contains("duplicate nodes") && e.contains("points 0 and 1"),
+        "{e}"
+    );
 
     // No surface at the given height; no rigid modes and no [mass] table.
     let e = vtu_error(&scratch, "high.vtu", &text, |s| s.surface.z_top = Some(5.0));
     assert!(e.contains("no node with mode shapes at z = 5"), "{e}");
     let e = vtu_error(&scratch, "rigid.vtu", &text, |s| s.rigid_limit_hz = 1e-9);
-    assert!(e.contains("rigid-body modes") && e.contains("[mass]"), "{e}");
+    assert!(
+        e.contains("rigid-body modes") && e.contains("[mass]"),
+        "{e}"
+    );
 
     // Unknown keys in the modal-model TOML name the key.
     let toml = scratch.path("bad.toml");
@@ -317,22 +423,42 @@ fn calculix_files_with_bad_content_are_clear_errors() {
     let text = std::fs::read_to_string(fixture("ribbed_plate.frd")).unwrap();
     let p = Path::new("plate.frd");
     // A NaN displacement.
-    let line = text.lines().find(|l| l.starts_with(" -1      2665")).unwrap();
-    let bad = text.replacen(line, &format!("{}         NaN{}", &line[..13], &line[25..]), 1);
+    let line = text
+        .lines()
+        .find(|l| l.starts_with(" -1      2665"))
+        .unwrap();
+    let bad = text.replacen(
+        line,
+        &format!("{}         NaN{}", &line[..13], &line[25..]),
+        1,
+    );
     let e = frd::parse(p, &bad).unwrap_err();
     assert!(matches!(e, ImportError::NotFinite { .. }), "{e}");
     assert!(e.to_string().contains("node 2665"), "{e}");
     // Node 2 defined twice.
-    let n2 = text.lines().find(|l| l.starts_with(" -1         2-")).unwrap();
-    let n3 = text.lines().find(|l| l.starts_with(" -1         3-")).unwrap();
-    let e = frd::parse(p, &text.replacen(n3, &n2.to_string(), 1)).unwrap_err().to_string();
-    assert!(e.contains("duplicate nodes: node 2 is defined twice"), "{e}");
+    let n2 = text
+        .lines()
+        .find(|l| l.starts_with(" -1         2-"))
+        .unwrap();
+    let n3 = text
+        .lines()
+        .find(|l| l.starts_with(" -1         3-"))
+        .unwrap();
+    let e = frd::parse(p, &text.replacen(n3, &n2.to_string(), 1))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("duplicate nodes: node 2 is defined twice"),
+        "{e}"
+    );
     // No mode shapes (a file cut after the geometry).
     let cut = &text[..text.find("    1PSTEP").unwrap()];
     let e = frd::parse(p, cut).unwrap_err().to_string();
     assert!(e.contains("no mode shapes"), "{e}");
     // A truncated block.
-    let e = frd::parse(p, &text[..text.len() / 2]).unwrap_err().to_string();
+    let e = frd::parse(p, &text[..text.len() / 2])
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("ends inside a block"), "{e}");
     // Not a results file at all.
     let e = frd::parse(p, "hello\n").unwrap_err().to_string();

@@ -30,7 +30,8 @@ use std::path::{Path, PathBuf};
 /// Loads a modal model: a modal-model TOML, or a `.frd` / `.vtu` (with an optional TOML of the
 /// same stem next to it). Errors name the file and what is missing.
 pub fn load(path: &Path) -> Result<ImportedModel> {
-    modal_import::import_file(path).with_context(|| format!("importing modes from {}", path.display()))
+    modal_import::import_file(path)
+        .with_context(|| format!("importing modes from {}", path.display()))
 }
 
 /// Whether the model needs the domain-aware search (polygons, or grid nodes off the surface).
@@ -54,7 +55,10 @@ pub fn place_imported(model: &ImportedModel, settings: &PlacementSettings) -> Re
 }
 
 /// The searches of `stage_codesign::placement` over the admissible grid nodes only.
-pub fn place_on_admissible(model: &ImportedModel, settings: &PlacementSettings) -> Result<Placement> {
+pub fn place_on_admissible(
+    model: &ImportedModel,
+    settings: &PlacementSettings,
+) -> Result<Placement> {
     settings.validate()?;
     let modes = &model.surface;
     let admissible = |sensor: bool, p: &Point| {
@@ -87,7 +91,10 @@ pub fn place_on_admissible(model: &ImportedModel, settings: &PlacementSettings) 
         search_side(model, settings, true, &admissible).context("sensor placement")?
     };
     let key = |ps: &[Point]| {
-        let mut k: Vec<_> = ps.iter().map(|p| (p.x_m.to_bits(), p.y_m.to_bits())).collect();
+        let mut k: Vec<_> = ps
+            .iter()
+            .map(|p| (p.x_m.to_bits(), p.y_m.to_bits()))
+            .collect();
         k.sort_unstable();
         k
     };
@@ -110,7 +117,11 @@ fn selection(c: &Candidates, subset: &[usize]) -> Selection {
     }
 }
 
-fn fixed_side(model: &ImportedModel, settings: &PlacementSettings, points: &[Point]) -> Result<Side> {
+fn fixed_side(
+    model: &ImportedModel,
+    settings: &PlacementSettings,
+    points: &[Point],
+) -> Result<Side> {
     ensure!(
         points.len() == settings.controlled_dofs(),
         "{} fixed points for {} controlled DOFs",
@@ -118,7 +129,11 @@ fn fixed_side(model: &ImportedModel, settings: &PlacementSettings, points: &[Poi
         settings.controlled_dofs()
     );
     if let Some(p) = points.iter().find(|p| !model.contains(p.x_m, p.y_m)) {
-        bail!("point ({} m, {} m) lies off the imported surface", p.x_m, p.y_m);
+        bail!(
+            "point ({} m, {} m) lies off the imported surface",
+            p.x_m,
+            p.y_m
+        );
     }
     let c = Candidates::at_points(&model.surface, settings, points)?;
     let all: Vec<usize> = (0..c.len()).collect();
@@ -173,8 +188,13 @@ fn search_side(
                 .iter()
                 .filter(|p| p.x_m > eps && p.y_m > eps)
                 .map(|p| {
-                    [(p.x_m, p.y_m), (-p.x_m, p.y_m), (-p.x_m, -p.y_m), (p.x_m, -p.y_m)]
-                        .map(|(x_m, y_m)| Point { x_m, y_m })
+                    [
+                        (p.x_m, p.y_m),
+                        (-p.x_m, p.y_m),
+                        (-p.x_m, -p.y_m),
+                        (p.x_m, -p.y_m),
+                    ]
+                    .map(|(x_m, y_m)| Point { x_m, y_m })
                 })
                 .filter(|q| q.iter().all(|p| admissible(sensor, p)))
                 .flatten()
@@ -203,7 +223,10 @@ fn search_side(
         }
         Search::General => {
             let points: Vec<Point> = grid.into_iter().filter(|p| admissible(sensor, p)).collect();
-            ensure!(!points.is_empty(), "the placement domain contains no grid node of the imported surface");
+            ensure!(
+                !points.is_empty(),
+                "the placement domain contains no grid node of the imported surface"
+            );
             let c = Candidates::at_points(modes, settings, &points)?;
             let k = settings.controlled_dofs();
             let (subset, method) =
@@ -270,7 +293,12 @@ impl ImportSummary {
 
     /// A few readable lines.
     pub fn text(&self) -> String {
-        let f: Vec<String> = self.flexible_hz.iter().take(6).map(|f| format!("{f:.2}")).collect();
+        let f: Vec<String> = self
+            .flexible_hz
+            .iter()
+            .take(6)
+            .map(|f| format!("{f:.2}"))
+            .collect();
         format!(
             "imported {} ({}): mass {:.6} kg from {:?}, Ixx {:.4e}, Iyy {:.4e} kg m^2\n  surface: {} nodes, {} faces, grid {} x {} ({} on the surface)\n  flexible modes [Hz]: {} ...\n",
             self.name,
@@ -308,7 +336,11 @@ pub struct ChainOptions {
 /// Placement -> control -> design point (-> FMU -> validation) on an imported model; writes
 /// `import.json`, `placement.json`, `placement.png`, `modes/flex01..04.png`, `design-point.json`,
 /// `control.json`, `loop-gains.png` (and `<name>.fmu`, `validation.json`) to `out_dir`.
-pub fn run_chain(model: &ImportedModel, out_dir: &Path, options: &ChainOptions) -> Result<ImportedRun> {
+pub fn run_chain(
+    model: &ImportedModel,
+    out_dir: &Path,
+    options: &ChainOptions,
+) -> Result<ImportedRun> {
     std::fs::create_dir_all(out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
     let step = |what: &str| {
         if options.progress {
@@ -334,7 +366,11 @@ pub fn run_chain(model: &ImportedModel, out_dir: &Path, options: &ChainOptions) 
         Some(&model.on_surface),
         &out_dir.join("placement.png"),
     )?;
-    plot_flexible_modes(&model.surface, &out_dir.join("modes"), 4.min(model.surface.flexible.len()))?;
+    plot_flexible_modes(
+        &model.surface,
+        &out_dir.join("modes"),
+        4.min(model.surface.flexible.len()),
+    )?;
     step("control design (eqs. 6-7)");
     let control = run_control(&control_request(model, &placement, Some(out_dir)))?;
     let fmu = if options.fmu {

@@ -93,13 +93,26 @@ pub fn run(req: &PlaceRequest) -> Result<()> {
     let (placement, sweep) = match &imported {
         Some(m) => {
             let at = |gamma: f64| {
-                crate::imported::place_imported(m, &PlacementSettings { gamma, ..settings.clone() })
-                    .with_context(|| format!("placement at gamma = {gamma}"))
+                crate::imported::place_imported(
+                    m,
+                    &PlacementSettings {
+                        gamma,
+                        ..settings.clone()
+                    },
+                )
+                .with_context(|| format!("placement at gamma = {gamma}"))
             };
-            let sweep = req.sweep.iter().map(|&g| at(g)).collect::<Result<Vec<_>>>()?;
+            let sweep = req
+                .sweep
+                .iter()
+                .map(|&g| at(g))
+                .collect::<Result<Vec<_>>>()?;
             (crate::imported::place_imported(m, &settings)?, sweep)
         }
-        None => (place(modes, &settings)?, gamma_sweep(modes, &settings, &req.sweep)?),
+        None => (
+            place(modes, &settings)?,
+            gamma_sweep(modes, &settings, &req.sweep)?,
+        ),
     };
     let report = PlaceReport::new(placement, sweep);
     if let Some(dir) = &req.out {
@@ -118,7 +131,11 @@ pub fn run(req: &PlaceRequest) -> Result<()> {
 /// modal model of an external FE tool).
 fn resolve(
     source: &ModesSource,
-) -> Result<(SurfaceModes, PlacementSettings, Option<modal_import::ImportedModel>)> {
+) -> Result<(
+    SurfaceModes,
+    PlacementSettings,
+    Option<modal_import::ImportedModel>,
+)> {
     match source {
         ModesSource::File(path) if crate::imported::is_modal_model(path) => {
             let model = crate::imported::load(path)?;

@@ -20,7 +20,8 @@ struct Scratch(PathBuf);
 
 impl Scratch {
     fn new(tag: &str) -> Self {
-        let dir = std::env::temp_dir().join(format!("imported-crosscheck-{tag}-{}", std::process::id()));
+        let dir =
+            std::env::temp_dir().join(format!("imported-crosscheck-{tag}-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         Scratch(dir)
     }
@@ -51,7 +52,9 @@ fn write_neutral(path: &Path, a: &ModalAnalysis, rigid: bool) {
         })
         .collect();
     let first = if rigid { 0 } else { 6 };
-    let shapes: Vec<Vec<[f64; 3]>> = (first..a.eigenvalues.len()).map(|i| a.node_displacements(i)).collect();
+    let shapes: Vec<Vec<[f64; 3]>> = (first..a.eigenvalues.len())
+        .map(|i| a.node_displacements(i))
+        .collect();
     let modes: Vec<ModeOut> = (first..a.eigenvalues.len())
         .zip(&shapes)
         .map(|(i, d)| ModeOut {
@@ -89,15 +92,22 @@ fn modal_spec(vtu: &Path, spec: &Spec, a: &ModalAnalysis, mass_table: bool) -> M
 
 fn max_rel(a: &[f64], b: &[f64]) -> f64 {
     assert_eq!(a.len(), b.len());
-    let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(f64::MIN_POSITIVE);
-    a.iter().zip(b).fold(0.0f64, |m, (x, y)| m.max((x - y).abs() / scale))
+    let scale = a
+        .iter()
+        .fold(0.0f64, |m, v| m.max(v.abs()))
+        .max(f64::MIN_POSITIVE);
+    a.iter()
+        .zip(b)
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs() / scale))
 }
 
 #[test]
 fn fe_modes_through_the_neutral_format_give_the_identical_design_point() {
     let scratch = Scratch::new("point");
     let spec = case1_spec();
-    let a = ModalAnalyzer::new(&spec).analyze(&spec.geometry.theta_p, None).unwrap();
+    let a = ModalAnalyzer::new(&spec)
+        .analyze(&spec.geometry.theta_p, None)
+        .unwrap();
     let vtu_path = scratch.0.join("case1.vtu");
     write_neutral(&vtu_path, &a, false);
     // Through the modal-model TOML, as a user would (toml written by serde, read back).
@@ -112,10 +122,24 @@ fn fe_modes_through_the_neutral_format_give_the_identical_design_point() {
     assert_eq!(fe.x_m, im.x_m);
     assert_eq!(fe.y_m, im.y_m);
     assert_eq!(fe.flexible.len(), im.flexible.len());
-    for (p, q) in fe.flexible.iter().chain(&fe.rigid).zip(im.flexible.iter().chain(&im.rigid)) {
+    for (p, q) in fe
+        .flexible
+        .iter()
+        .chain(&fe.rigid)
+        .zip(im.flexible.iter().chain(&im.rigid))
+    {
         assert_eq!(p.label, q.label);
-        assert!((p.omega_rad_s - q.omega_rad_s).abs() <= 1e-12 * p.omega_rad_s.max(1.0), "{}", p.label);
-        assert!(max_rel(&p.w, &q.w) <= 1e-12, "{}: {}", p.label, max_rel(&p.w, &q.w));
+        assert!(
+            (p.omega_rad_s - q.omega_rad_s).abs() <= 1e-12 * p.omega_rad_s.max(1.0),
+            "{}",
+            p.label
+        );
+        assert!(
+            max_rel(&p.w, &q.w) <= 1e-12,
+            "{}: {}",
+            p.label,
+            max_rel(&p.w, &q.w)
+        );
     }
     assert!(model.on_surface.iter().all(|&b| b));
 
@@ -123,12 +147,23 @@ fn fe_modes_through_the_neutral_format_give_the_identical_design_point() {
     let settings = resolve_placement(&spec, &a.theta).unwrap();
     let placement_fe = place(fe, &settings).unwrap();
     let placement_im = place_imported(&model, &model.placement).unwrap();
-    assert_eq!(placement_fe.actuators.selection.points, placement_im.actuators.selection.points);
-    assert_eq!(placement_fe.sensors.selection.points, placement_im.sensors.selection.points);
+    assert_eq!(
+        placement_fe.actuators.selection.points,
+        placement_im.actuators.selection.points
+    );
+    assert_eq!(
+        placement_fe.sensors.selection.points,
+        placement_im.sensors.selection.points
+    );
     // The domain-aware search over the same (full) candidate set finds the same set.
     let forced = place_on_admissible(&model, &model.placement).unwrap();
-    assert_eq!(forced.actuators.selection.points, placement_fe.actuators.selection.points);
-    assert!((forced.objective - placement_fe.objective).abs() <= 1e-12 * placement_fe.objective.abs());
+    assert_eq!(
+        forced.actuators.selection.points,
+        placement_fe.actuators.selection.points
+    );
+    assert!(
+        (forced.objective - placement_fe.objective).abs() <= 1e-12 * placement_fe.objective.abs()
+    );
 
     let request_fe = ControlRequest {
         name: "case1-proposed".into(),
@@ -145,9 +180,13 @@ fn fe_modes_through_the_neutral_format_give_the_identical_design_point() {
         out_dir: None,
     };
     let p_fe = run_control(&request_fe).unwrap().point;
-    let p_im = run_control(&control_request(&model, &placement_im, None)).unwrap().point;
+    let p_im = run_control(&control_request(&model, &placement_im, None))
+        .unwrap()
+        .point;
     let flat = |m: &Vec<Vec<f64>>| m.iter().flatten().copied().collect::<Vec<f64>>();
-    let omega = |p: &fmu_stage::design_point::DesignPoint| p.modes.iter().map(|m| m.omega_rad_s).collect::<Vec<_>>();
+    let omega = |p: &fmu_stage::design_point::DesignPoint| {
+        p.modes.iter().map(|m| m.omega_rad_s).collect::<Vec<_>>()
+    };
     let mut worst: f64 = 0.0;
     for (what, d) in [
         ("omega", max_rel(&omega(&p_fe), &omega(&p_im))),
@@ -178,7 +217,9 @@ fn fe_modes_through_the_neutral_format_give_the_identical_design_point() {
 fn the_files_rigid_modes_give_the_fe_mass_properties() {
     let scratch = Scratch::new("rigid");
     let spec = case1_spec();
-    let a = ModalAnalyzer::new(&spec).analyze(&spec.geometry.theta_p, None).unwrap();
+    let a = ModalAnalyzer::new(&spec)
+        .analyze(&spec.geometry.theta_p, None)
+        .unwrap();
     let vtu_path = scratch.0.join("case1-rigid.vtu");
     write_neutral(&vtu_path, &a, true);
     let model = modal_import::import(&modal_spec(&vtu_path, &spec, &a, false)).unwrap();

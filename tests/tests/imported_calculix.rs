@@ -36,7 +36,10 @@ fn calculix_ribbed_plate_goes_through_place_control_fmu_and_fmpy() {
     assert_eq!(study.actuators, study.sensors);
     let p0 = study.actuators[0];
     for p in &study.actuators {
-        assert!((p.x_m.abs() - p0.x_m.abs()).abs() < 1e-12 && (p.y_m.abs() - p0.y_m.abs()).abs() < 1e-12);
+        assert!(
+            (p.x_m.abs() - p0.x_m.abs()).abs() < 1e-12
+                && (p.y_m.abs() - p0.y_m.abs()).abs() < 1e-12
+        );
         assert!(model.contains(p.x_m, p.y_m));
     }
     // Control: every channel robust (stable, ||S|| <= 2) up to the 100 Hz target, the first
@@ -44,7 +47,10 @@ fn calculix_ribbed_plate_goes_through_place_control_fmu_and_fmpy() {
     assert_eq!(study.channels.len(), 4);
     for (name, c) in &study.channels {
         assert!(c.stable && c.max_sensitivity <= 2.0 + 1e-6, "{name}: {c:?}");
-        assert!(c.bandwidth_hz > 50.0 && c.bandwidth_hz <= 100.0 + 1e-9, "{name}: {c:?}");
+        assert!(
+            c.bandwidth_hz > 50.0 && c.bandwidth_hz <= 100.0 + 1e-9,
+            "{name}: {c:?}"
+        );
     }
     assert!(study.channels.contains_key("q1"));
     assert!(study.mimo_stable);
@@ -54,7 +60,13 @@ fn calculix_ribbed_plate_goes_through_place_control_fmu_and_fmpy() {
     let point = fmu_stage::design_point::DesignPoint::from_json(&point_text).unwrap();
     assert!((point.provenance.mass_kg - 1.1356875).abs() < 1e-4);
     assert!((point.provenance.flexible_hz[0] - 92.39).abs() < 0.01);
-    for file in ["import.json", "placement.png", "loop-gains.png", "control.json", "modes/flex01.png"] {
+    for file in [
+        "import.json",
+        "placement.png",
+        "loop-gains.png",
+        "control.json",
+        "modes/flex01.png",
+    ] {
         assert!(out.join(file).is_file(), "{file}");
     }
 
@@ -91,7 +103,12 @@ fn calculix_ribbed_plate_goes_through_place_control_fmu_and_fmpy() {
         step_s: 1e-4,
         parameters: Vec::new(),
     };
-    let ours = simulate(&fmu, &settings, Some(&InputTable::parse_csv(input).unwrap())).unwrap();
+    let ours = simulate(
+        &fmu,
+        &settings,
+        Some(&InputTable::parse_csv(input).unwrap()),
+    )
+    .unwrap();
     let (names, rows) = parse_csv(&ours.to_csv());
     assert_eq!(fmpy_names, names);
     assert_eq!(fmpy_rows.len(), rows.len());
@@ -100,7 +117,11 @@ fn calculix_ribbed_plate_goes_through_place_control_fmu_and_fmpy() {
     // The stage follows both steps: at 20 ms within 5% of the setpoints.
     let last = rows.last().unwrap();
     assert!((last[z] - 1e-6).abs() < 5e-8, "z at 20 ms: {}", last[z]);
-    assert!((last[ty] - 2e-5).abs() < 1e-6, "theta_y at 20 ms: {}", last[ty]);
+    assert!(
+        (last[ty] - 2e-5).abs() < 1e-6,
+        "theta_y at 20 ms: {}",
+        last[ty]
+    );
     let scale: Vec<f64> = (0..names.len())
         .map(|j| rows.iter().fold(0.0f64, |m, r| m.max(r[j].abs())))
         .collect();

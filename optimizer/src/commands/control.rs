@@ -121,15 +121,21 @@ fn run_imported(
 ) -> anyhow::Result<()> {
     let model = optimizer::imported::load(modes)?;
     eprint!("{}", optimizer::imported::ImportSummary::new(&model).text());
-    let run =
-        optimizer::imported::run_chain(&model, out_dir, &optimizer::imported::ChainOptions::default())?;
+    let run = optimizer::imported::run_chain(
+        &model,
+        out_dir,
+        &optimizer::imported::ChainOptions::default(),
+    )?;
     if let Some(other_path) = compare {
         let text = std::fs::read_to_string(other_path)
             .with_context(|| format!("reading {}", other_path.display()))?;
         let other = DesignPoint::from_json(&text)
             .with_context(|| format!("--compare {}", other_path.display()))?;
         plot_loop_gains(
-            &[(model.name.as_str(), &run.control.point), (other.name.as_str(), &other)],
+            &[
+                (model.name.as_str(), &run.control.point),
+                (other.name.as_str(), &other),
+            ],
             &out_dir.join("loop-gains-compare.png"),
         )?;
     }

@@ -21,8 +21,7 @@ pub fn run(args: ExportFmuArgs) -> anyhow::Result<()> {
         (Some(design), _) => optimizer::export::export_fmu(design, &args.output),
         (None, Some(modes)) => {
             let model = optimizer::imported::load(modes)?;
-            let placement =
-                optimizer::imported::place_imported(&model, &model.placement)?;
+            let placement = optimizer::imported::place_imported(&model, &model.placement)?;
             let request = optimizer::imported::control_request(&model, &placement, None);
             let outcome = optimizer::control_step::run_control(&request)?;
             optimizer::export::write_fmu(&outcome.point, &args.output)

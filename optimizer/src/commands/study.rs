@@ -54,7 +54,10 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
                 out.display()
             );
         }
-        anyhow::ensure!(study.fmu_validated, "the FMU failed validation (see validation.json)");
+        anyhow::ensure!(
+            study.fmu_validated,
+            "the FMU failed validation (see validation.json)"
+        );
         return Ok(());
     }
     let request = optimizer::study::StudyRequest {
