@@ -223,8 +223,8 @@ mod tests {
             .sum();
         let f = fit.properties;
         assert!((f.mass_kg - mass).abs() < 1e-12 * mass);
-        for d in 0..3 {
-            assert!((f.com_m[d] - com[d]).abs() < 1e-12, "{d}");
+        for (d, c) in com.iter().enumerate() {
+            assert!((f.com_m[d] - c).abs() < 1e-12, "{d}");
         }
         assert!((f.ixx_kg_m2 - ixx).abs() < 1e-10 * ixx);
         assert!((f.iyy_kg_m2 - iyy).abs() < 1e-10 * iyy);

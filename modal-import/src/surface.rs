@@ -365,8 +365,8 @@ impl Surface {
         let mut values = vec![vec![0.0; n_grid]; fields.len()];
         let mut on_surface = vec![true; n_grid];
         let mut missing = Vec::new();
-        for j in 0..ny {
-            for i in 0..nx {
+        for (j, &y) in y_m.iter().enumerate() {
+            for (i, &x) in x_m.iter().enumerate() {
                 let g = j * nx + i;
                 if let Some(&k) = at_node.get(&(i, j)) {
                     for (v, f) in values.iter_mut().zip(fields) {
@@ -374,7 +374,7 @@ impl Surface {
                     }
                     continue;
                 }
-                let p = [x_m[i], y_m[j]];
+                let p = [x, y];
                 let hit = self
                     .faces
                     .iter()

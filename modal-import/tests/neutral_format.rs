@@ -444,7 +444,7 @@ fn calculix_files_with_bad_content_are_clear_errors() {
         .lines()
         .find(|l| l.starts_with(" -1         3-"))
         .unwrap();
-    let e = frd::parse(p, &text.replacen(n3, &n2.to_string(), 1))
+    let e = frd::parse(p, &text.replacen(n3, n2, 1))
         .unwrap_err()
         .to_string();
     assert!(

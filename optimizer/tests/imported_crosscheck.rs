@@ -77,7 +77,7 @@ fn modal_spec(vtu: &Path, spec: &Spec, a: &ModalAnalysis, mass_table: bool) -> M
             z_top: Some(0.0),
             ..SurfaceSpec::default()
         },
-        mass: mass_table.then(|| MassSpec {
+        mass: mass_table.then_some(MassSpec {
             mass_kg: s.mass_kg,
             com: s.com_m,
             ixx_kg_m2: s.ixx_kg_m2,
