@@ -1,5 +1,7 @@
 //! The neutral format: a VTK XML `.vtu` (UnstructuredGrid, ASCII data arrays) that any FE tool can
-//! write with a short script (meshio: `meshio.write("modes.vtu", mesh, binary=False)`).
+//! write with a short script (meshio: `meshio.write("modes.vtu", mesh, binary=False)` for the points,
+//! cells and mode arrays; meshio writes no field data, `scripts/external-modes/neutral_vtu.py` adds
+//! the frequencies and modal masses).
 //!
 //! ```text
 //! <VTKFile type="UnstructuredGrid" version="1.0">

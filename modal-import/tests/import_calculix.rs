@@ -36,30 +36,31 @@ fn frequencies_and_mass_normalization_agree_with_calculix() {
     }
     // Unit modal mass: the six mass-normalized rigid modes reproduce a unit translation with
     // coefficients whose squared norm is the mass. The closed-form mass of the solid (the deck's
-    // density times the exact volume) and ccx's own total effective mass agree with it; the .frd
-    // prints 6 digits, so 1e-5.
+    // density times the exact volume, 1.1356875 kg) and ccx's own total effective mass (7 digits)
+    // agree with it: measured 1.5e-8 relative (the .frd prints 6 digits), centre of mass 1.1e-8 m,
+    // inertia 6e-7.
     assert_eq!(model.rigid_source, RigidSource::FileRigidModes);
     let fit = model.rigid_fit.unwrap();
     assert!(fit.residual < 1e-4, "rigid fit residual {}", fit.residual);
     let mass = num(&r["mass_kg"]);
     assert!(
-        (model.mass.mass_kg / mass - 1.0).abs() < 1e-5,
+        (model.mass.mass_kg / mass - 1.0).abs() < 1e-6,
         "{} vs {mass}",
         model.mass.mass_kg
     );
     let ccx_mass = num(&r["ccx_total_effective_mass_kg"][2]);
-    assert!((model.mass.mass_kg / ccx_mass - 1.0).abs() < 1e-5);
+    assert!((model.mass.mass_kg / ccx_mass - 1.0).abs() < 1e-6);
     // Centre of mass (below the plate's top by the ribs) and inertia of the solid.
     let com = &r["com_m"];
     for k in 0..3 {
         assert!(
-            (model.mass.com_m[k] - num(&com[k])).abs() < 1e-6,
+            (model.mass.com_m[k] - num(&com[k])).abs() < 1e-7,
             "com {k}: {}",
             model.mass.com_m[k]
         );
     }
-    assert!((model.mass.ixx_kg_m2 / num(&r["ixx_kg_m2"]) - 1.0).abs() < 1e-4);
-    assert!((model.mass.iyy_kg_m2 / num(&r["iyy_kg_m2"]) - 1.0).abs() < 1e-4);
+    assert!((model.mass.ixx_kg_m2 / num(&r["ixx_kg_m2"]) - 1.0).abs() < 1e-5);
+    assert!((model.mass.iyy_kg_m2 / num(&r["iyy_kg_m2"]) - 1.0).abs() < 1e-5);
     // A wrong mass unit shows: the same modes read as kg-normalized give a 1000x smaller mass.
     let mut spec = ModalModelSpec::load(&fixture_dir().join("ribbed_plate.toml")).unwrap();
     spec.units.mass = modal_import::model::MassUnit::Kg;

@@ -464,3 +464,62 @@ fn calculix_files_with_bad_content_are_clear_errors() {
     let e = frd::parse(p, "hello\n").unwrap_err().to_string();
     assert!(e.contains("no node block"), "{e}");
 }
+
+/// meshio writes no FieldData: scripts/external-modes/neutral_vtu.py adds the frequencies and modal
+/// masses to such a file, which then imports to the same model.
+#[test]
+fn the_field_data_script_completes_a_meshio_style_file() {
+    let scratch = Scratch::new("script");
+    let full = scratch.path("full.vtu");
+    write_top_surface(&full, &|_| 1.0);
+    let text = std::fs::read_to_string(&full).unwrap();
+    let (a, b) = (
+        text.find("<FieldData>").unwrap(),
+        text.find("</FieldData>").unwrap(),
+    );
+    let bare = scratch.path("bare.vtu");
+    std::fs::write(
+        &bare,
+        format!("{}{}", &text[..a], &text[b + "</FieldData>".len()..]),
+    )
+    .unwrap();
+    let spec = |p: &Path| ModalModelSpec {
+        modes_file: p.to_path_buf(),
+        ..fixture_spec()
+    };
+    let e = import(&spec(&bare)).unwrap_err().to_string();
+    assert!(e.contains("no frequencies"), "{e}");
+    let mesh = frd::read(&fixture_spec().modes_file).unwrap();
+    let freqs: Vec<String> = mesh
+        .modes
+        .iter()
+        .map(|m| format!("{:?}", m.frequency_hz))
+        .collect();
+    let script =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/external-modes/neutral_vtu.py");
+    let out = std::process::Command::new("python3")
+        .arg(&script)
+        .arg(&bare)
+        .arg("--frequencies-hz")
+        .arg(freqs.join(","))
+        .output()
+        .expect("python3 runs (the scripts need it)");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let completed = import(&spec(&bare)).unwrap();
+    let reference = import(&spec(&full)).unwrap();
+    assert_eq!(completed.surface, reference.surface);
+    // Too few point arrays for the frequencies: the script refuses.
+    let out = std::process::Command::new("python3")
+        .arg(&script)
+        .arg(&bare)
+        .arg("--frequencies-hz")
+        .arg(format!("{},5000", freqs.join(",")))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no point data mode_19"));
+}
