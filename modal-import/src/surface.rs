@@ -227,9 +227,81 @@ pub struct Surface {
     pub z: f64,
     /// Geometric tolerance in metres.
     pub tol_m: f64,
+    index: FaceIndex,
+}
+
+/// The largest resampling grid (nodes) the import builds.
+pub const MAX_GRID_NODES: usize = 250_000;
+
+/// Buckets of a uniform grid over the faces' bounding boxes: the faces a point may lie on.
+#[derive(Debug, Clone, Default)]
+struct FaceIndex {
+    lo: [f64; 2],
+    cell: f64,
+    n: [usize; 2],
+    buckets: Vec<Vec<usize>>,
+}
+
+impl FaceIndex {
+    fn new(faces: &[Face], tol: f64) -> Self {
+        if faces.is_empty() {
+            return FaceIndex::default();
+        }
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for f in faces {
+            lo = [lo[0].min(f.bbox[0]), lo[1].min(f.bbox[2])];
+            hi = [hi[0].max(f.bbox[1]), hi[1].max(f.bbox[3])];
+        }
+        let span = [(hi[0] - lo[0]).max(tol), (hi[1] - lo[1]).max(tol)];
+        let cell = (span[0] * span[1] / faces.len() as f64).sqrt().max(tol);
+        let n = [
+            ((span[0] / cell).ceil() as usize).clamp(1, 1024),
+            ((span[1] / cell).ceil() as usize).clamp(1, 1024),
+        ];
+        let cell = (span[0] / n[0] as f64).max(span[1] / n[1] as f64);
+        let mut index = FaceIndex {
+            lo,
+            cell,
+            n,
+            buckets: vec![Vec::new(); n[0] * n[1]],
+        };
+        for (k, f) in faces.iter().enumerate() {
+            let (i0, j0) = index.bucket(f.bbox[0] - tol, f.bbox[2] - tol);
+            let (i1, j1) = index.bucket(f.bbox[1] + tol, f.bbox[3] + tol);
+            for j in j0..=j1 {
+                for i in i0..=i1 {
+                    index.buckets[j * n[0] + i].push(k);
+                }
+            }
+        }
+        index
+    }
+
+    fn bucket(&self, x: f64, y: f64) -> (usize, usize) {
+        let at = |v: f64, lo: f64, n: usize| {
+            (((v - lo) / self.cell).floor().max(0.0) as usize).min(n - 1)
+        };
+        (at(x, self.lo[0], self.n[0]), at(y, self.lo[1], self.n[1]))
+    }
+
+    fn candidates(&self, p: [f64; 2]) -> &[usize] {
+        if self.buckets.is_empty() {
+            return &[];
+        }
+        let (i, j) = self.bucket(p[0], p[1]);
+        &self.buckets[j * self.n[0] + i]
+    }
 }
 
 impl Surface {
+    /// The face `p` lies on and its shape-function weights there.
+    pub fn face_at(&self, p: [f64; 2]) -> Option<(&Face, Vec<f64>)> {
+        self.index.candidates(p).iter().find_map(|&k| {
+            let f = &self.faces[k];
+            f.weights_at(p, self.tol_m).map(|w| (f, w))
+        })
+    }
+
     /// The surface of nodes `nodes` of `mesh`: faces of the cells whose nodes all belong to it.
     /// `scale` converts file lengths to metres; `origin` (file units) defaults to the centre of the
     /// nodes' bounding box.
@@ -285,6 +357,7 @@ impl Surface {
                 faces.push(Face::new(kind, face_nodes, pts));
             }
         }
+        let index = FaceIndex::new(&faces, tol_m);
         Ok(Surface {
             nodes,
             points,
@@ -292,6 +365,7 @@ impl Surface {
             origin,
             z,
             tol_m,
+            index,
         })
     }
 
@@ -305,9 +379,7 @@ impl Surface {
                 && p[1] >= lo[1] - self.tol_m
                 && p[1] <= hi[1] + self.tol_m;
         }
-        self.faces
-            .iter()
-            .any(|f| f.weights_at(p, self.tol_m).is_some())
+        self.face_at(p).is_some()
     }
 
     fn bbox(&self) -> ([f64; 2], [f64; 2]) {
@@ -334,9 +406,28 @@ impl Surface {
                 cluster(self.points.iter().map(|p| p[0]), self.tol_m),
                 cluster(self.points.iter().map(|p| p[1]), self.tol_m),
             ),
-            GridChoice::Step(h) => (uniform(lo[0], hi[0], h), uniform(lo[1], hi[1], h)),
+            GridChoice::Step(h) => {
+                let count = |a: f64, b: f64| ((b - a) / h).round().max(1.0) + 1.0;
+                if count(lo[0], hi[0]) * count(lo[1], hi[1]) > MAX_GRID_NODES as f64 {
+                    return Err(ImportError::Spec {
+                        path: mesh.path.clone(),
+                        what: format!(
+                            "surface.grid_step = {h} m makes a grid of more than {MAX_GRID_NODES} nodes: choose a coarser step"
+                        ),
+                    });
+                }
+                (uniform(lo[0], hi[0], h), uniform(lo[1], hi[1], h))
+            }
         };
         let (nx, ny) = (x_m.len(), y_m.len());
+        if nx * ny > MAX_GRID_NODES {
+            return Err(ImportError::Spec {
+                path: mesh.path.clone(),
+                what: format!(
+                    "the surface nodes' coordinate lines make a {nx} x {ny} grid (more than {MAX_GRID_NODES} nodes: an unstructured surface mesh): set surface.grid_step"
+                ),
+            });
+        }
         if nx < 2 || ny < 2 {
             return Err(ImportError::Missing {
                 path: mesh.path.clone(),
@@ -375,10 +466,7 @@ impl Surface {
                     continue;
                 }
                 let p = [x, y];
-                let hit = self
-                    .faces
-                    .iter()
-                    .find_map(|f| f.weights_at(p, self.tol_m).map(|w| (f, w)));
+                let hit = self.face_at(p);
                 match hit {
                     Some((face, w)) => {
                         for (v, f) in values.iter_mut().zip(fields) {

@@ -523,3 +523,77 @@ fn the_field_data_script_completes_a_meshio_style_file() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("no point data mode_19"));
 }
+
+/// A shell-like surface of 3-node triangles with jittered nodes (an unstructured surface mesh):
+/// a field linear in x and y is reproduced exactly on a uniform grid; a grid too fine is refused.
+#[test]
+fn scattered_triangles_resample_a_linear_field() {
+    let n = 9;
+    let jitter = |i: usize, j: usize| {
+        if i == 0 || j == 0 || i == n || j == n {
+            0.0
+        } else {
+            0.3 * (((i * 7 + j * 13) % 11) as f64 / 11.0 - 0.5)
+        }
+    };
+    let mut coords = Vec::new();
+    for j in 0..=n {
+        for i in 0..=n {
+            coords.push([
+                10.0 * (i as f64 + jitter(i, j)),
+                6.0 * (j as f64 + jitter(j, i)),
+                0.0,
+            ]);
+        }
+    }
+    let id = |i: usize, j: usize| j * (n + 1) + i;
+    let mut cells = Vec::new();
+    for j in 0..n {
+        for i in 0..n {
+            for tri in [
+                [id(i, j), id(i + 1, j), id(i + 1, j + 1)],
+                [id(i, j), id(i + 1, j + 1), id(i, j + 1)],
+            ] {
+                cells.push(Cell {
+                    kind: CellKind::Triangle,
+                    nodes: tri.to_vec(),
+                });
+            }
+        }
+    }
+    let f = |x: f64, y: f64| 0.5 + 0.02 * x - 0.03 * y;
+    let modes = (0..2)
+        .map(|k| RawMode {
+            frequency_hz: 50.0 + k as f64,
+            modal_mass: Some(1.0),
+            displacement: coords
+                .iter()
+                .map(|c| Some([0.0, 0.0, f(c[0], c[1])]))
+                .collect(),
+        })
+        .collect();
+    let mesh = MeshModes {
+        path: PathBuf::from("shell.vtu"),
+        node_ids: (1..=coords.len() as u64).collect(),
+        coords,
+        cells,
+        modes,
+        point_scalars: Vec::new(),
+    };
+    let mut spec = brick_spec();
+    spec.surface.grid_step = Some(2.5);
+    let model = import_mesh(&spec, &mesh).unwrap();
+    assert_eq!(model.surface_faces, 2 * n * n);
+    assert!(model.on_surface.iter().all(|&b| b));
+    let (ox, oy) = (model.origin_m[0] * 1e3, model.origin_m[1] * 1e3);
+    for (k, (x, y)) in model.surface.grid_points().into_iter().enumerate() {
+        let want = f(x * 1e3 + ox, y * 1e3 + oy);
+        assert!(
+            (model.surface.flexible[0].w[k] - want).abs() < 1e-12,
+            "({x}, {y})"
+        );
+    }
+    spec.surface.grid_step = Some(0.01);
+    let e = import_mesh(&spec, &mesh).unwrap_err().to_string();
+    assert!(e.contains("choose a coarser step"), "{e}");
+}
