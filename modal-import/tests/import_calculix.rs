@@ -155,3 +155,44 @@ fn the_named_node_set_and_the_mass_table_give_the_same_model() {
     }
     assert_eq!(table.surface.flexible, by_z.surface.flexible);
 }
+
+/// The mass normalization of CalculiX's flexible modes against theory: a free-free beam
+/// (scripts/external-modes/free_beam.py). Euler-Bernoulli: the mass-normalized first bending
+/// mode has |phi| = 2 / sqrt(m) at both ends; the import's mode (CalculiX's unit modal mass in t,
+/// converted to kg) must have it, and its frequency must be the beam's.
+#[test]
+fn a_free_beams_bending_mode_has_the_theoretical_mass_normalized_amplitude() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/free-beam");
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("reference.json")).unwrap())
+            .unwrap();
+    let mut spec = ModalModelSpec::for_file(&dir.join("free_beam.frd"));
+    spec.units.length = modal_import::model::LengthUnit::Mm;
+    spec.units.mass = modal_import::model::MassUnit::T;
+    spec.placement.retained_flexible = 4;
+    let model = modal_import::import(&spec).unwrap();
+    let mass = num(&r["mass_kg"]);
+    assert!(
+        (model.mass.mass_kg / mass - 1.0).abs() < 1e-6,
+        "{}",
+        model.mass.mass_kg
+    );
+    // Shear and rotary inertia lower a 3-D beam of L/h = 40 slightly: -0.2%.
+    let f1 = model.flexible_hz[0];
+    let eb = num(&r["euler_bernoulli_f1_hz"]);
+    assert!((f1 / eb - 1.0).abs() < 5e-3, "{f1} vs {eb}");
+    let s = &model.surface;
+    let mode = &s.flexible[0];
+    for x in [s.x_m[0], s.x_m[s.nx() - 1]] {
+        let tip = s.w_at(mode, x, 0.0).unwrap();
+        let amplitude = tip.abs() * mass.sqrt();
+        assert!(
+            (amplitude - 2.0).abs() < 0.01,
+            "|phi(end)| sqrt(m) = {amplitude}"
+        );
+    }
+    // A node at the middle moves the other way, less: the free-free bending shape.
+    let mid = s.w_at(mode, 0.0, 0.0).unwrap();
+    let tip = s.w_at(mode, s.x_m[0], 0.0).unwrap();
+    assert!(mid * tip < 0.0 && mid.abs() < tip.abs());
+}
