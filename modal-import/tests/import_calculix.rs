@@ -186,8 +186,9 @@ fn a_free_beams_bending_mode_has_the_theoretical_mass_normalized_amplitude() {
     for x in [s.x_m[0], s.x_m[s.nx() - 1]] {
         let tip = s.w_at(mode, x, 0.0).unwrap();
         let amplitude = tip.abs() * mass.sqrt();
+        // Measured 1.9968 (-0.16%, like the frequency).
         assert!(
-            (amplitude - 2.0).abs() < 0.01,
+            (amplitude - 2.0).abs() < 5e-3,
             "|phi(end)| sqrt(m) = {amplitude}"
         );
     }
