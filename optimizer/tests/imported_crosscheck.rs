@@ -42,7 +42,9 @@ fn case1_spec() -> Spec {
 /// Writes the analysis as the neutral format: every mesh node, the hexahedra, the flexible modes
 /// (and the six rigid ones when `rigid`), unit modal masses.
 fn write_neutral(path: &Path, a: &ModalAnalysis, rigid: bool) {
-    let cells: Vec<Cell> = a
+    // The whole stage's mesh and modes (a quarter-model analysis mirrored into all four quarters).
+    let view = a.full_view();
+    let cells: Vec<Cell> = view
         .mesh
         .elements
         .iter()
@@ -53,7 +55,7 @@ fn write_neutral(path: &Path, a: &ModalAnalysis, rigid: bool) {
         .collect();
     let first = if rigid { 0 } else { 6 };
     let shapes: Vec<Vec<[f64; 3]>> = (first..a.eigenvalues.len())
-        .map(|i| a.node_displacements(i))
+        .map(|i| view.node_displacements(i))
         .collect();
     let modes: Vec<ModeOut> = (first..a.eigenvalues.len())
         .zip(&shapes)
@@ -64,7 +66,7 @@ fn write_neutral(path: &Path, a: &ModalAnalysis, rigid: bool) {
             displacement: d,
         })
         .collect();
-    vtu::write(path, &a.mesh.nodes_m, &cells, &modes, &[]).unwrap();
+    vtu::write(path, &view.mesh.nodes_m, &cells, &modes, &[]).unwrap();
 }
 
 fn modal_spec(vtu: &Path, spec: &Spec, a: &ModalAnalysis, mass_table: bool) -> ModalModelSpec {
