@@ -11,8 +11,8 @@
 mod common;
 
 use common::{assert_fmpy_validates, fmpy_python, parse_csv, run_python, Scratch};
-use fmi_host::import::Fmu;
-use fmi_host::simulate::{simulate, InputTable, SimulationSettings};
+use fmi_host::Fmu;
+use fmi_host::{simulate, InputTable, SimulationSettings};
 use std::path::PathBuf;
 
 fn fixture_toml() -> PathBuf {
