@@ -118,17 +118,45 @@ mod tests {
 
     #[test]
     fn sampled_loop_model_reproduces_the_fmu_step_response() {
+        sampled_loop_matches_the_fmu(&synthetic_model());
+    }
+
+    /// The over-actuated case-2 baseline's contract: 4 actuators, 4 sensors, 3 rigid channels
+    /// (T_u 4 x 3, T_y 3 x 4) make a valid design point, and the FMU model runs it exactly as
+    /// the sampled-loop analysis predicts.
+    #[test]
+    fn over_actuated_design_point_runs_in_the_fmu_model() {
+        use crate::fixtures::{corner_points, synthetic_surface};
+        use crate::reduced::{ReducedModel, ReducedSettings};
+        let sensors: Vec<_> = [(0.12, 0.11), (-0.10, 0.12), (-0.11, -0.13), (0.13, -0.09)]
+            .iter()
+            .map(|&(x_m, y_m)| fmu_stage::design_point::Point { x_m, y_m })
+            .collect();
+        let model = ReducedModel::from_surface_modes(
+            &synthetic_surface(),
+            &corner_points(0.12, 0.12),
+            &sensors,
+            &ReducedSettings::default()
+                .with_n_flexible(5)
+                .with_n_controlled_flexible(0),
+        )
+        .unwrap();
+        assert_eq!((model.actuators.len(), model.n_channels()), (4, 3));
+        sampled_loop_matches_the_fmu(&model);
+    }
+
+    fn sampled_loop_matches_the_fmu(model: &crate::reduced::ReducedModel) {
         // The sampled-data analysis claims to be the loop the FMU runs: simulate the discrete
         // closed loop it analyses (ZOH plant + Tustin controllers, same tick order: sample,
         // command, hold) for a z setpoint step and compare with the FMU model stepped tick by tick.
         use crate::control::{discrete_controller, zoh_plant};
         use crate::reduced::ModalPlant;
         use nalgebra::DVector;
-        let model = synthetic_model();
-        let design = design_controllers(&model, &[100.0; 4], &ControlSettings::default()).unwrap();
+        let targets = vec![100.0; model.n_channels()];
+        let design = design_controllers(model, &targets, &ControlSettings::default()).unwrap();
         let point = design_point(
             "x",
-            &model,
+            model,
             &design.controllers,
             DEFAULT_SAMPLE_TIME_S,
             Provenance::default(),
@@ -150,7 +178,8 @@ mod tests {
             .collect();
         let mut x = DVector::<f64>::zeros(plant.a.nrows());
         let mut xc: Vec<Vec<f64>> = controllers.iter().map(|c| vec![0.0; c.order()]).collect();
-        let reference = [step_m / point.channels[0].to_physical, 0.0, 0.0, 0.0];
+        let mut reference = vec![0.0; point.n_channels()];
+        reference[0] = step_m / point.channels[0].to_physical;
         let mut worst = 0.0f64;
         for k in 1..=600 {
             // One tick of the analysed loop: y[k-1] -> u[k-1] -> x[k].

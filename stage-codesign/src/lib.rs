@@ -6,11 +6,13 @@
 //!   ([`conic`]: the one place clarabel runs),
 //! - [`control`]: channel controller tuning, loop analysis, closed-loop poles, sampled-data
 //!   evaluation and the robust bandwidth search,
+//! - [`coupling`]: how the uncontrolled modes enter the channels, and a mode's symmetry class,
 //! - [`design`]: the design point (the FMU's input) of a reduced model and its controllers,
 //! - [`optimize`]: geometry optimization (paper eq. 2) by SLP or COBYLA.
 
 pub mod conic;
 pub mod control;
+pub mod coupling;
 pub mod design;
 #[doc(hidden)]
 pub mod fixtures;

@@ -12,6 +12,7 @@
 //! with an upper bound from a Boolean relaxation solved by clarabel ([`relaxation`]).
 
 pub mod relaxation;
+pub mod rerank;
 pub(crate) mod synthetic;
 
 use crate::shapes::ShapeMatrix;
@@ -215,15 +216,37 @@ impl Selection {
 
 /// The paper's symmetric direct search: each quarter-domain grid node (x > 0, y > 0) gives the four
 /// points (x, y), (-x, y), (-x, -y), (x, -y); the best J among sets with cond <= limit wins.
-/// Exhaustive over the quarter domain. Requires 4 controlled DOFs (n = 1) and a centred domain.
+/// Exhaustive over the quarter domain. Four points control at most 4 DOFs: 3 rigid + 1 flexible
+/// mode (n = 1), or the 3 rigid modes alone, over-actuated / over-sensed (n = 0, the case-2
+/// baseline: decoupled by the pseudo-inverses, cond of the 3 x 4 B_c). Needs a centred domain.
 pub fn symmetric_search(
     modes: &SurfaceModes,
     settings: &PlacementSettings,
     domain: Option<&Rect>,
 ) -> Result<Selection> {
+    let set = symmetric_ranking(modes, settings, domain)?
+        .into_iter()
+        .next()
+        .with_context(|| {
+            format!(
+                "no symmetric 4-point set meets cond(B_c) <= {} (raise placement.max_condition)",
+                settings.max_condition
+            )
+        })?;
+    Ok(set)
+}
+
+/// Every symmetric 4-point set of the domain that meets cond <= `max_condition`, best J first
+/// (ties: the earlier quarter-domain node): the candidates of [`symmetric_search`], whose first
+/// entry it returns, and of the control re-ranking ([`rerank`]).
+pub fn symmetric_ranking(
+    modes: &SurfaceModes,
+    settings: &PlacementSettings,
+    domain: Option<&Rect>,
+) -> Result<Vec<Selection>> {
     ensure!(
-        settings.controlled_dofs() == 4,
-        "the symmetric search places 4 points, which controls 3 rigid + 1 flexible mode; \
+        settings.controlled_dofs() <= 4,
+        "the symmetric search places 4 points, which control at most 3 rigid + 1 flexible mode; \
          controlled_flexible = {} needs the general search",
         settings.controlled_flexible
     );
@@ -249,17 +272,16 @@ pub fn symmetric_search(
     );
     let c = Candidates::at_points(modes, settings, &quarter)
         .context("mirrored candidates must lie on the plate")?;
-    let best = (0..c.len() / 4)
+    let mut sets: Vec<Selection> = (0..c.len() / 4)
         .map(|q| [4 * q, 4 * q + 1, 4 * q + 2, 4 * q + 3])
         .filter(|set| c.condition(set) <= settings.max_condition)
-        .max_by(|a, b| c.objective(a).total_cmp(&c.objective(b)));
-    let Some(set) = best else {
-        bail!(
-            "no symmetric 4-point set meets cond(B_c) <= {} (raise placement.max_condition)",
-            settings.max_condition
-        )
-    };
-    Ok(Selection::from_subset(&c, &set))
+        .map(|set| Selection::from_subset(&c, &set))
+        .collect();
+    // Stable sort, best J first; among equal J the later node used to win (max_by keeps the
+    // last maximum), so equal objectives keep that order reversed.
+    sets.reverse();
+    sets.sort_by(|a, b| b.objective.total_cmp(&a.objective));
+    Ok(sets)
 }
 
 /// How the general search ended.
@@ -535,8 +557,8 @@ fn fixed_side(
     points: &[Point],
 ) -> Result<Side> {
     ensure!(
-        points.len() == settings.controlled_dofs(),
-        "{} fixed points for {} controlled DOFs",
+        points.len() >= settings.controlled_dofs(),
+        "{} fixed points cannot decouple {} controlled DOFs",
         points.len(),
         settings.controlled_dofs()
     );

@@ -1,6 +1,15 @@
 //! The reduced modal model (the plant, DESIGN.md section 5): retained modes, B and C at the
-//! actuator/sensor points, the decoupling T_u = B_c^-1 and T_y = C_c^-1, and the decoupled plant
+//! actuator/sensor points, the decoupling T_u = B_c^+ and T_y = C_c^+, and the decoupled plant
 //! G(s) = T_y C H(s) B T_u with H = diag(1 / (s^2 + 2 zeta_i omega_i s + omega_i^2)).
+//!
+//! With as many actuators and sensors as channels the pseudo-inverses are the inverses. With more
+//! (over-actuation / over-sensing, the case-2 baseline: four magnet actuators and four sensors for
+//! the three rigid DOFs) T_u = B_c^T (B_c B_c^T)^-1 is the minimum-norm force allocation (the
+//! smallest sum of squared actuator forces that produces the channel command) and
+//! T_y = (C_c^T C_c)^-1 C_c^T the least-squares estimate of the channel coordinates; both keep
+//! B_c T_u = I and T_y C_c = I, so the controlled block stays exactly diagonal. With a layout
+//! symmetric about x = 0 and y = 0 the rows of T_y and columns of T_u are pure symmetry patterns,
+//! so a mode of one symmetry class couples only into the channel of its own class.
 //!
 //! [`ReducedModel`] is the plain-data result; [`ModalPlant`] is the decoupled plant as a sum of
 //! modal terms (inputs = channel commands, outputs = channel coordinates), the form the control
@@ -100,9 +109,9 @@ pub struct ReducedModel {
     pub b: DMatrix<f64>,
     /// n_sensors x n_modes: C[s, i] = phi_i(p_s).
     pub c: DMatrix<f64>,
-    /// n_actuators x n_channels: B_c^-1.
+    /// n_actuators x n_channels: B_c^+ (B_c^-1 when square).
     pub t_u: DMatrix<f64>,
-    /// n_channels x n_sensors: C_c^-1.
+    /// n_channels x n_sensors: C_c^+ (C_c^-1 when square).
     pub t_y: DMatrix<f64>,
 }
 
@@ -184,8 +193,9 @@ impl ReducedModel {
     }
 
     /// Builds the model from its modal data (also for analytic plants) and computes the
-    /// decoupling; fails when shapes disagree or B_c / C_c is singular or worse conditioned than
-    /// `max_condition`.
+    /// decoupling; fails when shapes disagree, when there are fewer actuators or sensors than
+    /// channels, or when B_c / C_c is rank deficient or worse conditioned than `max_condition`
+    /// (sigma_max / sigma_min of the channels x points block).
     pub fn new(
         modes: Vec<RetainedMode>,
         channels: Vec<ChannelInfo>,
@@ -207,8 +217,8 @@ impl ReducedModel {
             c.shape()
         );
         ensure!(
-            na == nc && ns == nc,
-            "decoupling needs as many actuators and sensors as channels: {na} actuators, {ns} sensors, {nc} channels"
+            na >= nc && ns >= nc,
+            "decoupling needs at least as many actuators and sensors as channels: {na} actuators, {ns} sensors, {nc} channels"
         );
         ensure!(
             b.iter().chain(c.iter()).all(|v| v.is_finite()),
@@ -237,8 +247,8 @@ impl ReducedModel {
         let controlled: Vec<usize> = channels.iter().map(|ch| ch.mode).collect();
         let b_c = b.select_rows(&controlled);
         let c_c = c.select_columns(&controlled);
-        let t_u = checked_inverse("B_c (actuation)", &b_c, max_condition)?;
-        let t_y = checked_inverse("C_c (measurement)", &c_c, max_condition)?;
+        let t_u = checked_pseudo_inverse("B_c (actuation)", &b_c, max_condition)?;
+        let t_y = checked_pseudo_inverse("C_c (measurement)", &c_c, max_condition)?;
         Ok(Self {
             modes,
             channels,
@@ -502,7 +512,8 @@ fn shape_matrix(
     }))
 }
 
-/// Condition number (2-norm) of a square matrix: sigma_max / sigma_min (infinite if singular).
+/// Condition number (2-norm) of a matrix: sigma_max / sigma_min over its min(rows, cols) singular
+/// values (infinite if rank deficient).
 pub fn condition_number(m: &DMatrix<f64>) -> f64 {
     let sv = m.singular_values();
     let (max, min) = sv.iter().fold((0.0f64, f64::INFINITY), |(hi, lo), &v| {
@@ -515,7 +526,10 @@ pub fn condition_number(m: &DMatrix<f64>) -> f64 {
     }
 }
 
-fn checked_inverse(
+/// The inverse of a square B_c / C_c, the pseudo-inverse of a wide B_c (more actuators than
+/// channels: B_c^T (B_c B_c^T)^-1) or a tall C_c (more sensors: (C_c^T C_c)^-1 C_c^T), after the
+/// condition check (which also rules out rank deficiency).
+fn checked_pseudo_inverse(
     name: &str,
     m: &DMatrix<f64>,
     max_condition: f64,
@@ -529,9 +543,17 @@ fn checked_inverse(
             "{name} has condition number {cond:.3e}, above the limit {max_condition:.3e}: the decoupling is ill-posed"
         );
     }
-    m.clone()
-        .try_inverse()
-        .with_context(|| format!("{name} could not be inverted"))
+    let (rows, cols) = m.shape();
+    let inverse = if rows == cols {
+        m.clone().try_inverse()
+    } else if rows < cols {
+        // Wide (actuation): minimum-norm right inverse.
+        (m * m.transpose()).try_inverse().map(|g| m.transpose() * g)
+    } else {
+        // Tall (measurement): least-squares left inverse.
+        (m.transpose() * m).try_inverse().map(|g| g * m.transpose())
+    };
+    inverse.with_context(|| format!("{name} could not be inverted"))
 }
 
 #[cfg(test)]
@@ -603,6 +625,69 @@ mod tests {
             4
         );
         assert!((model.channels[0].to_physical - 1.0).abs() < 1e-15);
+    }
+
+    /// The over-actuated, over-sensed case-2 baseline: four actuators and four sensors, three
+    /// rigid channels. The pseudo-inverses decouple the controlled block exactly,
+    /// T_y C_c H_c B_c T_u = H_c (T_y C_c = I, B_c T_u = I), T_u is the minimum-norm allocation
+    /// (orthogonal to the null space of B_c) and T_y the least-squares estimate.
+    #[test]
+    fn over_actuated_decoupling_is_exact_on_the_rigid_modes() {
+        let surface = synthetic_surface();
+        let sensors: Vec<Point> = [(0.12, 0.11), (-0.10, 0.12), (-0.11, -0.13), (0.13, -0.09)]
+            .iter()
+            .map(|&(x_m, y_m)| Point { x_m, y_m })
+            .collect();
+        let model = ReducedModel::from_surface_modes(
+            &surface,
+            &corner_points(0.12, 0.12),
+            &sensors,
+            &ReducedSettings::default()
+                .with_n_flexible(5)
+                .with_n_controlled_flexible(0),
+        )
+        .unwrap();
+        assert_eq!(model.n_channels(), 3);
+        assert_eq!((model.t_u.shape(), model.t_y.shape()), ((4, 3), (3, 4)));
+        let controlled: Vec<usize> = model.channels.iter().map(|c| c.mode).collect();
+        let b_c = model.b.select_rows(&controlled);
+        let c_c = model.c.select_columns(&controlled);
+        let identity = DMatrix::<f64>::identity(3, 3);
+        assert!((&b_c * &model.t_u - &identity).abs().max() < 1e-12);
+        assert!((&model.t_y * &c_c - &identity).abs().max() < 1e-12);
+        // Minimum norm: T_u lies in the row space of B_c, i.e. every column is orthogonal to the
+        // null space of B_c (the force pattern that moves no controlled mode).
+        let svd = b_c.transpose().svd(true, false);
+        let u = svd.u.unwrap();
+        let range = u.columns(0, 3);
+        let projector = &range * range.transpose();
+        assert!((&projector * &model.t_u - &model.t_u).abs().max() < 1e-12);
+        for f_hz in [0.5, 20.0, 300.0] {
+            let s = Complex::new(0.0, 2.0 * std::f64::consts::PI * f_hz);
+            let g_c = model.controlled_plant(s);
+            let h = modal_response(0.0, 0.0, s);
+            for k in 0..3 {
+                for j in 0..3 {
+                    let expect = if k == j { h } else { Complex::new(0.0, 0.0) };
+                    assert!(
+                        (g_c[(k, j)] - expect).norm() <= 1e-12 * h.norm(),
+                        "({k},{j})"
+                    );
+                }
+            }
+        }
+        // Fewer actuators than channels cannot decouple.
+        let err = ReducedModel::from_surface_modes(
+            &surface,
+            &corner_points(0.12, 0.12)[..2],
+            &sensors,
+            &ReducedSettings::default()
+                .with_n_flexible(5)
+                .with_n_controlled_flexible(0),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("at least as many"), "{err}");
     }
 
     #[test]

@@ -314,9 +314,20 @@ fn bad_settings_and_infeasible_limits_are_clear_errors() {
     };
     let err = format!("{:#}", place(&modes, &tight).unwrap_err());
     assert!(err.contains("max_condition"), "{err}");
+    // Four symmetric points control at most 4 DOFs (3 rigid + 1 flexible)...
+    let five = PlacementSettings {
+        controlled_flexible: 2,
+        retained_flexible: 5,
+        ..Default::default()
+    };
+    let err = format!("{:#}", symmetric_search(&modes, &five, None).unwrap_err());
+    assert!(err.contains("at most 3 rigid + 1 flexible"), "{err}");
+    // ... and the 3 rigid modes alone over-sensed (the case-2 baseline): 4 points, a 3 x 4 B_c.
     let three = PlacementSettings {
         controlled_flexible: 0,
         ..Default::default()
     };
-    assert!(symmetric_search(&modes, &three, None).is_err());
+    let rigid = symmetric_search(&modes, &three, None).unwrap();
+    assert_eq!(rigid.points.len(), 4);
+    assert!(rigid.condition.is_finite() && rigid.condition <= three.max_condition);
 }
