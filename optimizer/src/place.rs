@@ -5,10 +5,12 @@ use crate::pictures::placement as figures;
 use anyhow::{ensure, Context, Result};
 use fmu_stage::design_point::Point;
 use serde::Serialize;
+use stage_codesign::placement::rerank::{rerank, Rerank, RerankSettings, DEFAULT_CANDIDATES};
 use stage_codesign::placement::{gamma_sweep, place, Placement, PlacementSettings, Search};
 use stage_codesign::reduced::{ReducedModel, ReducedSettings};
 use stage_fe::geometry::StageGeometry;
 use stage_fe::modes::{ModalAnalysis, ModalAnalyzer, SurfaceModes};
+use stage_fe::settings::ControlSpec;
 use stage_fe::spec::{Spec, ThetaP};
 use std::path::{Path, PathBuf};
 
@@ -41,6 +43,9 @@ pub struct PlaceRequest {
     pub sweep: Vec<f64>,
     pub json: bool,
     pub out: Option<PathBuf>,
+    /// Symmetric candidates re-ranked by the bandwidth the control design reaches (spec sources
+    /// only: the target is the spec's `[control]`); None: [`DEFAULT_CANDIDATES`], 0: off.
+    pub rerank: Option<usize>,
 }
 
 /// The JSON the command prints: the contract `actuators`, `sensors`, `objective` (+ `bound`, `gap`
@@ -58,6 +63,10 @@ pub struct PlaceReport {
     pub placement: Placement,
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub sweep: Vec<Placement>,
+    /// The control re-ranking of the symmetric candidates (spec sources): the gramian choice,
+    /// the re-ranked choice and the bandwidths both reach.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rerank: Option<Rerank>,
 }
 
 impl PlaceReport {
@@ -71,13 +80,14 @@ impl PlaceReport {
             bound,
             placement,
             sweep,
+            rerank: None,
         }
     }
 }
 
 /// Runs the command.
 pub fn run(req: &PlaceRequest) -> Result<()> {
-    let (modes, mut settings) = resolve(&req.source)?;
+    let (modes, mut settings, control) = resolve(&req.source)?;
     let modes = &modes;
     if let Some(g) = req.gamma {
         settings.gamma = g;
@@ -85,9 +95,19 @@ pub fn run(req: &PlaceRequest) -> Result<()> {
     if req.general {
         settings.search = Search::General;
     }
-    let placement = place(modes, &settings)?;
+    // The report's points are the gramian choice (the paper's method); the control re-ranking
+    // (spec sources, which carry the target) is reported beside it.
+    let (placement, reranked) = match &control {
+        Some(control) => {
+            let candidates = req.rerank.unwrap_or(DEFAULT_CANDIDATES);
+            let found = place_for_control(modes, &settings, control, candidates)?;
+            (found.gramian, found.rerank)
+        }
+        None => (place(modes, &settings)?, None),
+    };
     let sweep = gamma_sweep(modes, &settings, &req.sweep)?;
-    let report = PlaceReport::new(placement, sweep);
+    let mut report = PlaceReport::new(placement, sweep);
+    report.rerank = reranked;
     if let Some(dir) = &req.out {
         write_outputs(dir, modes, &settings, &report)?;
     }
@@ -99,13 +119,17 @@ pub fn run(req: &PlaceRequest) -> Result<()> {
     Ok(())
 }
 
-/// The modal result and the placement settings of a source.
-fn resolve(source: &ModesSource) -> Result<(SurfaceModes, PlacementSettings)> {
+/// The modal result, the placement settings and (spec sources) the control target of a source.
+fn resolve(source: &ModesSource) -> Result<(SurfaceModes, PlacementSettings, Option<ControlSpec>)> {
     match source {
-        ModesSource::File(path) => Ok((load_modes(path)?, PlacementSettings::default())),
+        ModesSource::File(path) => Ok((load_modes(path)?, PlacementSettings::default(), None)),
         ModesSource::Spec { path, theta } => {
             let analyzed = analyze_spec(path, theta.as_deref())?;
-            Ok((analyzed.analysis.surface, analyzed.placement))
+            Ok((
+                analyzed.analysis.surface,
+                analyzed.placement,
+                Some(analyzed.spec.control),
+            ))
         }
     }
 }
@@ -155,6 +179,42 @@ pub fn resolve_placement(spec: &Spec, theta: &ThetaP) -> Result<PlacementSetting
         placement.fixed_actuators = Some(centres.collect());
     }
     Ok(placement)
+}
+
+/// The placement the control step uses: the gramian search (`place`), then, with `candidates` > 0
+/// and the symmetric search, its best `candidates` symmetric sets re-ranked by the bandwidth the
+/// control design reaches on the reduced model (`stage_codesign::placement::rerank`). Returns the
+/// gramian placement, the re-ranking (None when not applicable) and the placement to use.
+pub fn place_for_control(
+    modes: &SurfaceModes,
+    settings: &PlacementSettings,
+    control: &ControlSpec,
+    candidates: usize,
+) -> Result<ControlPlacement> {
+    let gramian = place(modes, settings)?;
+    let options = RerankSettings::new(settings, control.target_bandwidth_hz, control.sample_time_s)
+        .with_candidates(candidates);
+    let (report, chosen) = match rerank(modes, settings, &gramian, &options)? {
+        Some((report, chosen)) => (Some(report), chosen),
+        None => (None, gramian.clone()),
+    };
+    Ok(ControlPlacement {
+        gramian,
+        rerank: report,
+        chosen,
+    })
+}
+
+/// What [`place_for_control`] found.
+#[derive(Debug, Clone)]
+pub struct ControlPlacement {
+    /// The gramian search's choice (paper eqs. 3-5).
+    pub gramian: Placement,
+    /// The control re-ranking of the gramian candidates, when applicable.
+    pub rerank: Option<Rerank>,
+    /// The placement the control step uses (the gramian one unless the re-ranking found a layout
+    /// that reaches more bandwidth).
+    pub chosen: Placement,
 }
 
 /// Loads a modal result written as JSON.
@@ -246,6 +306,9 @@ fn print_text(r: &PlaceReport) {
     if let (Some(b), Some(g)) = (r.bound, r.gap) {
         println!("bound = {b:.6e}, certified gap = {g:.3e}");
     }
+    if let Some(rr) = &r.rerank {
+        print_rerank(rr);
+    }
     for s in &r.sweep {
         let q = s.actuators.selection.points[0];
         println!(
@@ -253,6 +316,36 @@ fn print_text(r: &PlaceReport) {
             s.gamma, q.x_m, q.y_m, s.objective
         );
     }
+}
+
+/// The re-ranking's lines of `optimizer place`: the gramian and the re-ranked layout, the
+/// bandwidth per channel each reaches, and the verdict.
+pub fn print_rerank(rr: &Rerank) {
+    println!(
+        "control re-ranking ({} varied, target {} Hz, {} of {} candidates evaluated):",
+        rr.varied, rr.target_bandwidth_hz, rr.evaluated, rr.considered
+    );
+    for (what, score) in [("gramian", &rr.gramian), ("re-ranked", &rr.chosen)] {
+        let first = score
+            .sensors
+            .first()
+            .map_or((f64::NAN, f64::NAN), |p| (p.x_m, p.y_m));
+        let bandwidths = score
+            .bandwidth_hz
+            .iter()
+            .map(|(c, b)| format!("{c} {b:.1}"))
+            .collect::<Vec<_>>()
+            .join(", ");
+        println!(
+            "  {what:<9} (candidate {}): sensors (+-{:.4}, +-{:.4}) m, J {:.4e}; bandwidth Hz: {bandwidths}; MIMO {}",
+            score.gramian_rank,
+            first.0.abs(),
+            first.1.abs(),
+            score.objective,
+            if score.mimo_stable { "stable" } else { "UNSTABLE" }
+        );
+    }
+    println!("  {}", rr.verdict);
 }
 
 /// Parses "0,1,5" into gammas.

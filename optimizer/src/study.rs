@@ -13,7 +13,8 @@ pub use chain::{
 };
 
 use crate::pictures::control::plot_loop_gains;
-use anyhow::{bail, ensure, Context, Result};
+use crate::sweep::{self, plan::RangeOverride, SweepOptions};
+use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 use stage_codesign::optimize::Method;
 use stage_fe::spec::Spec;
@@ -38,6 +39,10 @@ struct StudyFile {
     /// Spec paths, relative to the study file.
     baseline: PathBuf,
     proposed: PathBuf,
+    /// The proposed design is the pick of an omega_high sweep of the proposed spec (its
+    /// `[sweep]` table) instead of the spec's own `f_high_hz`.
+    #[serde(default)]
+    select_from_sweep: bool,
     #[serde(default)]
     paper: Option<PaperTable>,
 }
@@ -89,6 +94,8 @@ pub struct Study {
     /// (spec, where it came from) for the baseline and the proposed design.
     pub designs: [(Spec, PathBuf); 2],
     pub paper: Option<PaperTable>,
+    /// The proposed design is picked from an omega_high sweep ([`crate::sweep::select`]).
+    pub select_from_sweep: bool,
 }
 
 impl Study {
@@ -111,6 +118,7 @@ impl Study {
                     spec(proposed, &file.proposed)?,
                 ],
                 paper: file.paper,
+                select_from_sweep: file.select_from_sweep,
             });
         }
         let path = Path::new(source);
@@ -135,6 +143,7 @@ impl Study {
             case: file.case,
             designs: [spec(&file.baseline)?, spec(&file.proposed)?],
             paper: file.paper,
+            select_from_sweep: file.select_from_sweep,
         })
     }
 
@@ -161,6 +170,32 @@ pub struct StudyRequest {
     /// Overrides both specs' mesh element size.
     pub element_size_mm: Option<f64>,
     pub progress: bool,
+    /// Overrides of the proposed spec's `[sweep]` range (studies that select from a sweep).
+    pub sweep_range: RangeOverride,
+    /// Symmetric placement candidates re-ranked by the control design (None: 50; 0: off).
+    pub rerank_candidates: Option<usize>,
+}
+
+/// How the study's proposed design was chosen (study.json `selection`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct StudySelection {
+    /// The omega_high of the proposed design.
+    pub omega_high_hz: f64,
+    /// Whether it is the sweep's pick (false: no sweep point qualified and the proposed spec's
+    /// own f_high_hz was used).
+    pub picked_from_sweep: bool,
+    pub rule: String,
+    /// Why this omega_high: the selection's verdict (and the fallback when nothing qualified).
+    pub reason: String,
+    /// The sweep directory, relative to the study's out dir.
+    pub sweep_dir: PathBuf,
+    pub sweep_points: usize,
+    pub feasible_points: usize,
+    /// The picked sweep point's mass.
+    pub sweep_mass_kg: Option<f64>,
+    /// Whether the proposed chain, re-run from the pick's warm start, reproduced the sweep
+    /// point's mass (relative 1e-6).
+    pub reproduces_sweep_point: Option<bool>,
 }
 
 /// One design of study.json: the chain's result (paths relative to the study's out dir) and the
@@ -206,6 +241,9 @@ pub struct StudyReport {
     pub designs: BTreeMap<String, StudyDesign>,
     pub claims: Vec<Claim>,
     pub paper: Option<PaperTable>,
+    /// How the proposed design was chosen, when picked from a sweep.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub selection: Option<StudySelection>,
     pub fe_evaluations: usize,
     pub seconds: f64,
 }
@@ -227,7 +265,7 @@ pub fn run_study(request: &StudyRequest) -> Result<StudyReport> {
         .out_dir
         .clone()
         .unwrap_or_else(|| Path::new("out").join(&study.case));
-    let runs = run_chains(&study, &out_dir, request)?;
+    let (runs, selection) = run_chains(&study, &out_dir, request)?;
     let [baseline, proposed] = [&runs[0], &runs[1]];
     plot_loop_gains(
         &[("proposed", &proposed.point), ("baseline", &baseline.point)],
@@ -249,6 +287,7 @@ pub fn run_study(request: &StudyRequest) -> Result<StudyReport> {
         claims: claims(weight_reduction, &designs),
         designs,
         paper: study.paper.clone(),
+        selection,
         fe_evaluations: runs.iter().map(|r| r.result.fe_evaluations).sum(),
         seconds: start.elapsed().as_secs_f64(),
     };
@@ -264,20 +303,30 @@ pub fn run_study(request: &StudyRequest) -> Result<StudyReport> {
 }
 
 /// Both chains, side by side on two threads when the machine has two cores (each FE solve is
-/// sequential), one after the other otherwise; in role order.
-fn run_chains(study: &Study, out_dir: &Path, request: &StudyRequest) -> Result<Vec<ChainRun>> {
+/// sequential), one after the other otherwise; in role order. With `select_from_sweep` the
+/// proposed side is the omega_high sweep, its pick and the chain re-run at the pick.
+fn run_chains(
+    study: &Study,
+    out_dir: &Path,
+    request: &StudyRequest,
+) -> Result<(Vec<ChainRun>, Option<StudySelection>)> {
     let parallel = std::thread::available_parallelism().map_or(1, |n| n.get()) >= 2;
-    let chain = |role: &str, spec: &Spec, spec_path: &Path| -> Result<ChainRun> {
+    let overrides = ChainOverrides {
+        method: request.method,
+        no_spinner: parallel || study.select_from_sweep,
+        rerank_candidates: request.rerank_candidates,
+    };
+    let chain = |role: &str,
+                 spec: &Spec,
+                 spec_path: &Path,
+                 start_theta: Option<stage_fe::spec::ThetaP>|
+     -> Result<ChainRun> {
         if request.progress {
             eprintln!("== {} {role}: {} ==", study.case, spec_path.display());
         }
         let options = ChainOptions {
-            start_theta: None,
+            start_theta,
             progress: request.progress,
-        };
-        let overrides = ChainOverrides {
-            method: request.method,
-            no_spinner: parallel,
         };
         let run = design_chain(spec, spec_path, &out_dir.join(role), &options, overrides)
             .with_context(|| format!("{} {role}", study.case))?;
@@ -290,24 +339,125 @@ fn run_chains(study: &Study, out_dir: &Path, request: &StudyRequest) -> Result<V
         }
         Ok(run)
     };
-    let jobs = ROLES.iter().zip(&study.designs);
-    if !parallel {
-        return jobs
-            .map(|(role, (spec, path))| chain(role, spec, path))
-            .collect();
+    let side = |role: usize| -> Result<(ChainRun, Option<StudySelection>)> {
+        let (spec, path) = &study.designs[role];
+        if role == 1 && study.select_from_sweep {
+            let (picked_spec, start, mut selection) =
+                sweep_and_pick(spec, path, out_dir, request, overrides)?;
+            let run = chain(ROLES[role], &picked_spec, path, start)?;
+            selection.reproduces_sweep_point = selection
+                .sweep_mass_kg
+                .map(|mass| (run.result.mass_kg / mass - 1.0).abs() <= 1e-6);
+            return Ok((run, Some(selection)));
+        }
+        Ok((chain(ROLES[role], spec, path, None)?, None))
+    };
+    let sides: Vec<Result<(ChainRun, Option<StudySelection>)>> = if parallel {
+        std::thread::scope(|scope| {
+            let handles: Vec<_> = (0..2).map(|r| scope.spawn(move || side(r))).collect();
+            handles
+                .into_iter()
+                .map(|h| {
+                    h.join()
+                        .unwrap_or_else(|_| Err(anyhow::anyhow!("a design chain panicked")))
+                })
+                .collect()
+        })
+    } else {
+        (0..2).map(side).collect()
+    };
+    let mut runs = Vec::new();
+    let mut selection = None;
+    for s in sides {
+        let (run, sel) = s?;
+        runs.push(run);
+        selection = selection.or(sel);
     }
-    std::thread::scope(|scope| {
-        let handles: Vec<_> = jobs
-            .map(|(role, (spec, path))| scope.spawn(move || chain(role, spec, path)))
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| {
-                h.join()
-                    .unwrap_or_else(|_| Err(anyhow::anyhow!("a design chain panicked")))
-            })
-            .collect()
+    Ok((runs, selection))
+}
+
+/// The sweep directory of a study that selects from a sweep.
+const SWEEP_DIR: &str = "sweep";
+
+/// Runs (or resumes: the sweep checkpoints every point) the omega_high sweep of the proposed
+/// spec in `out_dir/sweep`, applies the selection rule and returns the spec and warm start of the
+/// proposed chain: the pick's point, or the spec's own f_high_hz when no point qualifies.
+fn sweep_and_pick(
+    spec: &Spec,
+    spec_path: &Path,
+    out_dir: &Path,
+    request: &StudyRequest,
+    overrides: ChainOverrides,
+) -> Result<(Spec, Option<stage_fe::spec::ThetaP>, StudySelection)> {
+    let mut options = SweepOptions::new(out_dir.join(SWEEP_DIR));
+    options.range = request.sweep_range.clone();
+    options.resume = true;
+    options.progress = request.progress;
+    if request.progress {
+        eprintln!(
+            "== {} proposed: omega_high sweep of {} into {} (resumable) ==",
+            spec.name,
+            spec_path.display(),
+            options.out_dir.display()
+        );
+    }
+    let summary = sweep::run_sweep_with(spec, spec_path, &options, |point| {
+        let chain_options = ChainOptions {
+            start_theta: point.start_theta,
+            progress: false,
+        };
+        Ok(design_chain(
+            point.spec,
+            point.spec_path,
+            point.out_dir,
+            &chain_options,
+            overrides,
+        )?
+        .result)
     })
+    .with_context(|| {
+        format!(
+            "the omega_high sweep of {} (a sweep directory from another spec, mesh or range: \
+             remove {} or choose another --out)",
+            spec.name,
+            out_dir.join(SWEEP_DIR).display()
+        )
+    })?;
+    let picked = &summary.selection;
+    let mut selection = StudySelection {
+        omega_high_hz: f64::NAN,
+        picked_from_sweep: false,
+        rule: picked.rule.clone(),
+        reason: picked.verdict.clone(),
+        sweep_dir: PathBuf::from(SWEEP_DIR),
+        sweep_points: summary.records.len(),
+        feasible_points: picked.feasible_points,
+        sweep_mass_kg: picked.pick.as_ref().map(|p| p.mass_kg),
+        reproduces_sweep_point: None,
+    };
+    if let Some(pick) = &picked.pick {
+        let chain = summary
+            .plan
+            .chain(&pick.chain)
+            .with_context(|| format!("the pick's chain {} is not in the sweep", pick.chain))?;
+        let mut point_spec = summary.plan.point_spec(spec, chain, pick.index)?;
+        point_spec.name = spec.name.clone();
+        selection.omega_high_hz = pick.omega_high_hz;
+        selection.picked_from_sweep = true;
+        let start = stage_fe::spec::ThetaP::from_array(pick.start_theta_mm);
+        return Ok((point_spec, Some(start), selection));
+    }
+    let own = spec
+        .optimization
+        .as_ref()
+        .map(|o| o.f_high_hz)
+        .context("the proposed spec has no [optimization] table")?;
+    selection.omega_high_hz = own;
+    selection.reason = format!(
+        "{}; the proposed design falls back to the spec's own omega_high = {own} Hz",
+        picked.verdict
+    );
+    Ok((spec.clone(), None, selection))
 }
 
 fn study_design(role: &str, spec: &Spec, spec_path: &Path, run: &ChainRun) -> Result<StudyDesign> {
@@ -315,7 +465,8 @@ fn study_design(role: &str, spec: &Spec, spec_path: &Path, run: &ChainRun) -> Re
     result.design_point = Path::new(role).join(&result.design_point);
     result.fmu = Path::new(role).join(&result.fmu);
     let channels = &run.control.channels;
-    let (flexible_coupling, limiting_mode) = flexible_coupling(&run.model)?;
+    let (flexible_coupling, limiting_mode) =
+        stage_codesign::coupling::flexible_coupling(&run.model);
     let theta = stage_fe::spec::ThetaP::from_array(result.theta_mm);
     let magnet_mass_kg = stage_fe::geometry::StageGeometry::new(spec, &theta)?
         .magnets
@@ -340,57 +491,7 @@ fn study_design(role: &str, spec: &Spec, spec_path: &Path, run: &ChainRun) -> Re
     })
 }
 
-/// The uncontrolled flexible mode that meets a channel's loop first.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct LimitingMode {
-    pub label: String,
-    pub hz: f64,
-    /// |(T_y C)_i,m (B T_u)_m,i|: the mode's weight in the channel's decoupled plant relative to
-    /// the rigid mode's (1).
-    pub coupling: f64,
-}
-
-/// Per decoupled channel i: the coupling of every uncontrolled flexible mode m (in mode order)
-/// and the one with the largest coupling / omega_m^2, i.e. the largest loop gain at its resonance
-/// for a given controller: the mode that limits the channel's bandwidth.
-/// Per channel: every uncontrolled mode's coupling, and the limiting one.
-type ChannelCouplings = (
-    BTreeMap<String, Vec<LimitingMode>>,
-    BTreeMap<String, LimitingMode>,
-);
-
-fn flexible_coupling(model: &stage_codesign::reduced::ReducedModel) -> Result<ChannelCouplings> {
-    let output = &model.t_y * &model.c; // channels x modes
-    let input = &model.b * &model.t_u; // modes x channels
-    ensure!(
-        output.nrows() == model.channels.len() && input.ncols() == model.channels.len(),
-        "reduced model: decoupling matrices do not match the channels"
-    );
-    let controlled: Vec<usize> = model.channels.iter().map(|c| c.mode).collect();
-    let uncontrolled: Vec<usize> = (0..model.modes.len())
-        .filter(|m| model.modes[*m].omega_rad_s > 0.0 && !controlled.contains(m))
-        .collect();
-    let mut all = BTreeMap::new();
-    let mut limiting = BTreeMap::new();
-    for (i, channel) in model.channels.iter().enumerate() {
-        let modes: Vec<LimitingMode> = uncontrolled
-            .iter()
-            .map(|&m| LimitingMode {
-                label: model.modes[m].label.clone(),
-                hz: model.modes[m].omega_rad_s / (2.0 * std::f64::consts::PI),
-                coupling: (output[(i, m)] * input[(m, i)]).abs(),
-            })
-            .collect();
-        if let Some(worst) = modes
-            .iter()
-            .max_by(|a, b| (a.coupling / (a.hz * a.hz)).total_cmp(&(b.coupling / (b.hz * b.hz))))
-        {
-            limiting.insert(channel.name.clone(), worst.clone());
-        }
-        all.insert(channel.name.clone(), modes);
-    }
-    Ok((all, limiting))
-}
+pub use stage_codesign::coupling::LimitingMode;
 
 /// The paper's claims (DESIGN.md section 9), checked on our designs.
 fn claims(weight_reduction: f64, designs: &BTreeMap<String, StudyDesign>) -> Vec<Claim> {

@@ -15,6 +15,7 @@
 pub mod plan;
 pub mod plots;
 pub mod report;
+pub mod select;
 pub mod store;
 
 pub use crate::study::{ChainOptions, ChannelResult, DesignResult};
@@ -156,6 +157,8 @@ pub struct SweepSummary {
     pub computed: usize,
     pub seconds: f64,
     pub pictures: Vec<PathBuf>,
+    /// The design the tool picks from the sweep ([`select`]), also in `DIR/selection.json`.
+    pub selection: select::SweepSelection,
 }
 
 /// Runs `optimizer sweep` with the real design chain.
@@ -264,13 +267,14 @@ where
     outcome?;
     let mut records = state.records;
     sort_in_grid_order(&plan, &mut records);
-    let pictures = write_tables_and_pictures(out, &plan, &records)?;
+    let (pictures, selection) = write_tables_and_pictures(out, &plan, &records)?;
     Ok(SweepSummary {
         plan,
         computed: records.len() - done_before,
         records,
         seconds: start.elapsed().as_secs_f64(),
         pictures,
+        selection,
     })
 }
 
@@ -516,14 +520,26 @@ fn sort_in_grid_order(plan: &SweepPlan, records: &mut [SweepRecord]) {
     records.sort_by_key(|r| (plan.chain_position(&r.chain), r.index));
 }
 
-/// The CSV twin and the pictures of a directory's records.
+/// The CSV twin, the design selection (`selection.json`) and the pictures (the pick marked) of a
+/// directory's records.
 fn write_tables_and_pictures(
     out: &Path,
     plan: &SweepPlan,
     records: &[SweepRecord],
-) -> Result<Vec<PathBuf>> {
+) -> Result<(Vec<PathBuf>, select::SweepSelection)> {
     stage_files::write_atomically(&out.join(CSV_FILE), csv_text(records).as_bytes())?;
-    plots::draw_all(plan, records, out)
+    let selection = select::select(records);
+    stage_files::write_atomically(
+        &out.join(select::SELECTION_FILE),
+        (serde_json::to_string_pretty(&selection)? + "\n").as_bytes(),
+    )?;
+    let marked = selection.pick.as_ref().map(|p| plots::Marked {
+        omega_high_hz: p.omega_high_hz,
+        mass_kg: p.mass_kg,
+        lowest_bandwidth_hz: p.lowest_bandwidth_hz,
+    });
+    let pictures = plots::draw_all(plan, records, out, marked)?;
+    Ok((pictures, selection))
 }
 
 /// A point whose mass rose as omega_high fell: a larger feasible set cannot cost mass, so the
@@ -621,6 +637,7 @@ pub fn summary_table(summary: &SweepSummary) -> String {
             m.chain, m.previous_mass_kg, m.previous_omega_high_hz, m.mass_kg, m.omega_high_hz
         );
     }
+    let _ = writeln!(out, "selection: {}", summary.selection.verdict);
     let _ = writeln!(
         out,
         "{} point(s) computed in {:.1} s, {} stored",
@@ -635,6 +652,8 @@ pub fn summary_table(summary: &SweepSummary) -> String {
 #[derive(Debug, Clone)]
 pub struct MergeSummary {
     pub records: usize,
+    /// The design selection of the merged sweep.
+    pub selection: select::SweepSelection,
     pub chains: Vec<String>,
     pub pictures: Vec<PathBuf>,
     /// What the merged sweep lacks (missing and failed points) and what the segment starts cost.
@@ -732,12 +751,13 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary> {
     sort_in_grid_order(&plan, &mut records);
     store::write_records(&results_out, &records)?;
     manifest.save(out)?;
-    let pictures = write_tables_and_pictures(out, &plan, &records)?;
+    let (pictures, selection) = write_tables_and_pictures(out, &plan, &records)?;
     let mut report = report::Completeness::new(&plan, manifest.segments, &task_dirs, &records);
     report.skipped = skipped;
     stage_files::write_atomically(&out.join(report::REPORT_FILE), report.text().as_bytes())?;
     Ok(MergeSummary {
         records: records.len(),
+        selection,
         chains: manifest.chains,
         pictures,
         report,
@@ -787,11 +807,12 @@ pub fn run_cli(command: &SweepCommand) -> Result<String> {
 pub fn run_merge_cli(inputs: &[PathBuf], out: &Path, require_complete: bool) -> Result<String> {
     let summary = merge(inputs, out)?;
     let text = format!(
-        "merged {} point(s) of chains {} into {}\n{}",
+        "merged {} point(s) of chains {} into {}\n{}selection: {}\n",
         summary.records,
         summary.chains.join(", "),
         out.display(),
-        summary.report.text()
+        summary.report.text(),
+        summary.selection.verdict
     );
     if require_complete && !summary.report.is_complete() {
         bail!(

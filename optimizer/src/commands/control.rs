@@ -4,9 +4,9 @@ use anyhow::Context as _;
 use fmu_stage::design_point::{DesignPoint, Provenance};
 use optimizer::control_step::{run_control, ControlOutcome, ControlRequest};
 use optimizer::pictures::control::plot_loop_gains;
-use optimizer::place::analyze_spec;
+use optimizer::place::{analyze_spec, place_for_control};
 use stage_codesign::control::ControlSettings;
-use stage_codesign::placement::place;
+use stage_codesign::placement::rerank::{Rerank, DEFAULT_CANDIDATES};
 use stage_codesign::reduced::ReducedSettings;
 use std::path::PathBuf;
 
@@ -25,6 +25,10 @@ pub struct ControlArgs {
     /// Overlay this design point's loop gains (e.g. the baseline's) in DIR/loop-gains-compare.png.
     #[arg(long)]
     compare: Option<std::path::PathBuf>,
+    /// Re-rank this many of the best symmetric placement candidates by the bandwidth the control
+    /// design reaches, and use the best (default 50; 0: the gramian placement as it is).
+    #[arg(long)]
+    rerank: Option<usize>,
 }
 
 /// Runs `optimizer control`; prints the report table and the out directory.
@@ -34,8 +38,12 @@ pub fn run(args: ControlArgs) -> anyhow::Result<()> {
         theta: args.theta,
         out_dir: args.out,
         compare: args.compare,
+        rerank: args.rerank,
     };
-    let outcome = run_control_command(&command)?;
+    let (outcome, reranked) = run_control_command(&command)?;
+    if let Some(rr) = &reranked {
+        optimizer::place::print_rerank(rr);
+    }
     print!("{}", outcome.report.summary());
     println!("wrote {}", command.out_dir.display());
     Ok(())
@@ -51,15 +59,26 @@ pub struct ControlCommand {
     /// Another design point (e.g. the baseline) whose loop gains are overlaid with this design's
     /// in `DIR/loop-gains-compare.png` (paper Figs. "loop gains": proposed vs baseline).
     pub compare: Option<PathBuf>,
+    /// Symmetric placement candidates re-ranked by the control design (None: 50, 0: off).
+    pub rerank: Option<usize>,
 }
 
 /// `optimizer control`: FE modes at theta -> placement (the spec's `[placement]`) -> control design
-/// (the spec's `[control]`) -> `design-point.json`, `control.json`, `loop-gains.png` in the out dir.
-pub fn run_control_command(command: &ControlCommand) -> anyhow::Result<ControlOutcome> {
+/// (the spec's `[control]`) -> `design-point.json`, `control.json`, `loop-gains.png` in the out dir,
+/// and `placement.json` (the gramian placement, the control re-ranking, the placement used).
+pub fn run_control_command(
+    command: &ControlCommand,
+) -> anyhow::Result<(ControlOutcome, Option<Rerank>)> {
     // Spec::load has validated [control] before any FE work starts.
     let analyzed = analyze_spec(&command.spec, command.theta.as_deref())?;
     let surface = &analyzed.analysis.surface;
-    let placement = place(surface, &analyzed.placement)?;
+    let found = place_for_control(
+        surface,
+        &analyzed.placement,
+        &analyzed.spec.control,
+        command.rerank.unwrap_or(DEFAULT_CANDIDATES),
+    )?;
+    let placement = &found.chosen;
     let control = ControlSettings {
         sample_time_s: analyzed.spec.control.sample_time_s,
         ..ControlSettings::default()
@@ -86,6 +105,15 @@ pub fn run_control_command(command: &ControlCommand) -> anyhow::Result<ControlOu
         out_dir: Some(command.out_dir.clone()),
     };
     let outcome = run_control(&request)?;
+    stage_files::write_atomically(
+        &command.out_dir.join("placement.json"),
+        serde_json::to_string_pretty(&serde_json::json!({
+            "gramian": found.gramian,
+            "rerank": found.rerank,
+            "chosen": found.chosen,
+        }))?
+        .as_bytes(),
+    )?;
     if let Some(other_path) = &command.compare {
         let text = std::fs::read_to_string(other_path)
             .with_context(|| format!("reading {}", other_path.display()))?;
@@ -99,5 +127,5 @@ pub fn run_control_command(command: &ControlCommand) -> anyhow::Result<ControlOu
             &command.out_dir.join("loop-gains-compare.png"),
         )?;
     }
-    Ok(outcome)
+    Ok((outcome, found.rerank))
 }

@@ -29,6 +29,10 @@ pub struct PlaceArgs {
     /// Directory for placement.json and the picture.
     #[arg(long)]
     out: Option<std::path::PathBuf>,
+    /// Re-rank this many of the best symmetric candidates by the bandwidth the control design
+    /// reaches (spec's [control] target; default 50, 0: off).
+    #[arg(long)]
+    rerank: Option<usize>,
 }
 
 impl PlaceArgs {
@@ -53,6 +57,7 @@ impl PlaceArgs {
                 .unwrap_or_default(),
             json: self.json,
             out: self.out,
+            rerank: self.rerank,
         })
     }
 }

@@ -19,6 +19,20 @@ pub struct StudyArgs {
     /// Print study.json on stdout instead of the summary.
     #[arg(long)]
     json: bool,
+    /// Studies that pick the proposed design from an omega_high sweep (case2): first (highest)
+    /// omega_high, Hz (default: the proposed spec's sweep.from_hz).
+    #[arg(long)]
+    sweep_from: Option<f64>,
+    /// Last (lowest) omega_high of the sweep, Hz (default: sweep.to_hz).
+    #[arg(long)]
+    sweep_to: Option<f64>,
+    /// Decrement of omega_high, Hz (default: sweep.step_hz).
+    #[arg(long)]
+    sweep_step: Option<f64>,
+    /// Re-rank this many of the best symmetric placement candidates by the bandwidth the control
+    /// design reaches (default 50; 0: the gramian placement as it is).
+    #[arg(long)]
+    rerank: Option<usize>,
 }
 
 /// Runs `optimizer study`; prints the summary (or study.json with --json).
@@ -29,6 +43,12 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
         method: args.method,
         element_size_mm: args.element_size_mm,
         progress: !args.json,
+        sweep_range: optimizer::sweep::plan::RangeOverride {
+            from_hz: args.sweep_from,
+            to_hz: args.sweep_to,
+            step_hz: args.sweep_step,
+        },
+        rerank_candidates: args.rerank,
     };
     let report = optimizer::study::run_study(&request)?;
     print!("{}", optimizer::study::summary(&report, args.json)?);

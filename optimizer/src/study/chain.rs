@@ -6,14 +6,15 @@ use crate::control_step::{run_control, ControlRequest};
 use crate::export::write_fmu;
 use crate::pictures::mode_shapes::plot_flexible_modes;
 use crate::pictures::placement::plot_gamma_sweep;
-use crate::place::resolve_placement;
+use crate::place::{place_for_control, resolve_placement};
 use crate::validation::{validate_fmu, FmuReport, SteppingSettings};
 use anyhow::{anyhow, Context, Result};
 use fmu_stage::design_point::{DesignPoint, Provenance};
 use serde::{Deserialize, Serialize};
 use stage_codesign::control::ControlReport;
 use stage_codesign::optimize::{optimize_geometry, Method, OptimizationResult, OptimizeSettings};
-use stage_codesign::placement::{place, Placement};
+use stage_codesign::placement::rerank::{Rerank, DEFAULT_CANDIDATES};
+use stage_codesign::placement::Placement;
 use stage_codesign::reduced::{ReducedModel, ReducedSettings};
 use stage_fe::modes::{sparse_solver, SurfaceModes};
 use stage_fe::spec::{Spec, ThetaP};
@@ -60,6 +61,10 @@ pub struct DesignResult {
     pub fe_evaluations: usize,
     pub seconds: f64,
     pub optimization_status: String,
+    /// The control re-ranking of the gramian placement's symmetric candidates: the gramian
+    /// choice, the re-ranked choice (the one used) and the bandwidths both reach.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub placement_rerank: Option<Rerank>,
 }
 
 /// What a study changes in a chain beyond [`ChainOptions`].
@@ -70,6 +75,9 @@ pub struct ChainOverrides {
     /// Hide the optimizer's spinner even with progress output (chains running side by side
     /// would draw over each other's line).
     pub no_spinner: bool,
+    /// Symmetric placement candidates re-ranked by the control design (None: the default 50;
+    /// 0: the gramian placement as it is).
+    pub rerank_candidates: Option<usize>,
 }
 
 /// Everything one chain run produced (the study's report draws on all of it).
@@ -77,7 +85,10 @@ pub struct ChainOverrides {
 pub struct ChainRun {
     pub result: DesignResult,
     pub optimization: OptimizationResult,
+    /// The placement used (the re-ranked one when the re-ranking found more bandwidth).
     pub placement: Placement,
+    /// The gramian search's own placement (paper eqs. 3-5).
+    pub gramian_placement: Placement,
     pub model: ReducedModel,
     pub point: DesignPoint,
     pub control: ControlReport,
@@ -123,8 +134,13 @@ pub fn design_chain(
     let surface = &optimization.optimum_surface;
     step("actuator/sensor placement (eqs. 3-5)");
     let settings = resolve_placement(spec, &theta)?;
-    let placement = place(surface, &settings)
+    let candidates = overrides.rerank_candidates.unwrap_or(DEFAULT_CANDIDATES);
+    let found = place_for_control(surface, &settings, &spec.control, candidates)
         .with_context(|| format!("placement of {} at the optimum", spec.name))?;
+    if let (true, Some(rr)) = (options.progress, &found.rerank) {
+        eprintln!("[{}] placement re-ranking: {}", spec.name, rr.verdict);
+    }
+    let placement = found.chosen;
     plot_gamma_sweep(
         surface,
         &settings,
@@ -175,6 +191,7 @@ pub fn design_chain(
         fe_evaluations: optimization.fe_evaluations,
         seconds: start.elapsed().as_secs_f64(),
         optimization_status: optimization.status.clone(),
+        placement_rerank: found.rerank,
     };
     write_atomically(
         &out_dir.join("design.json"),
@@ -184,6 +201,7 @@ pub fn design_chain(
         result,
         optimization,
         placement,
+        gramian_placement: found.gramian,
         model: control.model,
         point: control.point,
         control: control.report,

@@ -23,10 +23,26 @@ struct Panel {
     x_label: &'static str,
     y_label: String,
     series: Vec<Series>,
+    /// A point to mark (the selected design) and its label.
+    mark: Option<((f64, f64), String)>,
 }
 
-/// Draws every picture into `dir`; returns the files written. Failed points are left out.
-pub fn draw_all(plan: &SweepPlan, records: &[SweepRecord], dir: &Path) -> Result<Vec<PathBuf>> {
+/// The design the sweep's selection picked, to mark in the pictures.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Marked {
+    pub omega_high_hz: f64,
+    pub mass_kg: f64,
+    pub lowest_bandwidth_hz: f64,
+}
+
+/// Draws every picture into `dir`; returns the files written. Failed points are left out; the
+/// selected design (`pick`) is marked in the mass and trade-off pictures.
+pub fn draw_all(
+    plan: &SweepPlan,
+    records: &[SweepRecord],
+    dir: &Path,
+    pick: Option<Marked>,
+) -> Result<Vec<PathBuf>> {
     let chains = designs_by_chain(plan, records);
     if chains.is_empty() {
         return Ok(Vec::new());
@@ -47,12 +63,17 @@ pub fn draw_all(plan: &SweepPlan, records: &[SweepRecord], dir: &Path) -> Result
         x_label: omega_axis,
         y_label: "mass [kg]".into(),
         series: per_chain(&|w, d| (w, d.mass_kg)),
+        mark: pick.map(|p| {
+            let label = format!("pick: {} Hz, {:.3} kg", p.omega_high_hz, p.mass_kg);
+            ((p.omega_high_hz, p.mass_kg), label)
+        }),
     };
     let objective = Panel {
         title: "Placement objective J_p + J_o".into(),
         x_label: omega_axis,
         y_label: "J_p + J_o".into(),
         series: per_chain(&|w, d| (w, d.placement_objective)),
+        mark: None,
     };
     let theta: Vec<Panel> = THETA_NAMES
         .iter()
@@ -62,6 +83,7 @@ pub fn draw_all(plan: &SweepPlan, records: &[SweepRecord], dir: &Path) -> Result
             x_label: omega_axis,
             y_label: format!("{name} [mm]"),
             series: per_chain(&|w, d| (w, d.theta_mm[k])),
+            mark: None,
         })
         .collect();
     let bandwidth = Panel {
@@ -69,6 +91,13 @@ pub fn draw_all(plan: &SweepPlan, records: &[SweepRecord], dir: &Path) -> Result
         x_label: "mass [kg]",
         y_label: "bandwidth [Hz]".into(),
         series: per_chain(&|_, d| (d.mass_kg, lowest_bandwidth_hz(d))),
+        mark: pick.map(|p| {
+            let label = format!(
+                "pick: {} Hz, {:.3} kg, {:.0} Hz",
+                p.omega_high_hz, p.mass_kg, p.lowest_bandwidth_hz
+            );
+            ((p.mass_kg, p.lowest_bandwidth_hz), label)
+        }),
     };
     let files = [
         ("mass-vs-omega.png", "Mass vs omega_high", vec![mass], 1),
@@ -192,7 +221,15 @@ fn draw_panel<DB: plotters::prelude::DrawingBackend>(
             .draw_series(finite.iter().map(|&p| Circle::new(p, 3, color.filled())))
             .map_err(plot_error)?;
     }
-    if !legend {
+    if let Some((point, label)) = &panel.mark {
+        let red = RED.stroke_width(3);
+        chart
+            .draw_series(std::iter::once(Cross::new(*point, 9, red)))
+            .map_err(plot_error)?
+            .label(label.clone())
+            .legend(move |(x, y)| Cross::new((x + 8, y), 6, red));
+    }
+    if !legend && panel.mark.is_none() {
         return Ok(());
     }
     chart
