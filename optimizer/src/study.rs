@@ -218,6 +218,11 @@ pub struct StudyDesign {
     /// The sampled-data loop (Tustin controller, ZOH plant): ||S||_inf per channel and MIMO stability.
     pub sampled_max_sensitivity: BTreeMap<String, f64>,
     pub sampled_mimo_stable: bool,
+    /// The mirror-symmetry class (SS, SA, AS, AA) of each retained flexible mode, in mode order
+    /// (null where the shape has no definite parity): with a layout symmetric about x = 0 and
+    /// y = 0 a mode enters only the channel of its own class (z SS, theta_x SA, theta_y AS).
+    #[serde(default)]
+    pub flexible_classes: Vec<Option<stage_fe::SymmetryClass>>,
     pub optimization_method: Method,
     pub optimization_seconds: f64,
 }
@@ -486,6 +491,12 @@ fn study_design(role: &str, spec: &Spec, spec_path: &Path, run: &ChainRun) -> Re
             .map(|(name, ch)| (name.clone(), ch.sampled.max_sensitivity))
             .collect(),
         sampled_mimo_stable: run.control.sampled_mimo_stable,
+        flexible_classes: stage_codesign::coupling::model_classes(run.surface(), &run.model)
+            .into_iter()
+            .zip(&run.model.modes)
+            .filter(|(_, m)| m.omega_rad_s > 0.0)
+            .map(|(c, _)| c)
+            .collect(),
         optimization_method: run.optimization.method,
         optimization_seconds: run.optimization.seconds,
     })
@@ -598,6 +609,20 @@ fn baseline_limited(d: &StudyDesign) -> Claim {
         .collect::<Vec<_>>()
         .join(", ");
     let f1 = d.result.flexible_hz.first().copied().unwrap_or(f64::NAN);
+    let f1_class = match d.flexible_classes.first() {
+        Some(Some(c)) => format!(", symmetry class {c}"),
+        _ => String::new(),
+    };
+    // The paper places by the gramians alone: say what that layout reached when the control
+    // re-ranking replaced it.
+    let gramian = match &d.result.placement_rerank {
+        Some(rr) if !rr.kept_gramian => format!(
+            "; with the gramian placement alone (the paper's method) the slowest channel is {} at \
+             {:.1} Hz",
+            rr.gramian.slowest_channel, rr.gramian.lowest_bandwidth_hz
+        ),
+        _ => String::new(),
+    };
     Claim {
         claim: format!(
             "the baseline's bandwidth is limited below the {} Hz target by an uncontrolled flexible mode in the channel it couples into",
@@ -605,7 +630,7 @@ fn baseline_limited(d: &StudyDesign) -> Claim {
         ),
         holds: !limited.is_empty(),
         detail: format!(
-            "{}; the first flexible mode ({f1:.0} Hz) couples as: {first}",
+            "{}; the first flexible mode ({f1:.0} Hz{f1_class}) couples as: {first}{gramian}",
             if limited.is_empty() {
                 "every channel reaches the target".to_string()
             } else {

@@ -23,8 +23,8 @@ fn temp_dir(name: &str) -> PathBuf {
     dir
 }
 
-fn run_study(case: &str, element_size_mm: &str, out_dir: &Path) -> Value {
-    let out = optimizer(&[
+fn run_study(case: &str, element_size_mm: &str, out_dir: &Path, extra: &[&str]) -> Value {
+    let mut args = vec![
         "study",
         case,
         "--element-size-mm",
@@ -32,7 +32,9 @@ fn run_study(case: &str, element_size_mm: &str, out_dir: &Path) -> Value {
         "--json",
         "--out",
         out_dir.to_str().unwrap(),
-    ]);
+    ];
+    args.extend_from_slice(extra);
+    let out = optimizer(&args);
     assert!(
         out.status.success(),
         "{}",
@@ -92,16 +94,11 @@ fn slowest_bandwidth(design: &Value) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-fn channel_bandwidth(design: &Value, channel: &str) -> f64 {
-    design["channels"][channel]["bandwidth_hz"]
-        .as_f64()
-        .unwrap()
-}
-
 /// What must hold in both cases: every FMU validates; the proposed design's rigid channels and
 /// controlled flexible mode reach the target except where the report names the limiting
-/// resonance; its MIMO loop is stable; the baseline is limited below the target in some channel
-/// (paper: 26 Hz in theta_x for case 1, 25 Hz in z for case 2), by a named flexible mode.
+/// resonance; its MIMO loop is stable; the baseline claim's flag matches the baseline's numbers
+/// (paper: 26 Hz in theta_x for case 1, 25 Hz in z for case 2; our over-actuated symmetric case-2
+/// baseline keeps its first mode, a twist of class AA, out of every rigid channel).
 fn check_common_claims(study: &Value, target_hz: f64) {
     let proposed = &study["designs"]["proposed"];
     assert_eq!(proposed["mimo_stable"], true);
@@ -114,11 +111,15 @@ fn check_common_claims(study: &Value, target_hz: f64) {
     }
     let baseline = &study["designs"]["baseline"];
     let slowest = slowest_bandwidth(baseline);
-    assert!(
-        slowest < 0.999 * target_hz,
-        "baseline slowest channel {slowest} Hz"
-    );
     let claims = study["claims"].as_array().unwrap();
+    // The baseline claim's flag says what the numbers say: limited below the target in some
+    // channel.
+    assert_eq!(
+        claims[2]["holds"].as_bool().unwrap(),
+        slowest < 0.999 * target_hz,
+        "baseline slowest channel {slowest} Hz: {}",
+        claims[2]["detail"]
+    );
     assert_eq!(claims.len(), 4);
     let holds: Vec<bool> = claims
         .iter()
@@ -133,16 +134,19 @@ fn check_common_claims(study: &Value, target_hz: f64) {
         .values()
         .all(|c| c["bandwidth_hz"].as_f64().unwrap() >= 0.999 * target_hz);
     assert_eq!(holds[1], every_channel);
-    assert!(holds[2], "{}", claims[2]["detail"]);
     assert!(holds[3], "{}", claims[3]["detail"]);
 }
 
 #[test]
 fn case1_study_reproduces_the_papers_claims() {
     let out_dir = temp_dir("case1");
-    let study = run_study("case1", "12", &out_dir);
+    let study = run_study("case1", "12", &out_dir, &[]);
     check_contract(&study, "case1", &out_dir);
     check_common_claims(&study, 100.0);
+    // Case 1's baseline (three actuators and sensors, general search) is limited by its first
+    // flexible mode, as in the paper.
+    let baseline_slowest = slowest_bandwidth(&study["designs"]["baseline"]);
+    assert!(baseline_slowest < 0.999 * 100.0, "{baseline_slowest} Hz");
     // Case 1 reproduces the paper's control claims (Table 3: 100 Hz on every channel, ||S|| <= 2,
     // a baseline limited by a flexible mode). The weight claim (>= 55% lighter; paper 85%) does
     // not hold on the solid model: wide, shallow ribs, which the earlier shell model made 8% too
@@ -172,7 +176,17 @@ fn case1_study_reproduces_the_papers_claims() {
 #[test]
 fn case2_study_reproduces_the_papers_claims() {
     let out_dir = temp_dir("case2");
-    let study = run_study("case2", "12", &out_dir);
+    // The proposed design is the pick of an omega_high sweep (issue 15); two points keep the
+    // test short: 600 and 540 Hz.
+    let sweep = [
+        "--sweep-from",
+        "600",
+        "--sweep-to",
+        "540",
+        "--sweep-step",
+        "60",
+    ];
+    let study = run_study("case2", "12", &out_dir, &sweep);
     check_contract(&study, "case2", &out_dir);
     check_common_claims(&study, 120.0);
     // Paper Table 4: 55% lighter with the same magnet arrays on both stages, i.e. 1 - (1.20 -
@@ -181,31 +195,86 @@ fn case2_study_reproduces_the_papers_claims() {
     // structure's reduction is what the design method controls.
     let structure = study["structure_weight_reduction"].as_f64().unwrap();
     assert!(structure >= 0.55, "structure weight reduction {structure}");
+    // The selection: the lightest sweep point meeting the rule, recomputed from the sweep's
+    // records; the proposed design is that point, re-run to the same mass.
+    let selection = &study["selection"];
+    let records: Vec<Value> = std::fs::read_to_string(out_dir.join("sweep/sweep.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(records.len(), 2);
+    let feasible = |r: &Value| {
+        r["mimo_stable"] == true
+            && r["channels"].as_object().unwrap().values().all(|c| {
+                c["bandwidth_hz"].as_f64().unwrap() >= 0.999 * 120.0
+                    && c["max_sensitivity"].as_f64().unwrap() <= 2.0 + 1e-9
+            })
+    };
+    let lightest = records.iter().filter(|r| feasible(r)).min_by(|a, b| {
+        a["mass_kg"]
+            .as_f64()
+            .unwrap()
+            .total_cmp(&b["mass_kg"].as_f64().unwrap())
+    });
     let proposed = &study["designs"]["proposed"];
-    // Paper Table 4: 120 Hz on theta_x/theta_y; the actively controlled mode reaches it too.
-    for channel in ["theta_x", "theta_y", "q1"] {
-        let bandwidth = channel_bandwidth(proposed, channel);
-        assert!(
-            bandwidth >= 0.999 * 120.0,
-            "proposed {channel}: {bandwidth} Hz"
-        );
+    match lightest {
+        Some(r) => {
+            assert_eq!(selection["picked_from_sweep"], true);
+            assert_eq!(selection["omega_high_hz"], r["omega_high_hz"]);
+            assert_eq!(selection["reproduces_sweep_point"], true);
+            let mass = proposed["mass_kg"].as_f64().unwrap();
+            assert!((mass / r["mass_kg"].as_f64().unwrap() - 1.0).abs() < 1e-6);
+            // By the rule the pick has every channel at the target: the bandwidth claim holds.
+            assert_eq!(
+                study["claims"][1]["holds"], true,
+                "{}",
+                study["claims"][1]["detail"]
+            );
+        }
+        None => {
+            assert_eq!(selection["picked_from_sweep"], false);
+            assert!(selection["reason"].as_str().unwrap().contains("NO design"));
+        }
     }
-    // z (paper: 120 Hz) may be limited by the second flexible mode, which sits at w_high with
-    // the actuators fixed at the magnets; the report names it. It stays far above the
-    // baseline's slowest, flexible-mode-limited channel (paper: 25 Hz; which channel that is
-    // depends on which symmetry-equivalent 3-point layout the placement returns).
-    let z = channel_bandwidth(proposed, "z");
-    assert!(z >= 0.6 * 120.0, "proposed z {z} Hz");
-    let baseline_slowest = slowest_bandwidth(&study["designs"]["baseline"]);
-    assert!(
-        z > 2.0 * baseline_slowest,
-        "z {z} Hz vs baseline {baseline_slowest} Hz"
-    );
-    // Case 2's actuators sit at the magnet centres (DESIGN.md section 9): 4 proposed, 3 baseline.
-    for (role, n) in [("proposed", 4), ("baseline", 3)] {
+    assert!(out_dir.join("sweep/selection.json").is_file());
+    assert!(out_dir.join("sweep/bandwidth-vs-mass.png").is_file());
+    // Case 2's actuators sit at the four magnet centres on both stages (DESIGN.md section 9):
+    // the proposed design decouples 4 channels, the baseline 3 rigid ones with 4 actuators and
+    // 4 sensors (over-actuated, pseudo-inverses), the sensors a symmetric 4-point set.
+    for (role, channels) in [("proposed", 4), ("baseline", 3)] {
         let text = std::fs::read_to_string(out_dir.join(role).join("design-point.json")).unwrap();
         let point: Value = serde_json::from_str(&text).unwrap();
-        assert_eq!(point["actuators"].as_array().unwrap().len(), n, "{role}");
+        assert_eq!(point["actuators"].as_array().unwrap().len(), 4, "{role}");
+        let sensors = point["sensors"].as_array().unwrap();
+        assert_eq!(sensors.len(), 4, "{role}");
+        assert_eq!(
+            point["channels"].as_array().unwrap().len(),
+            channels,
+            "{role}"
+        );
+        let (x0, y0) = (
+            sensors[0]["x_m"].as_f64().unwrap(),
+            sensors[0]["y_m"].as_f64().unwrap(),
+        );
+        for s in sensors {
+            let (x, y) = (s["x_m"].as_f64().unwrap(), s["y_m"].as_f64().unwrap());
+            assert!((x.abs() - x0.abs()).abs() < 1e-12 && (y.abs() - y0.abs()).abs() < 1e-12);
+        }
+        // Both placements are reported: the gramian choice and the re-ranked one, which never
+        // reaches less than the gramian one.
+        let rr = &study["designs"][role]["placement_rerank"];
+        let low = |s: &Value| s["lowest_bandwidth_hz"].as_f64().unwrap();
+        assert!(low(&rr["chosen"]) >= low(&rr["gramian"]), "{role}: {rr}");
+    }
+    let report = std::fs::read_to_string(out_dir.join("report.md")).unwrap();
+    for text in [
+        "picked from the omega_high sweep",
+        "control re-ranking",
+        "2.67",
+        "1080",
+    ] {
+        assert!(report.contains(text), "report.md shows {text}");
     }
     let _ = std::fs::remove_dir_all(&out_dir);
 }

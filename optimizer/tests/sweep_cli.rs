@@ -141,9 +141,41 @@ fn sigkill_mid_sweep_then_resume_loses_and_duplicates_nothing() {
             pair[1].0
         );
     }
+    // The design selection (issue 15): selection.json picks the lightest point whose channels
+    // all reach the target with ||S|| <= 2 and a stable MIMO loop, recomputed here from the
+    // records; the summary says what was picked (or that nothing qualifies).
+    let selection: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("selection.json")).unwrap())
+            .unwrap();
+    let feasible = |r: &serde_json::Value| {
+        let target = r["target_bandwidth_hz"].as_f64().unwrap();
+        r["mimo_stable"] == true
+            && r["channels"].as_object().unwrap().values().all(|c| {
+                c["bandwidth_hz"].as_f64().unwrap() >= 0.999 * target
+                    && c["max_sensitivity"].as_f64().unwrap() <= 2.0 + 1e-9
+            })
+    };
+    let lightest = records
+        .iter()
+        .filter(|r| feasible(r))
+        .map(|r| {
+            (
+                r["mass_kg"].as_f64().unwrap(),
+                r["omega_high_hz"].as_f64().unwrap(),
+            )
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0));
+    match lightest {
+        Some((_, omega)) => assert_eq!(selection["pick"]["omega_high_hz"], omega),
+        None => assert!(selection["pick"].is_null(), "{selection}"),
+    }
+    assert_eq!(selection["points"].as_array().unwrap().len(), records.len());
+    assert!(out.join("bandwidth-vs-mass.png").is_file());
     // Resuming a finished sweep computes nothing and leaves the results as they are.
     let again = sweep(&spec, &out, &["--resume"]);
     assert!(again.status.success());
-    assert!(String::from_utf8_lossy(&again.stdout).contains("0 point(s) computed"));
+    let stdout = String::from_utf8_lossy(&again.stdout);
+    assert!(stdout.contains("0 point(s) computed"));
+    assert!(stdout.contains("selection: "), "{stdout}");
     assert_eq!(lines(&results), after);
 }

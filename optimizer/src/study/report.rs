@@ -20,7 +20,9 @@ pub(super) fn markdown(report: &StudyReport, runs: &[ChainRun]) -> String {
         report.fe_evaluations
     );
     paper_table(&mut md, report);
+    selection(&mut md, report);
     claims(&mut md, report);
+    placement_rerank(&mut md, report, runs);
     extra_metrics(&mut md, report, runs);
     differences(&mut md, report);
     figures(&mut md, report);
@@ -144,6 +146,102 @@ fn paper_table(md: &mut String, report: &StudyReport) {
             md,
             "| weight reduction of the structure (without the {magnets_kg:.3} kg magnet arrays) | | | {paper_structure} | {:.1}% |",
             100.0 * report.structure_weight_reduction
+        );
+    }
+    md.push('\n');
+}
+
+/// How the proposed design was chosen: the sweep's pick and why.
+fn selection(md: &mut String, report: &StudyReport) {
+    let Some(sel) = &report.selection else {
+        return;
+    };
+    let _ = writeln!(
+        md,
+        "## The proposed design: picked from the omega_high sweep\n\nRule: {}.\n\n{} \
+         ({} of {} sweep points qualify; the sweep is in `{}/`, its table `{}/sweep.csv`, the \
+         selection `{}/selection.json`, the trade-off `{}/bandwidth-vs-mass.png` with the pick \
+         marked).\n",
+        sel.rule,
+        sel.reason,
+        sel.feasible_points,
+        sel.sweep_points,
+        sel.sweep_dir.display(),
+        sel.sweep_dir.display(),
+        sel.sweep_dir.display(),
+        sel.sweep_dir.display()
+    );
+    let _ = writeln!(
+        md,
+        "Proposed design: omega_high = **{} Hz**{}.\n\n![trade-off]({}/bandwidth-vs-mass.png) \
+         ![mass]({}/mass-vs-omega.png)\n",
+        sel.omega_high_hz,
+        match (sel.picked_from_sweep, sel.reproduces_sweep_point) {
+            (false, _) => " (the spec's own value: no sweep point qualifies)",
+            (true, Some(true)) => ", re-run from the sweep point's warm start to the same design",
+            (true, Some(false)) =>
+                ", re-run from the sweep point's warm start: NOT the same mass as the sweep point",
+            (true, None) => "",
+        },
+        sel.sweep_dir.display(),
+        sel.sweep_dir.display()
+    );
+}
+
+/// The gramian placement (the paper's method) next to the control re-ranking's choice.
+fn placement_rerank(md: &mut String, report: &StudyReport, runs: &[ChainRun]) {
+    let reranked: Vec<_> = ROLES
+        .iter()
+        .zip(runs)
+        .filter_map(|(role, run)| {
+            let rr = design(report, role).result.placement_rerank.as_ref()?;
+            Some((role, run, rr))
+        })
+        .collect();
+    if reranked.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "## Placement: the gramian choice and the control re-ranking\n\nThe gramian search \
+         (eqs. 3-5) ranks the symmetric sensor sets; the re-ranking designs the controllers on \
+         the best candidates in that order and keeps the gramian choice when it reaches the \
+         target on every channel, else the first that does (else the one reaching the most).\n\n\
+         | design | layout | sensors [mm] | J | bandwidth per channel [Hz] | MIMO |\n|---|---|---|---|---|---|"
+    );
+    for (role, _run, rr) in &reranked {
+        for (what, score) in [("gramian", &rr.gramian), ("re-ranked (used)", &rr.chosen)] {
+            let first = score.sensors.first();
+            let _ = writeln!(
+                md,
+                "| {role} | {what}, candidate {} | {} | {:.4e} | {} | {} |",
+                score.gramian_rank,
+                first.map_or("-".into(), |p| format!(
+                    "(+-{:.1}, +-{:.1})",
+                    p.x_m.abs() * 1e3,
+                    p.y_m.abs() * 1e3
+                )),
+                score.objective,
+                score
+                    .bandwidth_hz
+                    .iter()
+                    .map(|(c, b)| format!("{c} {b:.1}"))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                if score.mimo_stable {
+                    "stable"
+                } else {
+                    "UNSTABLE"
+                }
+            );
+        }
+    }
+    md.push('\n');
+    for (role, _, rr) in &reranked {
+        let _ = writeln!(
+            md,
+            "- {role}: {} ({} candidates considered).",
+            rr.verdict, rr.considered
         );
     }
     md.push('\n');
@@ -310,7 +408,7 @@ fn differences(md: &mut String, report: &StudyReport) {
                 let target = d.target_bandwidth_hz * (1.0 - super::TARGET_REL_TOL);
                 let why = if ours >= target {
                     format!(
-                        "our gramian placement (gamma = 50) keeps the resonances weak in this \
+                        "our placement (gamma = 50, re-ranked for the target) keeps the resonances weak in this \
                          channel (strongest: {limit}), so it reaches the target; the paper's \
                          baseline layout did not"
                     )
