@@ -395,7 +395,7 @@ fn sweep_and_pick(
     overrides: ChainOverrides,
 ) -> Result<(Spec, Option<stage_fe::spec::ThetaP>, StudySelection)> {
     let mut options = SweepOptions::new(out_dir.join(SWEEP_DIR));
-    options.range = request.sweep_range.clone();
+    options.range = request.sweep_range;
     options.resume = true;
     options.progress = request.progress;
     if request.progress {

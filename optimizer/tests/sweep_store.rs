@@ -77,6 +77,7 @@ fn model(point: &SweepPoint) -> Result<DesignResult> {
         fe_evaluations: if point.start_theta.is_some() { 4 } else { 12 },
         seconds: 0.0,
         optimization_status: "converged".into(),
+        placement_rerank: None,
     })
 }
 

@@ -660,7 +660,7 @@ mod tests {
         let svd = b_c.transpose().svd(true, false);
         let u = svd.u.unwrap();
         let range = u.columns(0, 3);
-        let projector = &range * range.transpose();
+        let projector = range * range.transpose();
         assert!((&projector * &model.t_u - &model.t_u).abs().max() < 1e-12);
         for f_hz in [0.5, 20.0, 300.0] {
             let s = Complex::new(0.0, 2.0 * std::f64::consts::PI * f_hz);

@@ -26,7 +26,7 @@ pub struct ControlArgs {
     #[arg(long)]
     compare: Option<std::path::PathBuf>,
     /// Re-rank this many of the best symmetric placement candidates by the bandwidth the control
-    /// design reaches, and use the best (default 50; 0: the gramian placement as it is).
+    /// design reaches, and use the best (default 200; 0: the gramian placement as it is).
     #[arg(long)]
     rerank: Option<usize>,
 }
@@ -59,7 +59,7 @@ pub struct ControlCommand {
     /// Another design point (e.g. the baseline) whose loop gains are overlaid with this design's
     /// in `DIR/loop-gains-compare.png` (paper Figs. "loop gains": proposed vs baseline).
     pub compare: Option<PathBuf>,
-    /// Symmetric placement candidates re-ranked by the control design (None: 50, 0: off).
+    /// Symmetric placement candidates re-ranked by the control design (None: 200, 0: off).
     pub rerank: Option<usize>,
 }
 

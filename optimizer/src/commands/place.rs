@@ -30,7 +30,7 @@ pub struct PlaceArgs {
     #[arg(long)]
     out: Option<std::path::PathBuf>,
     /// Re-rank this many of the best symmetric candidates by the bandwidth the control design
-    /// reaches (spec's [control] target; default 50, 0: off).
+    /// reaches (spec's [control] target; default 200, 0: off).
     #[arg(long)]
     rerank: Option<usize>,
 }

@@ -30,7 +30,7 @@ pub struct StudyArgs {
     #[arg(long)]
     sweep_step: Option<f64>,
     /// Re-rank this many of the best symmetric placement candidates by the bandwidth the control
-    /// design reaches (default 50; 0: the gramian placement as it is).
+    /// design reaches (default 200; 0: the gramian placement as it is).
     #[arg(long)]
     rerank: Option<usize>,
 }

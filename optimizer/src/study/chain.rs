@@ -75,7 +75,7 @@ pub struct ChainOverrides {
     /// Hide the optimizer's spinner even with progress output (chains running side by side
     /// would draw over each other's line).
     pub no_spinner: bool,
-    /// Symmetric placement candidates re-ranked by the control design (None: the default 50;
+    /// Symmetric placement candidates re-ranked by the control design (None: the default 200;
     /// 0: the gramian placement as it is).
     pub rerank_candidates: Option<usize>,
 }

@@ -32,8 +32,12 @@ use stage_fe::modes::SurfaceModes;
 use std::collections::BTreeMap;
 use std::f64::consts::PI;
 
-/// The default number of gramian candidates re-ranked (the brief: "the best 50").
-pub const DEFAULT_CANDIDATES: usize = 50;
+/// The default number of gramian candidates re-ranked. 50 (issue 15's example) is too few on the
+/// 4 mm case-2 mesh: the lines graded towards the magnet edges put many nodes near the corner, so
+/// the best 50 sets lie within a few mm of the gramian choice; at the 600 Hz optimum the first set
+/// that reaches 120 Hz in z is candidate 63 (the best 50 stop at 115 Hz). The evaluation stops at
+/// the first set that meets the target, so the larger pool costs only where nothing does.
+pub const DEFAULT_CANDIDATES: usize = 200;
 
 /// A channel reaches the target within this relative distance (as the study judges it).
 pub const TARGET_REL_TOL: f64 = 1e-3;
