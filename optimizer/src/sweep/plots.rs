@@ -90,7 +90,29 @@ pub fn draw_all(
         title: "Achieved bandwidth (lowest channel) vs mass".into(),
         x_label: "mass [kg]",
         y_label: "bandwidth [Hz]".into(),
-        series: per_chain(&|_, d| (d.mass_kg, lowest_bandwidth_hz(d))),
+        series: {
+            // The achieved bandwidth, and (where the placement was re-ranked) what the gramian
+            // placement alone reaches: the paper's trade-off.
+            let mut series = per_chain(&|_, d| (d.mass_kg, lowest_bandwidth_hz(d)));
+            for c in &chains {
+                let gramian: Vec<(f64, f64)> = c
+                    .points
+                    .iter()
+                    .filter_map(|(_, d)| {
+                        let rr = d.placement_rerank.as_ref()?;
+                        Some((d.mass_kg, rr.gramian.lowest_bandwidth_hz))
+                    })
+                    .collect();
+                if !gramian.is_empty() {
+                    series.push(Series {
+                        label: format!("{} (gramian placement)", c.id),
+                        slot: c.slot + 40,
+                        points: gramian,
+                    });
+                }
+            }
+            series
+        },
         mark: pick.map(|p| {
             let label = format!(
                 "pick: {} Hz, {:.3} kg, {:.0} Hz",

@@ -174,17 +174,30 @@ pub fn select(records: &[SweepRecord]) -> SweepSelection {
     let pick = lightest(records.iter()).and_then(pick_of);
     let feasible_points = points.iter().filter(|p| p.feasible).count();
     let verdict = match &pick {
-        Some(p) => format!(
-            "picked omega_high = {} Hz (chain {}): {:.4} kg, the lightest of the {feasible_points} \
-             of {} sweep point(s) whose channels all reach {} Hz with ||S||_inf <= 2 (max {:.2}) \
-             and a stable MIMO loop",
-            p.omega_high_hz,
-            p.chain,
-            p.mass_kg,
-            records.len(),
-            p.target_bandwidth_hz,
-            p.max_sensitivity
-        ),
+        Some(p) => {
+            // A pick at the chain's lowest omega_high may have lighter qualifying designs below.
+            let lowest_omega = records
+                .iter()
+                .filter(|r| r.chain == p.chain)
+                .map(|r| r.omega_high_hz)
+                .fold(f64::INFINITY, f64::min);
+            let edge = if p.omega_high_hz <= lowest_omega {
+                " (the sweep's lowest omega_high: a lighter qualifying design may lie below its range)"
+            } else {
+                ""
+            };
+            format!(
+                "picked omega_high = {} Hz (chain {}): {:.4} kg, the lightest of the \
+                 {feasible_points} of {} sweep point(s) whose channels all reach {} Hz with \
+                 ||S||_inf <= 2 (max {:.2}) and a stable MIMO loop{edge}",
+                p.omega_high_hz,
+                p.chain,
+                p.mass_kg,
+                records.len(),
+                p.target_bandwidth_hz,
+                p.max_sensitivity
+            )
+        }
         None => {
             let best = records
                 .iter()
@@ -312,6 +325,15 @@ mod tests {
         let mut more = records.clone();
         more[5] = record(5, 450.0, 1.01, [t; 4], 2.0, true);
         assert_eq!(select(&more).pick.unwrap().omega_high_hz, 450.0);
+        assert!(!selection.verdict.contains("lowest omega_high"));
+        // A pick at the sweep's lower end says that lighter designs may lie below the range.
+        let edge = select(&more[..6]);
+        assert_eq!(edge.pick.unwrap().omega_high_hz, 450.0);
+        assert!(
+            edge.verdict.contains("lowest omega_high"),
+            "{}",
+            edge.verdict
+        );
     }
 
     #[test]
