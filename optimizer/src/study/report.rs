@@ -406,7 +406,20 @@ fn differences(md: &mut String, report: &StudyReport) {
                     format!("{} at {:.0} Hz, coupling {:.2e}", m.label, m.hz, m.coupling)
                 });
                 let target = d.target_bandwidth_hz * (1.0 - super::TARGET_REL_TOL);
-                let why = if ours >= target {
+                let first_class = d.flexible_classes.first().copied().flatten();
+                let why = if ours >= target
+                    && role == "baseline"
+                    && first_class == Some(stage_fe::SymmetryClass::AA)
+                {
+                    format!(
+                        "our baseline's first flexible mode ({:.0} Hz) is a twist, symmetry class \
+                         AA, which the four-point layout symmetric about both axes keeps out of every \
+                         rigid channel (coupling 0), and its other modes are far above the target \
+                         (strongest in this channel: {limit}); the paper's first mode limits its z \
+                         channel, so it must be of class SS on the paper's stage",
+                        d.result.flexible_hz.first().copied().unwrap_or(f64::NAN)
+                    )
+                } else if ours >= target {
                     format!(
                         "our placement (gamma = 50, re-ranked for the target) keeps the resonances weak in this \
                          channel (strongest: {limit}), so it reaches the target; the paper's \
@@ -425,7 +438,17 @@ fn differences(md: &mut String, report: &StudyReport) {
             }
         }
         if let Some(&f2) = d.result.flexible_hz.get(1) {
-            if rel(f2, table.f2_hz) {
+            let picked = report.selection.as_ref().filter(|_| role == "proposed");
+            if let (true, Some(sel)) = (rel(f2, table.f2_hz), picked) {
+                any = true;
+                let _ = writeln!(
+                    md,
+                    "- {role} 2nd resonance {f2:.0} Hz vs the paper's {:.0} Hz: our proposed design \
+                     is the sweep's pick at omega_high = {} Hz (the selection rule above), the paper \
+                     picked 540 Hz by hand.",
+                    table.f2_hz, sel.omega_high_hz
+                );
+            } else if rel(f2, table.f2_hz) {
                 any = true;
                 let _ = writeln!(
                     md,
@@ -448,8 +471,7 @@ fn differences(md: &mut String, report: &StudyReport) {
             md,
             "- weight reduction {:.1}% vs the paper's {:.0}%: both stages carry the same {magnets_kg:.3} kg \
              of magnet arrays, which no design changes. Without them our structure is {:.1}% \
-             lighter, the paper's {:.1}%: the design method removes the same share of material, but our \
-             structures are lighter than the paper's ({:.3} and {:.3} kg vs {:.3} and {:.3} kg), so the \
+             lighter, the paper's {:.1}%; our structures are lighter than the paper's ({:.3} and {:.3} kg vs {:.3} and {:.3} kg), so the \
              fixed magnet mass weighs more in our total ratio.",
             100.0 * report.weight_reduction,
             100.0 * paper_reduction,
