@@ -126,21 +126,7 @@ mod tests {
     /// the sampled-loop analysis predicts.
     #[test]
     fn over_actuated_design_point_runs_in_the_fmu_model() {
-        use crate::fixtures::{corner_points, synthetic_surface};
-        use crate::reduced::{ReducedModel, ReducedSettings};
-        let sensors: Vec<_> = [(0.12, 0.11), (-0.10, 0.12), (-0.11, -0.13), (0.13, -0.09)]
-            .iter()
-            .map(|&(x_m, y_m)| fmu_stage::design_point::Point { x_m, y_m })
-            .collect();
-        let model = ReducedModel::from_surface_modes(
-            &synthetic_surface(),
-            &corner_points(0.12, 0.12),
-            &sensors,
-            &ReducedSettings::default()
-                .with_n_flexible(5)
-                .with_n_controlled_flexible(0),
-        )
-        .unwrap();
+        let model = crate::fixtures::over_actuated_model();
         assert_eq!((model.actuators.len(), model.n_channels()), (4, 3));
         sampled_loop_matches_the_fmu(&model);
     }

@@ -91,15 +91,37 @@ pub fn corner_points(a_m: f64, b_m: f64) -> Vec<Point> {
         .collect()
 }
 
+/// Four sensors, non-collocated and not symmetric on purpose: symmetric points would confine
+/// each uncontrolled mode to the channel of its own symmetry class.
+pub fn skewed_sensors() -> Vec<Point> {
+    [(0.12, 0.11), (-0.10, 0.12), (-0.11, -0.13), (0.13, -0.09)]
+        .iter()
+        .map(|&(x_m, y_m)| Point { x_m, y_m })
+        .collect()
+}
+
+/// The over-actuated, over-sensed layout of the case-2 baseline on the synthetic surface: four
+/// actuators at the corners, the four skewed sensors, three rigid channels.
+pub fn over_actuated_model() -> ReducedModel {
+    ReducedModel::from_surface_modes(
+        &synthetic_surface(),
+        &corner_points(0.12, 0.12),
+        &skewed_sensors(),
+        &ReducedSettings::default()
+            .with_n_flexible(5)
+            .with_n_controlled_flexible(0),
+    )
+    .unwrap()
+}
+
 pub fn synthetic_model() -> ReducedModel {
     let surface = synthetic_surface();
     let settings = ReducedSettings::default().with_n_flexible(5);
-    // Non-collocated and not symmetric on purpose: symmetric points would confine each
-    // uncontrolled mode to the channel of its own symmetry class.
-    let sensors: Vec<Point> = [(0.12, 0.11), (-0.10, 0.12), (-0.11, -0.13), (0.13, -0.09)]
-        .iter()
-        .map(|&(x_m, y_m)| Point { x_m, y_m })
-        .collect();
-    ReducedModel::from_surface_modes(&surface, &corner_points(0.12, 0.11), &sensors, &settings)
-        .unwrap()
+    ReducedModel::from_surface_modes(
+        &surface,
+        &corner_points(0.12, 0.11),
+        &skewed_sensors(),
+        &settings,
+    )
+    .unwrap()
 }

@@ -633,20 +633,7 @@ mod tests {
     /// (orthogonal to the null space of B_c) and T_y the least-squares estimate.
     #[test]
     fn over_actuated_decoupling_is_exact_on_the_rigid_modes() {
-        let surface = synthetic_surface();
-        let sensors: Vec<Point> = [(0.12, 0.11), (-0.10, 0.12), (-0.11, -0.13), (0.13, -0.09)]
-            .iter()
-            .map(|&(x_m, y_m)| Point { x_m, y_m })
-            .collect();
-        let model = ReducedModel::from_surface_modes(
-            &surface,
-            &corner_points(0.12, 0.12),
-            &sensors,
-            &ReducedSettings::default()
-                .with_n_flexible(5)
-                .with_n_controlled_flexible(0),
-        )
-        .unwrap();
+        let model = crate::fixtures::over_actuated_model();
         assert_eq!(model.n_channels(), 3);
         assert_eq!((model.t_u.shape(), model.t_y.shape()), ((4, 3), (3, 4)));
         let controlled: Vec<usize> = model.channels.iter().map(|c| c.mode).collect();
@@ -678,9 +665,9 @@ mod tests {
         }
         // Fewer actuators than channels cannot decouple.
         let err = ReducedModel::from_surface_modes(
-            &surface,
+            &synthetic_surface(),
             &corner_points(0.12, 0.12)[..2],
-            &sensors,
+            &crate::fixtures::skewed_sensors(),
             &ReducedSettings::default()
                 .with_n_flexible(5)
                 .with_n_controlled_flexible(0),
