@@ -6,8 +6,9 @@
 //! are the grid nodes that lie on the imported surface and inside the side's domain polygons. A
 //! full rectangle without polygons is exactly the stage-FE case and goes through
 //! `stage_codesign::placement::place` itself; otherwise [`place_imported`] runs the same searches
-//! (the paper's symmetric direct search, the general k-of-N search with the clarabel bound, fixed or
-//! collocated sides) over the admissible candidates only.
+//! through `stage_codesign::placement::place_in` with the imported model's admissibility (the
+//! paper's symmetric direct search, the general k-of-N search with the clarabel bound, fixed or
+//! collocated sides).
 
 use crate::control_step::{run_control, ControlOutcome, ControlRequest};
 use crate::export::write_fmu;
@@ -19,10 +20,7 @@ use fmu_stage::design_point::{Point, Provenance};
 use modal_import::ImportedModel;
 use serde::Serialize;
 use stage_codesign::control::ControlSettings;
-use stage_codesign::placement::{
-    general_search, place, relaxation, Candidates, Certificate, Placement, PlacementSettings,
-    Search, Selection, Side,
-};
+use stage_codesign::placement::{place, place_in, Placement, PlacementSettings, Search};
 use stage_codesign::reduced::ReducedSettings;
 use stage_files::write_atomically;
 use std::path::{Path, PathBuf};
@@ -54,197 +52,43 @@ pub fn place_imported(model: &ImportedModel, settings: &PlacementSettings) -> Re
     place_on_admissible(model, settings)
 }
 
-/// The searches of `stage_codesign::placement` over the admissible grid nodes only.
+/// `stage_codesign::placement`'s searches over the admissible grid nodes only: on the imported
+/// surface and inside the side's polygon domains.
 pub fn place_on_admissible(
     model: &ImportedModel,
     settings: &PlacementSettings,
 ) -> Result<Placement> {
     settings.validate()?;
-    let modes = &model.surface;
-    let admissible = |sensor: bool, p: &Point| {
-        let rect = if sensor {
-            settings.sensor_domain.as_ref()
-        } else {
-            settings.actuator_domain.as_ref()
-        };
-        model.admissible(sensor, p.x_m, p.y_m) && rect.is_none_or(|r| r.contains(p.x_m, p.y_m))
-    };
-    let actuators = match &settings.fixed_actuators {
-        Some(points) => fixed_side(model, settings, points).context("fixed actuators")?,
-        None => search_side(model, settings, false, &admissible).context("actuator placement")?,
-    };
-    let sensors = if settings.collocated {
-        let points = &actuators.selection.points;
-        if let Some(p) = points.iter().find(|p| !admissible(true, p)) {
-            bail!(
-                "collocated sensor at ({} m, {} m) lies outside the sensor domain",
-                p.x_m,
-                p.y_m
-            );
+    if settings.search == Search::Symmetric {
+        let tol = model.outline.tol_m;
+        for (side, domain) in [
+            ("actuators", &model.actuator_domain),
+            ("sensors", &model.sensor_domain),
+        ] {
+            if let Some(k) = domain.iter().position(|p| !p.is_centred(tol)) {
+                bail!(
+                    "the symmetric search mirrors points about the placement frame's axes: {side} domain polygon {k} is not symmetric about x = 0 and y = 0 (set surface.origin or use search = \"general\")"
+                );
+            }
         }
-        Side {
-            certificate: actuators.certificate.clone(),
-            fixed: actuators.fixed,
-            ..fixed_side(model, settings, points).context("collocated sensors")?
-        }
-    } else {
-        search_side(model, settings, true, &admissible).context("sensor placement")?
-    };
-    let key = |ps: &[Point]| {
-        let mut k: Vec<_> = ps
-            .iter()
-            .map(|p| (p.x_m.to_bits(), p.y_m.to_bits()))
-            .collect();
-        k.sort_unstable();
-        k
-    };
-    let collocated = key(&actuators.selection.points) == key(&sensors.selection.points);
-    let _ = modes;
-    Ok(Placement {
-        gamma: settings.gamma,
-        objective: actuators.selection.objective + sensors.selection.objective,
-        actuators,
-        sensors,
-        collocated,
-    })
-}
-
-fn selection(c: &Candidates, subset: &[usize]) -> Selection {
-    Selection {
-        points: subset.iter().map(|&j| c.points[j]).collect(),
-        objective: c.objective(subset),
-        condition: c.condition(subset),
     }
-}
-
-fn fixed_side(
-    model: &ImportedModel,
-    settings: &PlacementSettings,
-    points: &[Point],
-) -> Result<Side> {
-    ensure!(
-        points.len() == settings.controlled_dofs(),
-        "{} fixed points for {} controlled DOFs",
-        points.len(),
-        settings.controlled_dofs()
-    );
-    if let Some(p) = points.iter().find(|p| !model.contains(p.x_m, p.y_m)) {
+    if let Some(p) = settings
+        .fixed_actuators
+        .iter()
+        .flatten()
+        .find(|p| !model.contains(p.x_m, p.y_m))
+    {
         bail!(
-            "point ({} m, {} m) lies off the imported surface",
+            "fixed actuators: point ({} m, {} m) lies off the imported surface",
             p.x_m,
             p.y_m
         );
     }
-    let c = Candidates::at_points(&model.surface, settings, points)?;
-    let all: Vec<usize> = (0..c.len()).collect();
-    let selection = selection(&c, &all);
-    ensure!(
-        selection.condition <= settings.max_condition,
-        "the fixed points give cond = {:.3e} > max_condition {}",
-        selection.condition,
-        settings.max_condition
-    );
-    Ok(Side {
-        selection,
-        fixed: true,
-        certificate: None,
-    })
-}
-
-fn search_side(
-    model: &ImportedModel,
-    settings: &PlacementSettings,
-    sensor: bool,
-    admissible: &dyn Fn(bool, &Point) -> bool,
-) -> Result<Side> {
-    let modes = &model.surface;
-    let grid: Vec<Point> = modes
-        .grid_points()
-        .into_iter()
-        .zip(&model.on_surface)
-        .filter(|(_, &on)| on)
-        .map(|((x_m, y_m), _)| Point { x_m, y_m })
-        .collect();
-    match settings.search {
-        Search::Symmetric => {
-            ensure!(
-                settings.controlled_dofs() == 4,
-                "the symmetric search places 4 points, which controls 3 rigid + 1 flexible mode; controlled_flexible = {} needs the general search",
-                settings.controlled_flexible
-            );
-            let domain = if sensor {
-                &model.sensor_domain
-            } else {
-                &model.actuator_domain
-            };
-            let tol = model.outline.tol_m;
-            if let Some(k) = domain.iter().position(|p| !p.is_centred(tol)) {
-                bail!(
-                    "the symmetric search mirrors points about the placement frame's axes: domain polygon {k} is not symmetric about x = 0 and y = 0 (set surface.origin or use search = \"general\")"
-                );
-            }
-            let eps = 1e-12;
-            let quads: Vec<Point> = grid
-                .iter()
-                .filter(|p| p.x_m > eps && p.y_m > eps)
-                .map(|p| {
-                    [
-                        (p.x_m, p.y_m),
-                        (-p.x_m, p.y_m),
-                        (-p.x_m, -p.y_m),
-                        (p.x_m, -p.y_m),
-                    ]
-                    .map(|(x_m, y_m)| Point { x_m, y_m })
-                })
-                .filter(|q| q.iter().all(|p| admissible(sensor, p)))
-                .flatten()
-                .collect();
-            ensure!(
-                !quads.is_empty(),
-                "no admissible grid node with x > 0, y > 0 whose mirror images are admissible too"
-            );
-            let c = Candidates::at_points(modes, settings, &quads)
-                .context("mirrored candidates must lie on the resampled grid")?;
-            let best = (0..c.len() / 4)
-                .map(|q| [4 * q, 4 * q + 1, 4 * q + 2, 4 * q + 3])
-                .filter(|set| c.condition(set) <= settings.max_condition)
-                .max_by(|a, b| c.objective(a).total_cmp(&c.objective(b)));
-            let Some(set) = best else {
-                bail!(
-                    "no symmetric 4-point set meets cond(B_c) <= {} (raise placement.max_condition)",
-                    settings.max_condition
-                );
-            };
-            Ok(Side {
-                selection: selection(&c, &set),
-                fixed: false,
-                certificate: None,
-            })
-        }
-        Search::General => {
-            let points: Vec<Point> = grid.into_iter().filter(|p| admissible(sensor, p)).collect();
-            ensure!(
-                !points.is_empty(),
-                "the placement domain contains no grid node of the imported surface"
-            );
-            let c = Candidates::at_points(modes, settings, &points)?;
-            let k = settings.controlled_dofs();
-            let (subset, method) =
-                general_search(&c, k, settings.max_condition, settings.exhaustive_limit)?;
-            let selection = selection(&c, &subset);
-            let bound = relaxation::upper_bound(&c, k, settings.max_condition)?;
-            Ok(Side {
-                certificate: Some(Certificate {
-                    method,
-                    gap: (bound.bound - selection.objective).max(0.0),
-                    bound: bound.bound,
-                    candidates: c.len(),
-                }),
-                selection,
-                fixed: false,
-            })
-        }
-    }
+    // A grid node off the imported surface is never admitted (`ImportedModel::admissible` asks
+    // the surface's faces, as the resampling's `on_surface` did).
+    let actuator = |x: f64, y: f64| model.admissible(false, x, y);
+    let sensor = |x: f64, y: f64| model.admissible(true, x, y);
+    place_in(&model.surface, settings, Some(&actuator), Some(&sensor))
 }
 
 /// The import in numbers (written as `import.json`).

@@ -140,15 +140,25 @@ impl Candidates {
         settings: &PlacementSettings,
         domain: Option<&Rect>,
     ) -> Result<Self> {
+        Self::in_domain(modes, settings, &Domain::rect(domain))
+    }
+
+    /// All top-surface grid nodes `domain` admits.
+    pub fn in_domain(
+        modes: &SurfaceModes,
+        settings: &PlacementSettings,
+        domain: &Domain<'_>,
+    ) -> Result<Self> {
         let points: Vec<Point> = modes
             .grid_points()
             .into_iter()
-            .filter(|&(x, y)| domain.is_none_or(|d| d.contains(x, y)))
+            .filter(|&(x, y)| domain.contains(x, y))
             .map(|(x_m, y_m)| Point { x_m, y_m })
             .collect();
         ensure!(
             !points.is_empty(),
-            "the placement domain {domain:?} contains no grid node"
+            "the placement domain {:?} contains no grid node",
+            domain.rect
         );
         Self::at_points(modes, settings, &points)
     }
@@ -214,6 +224,25 @@ impl Selection {
     }
 }
 
+/// Where one side's points may go: the settings' rectangle and, for a surface that is not the
+/// whole grid (an imported FE model: its outline and polygon domains), a further predicate.
+#[derive(Clone, Copy)]
+pub struct Domain<'a> {
+    pub rect: Option<&'a Rect>,
+    pub admits: Option<&'a dyn Fn(f64, f64) -> bool>,
+}
+
+impl<'a> Domain<'a> {
+    /// The rectangle alone (`None`: the whole surface).
+    pub fn rect(rect: Option<&'a Rect>) -> Self {
+        Domain { rect, admits: None }
+    }
+
+    pub fn contains(&self, x_m: f64, y_m: f64) -> bool {
+        self.rect.is_none_or(|d| d.contains(x_m, y_m)) && self.admits.is_none_or(|f| f(x_m, y_m))
+    }
+}
+
 /// The paper's symmetric direct search: each quarter-domain grid node (x > 0, y > 0) gives the four
 /// points (x, y), (-x, y), (-x, -y), (x, -y); the best J among sets with cond <= limit wins.
 /// Exhaustive over the quarter domain. Four points control at most 4 DOFs: 3 rigid + 1 flexible
@@ -224,7 +253,16 @@ pub fn symmetric_search(
     settings: &PlacementSettings,
     domain: Option<&Rect>,
 ) -> Result<Selection> {
-    let set = symmetric_ranking(modes, settings, domain)?
+    symmetric_search_in(modes, settings, &Domain::rect(domain))
+}
+
+/// [`symmetric_search`] in a [`Domain`].
+pub fn symmetric_search_in(
+    modes: &SurfaceModes,
+    settings: &PlacementSettings,
+    domain: &Domain<'_>,
+) -> Result<Selection> {
+    let set = symmetric_ranking_in(modes, settings, domain)?
         .into_iter()
         .next()
         .with_context(|| {
@@ -244,13 +282,23 @@ pub fn symmetric_ranking(
     settings: &PlacementSettings,
     domain: Option<&Rect>,
 ) -> Result<Vec<Selection>> {
+    symmetric_ranking_in(modes, settings, &Domain::rect(domain))
+}
+
+/// [`symmetric_ranking`] over the quarter-domain nodes whose four mirror images `domain`
+/// admits.
+pub fn symmetric_ranking_in(
+    modes: &SurfaceModes,
+    settings: &PlacementSettings,
+    domain: &Domain<'_>,
+) -> Result<Vec<Selection>> {
     ensure!(
         settings.controlled_dofs() <= 4,
         "the symmetric search places 4 points, which control at most 3 rigid + 1 flexible mode; \
          controlled_flexible = {} needs the general search",
         settings.controlled_flexible
     );
-    if let Some(d) = domain {
+    if let Some(d) = domain.rect {
         ensure!(
             d.is_centred(),
             "the symmetric search needs a domain centred on the plate, got {d:?}"
@@ -260,11 +308,13 @@ pub fn symmetric_ranking(
     let quarter: Vec<Point> = modes
         .grid_points()
         .into_iter()
-        .filter(|&(x, y)| x > tol && y > tol && domain.is_none_or(|d| d.contains(x, y)))
-        .flat_map(|(x_m, y_m)| {
+        .filter(|&(x, y)| x > tol && y > tol)
+        .map(|(x_m, y_m)| {
             [(x_m, y_m), (-x_m, y_m), (-x_m, -y_m), (x_m, -y_m)]
                 .map(|(x_m, y_m)| Point { x_m, y_m })
         })
+        .filter(|images| images.iter().all(|p| domain.contains(p.x_m, p.y_m)))
+        .flatten()
         .collect();
     ensure!(
         !quarter.is_empty(),
@@ -501,19 +551,38 @@ pub fn gamma_sweep(
 
 /// Places actuators and sensors for a modal result with the given settings.
 pub fn place(modes: &SurfaceModes, settings: &PlacementSettings) -> Result<Placement> {
+    place_in(modes, settings, None, None)
+}
+
+/// [`place`] where, beyond the settings' rectangles, actuators may go only where `actuator_admits`
+/// and sensors only where `sensor_admits` says (a surface that is not the whole grid, e.g. an
+/// imported FE model's outline and polygon domains). Fixed actuators are taken as given.
+pub fn place_in(
+    modes: &SurfaceModes,
+    settings: &PlacementSettings,
+    actuator_admits: Option<&dyn Fn(f64, f64) -> bool>,
+    sensor_admits: Option<&dyn Fn(f64, f64) -> bool>,
+) -> Result<Placement> {
     ensure!(
         !settings.actuators_at_magnets || settings.fixed_actuators.is_some(),
         "placement.actuators_at_magnets needs the magnet centres: place from a spec with [magnets]"
     );
+    let actuator_domain = Domain {
+        rect: settings.actuator_domain.as_ref(),
+        admits: actuator_admits,
+    };
+    let sensor_domain = Domain {
+        rect: settings.sensor_domain.as_ref(),
+        admits: sensor_admits,
+    };
     let actuators = match &settings.fixed_actuators {
         Some(points) => fixed_side(modes, settings, points).context("fixed actuators")?,
-        None => search_side(modes, settings, settings.actuator_domain.as_ref())
-            .context("actuator placement")?,
+        None => search_side(modes, settings, &actuator_domain).context("actuator placement")?,
     };
     let sensors = if settings.collocated {
-        collocated_side(modes, settings, &actuators)?
+        collocated_side(modes, settings, &actuators, &sensor_domain)?
     } else {
-        search_side(modes, settings, settings.sensor_domain.as_ref()).context("sensor placement")?
+        search_side(modes, settings, &sensor_domain).context("sensor placement")?
     };
     let collocated = same_points(&actuators.selection.points, &sensors.selection.points);
     Ok(Placement {
@@ -532,16 +601,18 @@ fn collocated_side(
     modes: &SurfaceModes,
     settings: &PlacementSettings,
     actuators: &Side,
+    sensor_domain: &Domain<'_>,
 ) -> Result<Side> {
     let points = &actuators.selection.points;
-    if let Some(d) = &settings.sensor_domain {
-        if let Some(p) = points.iter().find(|p| !d.contains(p.x_m, p.y_m)) {
-            bail!(
-                "collocated sensor at ({} m, {} m) lies outside the sensor domain",
-                p.x_m,
-                p.y_m
-            );
-        }
+    if let Some(p) = points
+        .iter()
+        .find(|p| !sensor_domain.contains(p.x_m, p.y_m))
+    {
+        bail!(
+            "collocated sensor at ({} m, {} m) lies outside the sensor domain",
+            p.x_m,
+            p.y_m
+        );
     }
     let side = fixed_side(modes, settings, points).context("collocated sensors")?;
     Ok(Side {
@@ -581,16 +652,16 @@ fn fixed_side(
 fn search_side(
     modes: &SurfaceModes,
     settings: &PlacementSettings,
-    domain: Option<&Rect>,
+    domain: &Domain<'_>,
 ) -> Result<Side> {
     match settings.search {
         Search::Symmetric => Ok(Side {
-            selection: symmetric_search(modes, settings, domain)?,
+            selection: symmetric_search_in(modes, settings, domain)?,
             fixed: false,
             certificate: None,
         }),
         Search::General => {
-            let c = Candidates::on_grid(modes, settings, domain)?;
+            let c = Candidates::in_domain(modes, settings, domain)?;
             let k = settings.controlled_dofs();
             let (subset, method) =
                 general_search(&c, k, settings.max_condition, settings.exhaustive_limit)?;
