@@ -6,10 +6,7 @@
 
 mod common;
 
-use common::{assert_fmpy_validates, fixture, fmpy_python, parse_csv, run_python as run, Scratch};
-use fmi_host::Fmu;
-use fmi_host::{simulate, InputTable, SimulationSettings};
-use std::path::PathBuf;
+use common::{assert_fmpy_validates, fixture, fmpy_and_rust_tables, fmpy_python, Scratch};
 
 #[test]
 fn fmpy_validate_finds_no_problems() {
@@ -29,42 +26,8 @@ fn fmpy_simulation_of_a_setpoint_step_equals_the_rust_importer() {
     // and both importers feed identical inputs (see scripts/fmpy_check.py).
     let input = "time,setpoint.z,setpoint.theta_x\n\
                  0,0,0\n0.002,0,0\n0.002,1e-6,0\n0.005,1e-6,0\n0.005,1e-6,2e-5\n0.02,1e-6,2e-5\n";
-    let input_path = scratch.dir.path().join("input.csv");
-    std::fs::write(&input_path, input).unwrap();
-    let fmpy_out = scratch.dir.path().join("fmpy.csv");
-    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scripts/fmpy_check.py");
-    let (stop, step) = ("0.02", "0.0001");
-    run(
-        &python,
-        &[
-            script.to_str().unwrap(),
-            "simulate",
-            path.to_str().unwrap(),
-            "--stop-time",
-            stop,
-            "--step",
-            step,
-            "--input",
-            input_path.to_str().unwrap(),
-            "--output",
-            fmpy_out.to_str().unwrap(),
-        ],
-    );
-    let (fmpy_names, fmpy_rows) = parse_csv(&std::fs::read_to_string(&fmpy_out).unwrap());
-
-    let fmu = Fmu::open(&path).unwrap();
-    let settings = SimulationSettings {
-        stop_time_s: 0.02,
-        step_s: 1e-4,
-        parameters: Vec::new(),
-    };
-    let ours = simulate(
-        &fmu,
-        &settings,
-        Some(&InputTable::parse_csv(input).unwrap()),
-    )
-    .unwrap();
-    let (our_names, our_rows) = parse_csv(&ours.to_csv());
+    let ((fmpy_names, fmpy_rows), (our_names, our_rows)) =
+        fmpy_and_rust_tables(&python, &path, input, scratch.dir.path());
 
     assert_eq!(fmpy_names, our_names, "same columns in the same order");
     assert_eq!(fmpy_rows.len(), our_rows.len(), "same communication points");

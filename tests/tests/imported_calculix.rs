@@ -10,9 +10,7 @@
 
 mod common;
 
-use common::{assert_fmpy_validates, fmpy_python, parse_csv, run_python, Scratch};
-use fmi_host::Fmu;
-use fmi_host::{simulate, InputTable, SimulationSettings};
+use common::{assert_fmpy_validates, fmpy_and_rust_tables, fmpy_python, Scratch};
 use std::path::PathBuf;
 
 fn fixture_toml() -> PathBuf {
@@ -76,40 +74,8 @@ fn calculix_ribbed_plate_goes_through_place_control_fmu_and_fmpy() {
     // A z step at 2 ms and a theta_y step at 5 ms (repeated times on the communication grid).
     let input = "time,setpoint.z,setpoint.theta_y\n\
                  0,0,0\n0.002,0,0\n0.002,1e-6,0\n0.005,1e-6,0\n0.005,1e-6,2e-5\n0.02,1e-6,2e-5\n";
-    let input_path = scratch.dir.path().join("input.csv");
-    std::fs::write(&input_path, input).unwrap();
-    let fmpy_out = scratch.dir.path().join("fmpy.csv");
-    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scripts/fmpy_check.py");
-    run_python(
-        &python,
-        &[
-            script.to_str().unwrap(),
-            "simulate",
-            fmu_path.to_str().unwrap(),
-            "--stop-time",
-            "0.02",
-            "--step",
-            "0.0001",
-            "--input",
-            input_path.to_str().unwrap(),
-            "--output",
-            fmpy_out.to_str().unwrap(),
-        ],
-    );
-    let (fmpy_names, fmpy_rows) = parse_csv(&std::fs::read_to_string(&fmpy_out).unwrap());
-    let fmu = Fmu::open(&fmu_path).unwrap();
-    let settings = SimulationSettings {
-        stop_time_s: 0.02,
-        step_s: 1e-4,
-        parameters: Vec::new(),
-    };
-    let ours = simulate(
-        &fmu,
-        &settings,
-        Some(&InputTable::parse_csv(input).unwrap()),
-    )
-    .unwrap();
-    let (names, rows) = parse_csv(&ours.to_csv());
+    let ((fmpy_names, fmpy_rows), (names, rows)) =
+        fmpy_and_rust_tables(&python, &fmu_path, input, scratch.dir.path());
     assert_eq!(fmpy_names, names);
     assert_eq!(fmpy_rows.len(), rows.len());
     let col = |n: &str| names.iter().position(|c| c == n).unwrap();

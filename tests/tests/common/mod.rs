@@ -162,3 +162,50 @@ pub fn parse_csv(text: &str) -> (Vec<String>, Vec<Vec<f64>>) {
         .collect();
     (header, rows)
 }
+
+/// A CSV table: column names and rows.
+pub type Table = (Vec<String>, Vec<Vec<f64>>);
+
+/// The FMU at `fmu_path` simulated with the setpoint table `input` (CSV) for 20 ms at 0.1 ms
+/// communication steps, by fmpy (scripts/fmpy_check.py) and by the Rust importer: (fmpy, ours).
+pub fn fmpy_and_rust_tables(
+    python: &Path,
+    fmu_path: &Path,
+    input: &str,
+    dir: &Path,
+) -> (Table, Table) {
+    let input_path = dir.join("input.csv");
+    std::fs::write(&input_path, input).unwrap();
+    let fmpy_out = dir.join("fmpy.csv");
+    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scripts/fmpy_check.py");
+    run_python(
+        python,
+        &[
+            script.to_str().unwrap(),
+            "simulate",
+            fmu_path.to_str().unwrap(),
+            "--stop-time",
+            "0.02",
+            "--step",
+            "0.0001",
+            "--input",
+            input_path.to_str().unwrap(),
+            "--output",
+            fmpy_out.to_str().unwrap(),
+        ],
+    );
+    let fmpy = parse_csv(&std::fs::read_to_string(&fmpy_out).unwrap());
+    let fmu = Fmu::open(fmu_path).unwrap();
+    let settings = fmi_host::SimulationSettings {
+        stop_time_s: 0.02,
+        step_s: 1e-4,
+        parameters: Vec::new(),
+    };
+    let ours = fmi_host::simulate(
+        &fmu,
+        &settings,
+        Some(&fmi_host::InputTable::parse_csv(input).unwrap()),
+    )
+    .unwrap();
+    (fmpy, parse_csv(&ours.to_csv()))
+}
