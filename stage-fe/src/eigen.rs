@@ -31,7 +31,7 @@ mod tests;
 use std::fmt;
 use std::time::Instant;
 
-use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::{LltError, LltRegularization};
 use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
@@ -306,7 +306,8 @@ pub struct SparseEigenSolver {
     settings: EigenSettings,
     shifted_values: Vec<f64>,
     factor_values: Vec<f64>,
-    factor_workspace: MemBuffer,
+    /// The numeric factorization's scratch: allocated by each solve, freed after it.
+    factor_workspace_req: StackReq,
     spmm_work: SpmmWork,
     /// M without its exact zeros, for the products (see [`CompactMatrix`]).
     m_compact: CompactMatrix,
@@ -336,21 +337,18 @@ impl SparseEigenSolver {
             CholeskySymbolicParams::default(),
         )
         .map_err(|e| EigenError::Numerical(format!("symbolic Cholesky failed: {e:?}")))?;
-        let workspace_req =
+        let factor_workspace_req =
             symbolic.factorize_numeric_llt_scratch::<f64>(settings.par, Default::default());
-        let factor_workspace = MemBuffer::try_new(workspace_req).map_err(|_| {
-            EigenError::Numerical("out of memory for the factorization workspace".into())
-        })?;
         let symbolic_seconds = start.elapsed().as_secs_f64();
         Ok(Self {
             pattern: pattern
                 .to_owned()
                 .map_err(|e| EigenError::Numerical(format!("{e:?}")))?,
-            factor_values: vec![0.0; symbolic.len_val()],
+            factor_values: Vec::new(),
             shifted_values: Vec::new(),
             symbolic,
             settings,
-            factor_workspace,
+            factor_workspace_req,
             spmm_work: SpmmWork::default(),
             m_compact: CompactMatrix::default(),
             symbolic_seconds,
@@ -441,6 +439,10 @@ impl SparseEigenSolver {
         let flexible = flexible?;
         stats.iteration_seconds = iteration_start.elapsed().as_secs_f64();
         stats.total_seconds = start.elapsed().as_secs_f64();
+        // The factor and the shifted matrix are rebuilt by every solve: between solves they only
+        // hold memory (a quarter model keeps four solvers).
+        self.factor_values = Vec::new();
+        self.shifted_values = Vec::new();
         Ok(assemble_pairs(rigid, flexible, k_norm_1, n, stats))
     }
 
@@ -480,6 +482,12 @@ impl SparseEigenSolver {
             Shift::Auto => (auto_shift(k, m), 2),
         };
         let mut attempt = 0;
+        if self.factor_values.len() != self.symbolic.len_val() {
+            self.factor_values = vec![0.0; self.symbolic.len_val()];
+        }
+        let mut workspace = MemBuffer::try_new(self.factor_workspace_req).map_err(|_| {
+            EigenError::Numerical("out of memory for the factorization workspace".into())
+        })?;
         loop {
             self.shifted_values.clear();
             self.shifted_values.extend(
@@ -495,7 +503,7 @@ impl SparseEigenSolver {
                 Side::Lower,
                 LltRegularization::default(),
                 self.settings.par,
-                MemStack::new(&mut self.factor_workspace),
+                MemStack::new(&mut workspace),
                 Default::default(),
             );
             match result {
