@@ -3,6 +3,8 @@
 //! a finished sweep resumes to nothing; existing results are never overwritten without --resume;
 //! the mass does not increase as omega_high falls.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -13,16 +15,7 @@ fn optimizer() -> Command {
 
 /// case2-proposed on a coarse mesh, swept 500 -> 300 Hz in 100 Hz steps.
 fn fixture(dir: &Path) -> PathBuf {
-    let spec = Path::new(env!("CARGO_MANIFEST_DIR")).join("specs/case2-proposed.toml");
-    let text = std::fs::read_to_string(spec).unwrap();
-    let head = text.split("[sweep]").next().unwrap();
-    let text = head
-        .replace("element_size_mm = 4.0", "element_size_mm = 20.0")
-        .replace("min_rib_height_elements = 6", "min_rib_height_elements = 2")
-        + "[sweep]\nfrom_hz = 500.0\nto_hz = 300.0\nstep_hz = 100.0\n";
-    let path = dir.join("coarse-case2.toml");
-    std::fs::write(&path, text).unwrap();
-    path
+    common::coarse_case2_spec(dir, 500.0, 300.0, 100.0)
 }
 
 /// Runs `optimizer sweep --spec SPEC --out OUT EXTRA..` to completion.

@@ -14,6 +14,8 @@
 //! The test fails if Slurm cannot start; `SKIP_SLURM=1` opts out (it then passes with a note).
 //! It compares runs with each other, never with fixed numbers.
 
+mod common;
+
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -174,16 +176,7 @@ fn logs(out: &Path) -> String {
 
 /// case2-proposed on a 20 mm mesh, 450 -> 300 Hz in 50 Hz steps (4 points).
 fn fixture(dir: &Path) -> PathBuf {
-    let spec = Path::new(env!("CARGO_MANIFEST_DIR")).join("specs/case2-proposed.toml");
-    let text = std::fs::read_to_string(spec).unwrap();
-    let head = text.split("[sweep]").next().unwrap();
-    let text = head
-        .replace("element_size_mm = 4.0", "element_size_mm = 20.0")
-        .replace("min_rib_height_elements = 6", "min_rib_height_elements = 2")
-        + "[sweep]\nfrom_hz = 450.0\nto_hz = 300.0\nstep_hz = 50.0\n";
-    let path = dir.join("coarse-case2.toml");
-    std::fs::write(&path, text).unwrap();
-    path
+    common::coarse_case2_spec(dir, 450.0, 300.0, 50.0)
 }
 
 fn lines(path: &Path) -> Vec<String> {
