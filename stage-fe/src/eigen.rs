@@ -296,6 +296,52 @@ pub struct EigenPairs {
     pub stats: SolveStats,
 }
 
+/// The large buffers of a solve: the Cholesky factor's values, the shifted matrix `K - sigma M`,
+/// the factorization scratch and the Krylov basis (`V` and `M V`). A design loop keeps one per
+/// worker thread and lends it to whichever solver runs there: memory the process already has is
+/// reused instead of being mapped and cleared by the kernel for every solve (that clearing was a
+/// third of an optimization's time on the 2-core machine), while the peak stays that of the
+/// solves running at the same time.
+#[derive(Default)]
+pub struct SolveWorkspace {
+    factor_values: Vec<f64>,
+    shifted_values: Vec<f64>,
+    factor_scratch: FactorScratch,
+    basis: KrylovStorage,
+}
+
+/// The numeric factorization's scratch, grown to the largest requirement seen.
+#[derive(Default)]
+struct FactorScratch {
+    buffer: Option<(StackReq, MemBuffer)>,
+}
+
+impl FactorScratch {
+    fn at_least(&mut self, req: StackReq) -> Result<&mut MemBuffer, EigenError> {
+        let fits = |held: &StackReq| {
+            held.size_bytes() >= req.size_bytes() && held.align_bytes() >= req.align_bytes()
+        };
+        if !self.buffer.as_ref().is_some_and(|(held, _)| fits(held)) {
+            let grown = match self.buffer.take() {
+                Some((held, _)) => held.or(req),
+                None => req,
+            };
+            let buffer = MemBuffer::try_new(grown).map_err(|_| {
+                EigenError::Numerical("out of memory for the factorization workspace".into())
+            })?;
+            self.buffer = Some((grown, buffer));
+        }
+        Ok(&mut self.buffer.as_mut().expect("allocated above").1)
+    }
+}
+
+/// Column-major storage of the Krylov basis `V` and `M V` (see [`Basis`]).
+#[derive(Default)]
+struct KrylovStorage {
+    v: Vec<f64>,
+    mv: Vec<f64>,
+}
+
 /// Shift-invert block Lanczos solver for one sparsity pattern (one mesh topology); reuse it for
 /// every design with that topology.
 pub struct SparseEigenSolver {
@@ -304,9 +350,7 @@ pub struct SparseEigenSolver {
     /// parallelism is explicit and the factorization workspace is allocated once.
     symbolic: SymbolicCholesky<usize>,
     settings: EigenSettings,
-    shifted_values: Vec<f64>,
-    factor_values: Vec<f64>,
-    /// The numeric factorization's scratch: allocated by each solve, freed after it.
+    /// The numeric factorization's scratch requirement (the buffer lives in a [`SolveWorkspace`]).
     factor_workspace_req: StackReq,
     spmm_work: SpmmWork,
     /// M without its exact zeros, for the products (see [`CompactMatrix`]).
@@ -344,8 +388,6 @@ impl SparseEigenSolver {
             pattern: pattern
                 .to_owned()
                 .map_err(|e| EigenError::Numerical(format!("{e:?}")))?,
-            factor_values: Vec::new(),
-            shifted_values: Vec::new(),
             symbolic,
             settings,
             factor_workspace_req,
@@ -376,8 +418,31 @@ impl SparseEigenSolver {
     /// `rigid_basis` (n x r) spans the null space of `K`: returned as the first r pairs and
     /// deflated. `warm_start` (n x p): vectors close to the wanted ones (the previous design's
     /// modes) used as the starting block.
+    ///
+    /// The solve's large buffers are allocated for it and freed afterwards; a design loop should
+    /// call [`SparseEigenSolver::solve_in`] with a workspace it keeps.
     pub fn solve(
         &mut self,
+        k: SparseColMatRef<'_, usize, f64>,
+        m: SparseColMatRef<'_, usize, f64>,
+        rigid_basis: Option<MatRef<'_, f64>>,
+        warm_start: Option<MatRef<'_, f64>>,
+    ) -> Result<EigenPairs, EigenError> {
+        self.solve_in(
+            &mut SolveWorkspace::default(),
+            k,
+            m,
+            rigid_basis,
+            warm_start,
+        )
+    }
+
+    /// [`SparseEigenSolver::solve`] with the factor, the shifted matrix, the factorization
+    /// scratch and the Krylov basis held in `workspace`, which any solver may reuse afterwards
+    /// (whatever its size: the buffers grow as needed and are overwritten before they are read).
+    pub fn solve_in(
+        &mut self,
+        workspace: &mut SolveWorkspace,
         k: SparseColMatRef<'_, usize, f64>,
         m: SparseColMatRef<'_, usize, f64>,
         rigid_basis: Option<MatRef<'_, f64>>,
@@ -401,7 +466,7 @@ impl SparseEigenSolver {
 
         let mut stats = SolveStats::default();
         let factor_start = Instant::now();
-        stats.shift = self.factorize(k, m)?;
+        stats.shift = self.factorize(workspace, k, m)?;
         stats.factorization_seconds = factor_start.elapsed().as_secs_f64();
 
         let iteration_start = Instant::now();
@@ -419,7 +484,7 @@ impl SparseEigenSolver {
             shift: stats.shift,
             k_norm_1: norm_1(k),
             par,
-            factor: LltRef::new(&self.symbolic, &self.factor_values),
+            factor: LltRef::new(&self.symbolic, &workspace.factor_values),
             solve_threads: match self.settings.solve_threads {
                 0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
                 threads => threads,
@@ -432,6 +497,7 @@ impl SparseEigenSolver {
             warm_start,
             &mut rng,
             &mut self.spmm_work,
+            &mut workspace.basis,
             &mut stats,
         );
         let k_norm_1 = problem.k_norm_1;
@@ -439,10 +505,6 @@ impl SparseEigenSolver {
         let flexible = flexible?;
         stats.iteration_seconds = iteration_start.elapsed().as_secs_f64();
         stats.total_seconds = start.elapsed().as_secs_f64();
-        // The factor and the shifted matrix are rebuilt by every solve: between solves they only
-        // hold memory (a quarter model keeps four solvers).
-        self.factor_values = Vec::new();
-        self.shifted_values = Vec::new();
         Ok(assemble_pairs(rigid, flexible, k_norm_1, n, stats))
     }
 
@@ -474,6 +536,7 @@ impl SparseEigenSolver {
     /// Numeric factorization of `K - sigma M`; returns the shift used.
     fn factorize(
         &mut self,
+        workspace: &mut SolveWorkspace,
         k: SparseColMatRef<'_, usize, f64>,
         m: SparseColMatRef<'_, usize, f64>,
     ) -> Result<f64, EigenError> {
@@ -482,28 +545,26 @@ impl SparseEigenSolver {
             Shift::Auto => (auto_shift(k, m), 2),
         };
         let mut attempt = 0;
-        if self.factor_values.len() != self.symbolic.len_val() {
-            self.factor_values = vec![0.0; self.symbolic.len_val()];
-        }
-        let mut workspace = MemBuffer::try_new(self.factor_workspace_req).map_err(|_| {
-            EigenError::Numerical("out of memory for the factorization workspace".into())
-        })?;
+        workspace.factor_values.resize(self.symbolic.len_val(), 0.0);
+        let scratch = workspace
+            .factor_scratch
+            .at_least(self.factor_workspace_req)?;
         loop {
-            self.shifted_values.clear();
-            self.shifted_values.extend(
+            workspace.shifted_values.clear();
+            workspace.shifted_values.extend(
                 k.val()
                     .iter()
                     .zip(m.val())
                     .map(|(&kv, &mv)| kv - sigma * mv),
             );
-            let shifted = SparseColMatRef::new(self.pattern.as_ref(), &self.shifted_values);
+            let shifted = SparseColMatRef::new(self.pattern.as_ref(), &workspace.shifted_values);
             let result = self.symbolic.factorize_numeric_llt(
-                &mut self.factor_values,
+                &mut workspace.factor_values,
                 shifted,
                 Side::Lower,
                 LltRegularization::default(),
                 self.settings.par,
-                MemStack::new(&mut workspace),
+                MemStack::new(scratch),
                 Default::default(),
             );
             match result {
@@ -795,9 +856,12 @@ impl RitzPairs {
 /// The Krylov basis: `v` holds `locked` rigid vectors, then the Lanczos vectors; `mv = M v`;
 /// `t` (Lanczos part only) is `V^T M OP V`. Columns `complete..filled` are the active block whose
 /// image under `OP` has not been computed yet.
-struct Basis {
-    v: Mat<f64>,
-    mv: Mat<f64>,
+struct Basis<'w> {
+    n: usize,
+    /// Column-major `n x capacity` buffers; columns at and beyond `locked + filled` hold stale
+    /// values from earlier solves and are never read before they are written.
+    v: &'w mut Vec<f64>,
+    mv: &'w mut Vec<f64>,
     t: Mat<f64>,
     locked: usize,
     complete: usize,
@@ -807,36 +871,59 @@ struct Basis {
     coupled_from: usize,
 }
 
-impl Basis {
-    fn cols(&self, from: usize, to: usize) -> (MatRef<'_, f64>, MatRef<'_, f64>) {
-        let (a, b) = (self.locked + from, to - from);
+impl<'w> Basis<'w> {
+    /// An empty basis of `columns` columns at most, in `storage`.
+    fn new(storage: &'w mut KrylovStorage, n: usize, columns: usize, locked: usize) -> Self {
+        for buffer in [&mut storage.v, &mut storage.mv] {
+            // Reserved, not filled: the basis grows as it fills, and zeroing all columns at the
+            // start would touch memory most solves never use.
+            buffer.reserve((n * columns).saturating_sub(buffer.len()));
+        }
+        Basis {
+            n,
+            v: &mut storage.v,
+            mv: &mut storage.mv,
+            t: Mat::zeros(columns - locked, columns - locked),
+            locked,
+            complete: 0,
+            filled: 0,
+            coupled_from: 0,
+        }
+    }
+
+    /// Columns `first..first + count` of `V` and `M V` (absolute, locked included).
+    fn columns(&self, first: usize, count: usize) -> (MatRef<'_, f64>, MatRef<'_, f64>) {
+        let range = first * self.n..(first + count) * self.n;
         (
-            self.v.as_ref().subcols(a, b),
-            self.mv.as_ref().subcols(a, b),
+            MatRef::from_column_major_slice(&self.v[range.clone()], self.n, count),
+            MatRef::from_column_major_slice(&self.mv[range], self.n, count),
         )
+    }
+
+    fn cols(&self, from: usize, to: usize) -> (MatRef<'_, f64>, MatRef<'_, f64>) {
+        self.columns(self.locked + from, to - from)
     }
 
     /// Locked + Lanczos columns `0..to`.
     fn prefix(&self, to: usize) -> (MatRef<'_, f64>, MatRef<'_, f64>) {
-        let c = self.locked + to;
-        (
-            self.v.as_ref().subcols(0, c),
-            self.mv.as_ref().subcols(0, c),
-        )
+        self.columns(0, self.locked + to)
     }
 
     fn write(&mut self, at: usize, x: MatRef<'_, f64>, mx: MatRef<'_, f64>) {
-        let c = self.locked + at;
-        let end = c + x.ncols();
-        // The basis grows as it fills (its capacity is reserved up front): zeroing all
-        // `max_basis` columns at the start would touch memory most solves never use.
-        if self.v.ncols() < end {
-            let n = x.nrows();
-            self.v.resize_with(n, end, |_, _| 0.0);
-            self.mv.resize_with(n, end, |_, _| 0.0);
+        self.write_columns(self.locked + at, x, mx);
+    }
+
+    /// Writes `x`, `mx` into the absolute columns from `first` on.
+    fn write_columns(&mut self, first: usize, x: MatRef<'_, f64>, mx: MatRef<'_, f64>) {
+        let n = self.n;
+        let range = first * n..(first + x.ncols()) * n;
+        for buffer in [&mut *self.v, &mut *self.mv] {
+            if buffer.len() < range.end {
+                buffer.resize(range.end, 0.0);
+            }
         }
-        self.v.as_mut().subcols_mut(c, x.ncols()).copy_from(x);
-        self.mv.as_mut().subcols_mut(c, x.ncols()).copy_from(mx);
+        MatMut::from_column_major_slice_mut(&mut self.v[range.clone()], n, x.ncols()).copy_from(x);
+        MatMut::from_column_major_slice_mut(&mut self.mv[range], n, x.ncols()).copy_from(mx);
     }
 
     /// Sets the symmetric pair of blocks `t[rows, cols]` and `t[cols, rows]`.
@@ -905,6 +992,7 @@ fn lanczos(
     warm_start: Option<MatRef<'_, f64>>,
     rng: &mut SplitMix64,
     work: &mut SpmmWork,
+    storage: &mut KrylovStorage,
     stats: &mut SolveStats,
 ) -> Result<LanczosResult, EigenError> {
     let n = problem.k.nrows();
@@ -927,7 +1015,7 @@ fn lanczos(
             locked,
             detect_zero_modes,
         };
-        match run.iterate(start.as_ref(), &mut iterations, rng, work, stats)? {
+        match run.iterate(start.as_ref(), &mut iterations, rng, work, storage, stats)? {
             Outcome::Converged(pairs) => {
                 let mut all: Vec<f64> = pairs.lambda.clone();
                 if let Some(locked) = locked {
@@ -963,6 +1051,7 @@ impl LanczosRun<'_, '_> {
         iterations: &mut usize,
         rng: &mut SplitMix64,
         work: &mut SpmmWork,
+        storage: &mut KrylovStorage,
         stats: &mut SolveStats,
     ) -> Result<Outcome, EigenError> {
         let (problem, settings) = (self.problem, self.settings);
@@ -972,18 +1061,9 @@ impl LanczosRun<'_, '_> {
         let wanted = settings.n_modes - locked;
         let start = self.outside_locked_span(start, work);
         let (block, max_basis, keep) = basis_layout(settings, wanted, n - locked, start.ncols());
-        let mut basis = Basis {
-            v: Mat::with_capacity(n, locked + max_basis),
-            mv: Mat::with_capacity(n, locked + max_basis),
-            t: Mat::zeros(max_basis, max_basis),
-            locked,
-            complete: 0,
-            filled: 0,
-            coupled_from: 0,
-        };
+        let mut basis = Basis::new(storage, n, locked + max_basis, locked);
         if let Some(lock) = self.locked {
-            basis.v.resize_with(n, locked, |i, j| lock.x[(i, j)]);
-            basis.mv.resize_with(n, locked, |i, j| lock.mx[(i, j)]);
+            basis.write_columns(0, lock.x.as_ref(), lock.mx.as_ref());
         }
         let mut solve_stack = problem.solve_workspace(block);
         // Starting block: the given vectors, topped up with random ones.

@@ -20,7 +20,7 @@ pub mod symmetry;
 pub mod vtk;
 
 pub use assembly::{AssemblyPattern, SystemMatrices};
-pub use eigen::{EigenError, EigenSettings, SparseEigenSolver};
+pub use eigen::{EigenError, EigenSettings, SolveWorkspace, SparseEigenSolver};
 pub use geometry::StageGeometry;
 pub use mesh::{Mesh, MeshModel, MeshTopology};
 pub use modes::{

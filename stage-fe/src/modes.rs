@@ -105,10 +105,15 @@ fn locate(lines: &[f64], v: f64) -> Option<(usize, f64)> {
 /// The production implementation is the sparse shift-invert solver of `crate::eigen`; tests plug in
 /// independent reference solvers through the same interface.
 pub trait EigenStep: Send {
+    /// Buffers a solve may borrow and leave for the next one (any part's solver on the same
+    /// worker thread): the analyzer keeps one per worker for its whole life.
+    type Workspace: Default + Send;
+
     /// `rigid_basis` spans the rigid-body motions of the model (6 for the whole stage, 1 or 2
     /// for a symmetry class of the quarter model); `warm_start` holds a previous design's modes.
     fn solve(
         &mut self,
+        workspace: &mut Self::Workspace,
         system: &SystemMatrices,
         n_modes: usize,
         rigid_basis: MatRef<'_, f64>,
@@ -407,6 +412,8 @@ pub struct ModalAnalyzer<S: EigenStep> {
     spec: Spec,
     factory: EigenStepFactory<S>,
     state: Option<TopologyState<S>>,
+    /// One per worker thread, kept across designs and topologies.
+    workspaces: Vec<S::Workspace>,
 }
 
 struct TopologyState<S> {
@@ -449,6 +456,7 @@ impl<S: EigenStep> ModalAnalyzer<S> {
             spec: spec.clone(),
             factory,
             state: None,
+            workspaces: Vec::new(),
         }
     }
 
@@ -512,6 +520,7 @@ impl<S: EigenStep> ModalAnalyzer<S> {
         let t = Instant::now();
         let solved = solve_parts(
             &mut state.parts,
+            &mut self.workspaces,
             &mesh,
             mass_properties.com_m,
             n_flexible,
@@ -662,6 +671,7 @@ fn hz_of(lambda: f64) -> f64 {
 /// above the cut-off has no uncomputed mode below it.
 fn solve_parts<S: EigenStep>(
     parts: &mut [PartState<S>],
+    workspaces: &mut Vec<S::Workspace>,
     mesh: &Mesh,
     com_m: [f64; 3],
     n_flexible: usize,
@@ -673,7 +683,7 @@ fn solve_parts<S: EigenStep>(
     let mut solved: Vec<Option<PartSolution>> = (0..parts.len()).map(|_| None).collect();
     let mut pending = all.clone();
     for _round in 0..MAX_CLASS_ROUNDS {
-        let results = solve_in_parallel(parts, &pending, mesh, com_m, &warm, &solved)?;
+        let results = solve_in_parallel(parts, workspaces, &pending, mesh, com_m, &warm, &solved)?;
         for (i, r) in pending.iter().zip(results) {
             solved[*i] = Some(r);
         }
@@ -711,6 +721,7 @@ fn warm_vectors<'a, S>(
 /// modes) starts from its own vectors.
 fn solve_in_parallel<S: EigenStep>(
     parts: &mut [PartState<S>],
+    workspaces: &mut Vec<S::Workspace>,
     which: &[usize],
     mesh: &Mesh,
     com_m: [f64; 3],
@@ -728,9 +739,13 @@ fn solve_in_parallel<S: EigenStep>(
     }
     let queue = std::sync::Mutex::new(jobs.iter_mut().collect::<Vec<_>>());
     let results = std::sync::Mutex::new(Vec::new());
+    if workspaces.len() < threads.workers {
+        workspaces.resize_with(threads.workers, Default::default);
+    }
     std::thread::scope(|scope| {
-        for _ in 0..threads.workers {
-            scope.spawn(|| loop {
+        for workspace in workspaces.iter_mut().take(threads.workers) {
+            let (queue, results) = (&queue, &results);
+            scope.spawn(move || loop {
                 let Some((i, part)) = queue.lock().expect("queue").pop() else {
                     break;
                 };
@@ -738,7 +753,7 @@ fn solve_in_parallel<S: EigenStep>(
                     let r = s.rigid_basis.ncols();
                     s.vectors.as_ref().subcols(r, s.vectors.ncols() - r)
                 });
-                let result = solve_part(part, mesh, com_m, own.or(warm[*i]));
+                let result = solve_part(part, workspace, mesh, com_m, own.or(warm[*i]));
                 results.lock().expect("results").push((*i, result));
             });
         }
@@ -759,6 +774,7 @@ fn solve_in_parallel<S: EigenStep>(
 /// Assembles and solves one part.
 fn solve_part<S: EigenStep>(
     part: &mut PartState<S>,
+    workspace: &mut S::Workspace,
     mesh: &Mesh,
     com_m: [f64; 3],
     warm: Option<MatRef<'_, f64>>,
@@ -790,7 +806,7 @@ fn solve_part<S: EigenStep>(
         factorization_s,
     } = part
         .solver
-        .solve(&system, part.n_modes, rigid_basis.as_ref(), warm)?;
+        .solve(workspace, &system, part.n_modes, rigid_basis.as_ref(), warm)?;
     if eigenvalues.len() < part.n_modes {
         bail!(
             "the eigen-solver returned {} modes, {} were asked for",

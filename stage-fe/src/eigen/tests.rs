@@ -433,3 +433,28 @@ fn stall_means_no_2x_progress_over_the_last_checks() {
     // Converging fast: not stalled.
     assert!(!history(&[1e-3, 1e-4, 1e-5, 1e-6, 1e-7]).stalled());
 }
+
+#[test]
+fn a_shared_workspace_changes_no_result() {
+    // Reference: each problem solved with buffers of its own. One workspace lent to three solvers
+    // in turn (a large problem, a smaller one over its stale buffers, then the large one again)
+    // must give bit-identical pairs: the reused buffers are overwritten before they are read.
+    let large = q1_vector_laplacian(30, 24, 0.3, 0.25, 6);
+    let small = q1_vector_laplacian(12, 10, 0.2, 0.15, 3);
+    let settings = EigenSettings::default().n_modes(22);
+    let fresh_large = solve_cold(&large.k, &large.m, settings.clone());
+    let fresh_small = solve_cold(&small.k, &small.m, settings.clone());
+    let mut workspace = SolveWorkspace::default();
+    for (p, fresh) in [
+        (&large, &fresh_large),
+        (&small, &fresh_small),
+        (&large, &fresh_large),
+    ] {
+        let shared = solver_for(&p.k, settings.clone())
+            .solve_in(&mut workspace, p.k.as_ref(), p.m.as_ref(), None, None)
+            .expect("eigen solve");
+        assert_eq!(shared.iterations, fresh.iterations);
+        assert_eq!(shared.eigenvalues, fresh.eigenvalues);
+        assert_eq!(shared.vectors, fresh.vectors);
+    }
+}

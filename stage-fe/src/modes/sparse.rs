@@ -3,7 +3,7 @@
 
 use super::{EigenSolution, EigenStep, ModalAnalyzer};
 use crate::assembly::{AssemblyPattern, SystemMatrices};
-use crate::eigen::{EigenError, EigenSettings, SparseEigenSolver};
+use crate::eigen::{EigenError, EigenSettings, SolveWorkspace, SparseEigenSolver};
 
 /// Basis columns per wanted mode of the retry after a stalled solve (twice this in all: 352 for
 /// 22 modes, above the 256 of the first attempt's automatic basis).
@@ -15,8 +15,11 @@ use anyhow::{anyhow, Result};
 use faer::MatRef;
 
 impl EigenStep for SparseEigenSolver {
+    type Workspace = SolveWorkspace;
+
     fn solve(
         &mut self,
+        workspace: &mut SolveWorkspace,
         system: &SystemMatrices,
         n_modes: usize,
         rigid_basis: MatRef<'_, f64>,
@@ -29,7 +32,7 @@ impl EigenStep for SparseEigenSolver {
         }
         let k = system.k.as_ref();
         let m = system.m.as_ref();
-        let pairs = match SparseEigenSolver::solve(self, k, m, Some(rigid_basis), warm_start) {
+        let pairs = match self.solve_in(workspace, k, m, Some(rigid_basis), warm_start) {
             Err(first @ EigenError::NoConvergence { .. }) => {
                 if std::env::var_os("FE_EIGEN_STATS").is_some() {
                     eprintln!("eigen: first attempt failed ({first}); retrying");
@@ -48,7 +51,7 @@ impl EigenStep for SparseEigenSolver {
                     .seed(original.seed ^ 0x9E37_79B9_7F4A_7C15);
                 self.set_settings(retry)
                     .map_err(|e| anyhow!("eigen-solver: {e}"))?;
-                let second = SparseEigenSolver::solve(self, k, m, Some(rigid_basis), None);
+                let second = self.solve_in(workspace, k, m, Some(rigid_basis), None);
                 self.set_settings(original)
                     .map_err(|e| anyhow!("eigen-solver: {e}"))?;
                 second

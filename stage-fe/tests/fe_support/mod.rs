@@ -106,8 +106,11 @@ fn small_generalized(k: &Mat<f64>, m: &Mat<f64>) -> (Vec<f64>, Mat<f64>) {
 pub struct ReferenceSolver;
 
 impl stage_fe::modes::EigenStep for ReferenceSolver {
+    type Workspace = ();
+
     fn solve(
         &mut self,
+        _workspace: &mut (),
         system: &SystemMatrices,
         n_modes: usize,
         _rigid_basis: faer::MatRef<'_, f64>,
