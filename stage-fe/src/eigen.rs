@@ -335,6 +335,12 @@ impl FactorScratch {
     }
 }
 
+/// The buffers a Lanczos run works in: the product scratch and the basis storage.
+struct Scratch<'a> {
+    products: &'a mut SpmmWork,
+    basis: &'a mut KrylovStorage,
+}
+
 /// Column-major storage of the Krylov basis `V` and `M V` (see [`Basis`]).
 #[derive(Default)]
 struct KrylovStorage {
@@ -496,8 +502,10 @@ impl SparseEigenSolver {
             rigid.as_ref(),
             warm_start,
             &mut rng,
-            &mut self.spmm_work,
-            &mut workspace.basis,
+            &mut Scratch {
+                products: &mut self.spmm_work,
+                basis: &mut workspace.basis,
+            },
             &mut stats,
         );
         let k_norm_1 = problem.k_norm_1;
@@ -991,8 +999,7 @@ fn lanczos(
     rigid: Option<&RitzPairs>,
     warm_start: Option<MatRef<'_, f64>>,
     rng: &mut SplitMix64,
-    work: &mut SpmmWork,
-    storage: &mut KrylovStorage,
+    scratch: &mut Scratch<'_>,
     stats: &mut SolveStats,
 ) -> Result<LanczosResult, EigenError> {
     let n = problem.k.nrows();
@@ -1015,7 +1022,7 @@ fn lanczos(
             locked,
             detect_zero_modes,
         };
-        match run.iterate(start.as_ref(), &mut iterations, rng, work, storage, stats)? {
+        match run.iterate(start.as_ref(), &mut iterations, rng, scratch, stats)? {
             Outcome::Converged(pairs) => {
                 let mut all: Vec<f64> = pairs.lambda.clone();
                 if let Some(locked) = locked {
@@ -1050,10 +1057,10 @@ impl LanczosRun<'_, '_> {
         start: MatRef<'_, f64>,
         iterations: &mut usize,
         rng: &mut SplitMix64,
-        work: &mut SpmmWork,
-        storage: &mut KrylovStorage,
+        scratch: &mut Scratch<'_>,
         stats: &mut SolveStats,
     ) -> Result<Outcome, EigenError> {
+        let (work, storage) = (&mut *scratch.products, &mut *scratch.basis);
         let (problem, settings) = (self.problem, self.settings);
         let n = problem.k.nrows();
         let par = problem.par;

@@ -442,6 +442,14 @@ struct PartSolution {
     rigid_basis: Mat<f64>,
 }
 
+impl PartSolution {
+    /// The flexible columns of `vectors` (after the rigid basis).
+    fn flexible_vectors(&self) -> MatRef<'_, f64> {
+        let r = self.rigid_basis.ncols();
+        self.vectors.as_ref().subcols(r, self.vectors.ncols() - r)
+    }
+}
+
 /// Frequencies below this are rigid-body modes; one more mode below it means a mechanism.
 const RIGID_LIMIT_HZ: f64 = 1.0;
 /// Extra modes each symmetry class computes beyond its share of the merged spectrum.
@@ -683,7 +691,14 @@ fn solve_parts<S: EigenStep>(
     let mut solved: Vec<Option<PartSolution>> = (0..parts.len()).map(|_| None).collect();
     let mut pending = all.clone();
     for _round in 0..MAX_CLASS_ROUNDS {
-        let results = solve_in_parallel(parts, workspaces, &pending, mesh, com_m, &warm, &solved)?;
+        // A part solved before (a re-solve for more modes) starts from its own vectors.
+        let starts: Vec<Option<MatRef<'_, f64>>> = solved
+            .iter()
+            .zip(&warm)
+            .map(|(own, warm)| own.as_ref().map(PartSolution::flexible_vectors).or(*warm))
+            .collect();
+        let results = solve_in_parallel(parts, workspaces, &pending, mesh, com_m, &starts)?;
+        drop(starts);
         for (i, r) in pending.iter().zip(results) {
             solved[*i] = Some(r);
         }
@@ -717,16 +732,14 @@ fn warm_vectors<'a, S>(
         .then(|| v.subcols(previous.n_rigid, v.ncols() - previous.n_rigid))
 }
 
-/// Solves the parts `which` on the worker threads. A part solved before (a re-solve for more
-/// modes) starts from its own vectors.
+/// Solves the parts `which` on the worker threads, each from its `starts` vectors.
 fn solve_in_parallel<S: EigenStep>(
     parts: &mut [PartState<S>],
     workspaces: &mut Vec<S::Workspace>,
     which: &[usize],
     mesh: &Mesh,
     com_m: [f64; 3],
-    warm: &[Option<MatRef<'_, f64>>],
-    previous: &[Option<PartSolution>],
+    starts: &[Option<MatRef<'_, f64>>],
 ) -> Result<Vec<PartSolution>> {
     let threads = worker_threads(which.len());
     let mut jobs: Vec<(usize, &mut PartState<S>)> = parts
@@ -749,11 +762,7 @@ fn solve_in_parallel<S: EigenStep>(
                 let Some((i, part)) = queue.lock().expect("queue").pop() else {
                     break;
                 };
-                let own = previous[*i].as_ref().map(|s| {
-                    let r = s.rigid_basis.ncols();
-                    s.vectors.as_ref().subcols(r, s.vectors.ncols() - r)
-                });
-                let result = solve_part(part, workspace, mesh, com_m, own.or(warm[*i]));
+                let result = solve_part(part, workspace, mesh, com_m, starts[*i]);
                 results.lock().expect("results").push((*i, result));
             });
         }
