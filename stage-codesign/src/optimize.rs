@@ -85,6 +85,11 @@ pub struct OptimizeSettings {
     pub sensitivity_step: f64,
     /// Show a progress bar on stderr.
     pub progress: bool,
+    /// Run the SLP on a mesh twice as coarse first (see [`optimize_geometry`]).
+    pub coarse_start: bool,
+    /// A feasible SLP design is converged when the step's linear model predicts less than this
+    /// relative mass decrease (a flat direction otherwise costs many evaluations for nothing).
+    pub f_tol: f64,
 }
 
 impl OptimizeSettings {
@@ -96,7 +101,14 @@ impl OptimizeSettings {
             x_tol: 1e-3,
             sensitivity_step: 1e-4,
             progress: false,
+            coarse_start: spec.coarse_start,
+            f_tol: 1e-3,
         }
+    }
+
+    pub fn coarse_start(mut self, coarse_start: bool) -> Self {
+        self.coarse_start = coarse_start;
+        self
     }
 
     pub fn method(mut self, method: Method) -> Self {
@@ -163,6 +175,10 @@ pub struct OptimizationResult {
     pub seconds: f64,
     /// Why the method stopped.
     pub status: String,
+    /// The coarse-mesh phase the optimization started with, if any (then `initial` is the
+    /// spec's start design on the coarse mesh; the other fields are the spec's mesh's, except
+    /// `fe_evaluations`, which counts both phases).
+    pub coarse: Option<CoarsePhase>,
     /// The top-surface modes of the re-analyzed optimum (what placement and control start from).
     #[serde(skip)]
     pub optimum_surface: stage_fe::modes::SurfaceModes,
@@ -184,6 +200,7 @@ struct Evaluator<S: EigenStep> {
     best_analysis: Option<Arc<ModalAnalysis>>,
     evaluations: usize,
     assemblies: usize,
+    remeshes: usize,
     max_evaluations: usize,
     best: Option<EvaluatedDesign>,
     feasibility_tol: f64,
@@ -271,17 +288,31 @@ impl<S: EigenStep> Evaluator<S> {
         Ok(design)
     }
 
+    /// Does design `x`'s own mesh have other node lines than the mesh being morphed? A topology
+    /// keeps the element counts of the design it was built at: started from 30 mm ribs 75 mm
+    /// apart, the case-1 baseline's optimum (8.2 mm ribs 41 mm apart) was solved with 145,233
+    /// DOFs where its own mesh has 83,229, and on a 7.5 mm mesh the morphed optimum's f_1 was
+    /// 2% above its own mesh's.
+    fn mesh_drifted(&self, x: &[f64]) -> Result<bool> {
+        let Some(morphed) = &self.topology else {
+            return Ok(false);
+        };
+        let geometry = StageGeometry::new(&self.spec, &self.theta(x))?;
+        let own = MeshTopology::new(&geometry, &self.spec.mesh);
+        Ok(own.line_counts() != morphed.line_counts())
+    }
+
+    /// Re-meshes at design `x` and evaluates it on its own mesh (one FE evaluation, cold).
+    fn remesh_at(&mut self, x: &[f64]) -> Result<EvaluatedDesign> {
+        self.remeshes += 1;
+        self.topology = None;
+        self.analyzer.remesh();
+        self.last = None;
+        self.evaluate(x)
+    }
+
     fn design_of(&self, analysis: &ModalAnalysis) -> EvaluatedDesign {
-        EvaluatedDesign {
-            theta_mm: analysis.theta.to_array(),
-            mass_kg: analysis.mass_kg,
-            flexible_hz: analysis.flexible_hz.clone(),
-            margins: self
-                .bounds
-                .iter()
-                .map(|b| b.margin(analysis.flexible_hz[b.mode]))
-                .collect(),
-        }
+        design_of(&self.bounds, analysis)
     }
 
     /// Keeps the best design: the lightest feasible one, else the least infeasible one.
@@ -465,6 +496,10 @@ fn perturbed_mesh(
 }
 
 /// Minimizes the stage mass of `spec` under its `[optimization]` constraints (paper eq. 2).
+///
+/// With `settings.coarse_start` (SLP from the spec's own start), the optimization first runs on
+/// a mesh twice as coarse (see [`coarse_mesh`]) and then polishes that optimum on the spec's
+/// mesh: the long way from a far start costs a fifth per FE evaluation there.
 pub fn optimize_geometry<S: EigenStep>(
     spec: &Spec,
     factory: EigenStepFactory<S>,
@@ -475,6 +510,137 @@ pub fn optimize_geometry<S: EigenStep>(
     })?;
     opt.validate(spec.modes.flexible_modes)?;
     let start = Instant::now();
+    let coarse_mesh = coarse_mesh(spec).filter(|_| settings.coarse_start);
+    let (coarse, coarse_initial, fine_start) = match coarse_mesh {
+        Some(mesh) if settings.method == Method::Slp => {
+            let mut coarse_spec = spec.clone();
+            coarse_spec.mesh = mesh.clone();
+            let phase = run_phase(&coarse_spec, factory, settings)
+                .context("the coarse-mesh phase of the optimization")?;
+            let summary = CoarsePhase {
+                element_size_mm: mesh.element_size_mm,
+                min_rib_height_elements: mesh.min_rib_height_elements,
+                optimum: phase.best.clone(),
+                fe_evaluations: phase.evaluations,
+                iterations: phase.iterations,
+                status: phase.status.clone(),
+                seconds: start.elapsed().as_secs_f64(),
+            };
+            let theta = ThetaP::from_array(phase.best.theta_mm);
+            (Some(summary), Some(phase.initial), theta)
+        }
+        _ => (None, None, spec.geometry.theta_p),
+    };
+    let mut fine_spec = spec.clone();
+    fine_spec.geometry.theta_p = fine_start;
+    let phase = run_phase(&fine_spec, factory, settings)?;
+    let best = phase.best.clone();
+    let (analysis, reanalyzed) = optimum_analysis(spec, factory, &best, phase.best_analysis)?;
+    let bounds = constraints(opt);
+    let optimum = design_of(&bounds, &analysis);
+    let constraints: Vec<String> = bounds.iter().map(|b| b.describe()).collect();
+    // Feasibility is judged on the optimizer's own analyses (the mesh it optimized on); the
+    // re-analysis on the optimum's own topology may shift the frequencies by the discretization
+    // difference, which `optimum.margins` shows.
+    if let Some((i, m)) = best
+        .margins
+        .iter()
+        .enumerate()
+        .find(|(_, m)| **m < -settings.feasibility_tol)
+    {
+        let b = bounds[i];
+        bail!(
+            "infeasible: no design satisfies {} (best design theta_p = {:?} mm, mass {:.4} kg, \
+             f_{} = {:.2} Hz, relative margin {:.4}; flexible modes {:?} Hz)",
+            constraints[i],
+            best.theta_mm,
+            best.mass_kg,
+            b.mode + 1,
+            best.flexible_hz[b.mode],
+            m,
+            &best.flexible_hz[..(opt.low_modes + opt.high_modes + 1)]
+        );
+    }
+    let active_bounds = active_bounds(spec, &optimum.theta_mm);
+    let coarse_evaluations = coarse.as_ref().map_or(0, |c| c.fe_evaluations);
+    Ok(OptimizationResult {
+        method: settings.method,
+        optimum,
+        optimizer_view: best,
+        initial: coarse_initial.unwrap_or(phase.initial),
+        constraints,
+        active_bounds,
+        fe_evaluations: coarse_evaluations + phase.evaluations + usize::from(reanalyzed),
+        optimum_reanalyzed: reanalyzed,
+        sensitivity_assemblies: phase.assemblies,
+        iterations: phase.iterations,
+        seconds: start.elapsed().as_secs_f64(),
+        status: phase.status,
+        coarse,
+        optimum_surface: analysis.surface.clone(),
+    })
+}
+
+fn design_of(bounds: &[FrequencyBound], analysis: &ModalAnalysis) -> EvaluatedDesign {
+    EvaluatedDesign {
+        theta_mm: analysis.theta.to_array(),
+        mass_kg: analysis.mass_kg,
+        flexible_hz: analysis.flexible_hz.clone(),
+        margins: bounds
+            .iter()
+            .map(|b| b.margin(analysis.flexible_hz[b.mode]))
+            .collect(),
+    }
+}
+
+/// The first phase of a coarse-start optimization (see [`optimize_geometry`]).
+#[derive(Debug, Clone, Serialize)]
+pub struct CoarsePhase {
+    pub element_size_mm: f64,
+    pub min_rib_height_elements: usize,
+    /// Its optimum (on the coarse mesh): the start of the phase on the spec's mesh.
+    pub optimum: EvaluatedDesign,
+    pub fe_evaluations: usize,
+    pub iterations: usize,
+    pub status: String,
+    pub seconds: f64,
+}
+
+/// Fewest elements across the plate a coarse-start mesh may have.
+const COARSE_MIN_ELEMENTS_ACROSS: f64 = 20.0;
+
+/// The mesh of the coarse phase: elements twice the size, half the elements over the rib height
+/// (rounded up); None when that mesh would have fewer than [`COARSE_MIN_ELEMENTS_ACROSS`]
+/// elements across the plate (too coarse to lead the way).
+pub fn coarse_mesh(spec: &Spec) -> Option<stage_fe::spec::MeshSpec> {
+    let mut mesh = spec.mesh.clone();
+    mesh.element_size_mm *= 2.0;
+    mesh.min_rib_height_elements = mesh.min_rib_height_elements.div_ceil(2);
+    (spec.geometry.plate_side_mm / mesh.element_size_mm >= COARSE_MIN_ELEMENTS_ACROSS)
+        .then_some(mesh)
+}
+
+/// What one optimization run on one mesh leaves.
+struct Phase {
+    initial: EvaluatedDesign,
+    best: EvaluatedDesign,
+    best_analysis: Option<Arc<ModalAnalysis>>,
+    evaluations: usize,
+    assemblies: usize,
+    iterations: usize,
+    status: String,
+}
+
+/// Runs the settings' method on `spec`'s mesh from `spec.geometry.theta_p`.
+fn run_phase<S: EigenStep>(
+    spec: &Spec,
+    factory: EigenStepFactory<S>,
+    settings: &OptimizeSettings,
+) -> Result<Phase> {
+    let opt = spec
+        .optimization
+        .as_ref()
+        .expect("validated by optimize_geometry");
     let bounds = spec.geometry.bounds;
     let bar = if settings.progress {
         let bar = indicatif::ProgressBar::new_spinner();
@@ -495,6 +661,7 @@ pub fn optimize_geometry<S: EigenStep>(
         best_analysis: None,
         evaluations: 0,
         assemblies: 0,
+        remeshes: 0,
         max_evaluations: settings.max_evaluations,
         best: None,
         feasibility_tol: settings.feasibility_tol,
@@ -513,46 +680,14 @@ pub fn optimize_geometry<S: EigenStep>(
         .best
         .clone()
         .ok_or_else(|| anyhow!("no design evaluated"))?;
-    let (analysis, reanalyzed) = optimum_analysis(spec, factory, &best, ev.best_analysis.take())?;
-    let optimum = ev.design_of(&analysis);
-    let constraints: Vec<String> = ev.bounds.iter().map(|b| b.describe()).collect();
-    // Feasibility is judged on the optimizer's own analyses (the mesh it optimized on); the
-    // re-analysis on the optimum's own topology may shift the frequencies by the discretization
-    // difference, which `optimum.margins` shows.
-    if let Some((i, m)) = best
-        .margins
-        .iter()
-        .enumerate()
-        .find(|(_, m)| **m < -settings.feasibility_tol)
-    {
-        let b = ev.bounds[i];
-        bail!(
-            "infeasible: no design satisfies {} (best design theta_p = {:?} mm, mass {:.4} kg, \
-             f_{} = {:.2} Hz, relative margin {:.4}; flexible modes {:?} Hz)",
-            constraints[i],
-            best.theta_mm,
-            best.mass_kg,
-            b.mode + 1,
-            best.flexible_hz[b.mode],
-            m,
-            &best.flexible_hz[..(opt.low_modes + opt.high_modes + 1)]
-        );
-    }
-    let active_bounds = active_bounds(&ev, &optimum.theta_mm);
-    Ok(OptimizationResult {
-        method: settings.method,
-        optimum,
-        optimizer_view: best,
+    Ok(Phase {
         initial,
-        constraints,
-        active_bounds,
-        fe_evaluations: ev.evaluations + usize::from(reanalyzed),
-        optimum_reanalyzed: reanalyzed,
-        sensitivity_assemblies: ev.assemblies,
+        best,
+        best_analysis: ev.best_analysis.take(),
+        evaluations: ev.evaluations,
+        assemblies: ev.assemblies,
         iterations,
-        seconds: start.elapsed().as_secs_f64(),
         status,
-        optimum_surface: analysis.surface.clone(),
     })
 }
 
@@ -584,13 +719,19 @@ fn optimum_analysis<S: EigenStep>(
     Ok((Arc::new(fresh.analyze(&theta, None)?), true))
 }
 
-fn active_bounds<S: EigenStep>(ev: &Evaluator<S>, theta_mm: &[f64; 5]) -> Vec<(String, String)> {
-    let x = ev.scaled(&ThetaP::from_array(*theta_mm));
+fn active_bounds(spec: &Spec, theta_mm: &[f64; 5]) -> Vec<(String, String)> {
+    let (lower, upper) = (spec.geometry.bounds.lower(), spec.geometry.bounds.upper());
     (0..5)
         .filter_map(|k| {
-            let side = if x[k] <= 1e-4 {
+            let span = upper[k] - lower[k];
+            let x = if span > 0.0 {
+                (theta_mm[k] - lower[k]) / span
+            } else {
+                0.0
+            };
+            let side = if x <= 1e-4 {
                 "lower"
-            } else if x[k] >= 1.0 - 1e-4 {
+            } else if x >= 1.0 - 1e-4 {
                 "upper"
             } else {
                 return None;
@@ -671,6 +812,9 @@ const SLP_PENALTY: f64 = 20.0;
 /// Initial and largest move limit of the SLP steps (scaled units).
 const SLP_INITIAL_RADIUS: f64 = 0.1;
 const SLP_MAX_RADIUS: f64 = 0.5;
+/// Re-meshes an SLP run may make (see `Evaluator::mesh_drifted`): a bound on the extra cold
+/// evaluations of a design path that keeps crossing a topology boundary.
+const MAX_REMESHES: usize = 6;
 /// The SLP stops when the model predicts less merit decrease than this.
 const SLP_MIN_PREDICTED: f64 = 1e-6;
 
@@ -701,6 +845,19 @@ fn run_slp<S: EigenStep>(
         if predicted < SLP_MIN_PREDICTED || norm < 0.1 * settings.x_tol {
             return Ok((iteration, "converged (no predicted improvement)".into()));
         }
+        let mass_decrease: f64 = -gradient
+            .iter()
+            .zip(&step.d)
+            .map(|(g, d)| g * d)
+            .sum::<f64>()
+            * ev.mass_ref_kg
+            / design.mass_kg;
+        if design.is_feasible(settings.feasibility_tol) && mass_decrease < settings.f_tol {
+            return Ok((
+                iteration,
+                "converged (feasible, predicted mass decrease below f_tol)".into(),
+            ));
+        }
         let trial_x: Vec<f64> = x
             .iter()
             .zip(&step.d)
@@ -717,6 +874,17 @@ fn run_slp<S: EigenStep>(
         if ratio >= 0.1 {
             x = trial_x;
             design = trial;
+            // Between accepted steps only: the ratio test always compares two designs on one
+            // mesh, and the gradients below are those of the new mesh.
+            if ev.remeshes < MAX_REMESHES && ev.mesh_drifted(&x)? {
+                design = match ev.remesh_at(&x) {
+                    Ok(d) => d,
+                    Err(e) if e.is::<BudgetExhausted>() => {
+                        return Ok((iteration, "FE evaluation budget used up".into()));
+                    }
+                    Err(e) => return Err(e),
+                };
+            }
             jacobian = ev.margin_gradients(settings.sensitivity_step)?;
             gradient = ev.objective_gradient(&x)?;
             if ratio > 0.75 && norm >= 0.99 * radius {

@@ -192,3 +192,69 @@ fn restart_at_the_optimum_reuses_its_analysis_and_matches_a_fresh_one() {
     );
     assert!(!second.optimum_reanalyzed);
 }
+
+#[test]
+fn coarse_start_is_as_light_for_fewer_fine_evaluations() {
+    // Reference: the same SLP on the spec's mesh alone from the same far start (the case-1
+    // baseline's 2.6 kg design). The coarse start runs most of the way on a mesh twice as coarse
+    // (15 mm, 2 elements over the rib height) and must end at an optimum of the spec's 7.5 mm
+    // mesh at least as light, with fewer evaluations there.
+    let mut s = coarse_spec("case1-baseline");
+    s.mesh.element_size_mm = 7.5;
+    s.mesh.min_rib_height_elements = 4;
+    let single = optimize_geometry(
+        &s,
+        sparse_solver,
+        &settings(&s, Method::Slp).coarse_start(false),
+    )
+    .unwrap();
+    let staged = optimize_geometry(
+        &s,
+        sparse_solver,
+        &settings(&s, Method::Slp).coarse_start(true),
+    )
+    .unwrap();
+    assert!(single.coarse.is_none());
+    let phase = staged.coarse.as_ref().expect("a coarse phase");
+    assert_eq!(
+        (phase.element_size_mm, phase.min_rib_height_elements),
+        (15.0, 2)
+    );
+    let tol = 1e-3;
+    assert!(single.optimizer_view.is_feasible(tol));
+    assert!(
+        staged.optimizer_view.is_feasible(tol),
+        "{:?}",
+        staged.optimizer_view
+    );
+    // Both end on (nearly) their optimum's own mesh, re-meshed at accepted steps. The problem is
+    // flat in s (the rib spacing): the far start may stop at another local optimum (on this
+    // mesh the single level ends at s = 29.6 mm, 0.647 kg, the coarse start at s = 40.6 mm,
+    // 0.638 kg), so the coarse start must be feasible on its own mesh and no heavier.
+    // Own mesh: within 2e-3 (the last accepted step may have changed the node lines once more).
+    assert!(
+        staged.optimum.is_feasible(2e-3),
+        "{:?}",
+        staged.optimum.margins
+    );
+    assert!(
+        staged.optimum.mass_kg <= 1.001 * single.optimum.mass_kg,
+        "coarse start {} kg vs single level {} kg",
+        staged.optimum.mass_kg,
+        single.optimum.mass_kg
+    );
+    let fine_evaluations = staged.fe_evaluations - phase.fe_evaluations;
+    println!(
+        "single level: {} evaluations; coarse start: {} coarse + {fine_evaluations} fine",
+        single.fe_evaluations, phase.fe_evaluations
+    );
+    assert!(fine_evaluations < single.fe_evaluations);
+    // The optimum reported is the spec's mesh's: a fresh analysis gives its frequencies.
+    let theta = ThetaP::from_array(staged.optimum.theta_mm);
+    let fresh = ModalAnalyzer::with_solver(&s, sparse_solver)
+        .analyze(&theta, None)
+        .unwrap();
+    for (a, b) in staged.optimum.flexible_hz.iter().zip(&fresh.flexible_hz) {
+        assert!((a - b).abs() <= 1e-8 * b, "{a} vs fresh {b}");
+    }
+}

@@ -9,7 +9,7 @@
 use crate::mesh::{Element, Mesh};
 use crate::solid::{hex8_incompatible, ElementMatrix};
 use faer::sparse::{SparseColMat, SymbolicSparseColMat};
-use faer::Mat;
+use faer::{ColRef, Mat};
 use std::collections::HashMap;
 
 /// DOFs per node.
@@ -135,18 +135,9 @@ impl AssemblyPattern {
         let mut kv = vec![0.0; nnz];
         let mut mv = vec![0.0; nnz];
         let col_ptr = self.symbolic.col_ptr();
-        // Identical elements (same box, same material) share their matrices: a structured mesh
-        // has few distinct ones.
-        let mut cache: HashMap<ElementKey, usize> = HashMap::new();
-        let mut library: Vec<(Box<ElementMatrix>, Box<ElementMatrix>)> = Vec::new();
+        let mut library = ElementLibrary::default();
         for (el, p) in mesh.elements.iter().zip(&self.pos) {
-            let size = mesh.element_size_m(el);
-            let slot = *cache.entry(ElementKey::new(size, el)).or_insert_with(|| {
-                let em = hex8_incompatible(size, &mesh.materials[el.material]);
-                library.push((Box::new(em.k), Box::new(em.m)));
-                library.len() - 1
-            });
-            let (ke, me) = &library[slot];
+            let (ke, me) = library.matrices(mesh, el);
             let t = &el.nodes;
             for j in 0..ELEMENT_NODES {
                 for dj in 0..NODE_DOFS {
@@ -172,6 +163,39 @@ impl AssemblyPattern {
             k: SparseColMat::new(self.symbolic.clone(), kv),
             m: SparseColMat::new(self.symbolic.clone(), mv),
         }
+    }
+
+    /// `(phi^T K phi, phi^T M phi)` of each of `vectors` (over the free DOFs), summed element by
+    /// element: the Rayleigh-quotient terms of a perturbed mesh without assembling its K and M
+    /// (equal to the assembled products up to rounding; the fixed DOFs count as zero).
+    pub fn quadratic_forms(&self, mesh: &Mesh, vectors: &[ColRef<'_, f64>]) -> Vec<(f64, f64)> {
+        assert_eq!(
+            mesh.elements.len(),
+            self.pos.len(),
+            "mesh does not match the pattern"
+        );
+        const N: usize = ELEMENT_NODES * NODE_DOFS;
+        let mut library = ElementLibrary::default();
+        let mut sums = vec![(0.0, 0.0); vectors.len()];
+        let mut local = [0.0; N];
+        for el in &mesh.elements {
+            let (ke, me) = library.matrices(mesh, el);
+            for (v, (k_sum, m_sum)) in vectors.iter().zip(&mut sums) {
+                for (a, &node) in el.nodes.iter().enumerate() {
+                    for (d, dof) in self.dof_of[node].iter().enumerate() {
+                        local[NODE_DOFS * a + d] = dof.map_or(0.0, |i| v[i]);
+                    }
+                }
+                for i in 0..N {
+                    let (ki, mi) = (0..N).fold((0.0, 0.0), |(k, m), j| {
+                        (k + ke[i][j] * local[j], m + me[i][j] * local[j])
+                    });
+                    *k_sum += local[i] * ki;
+                    *m_sum += local[i] * mi;
+                }
+            }
+        }
+        sums
     }
 
     /// The 6 rigid-body motions of the assembled model (translations x, y, z; rotations about the
@@ -208,6 +232,32 @@ impl AssemblyPattern {
 /// last-bit noise of differences of equally spaced coordinates.
 #[derive(Hash, PartialEq, Eq)]
 struct ElementKey([u64; 4]);
+
+/// Element matrices by element box and material: identical elements share their matrices, and a
+/// structured mesh has few distinct ones.
+#[derive(Default)]
+struct ElementLibrary {
+    slots: HashMap<ElementKey, usize>,
+    matrices: Vec<(Box<ElementMatrix>, Box<ElementMatrix>)>,
+}
+
+impl ElementLibrary {
+    /// `(K_e, M_e)` of `el`.
+    fn matrices(&mut self, mesh: &Mesh, el: &Element) -> (&ElementMatrix, &ElementMatrix) {
+        let size = mesh.element_size_m(el);
+        let matrices = &mut self.matrices;
+        let slot = *self
+            .slots
+            .entry(ElementKey::new(size, el))
+            .or_insert_with(|| {
+                let em = hex8_incompatible(size, &mesh.materials[el.material]);
+                matrices.push((Box::new(em.k), Box::new(em.m)));
+                matrices.len() - 1
+            });
+        let (k, m) = &self.matrices[slot];
+        (k, m)
+    }
+}
 
 impl ElementKey {
     fn new(size_m: [f64; 3], el: &Element) -> Self {

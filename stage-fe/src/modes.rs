@@ -244,20 +244,27 @@ impl ModalAnalysis {
     /// solved mesh moved to another design, same connectivity), each with its part's matrices:
     /// the Rayleigh quotient's terms whose design derivatives give the eigenvalues'.
     pub fn rayleigh_terms(&self, mesh: &Mesh, flexible: &[usize]) -> Vec<(f64, f64)> {
-        let mut systems: Vec<Option<SystemMatrices>> =
-            (0..self.parts.len()).map(|_| None).collect();
-        flexible
-            .iter()
-            .map(|&f| {
-                let ModeRef { part, column } = self.modes[6 + f];
-                let system =
-                    systems[part].get_or_insert_with(|| self.parts[part].pattern.assemble(mesh));
-                let phi = self.parts[part].vectors.col(column);
-                let k = phi.transpose() * (&system.k * phi);
-                let m = phi.transpose() * (&system.m * phi);
-                (k, m)
-            })
-            .collect()
+        let mut terms = vec![(0.0, 0.0); flexible.len()];
+        for (p, part) in self.parts.iter().enumerate() {
+            let (slots, vectors): (Vec<usize>, Vec<ColRef<'_, f64>>) = flexible
+                .iter()
+                .enumerate()
+                .filter_map(|(slot, &f)| {
+                    let ModeRef { part, column } = self.modes[6 + f];
+                    (part == p).then(|| (slot, self.parts[p].vectors.col(column)))
+                })
+                .unzip();
+            if slots.is_empty() {
+                continue;
+            }
+            for (slot, t) in slots
+                .into_iter()
+                .zip(part.pattern.quadratic_forms(mesh, &vectors))
+            {
+                terms[slot] = t;
+            }
+        }
+        terms
     }
 
     /// The whole stage's mesh, and the displacements of its nodes in each mode.
@@ -470,6 +477,12 @@ impl<S: EigenStep> ModalAnalyzer<S> {
 
     pub fn spec(&self) -> &Spec {
         &self.spec
+    }
+
+    /// Forgets the mesh topology: the next analysis meshes its design afresh (by default a
+    /// topology is kept, and its mesh morphed, for as long as the features keep their order).
+    pub fn remesh(&mut self) {
+        self.state = None;
     }
 
     /// Modal analysis of design `theta`; `warm_start` (a previous result of this analyzer) speeds

@@ -30,6 +30,14 @@ pub struct OptimizationSpec {
     /// Budget of FE evaluations (eigen-solves).
     #[serde(default = "default_max_evaluations")]
     pub max_evaluations: usize,
+    /// SLP only: optimize on a mesh twice as coarse first, then polish on the spec's mesh (the
+    /// long way from a far start is then cheap); ignored for a start from a previous optimum.
+    #[serde(default = "default_coarse_start")]
+    pub coarse_start: bool,
+}
+
+fn default_coarse_start() -> bool {
+    true
 }
 
 fn default_high_modes() -> usize {

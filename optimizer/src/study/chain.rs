@@ -234,6 +234,10 @@ fn optimize(
     if let Some(method) = overrides.method {
         settings = settings.method(method);
     }
+    // A start next to the optimum (the previous sweep point's) gains nothing from a coarse phase.
+    if options.start_theta.is_some() {
+        settings = settings.coarse_start(false);
+    }
     optimize_geometry(&spec, sparse_solver, &settings)
         .with_context(|| format!("geometry optimization of {}", spec.name))
 }
