@@ -81,6 +81,33 @@ pub fn refined_peak(f: &dyn Fn(f64) -> f64, grid: &[f64]) -> (f64, f64) {
     best
 }
 
+/// `refined_peak(f, grid).1 > limit`, the same answer, stopping at the first grid value or
+/// refined peak above the limit (the refined peak is the largest of `f(grid[0])`, the local
+/// grid maxima and their refinements, so any of them above the limit decides it).
+pub fn refined_peak_exceeds(f: &dyn Fn(f64) -> f64, grid: &[f64], limit: f64) -> bool {
+    let values: Vec<f64> = grid.iter().map(|&w| f(w)).collect();
+    if values[0].is_nan() {
+        // refined_peak starts from a NaN it never replaces: never above the limit.
+        return refined_peak(f, grid).1 > limit;
+    }
+    let local_max = |i: usize| {
+        let left = if i > 0 {
+            values[i - 1]
+        } else {
+            f64::NEG_INFINITY
+        };
+        let right = values.get(i + 1).copied().unwrap_or(f64::NEG_INFINITY);
+        values[i] >= left && values[i] >= right
+    };
+    if values[0] > limit || (0..grid.len()).any(|i| local_max(i) && values[i] > limit) {
+        return true;
+    }
+    (0..grid.len()).filter(|&i| local_max(i)).any(|i| {
+        let (a, b) = (grid[i.saturating_sub(1)], grid[(i + 1).min(grid.len() - 1)]);
+        golden_section_max(f, a, b).1 > limit
+    })
+}
+
 pub(crate) fn golden_section_max(f: &dyn Fn(f64) -> f64, a: f64, b: f64) -> (f64, f64) {
     let g = (5f64.sqrt() - 1.0) / 2.0;
     let (mut lo, mut hi) = (a.ln(), b.ln());

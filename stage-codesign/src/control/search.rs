@@ -20,6 +20,37 @@ pub fn is_robust(
     }
     let grid = frequency_grid(plant, w_bw_rad_s, None, settings.grid_points_per_decade);
     let sensitivity = |w: f64| {
+        let l = channel_response(plant, Complex::new(0.0, w)) * controller_response(&ctrl, w);
+        1.0 / (l + 1.0).norm()
+    };
+    if refined_peak_exceeds(&sensitivity, &grid, settings.max_sensitivity) {
+        return Ok(false);
+    }
+    if settings.sampled_robustness {
+        let sampled = analyze_sampled_channel(plant, &ctrl, settings)?;
+        return Ok(sampled.stable && sampled.margins.max_sensitivity <= settings.max_sensitivity);
+    }
+    Ok(true)
+}
+
+/// [`is_robust`] as it was computed before its shortcuts (`ModalPlant::response`, the whole
+/// refined peak): the reference of the exactness tests and the re-ranking benchmark.
+#[doc(hidden)]
+pub fn is_robust_reference(
+    plant: &ModalPlant,
+    w_bw_rad_s: f64,
+    settings: &ControlSettings,
+) -> anyhow::Result<bool> {
+    plant.ensure_siso("is_robust")?;
+    let Ok(ctrl) = tune_channel(plant, w_bw_rad_s, settings) else {
+        return Ok(false);
+    };
+    let a = closed_loop_matrix(&plant.state_space(), &[realization::continuous(&ctrl)]);
+    if !continuous_stable(&eigenvalues(&a)?) {
+        return Ok(false);
+    }
+    let grid = frequency_grid(plant, w_bw_rad_s, None, settings.grid_points_per_decade);
+    let sensitivity = |w: f64| {
         let l = plant.response(Complex::new(0.0, w))[(0, 0)] * controller_response(&ctrl, w);
         1.0 / (l + 1.0).norm()
     };
@@ -31,6 +62,17 @@ pub fn is_robust(
         return Ok(sampled.stable && sampled.margins.max_sensitivity <= settings.max_sensitivity);
     }
     Ok(true)
+}
+
+/// G(s) of a SISO plant: `plant.response(s)[(0, 0)]`, the same sum in the same order (so the same
+/// value to the bit) without the matrix.
+pub(crate) fn channel_response(plant: &ModalPlant, s: Complex<f64>) -> Complex<f64> {
+    let mut g = Complex::new(0.0, 0.0);
+    for i in 0..plant.n_modes() {
+        let h = crate::reduced::modal_response(plant.omega_rad_s[i], plant.zeta[i], s);
+        g += h * (plant.output[(0, i)] * plant.input[(i, 0)]);
+    }
+    g
 }
 
 /// The result of the bandwidth search of one channel.
@@ -57,6 +99,34 @@ pub fn max_bandwidth(
     target_rad_s: f64,
     settings: &ControlSettings,
 ) -> anyhow::Result<BandwidthSearch> {
+    max_bandwidth_by(
+        &mut |w| is_robust(plant, w, settings),
+        target_rad_s,
+        settings,
+    )
+}
+
+/// [`max_bandwidth`] as it was computed before the shortcuts ([`is_robust_reference`]): the
+/// reference of the exactness tests and the re-ranking benchmark.
+#[doc(hidden)]
+pub fn max_bandwidth_reference(
+    plant: &ModalPlant,
+    target_rad_s: f64,
+    settings: &ControlSettings,
+) -> anyhow::Result<BandwidthSearch> {
+    max_bandwidth_by(
+        &mut |w| is_robust_reference(plant, w, settings),
+        target_rad_s,
+        settings,
+    )
+}
+
+/// [`max_bandwidth`] with the robustness test `robust`.
+fn max_bandwidth_by(
+    robust: &mut dyn FnMut(f64) -> anyhow::Result<bool>,
+    target_rad_s: f64,
+    settings: &ControlSettings,
+) -> anyhow::Result<BandwidthSearch> {
     settings.check()?;
     let lo = 2.0 * PI * settings.bandwidth_min_hz;
     let hi = 2.0 * PI * settings.bandwidth_max_hz;
@@ -65,14 +135,14 @@ pub fn max_bandwidth(
         "target bandwidth {:.3} Hz is below the scan range",
         hz(target_rad_s)
     );
-    let uncapped = highest_robust(plant, lo, hi, settings)?;
+    let uncapped = highest_robust_by(robust, lo, hi, settings)?;
     let cap = target_rad_s.min(hi);
     // The capped answer follows from the uncapped one unless that lies above the cap.
     let capped = match uncapped {
         None => None,
         Some((w, _)) if w <= cap => Some(w),
-        Some(_) if is_robust(plant, cap, settings)? => Some(cap),
-        Some(_) => highest_robust(plant, lo, cap, settings)?.map(|(w, _)| w),
+        Some(_) if robust(cap)? => Some(cap),
+        Some(_) => highest_robust_by(robust, lo, cap, settings)?.map(|(w, _)| w),
     };
     Ok(BandwidthSearch {
         capped_rad_s: capped,
@@ -81,9 +151,9 @@ pub fn max_bandwidth(
     })
 }
 
-/// (highest robust w_bw in [lo, hi], whether it is hi itself).
-pub(crate) fn highest_robust(
-    plant: &ModalPlant,
+/// (highest robust w_bw in [lo, hi] by the test `robust`, whether it is hi itself).
+fn highest_robust_by(
+    robust: &mut dyn FnMut(f64) -> anyhow::Result<bool>,
     lo: f64,
     hi: f64,
     settings: &ControlSettings,
@@ -91,7 +161,7 @@ pub(crate) fn highest_robust(
     let grid = log_grid(lo, hi, settings.bandwidth_scan_per_decade);
     let mut highest = None;
     for (i, &w) in grid.iter().enumerate().rev() {
-        if is_robust(plant, w, settings)? {
+        if robust(w)? {
             highest = Some(i);
             break;
         }
@@ -100,14 +170,102 @@ pub(crate) fn highest_robust(
     if i == grid.len() - 1 {
         return Ok(Some((hi, true)));
     }
-    let (mut good, mut bad) = (grid[i], grid[i + 1]);
+    Ok(Some((
+        bisect_boundary(robust, grid[i], grid[i + 1], settings)?,
+        false,
+    )))
+}
+
+/// The bisection of the feasibility boundary between a robust `good` and a failing `bad`.
+fn bisect_boundary(
+    robust: &mut dyn FnMut(f64) -> anyhow::Result<bool>,
+    mut good: f64,
+    mut bad: f64,
+    settings: &ControlSettings,
+) -> anyhow::Result<f64> {
     while bad / good - 1.0 > settings.bandwidth_rel_tol {
         let mid = (good * bad).sqrt();
-        if is_robust(plant, mid, settings)? {
+        if robust(mid)? {
             good = mid;
         } else {
             bad = mid;
         }
     }
-    Ok(Some((good, false)))
+    Ok(good)
+}
+
+/// `max_bandwidth(plant, target_rad_s, settings)?.capped_rad_s`, the same value, with fewer
+/// robustness checks (the control re-ranking needs only the capped answer).
+///
+/// The capped answer depends on the scan above the cap only through whether any grid point
+/// there is robust: if one is, the uncapped maximum lies above the cap and the answer is the cap
+/// (when robust) or the highest robust point of [lo, cap]; if none is, it is the uncapped scan's
+/// own answer below the cap. Whether one is does not depend on the order the points are tried,
+/// so they are tried upwards from the cap, where a channel that reaches the cap is usually
+/// robust too (one or two checks instead of the scan down from `bandwidth_max_hz`). Every check
+/// is memoized (`is_robust` is a function of w_bw), so no w_bw is tested twice.
+pub fn capped_bandwidth(
+    plant: &ModalPlant,
+    target_rad_s: f64,
+    settings: &ControlSettings,
+) -> anyhow::Result<Option<f64>> {
+    settings.check()?;
+    let lo = 2.0 * PI * settings.bandwidth_min_hz;
+    let hi = 2.0 * PI * settings.bandwidth_max_hz;
+    let grid = log_grid(lo, hi, settings.bandwidth_scan_per_decade);
+    let cap = target_rad_s.min(hi);
+    // The argument below needs a strictly increasing grid and the cap below the scan's top
+    // (where the uncapped answer is hi itself, not a grid point).
+    let first_above = grid.partition_point(|&g| g <= cap);
+    if target_rad_s < lo
+        || cap >= hi
+        || first_above == grid.len()
+        || !grid.windows(2).all(|p| p[0] < p[1])
+    {
+        return Ok(max_bandwidth(plant, target_rad_s, settings)?.capped_rad_s);
+    }
+    let mut memo: Vec<(u64, bool)> = Vec::with_capacity(64);
+    let mut robust = |w: f64| -> anyhow::Result<bool> {
+        if let Some(&(_, r)) = memo.iter().find(|(bits, _)| *bits == w.to_bits()) {
+            return Ok(r);
+        }
+        let r = is_robust(plant, w, settings)?;
+        memo.push((w.to_bits(), r));
+        Ok(r)
+    };
+    let mut above = false;
+    for &w in &grid[first_above..] {
+        if robust(w)? {
+            above = true;
+            break;
+        }
+    }
+    // `max_bandwidth`'s capped answer once the uncapped maximum is known to exceed the cap.
+    let over_cap = |robust: &mut dyn FnMut(f64) -> anyhow::Result<bool>| {
+        if robust(cap)? {
+            Ok(Some(cap))
+        } else {
+            Ok(highest_robust_by(robust, lo, cap, settings)?.map(|(w, _)| w))
+        }
+    };
+    if above {
+        // The highest robust grid point, and the uncapped maximum (>= it), exceed the cap.
+        return over_cap(&mut robust);
+    }
+    // Nothing above the cap is robust: the uncapped scan's highest robust point is below it
+    // (first_above < grid.len(), so it is not the scan's top).
+    let mut highest = None;
+    for i in (0..first_above).rev() {
+        if robust(grid[i])? {
+            highest = Some(i);
+            break;
+        }
+    }
+    let Some(i) = highest else { return Ok(None) };
+    let w = bisect_boundary(&mut robust, grid[i], grid[i + 1], settings)?;
+    if w <= cap {
+        Ok(Some(w))
+    } else {
+        over_cap(&mut robust)
+    }
 }

@@ -350,3 +350,57 @@ fn sensitivity_peak_is_resolved_at_a_lightly_damped_resonance() {
         .fold(0.0, f64::max);
     assert!(plain < 0.99 * brute, "plain grid {plain} vs {brute}");
 }
+
+/// The robustness test's shortcuts give the full computation's answers: the SISO response sum
+/// equals `ModalPlant::response` to the bit, and `refined_peak_exceeds` equals
+/// `refined_peak(..).1 > limit` for limits around, at and away from the peak, on lightly damped
+/// multi-mode loops over a range of bandwidths (robust and not).
+#[test]
+fn robustness_shortcuts_equal_the_full_computation() {
+    let plant = siso(&[
+        (0.0, 0.0, 1.0),
+        (TWO_PI * 180.0, 0.01, -0.4),
+        (TWO_PI * 420.0, 0.005, 0.7),
+        (TWO_PI * 900.0, 0.02, -1.3),
+    ]);
+    let settings = ControlSettings::default();
+    let (mut above, mut below) = (0, 0);
+    for w_hz in [5.0, 20.0, 60.0, 110.0, 170.0, 250.0, 400.0] {
+        let w_bw = TWO_PI * w_hz;
+        let ctrl = tune_channel(&plant, w_bw, &settings).unwrap();
+        let grid = frequency_grid(&plant, w_bw, None, settings.grid_points_per_decade);
+        for &w in grid.iter().step_by(37) {
+            let s = Complex::new(0.0, w);
+            assert_eq!(
+                search::channel_response(&plant, s),
+                plant.response(s)[(0, 0)]
+            );
+        }
+        let sensitivity = |w: f64| {
+            let l = plant.response(Complex::new(0.0, w))[(0, 0)] * controller_response(&ctrl, w);
+            1.0 / (l + 1.0).norm()
+        };
+        let peak = refined_peak(&sensitivity, &grid).1;
+        let grid_max = grid.iter().map(|&w| sensitivity(w)).fold(0.0, f64::max);
+        for limit in [
+            1.1,
+            1.5,
+            2.0,
+            3.0,
+            20.0,
+            peak,
+            grid_max,
+            0.5 * (peak + grid_max),
+        ] {
+            let full = peak > limit;
+            assert_eq!(
+                refined_peak_exceeds(&sensitivity, &grid, limit),
+                full,
+                "{w_hz} Hz, limit {limit}"
+            );
+            above += usize::from(full);
+            below += usize::from(!full);
+        }
+    }
+    assert!(above > 10 && below > 10, "{above} {below}");
+}

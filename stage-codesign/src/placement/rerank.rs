@@ -20,12 +20,13 @@
 
 use super::{symmetric_ranking, Placement, PlacementSettings, Search, Selection, Side};
 use crate::control::{
-    max_bandwidth, mimo_backoff, mimo_loop_stable, tune_channel, tuned_bandwidth_rad_s,
-    ControlSettings,
+    capped_bandwidth, max_bandwidth_reference, mimo_backoff, mimo_loop_stable, tune_channel,
+    tuned_bandwidth_rad_s, ControlSettings,
 };
 use crate::coupling::flexible_coupling;
 use crate::reduced::{ReducedModel, ReducedSettings};
 use anyhow::{ensure, Result};
+use fmu_stage::design_point::Controller;
 use fmu_stage::design_point::Point;
 use serde::{Deserialize, Serialize};
 use stage_fe::modes::SurfaceModes;
@@ -162,11 +163,51 @@ pub struct ChosenSides {
 /// Re-ranks the symmetric candidates of `placement` (made by [`super::place`] with `settings`) by
 /// the bandwidth their control design reaches. `None` when there is nothing to re-rank: the
 /// general search (no symmetric candidate list), `candidates == 0`, or no searched side.
+///
+/// A candidate after the gramian choice is dropped as soon as one of its channels shows that it
+/// cannot change the answer (see [`Evaluation::Pruned`]); the result equals the evaluation of
+/// every candidate in full ([`rerank_exhaustive`]).
 pub fn rerank(
     modes: &SurfaceModes,
     settings: &PlacementSettings,
     placement: &Placement,
     rerank: &RerankSettings,
+) -> Result<Option<(Rerank, Placement)>> {
+    rerank_with(modes, settings, placement, rerank, Evaluation::Pruned)
+}
+
+/// [`rerank`] with every candidate's control design made in full (each channel's search, the
+/// MIMO back-off and stability): the reference the pruned evaluation is tested and benchmarked
+/// against.
+#[doc(hidden)]
+pub fn rerank_exhaustive(
+    modes: &SurfaceModes,
+    settings: &PlacementSettings,
+    placement: &Placement,
+    rerank: &RerankSettings,
+) -> Result<Option<(Rerank, Placement)>> {
+    rerank_with(modes, settings, placement, rerank, Evaluation::Exhaustive)
+}
+
+/// How the candidates after the gramian choice are evaluated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Evaluation {
+    /// Every channel's bandwidth search, the MIMO back-off and stability of every candidate.
+    Exhaustive,
+    /// The channels one at a time (the one that limited the last candidate first); a candidate
+    /// is dropped once a channel's SISO bandwidth b misses the target and b / target <= the best
+    /// ratio so far x (1 + 1e-9): the MIMO back-off only lowers bandwidths and an unstable loop
+    /// scores 0, so such a candidate can neither meet the target nor beat the best, and the rule
+    /// would not take it.
+    Pruned,
+}
+
+fn rerank_with(
+    modes: &SurfaceModes,
+    settings: &PlacementSettings,
+    placement: &Placement,
+    rerank: &RerankSettings,
+    evaluation: Evaluation,
 ) -> Result<Option<(Rerank, Placement)>> {
     ensure!(
         rerank.target_bandwidth_hz.is_finite() && rerank.target_bandwidth_hz > 0.0,
@@ -225,15 +266,23 @@ pub fn rerank(
     } else {
         placement.sensors.selection.objective
     };
-    let (gramian, gramian_model) = score(
+    let Scored::Full(gramian) = score(
         modes,
         0,
         gramian_points.0,
         gramian_points.1,
         gramian_objective,
         rerank,
+        Pass {
+            evaluation,
+            bound: None,
+        },
     )?
-    .ok_or_else(|| anyhow::anyhow!("the gramian placement cannot be decoupled"))?;
+    else {
+        anyhow::bail!("the gramian placement cannot be decoupled");
+    };
+    let (gramian, gramian_model) = *gramian;
+    let mut first_channel = channel_index(&gramian_model, &gramian.slowest_channel);
     let mut best = (gramian.clone(), gramian_model, ChosenSides::default());
     let mut evaluated = 1;
     if !gramian.meets_target {
@@ -243,9 +292,24 @@ pub fn rerank(
                 continue;
             }
             evaluated += 1;
-            let Some((candidate, model)) = score(modes, rank, a, s, objective(sel), rerank)? else {
-                continue;
+            let bound = match evaluation {
+                Evaluation::Exhaustive => None,
+                Evaluation::Pruned => Some(Bound {
+                    best_ratio: best.0.ratio(target),
+                    first_channel,
+                }),
             };
+            let pass = Pass { evaluation, bound };
+            let outcome = score(modes, rank, a, s, objective(sel), rerank, pass)?;
+            let (candidate, model) = match outcome {
+                Scored::Undecoupled => continue,
+                Scored::Pruned { channel } => {
+                    first_channel = channel;
+                    continue;
+                }
+                Scored::Full(full) => *full,
+            };
+            first_channel = channel_index(&model, &candidate.slowest_channel);
             let better = candidate.meets_target
                 || candidate.ratio(target) > best.0.ratio(target) * (1.0 + 1e-9);
             if better {
@@ -308,8 +372,46 @@ fn same_layout(actuators: &[Point], sensors: &[Point], score: &LayoutScore) -> b
     super::same_points(actuators, &score.actuators) && super::same_points(sensors, &score.sensors)
 }
 
+/// What scoring a candidate gave.
+enum Scored {
+    /// The layout cannot be decoupled.
+    Undecoupled,
+    /// Dropped by the bound: `channel` alone shows the candidate cannot change the answer.
+    Pruned {
+        channel: usize,
+    },
+    Full(Box<(LayoutScore, ReducedModel)>),
+}
+
+/// Per channel the bandwidth reached, and whether the MIMO loop is stable.
+type Achieved = (BTreeMap<String, f64>, bool);
+
+/// How one candidate is scored: the evaluation and, when pruned, its bound.
+#[derive(Debug, Clone, Copy)]
+struct Pass {
+    evaluation: Evaluation,
+    bound: Option<Bound>,
+}
+
+/// The pruning bound of [`Evaluation::Pruned`]: the best ratio so far and the channel to try
+/// first.
+#[derive(Debug, Clone, Copy)]
+struct Bound {
+    best_ratio: f64,
+    first_channel: usize,
+}
+
+fn channel_index(model: &ReducedModel, name: &str) -> usize {
+    model
+        .channels
+        .iter()
+        .position(|c| c.name == name)
+        .unwrap_or(0)
+}
+
 /// The control design of one layout, as the control step makes it (capped bandwidth search per
-/// channel, then the common MIMO back-off); `None` when the layout cannot be decoupled.
+/// channel, then the common MIMO back-off); with a `bound`, dropped as soon as a channel shows it
+/// cannot beat `bound.best_ratio`.
 fn score(
     modes: &SurfaceModes,
     gramian_rank: usize,
@@ -317,13 +419,19 @@ fn score(
     sensors: Vec<Point>,
     objective: f64,
     settings: &RerankSettings,
-) -> Result<Option<(LayoutScore, ReducedModel)>> {
+    pass: Pass,
+) -> Result<Scored> {
     let Ok(model) =
         ReducedModel::from_surface_modes(modes, &actuators, &sensors, &settings.reduced)
     else {
-        return Ok(None);
+        return Ok(Scored::Undecoupled);
     };
-    let achieved = achieved_bandwidths(&model, settings.target_bandwidth_hz, &settings.control)?;
+    let target = settings.target_bandwidth_hz;
+    let achieved = achieved_bandwidths_bounded(&model, target, &settings.control, pass)?;
+    let achieved = match achieved {
+        Ok(achieved) => achieved,
+        Err(channel) => return Ok(Scored::Pruned { channel }),
+    };
     let (bandwidth_hz, mimo_stable) = achieved;
     let (slowest_channel, lowest_bandwidth_hz) = bandwidth_hz
         .iter()
@@ -334,7 +442,7 @@ fn score(
         && bandwidth_hz
             .values()
             .all(|&b| b >= settings.target_bandwidth_hz * (1.0 - TARGET_REL_TOL));
-    Ok(Some((
+    Ok(Scored::Full(Box::new((
         LayoutScore {
             gramian_rank,
             actuators,
@@ -347,7 +455,7 @@ fn score(
             meets_target,
         },
         model,
-    )))
+    ))))
 }
 
 /// Per channel the bandwidth the control design reaches (the capped search of
@@ -357,16 +465,60 @@ pub fn achieved_bandwidths(
     target_bandwidth_hz: f64,
     control: &ControlSettings,
 ) -> Result<(BTreeMap<String, f64>, bool)> {
+    let achieved = achieved_bandwidths_bounded(
+        model,
+        target_bandwidth_hz,
+        control,
+        Pass {
+            evaluation: Evaluation::Pruned,
+            bound: None,
+        },
+    )?;
+    Ok(achieved.expect("no bound, nothing pruned"))
+}
+
+/// [`achieved_bandwidths`] (each channel's capped bandwidth by `max_bandwidth_reference`, the
+/// search as it was, when exhaustive, by the equal `capped_bandwidth` when pruned), or `Err(channel)` when with `bound` that channel's SISO bandwidth b
+/// (as the unchanged controller would report it) misses the target and b / target <= the best
+/// ratio x (1 + 1e-9). The back-off retunes every channel at a factor < 1 of its bandwidth and an
+/// unstable loop scores 0, so the candidate's ratio cannot exceed b / target: it neither meets
+/// the target nor beats the best.
+fn achieved_bandwidths_bounded(
+    model: &ReducedModel,
+    target_bandwidth_hz: f64,
+    control: &ControlSettings,
+    pass: Pass,
+) -> Result<std::result::Result<Achieved, usize>> {
+    let Pass { evaluation, bound } = pass;
     let plant = model.decoupled_plant();
-    let mut controllers = Vec::with_capacity(model.n_channels());
-    for k in 0..model.n_channels() {
+    let n = model.n_channels();
+    let first = bound.map_or(0, |b| b.first_channel.min(n.saturating_sub(1)));
+    let order = std::iter::once(first).chain((0..n).filter(|&k| k != first));
+    let mut tuned: Vec<Option<Controller>> = vec![None; n];
+    for k in order.take(n) {
         let channel = plant.channel(k);
-        let search = max_bandwidth(&channel, 2.0 * PI * target_bandwidth_hz, control)?;
-        let w = search
-            .capped_rad_s
-            .unwrap_or(2.0 * PI * control.bandwidth_min_hz);
-        controllers.push(tune_channel(&channel, w, control)?);
+        let target_rad_s = 2.0 * PI * target_bandwidth_hz;
+        let capped = match evaluation {
+            Evaluation::Exhaustive => {
+                max_bandwidth_reference(&channel, target_rad_s, control)?.capped_rad_s
+            }
+            Evaluation::Pruned => capped_bandwidth(&channel, target_rad_s, control)?,
+        };
+        let w = capped.unwrap_or(2.0 * PI * control.bandwidth_min_hz);
+        let controller = tune_channel(&channel, w, control)?;
+        if let Some(bound) = bound {
+            let b = tuned_bandwidth_rad_s(&controller) / (2.0 * PI);
+            let misses = b < target_bandwidth_hz * (1.0 - TARGET_REL_TOL);
+            if misses && b / target_bandwidth_hz <= bound.best_ratio * (1.0 + 1e-9) {
+                return Ok(Err(k));
+            }
+        }
+        tuned[k] = Some(controller);
     }
+    let mut controllers: Vec<Controller> = tuned
+        .into_iter()
+        .map(|c| c.expect("every channel tuned"))
+        .collect();
     if control.stabilize_mimo {
         mimo_backoff(&plant, &mut controllers, control)?;
     }
@@ -377,7 +529,7 @@ pub fn achieved_bandwidths(
         .zip(&controllers)
         .map(|(ch, c)| (ch.name.clone(), tuned_bandwidth_rad_s(c) / (2.0 * PI)))
         .collect();
-    Ok((bandwidths, stable))
+    Ok(Ok((bandwidths, stable)))
 }
 
 #[cfg(test)]
@@ -532,5 +684,86 @@ mod tests {
         assert_eq!(r.varied, "actuators+sensors");
         assert!(placed.collocated);
         assert!(r.chosen.lowest_bandwidth_hz >= r.gramian.lowest_bandwidth_hz);
+    }
+
+    /// The pruned evaluation (the default) gives exactly what the evaluation of every candidate
+    /// in full gives: the same chosen layout and rank, bandwidths, verdict, evaluation count and
+    /// placement, over fixed and collocated layouts, a skewed plate, gammas and targets (from
+    /// the gramian layout kept, through a later candidate meeting the target, to no candidate
+    /// meeting it, where every candidate is evaluated and most are pruned).
+    #[test]
+    fn pruned_rerank_equals_the_exhaustive_evaluation() {
+        let mut no_winner = 0;
+        let mut later_winner = 0;
+        for asymmetry in [0.0, 0.02] {
+            let modes = plate_modes(25, 0.3, 1.0, asymmetry);
+            let configurations = [
+                PlacementSettings::default(),
+                fixed_actuator_settings(0, 0.0),
+                fixed_actuator_settings(1, 50.0),
+            ];
+            for settings in &configurations {
+                let placement = place(&modes, settings).unwrap();
+                for target in [100.0, 150.0, 400.0] {
+                    let rs = RerankSettings::new(settings, target, 5e-5).with_candidates(40);
+                    let fast = rerank(&modes, settings, &placement, &rs).unwrap();
+                    let full = rerank_exhaustive(&modes, settings, &placement, &rs).unwrap();
+                    let case = format!("asymmetry {asymmetry}, {settings:?}, target {target}");
+                    assert_eq!(fast, full, "{case}");
+                    let (r, _) = fast.unwrap();
+                    no_winner += usize::from(!r.chosen.meets_target && r.evaluated > 10);
+                    later_winner += usize::from(r.chosen.meets_target && r.chosen.gramian_rank > 0);
+                }
+            }
+        }
+        assert!(
+            no_winner >= 4 && later_winner >= 1,
+            "{no_winner} {later_winner}"
+        );
+    }
+
+    /// `capped_bandwidth` is `max_bandwidth`'s capped answer, to the bit, on the channels of
+    /// many layouts and targets (channels that reach the cap, stop below it, or reach nothing),
+    /// and `max_bandwidth` (with the robustness test's shortcuts) equals the search as it was.
+    #[test]
+    fn capped_bandwidth_equals_the_full_search() {
+        use crate::control::{capped_bandwidth, max_bandwidth, max_bandwidth_reference};
+        let modes = plate_modes(25, 0.3, 1.0, 0.02);
+        let settings = fixed_actuator_settings(1, 50.0);
+        let ranking = symmetric_ranking(&modes, &settings, None).unwrap();
+        let rs = RerankSettings::new(&settings, 100.0, 5e-5);
+        let (mut below, mut at_cap) = (0, 0);
+        for sel in ranking.iter().step_by(7).take(12) {
+            let Ok(model) = ReducedModel::from_surface_modes(
+                &modes,
+                &corner_points(0.12, 0.12),
+                &sel.points,
+                &rs.reduced,
+            ) else {
+                continue;
+            };
+            let plant = model.decoupled_plant();
+            for k in 0..model.n_channels() {
+                let channel = plant.channel(k);
+                for target_hz in [1.0, 20.0, 60.0, 100.0, 150.0, 400.0, 1000.0, 2000.0] {
+                    let target = 2.0 * PI * target_hz;
+                    let full = max_bandwidth_reference(&channel, target, &rs.control).unwrap();
+                    let fast = capped_bandwidth(&channel, target, &rs.control).unwrap();
+                    let search = max_bandwidth(&channel, target, &rs.control).unwrap();
+                    assert_eq!(search, full, "channel {k}, target {target_hz} Hz");
+                    assert_eq!(
+                        fast.map(f64::to_bits),
+                        full.capped_rad_s.map(f64::to_bits),
+                        "channel {k}, target {target_hz} Hz"
+                    );
+                    match fast {
+                        Some(w) if w == target => at_cap += 1,
+                        Some(_) => below += 1,
+                        None => {}
+                    }
+                }
+            }
+        }
+        assert!(below > 10 && at_cap > 10, "{below} {at_cap}");
     }
 }
