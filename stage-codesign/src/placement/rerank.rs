@@ -198,7 +198,10 @@ pub enum Evaluation {
     /// is dropped once a channel's SISO bandwidth b misses the target and b / target <= the best
     /// ratio so far x (1 + 1e-9): the MIMO back-off only lowers bandwidths and an unstable loop
     /// scores 0, so such a candidate can neither meet the target nor beat the best, and the rule
-    /// would not take it.
+    /// would not take it. (The channels after the pruning one are not searched, so an error
+    /// their search would raise, e.g. a plant without gain at the tuned bandwidth, is not
+    /// raised either.) Each channel's capped bandwidth comes from `capped_bandwidth`, equal to
+    /// `max_bandwidth`'s without the scan above the cap.
     Pruned,
 }
 
