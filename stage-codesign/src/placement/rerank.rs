@@ -481,9 +481,9 @@ pub fn achieved_bandwidths(
 }
 
 /// [`achieved_bandwidths`] (each channel's capped bandwidth by `max_bandwidth_reference`, the
-/// search as it was, when exhaustive, by the equal `capped_bandwidth` when pruned), or `Err(channel)` when with `bound` that channel's SISO bandwidth b
-/// (as the unchanged controller would report it) misses the target and b / target <= the best
-/// ratio x (1 + 1e-9). The back-off retunes every channel at a factor < 1 of its bandwidth and an
+/// search as it was, when exhaustive, by the equal `capped_bandwidth` when pruned), or
+/// `Err(channel)` when with `bound` that channel's SISO bandwidth b (as the unchanged controller
+/// would report it) misses the target and b / target <= the best ratio x (1 + 1e-9). The back-off retunes every channel at a factor < 1 of its bandwidth and an
 /// unstable loop scores 0, so the candidate's ratio cannot exceed b / target: it neither meets
 /// the target nor beats the best.
 fn achieved_bandwidths_bounded(
