@@ -22,8 +22,13 @@ pub enum ImportError {
     /// Two nodes with the same number or the same position.
     #[error("{path}: duplicate nodes: {what}")]
     DuplicateNodes { path: PathBuf, what: String },
-    #[error("writing {path}: {what}")]
-    Write { path: PathBuf, what: String },
+    /// Writing an output file failed (the temporary file or its rename: the source says which).
+    #[error("writing {path}")]
+    Write {
+        path: PathBuf,
+        #[source]
+        source: stage_files::Error,
+    },
     /// The modal-model TOML is malformed or inconsistent (the key is named).
     #[error("{path}: {what}")]
     Spec { path: PathBuf, what: String },

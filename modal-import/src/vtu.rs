@@ -423,8 +423,8 @@ pub fn write(
         );
     }
     s.push_str("</PointData>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n");
-    stage_files::write_atomically(path, s.as_bytes()).map_err(|e| ImportError::Write {
+    stage_files::write_atomically(path, s.as_bytes()).map_err(|source| ImportError::Write {
         path: path.to_path_buf(),
-        what: format!("{e:#}"),
+        source,
     })
 }

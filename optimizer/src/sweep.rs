@@ -89,7 +89,10 @@ impl Manifest {
 
     fn save(&self, dir: &Path) -> Result<()> {
         let text = serde_json::to_string_pretty(self)? + "\n";
-        stage_files::write_atomically(&dir.join(MANIFEST_FILE), text.as_bytes())
+        Ok(stage_files::write_atomically(
+            &dir.join(MANIFEST_FILE),
+            text.as_bytes(),
+        )?)
     }
 }
 
@@ -387,7 +390,10 @@ impl SharedState {
         self.records.push(record);
         let mut sorted = self.records.clone();
         sort_in_grid_order(&self.plan, &mut sorted);
-        stage_files::write_atomically(&self.out_dir.join(CSV_FILE), csv_text(&sorted).as_bytes())
+        Ok(stage_files::write_atomically(
+            &self.out_dir.join(CSV_FILE),
+            csv_text(&sorted).as_bytes(),
+        )?)
     }
 }
 

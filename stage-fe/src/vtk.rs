@@ -14,7 +14,7 @@ const VTK_HEXAHEDRON: u8 = 12;
 /// Writes `analysis` to `path` atomically (temporary file, then rename).
 pub fn write_vtu(path: &Path, analysis: &ModalAnalysis) -> Result<()> {
     let text = vtu_text(analysis);
-    stage_files::write_atomically(path, text.as_bytes())
+    Ok(stage_files::write_atomically(path, text.as_bytes())?)
 }
 
 fn vtu_text(a: &ModalAnalysis) -> String {

@@ -2,18 +2,45 @@
 //! a reader (or a killed run) never sees half a file; every progress bar comes from
 //! [`progress_bar`].
 
-use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Why an output file could not be written; the I/O error is its source.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// Writing the temporary file next to the destination failed.
+    #[error("writing {}", path.display())]
+    Write {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// Renaming the written temporary file onto the destination failed.
+    #[error("renaming {} to {}", from.display(), to.display())]
+    Rename {
+        from: PathBuf,
+        to: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 /// Writes `bytes` to `path` atomically (temporary file + rename).
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
     let temporary = sibling_temporary(path);
     let result = std::fs::write(&temporary, bytes)
-        .with_context(|| format!("writing {}", temporary.display()))
+        .map_err(|source| Error::Write {
+            path: temporary.clone(),
+            source,
+        })
         .and_then(|()| {
-            std::fs::rename(&temporary, path)
-                .with_context(|| format!("renaming {} to {}", temporary.display(), path.display()))
+            std::fs::rename(&temporary, path).map_err(|source| Error::Rename {
+                from: temporary.clone(),
+                to: path.to_path_buf(),
+                source,
+            })
         });
     if result.is_err() {
         let _ = std::fs::remove_file(&temporary);

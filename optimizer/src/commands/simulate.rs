@@ -79,7 +79,7 @@ pub fn run_cli(args: &CliArgs) -> Result<()> {
     let result = simulate(&fmu, &settings, input.as_ref())?;
     let csv = result.to_csv();
     match &args.output {
-        Some(path) => write_atomically(path, csv.as_bytes()),
+        Some(path) => Ok(write_atomically(path, csv.as_bytes())?),
         None => {
             use std::io::Write;
             std::io::stdout()

@@ -137,7 +137,7 @@ pub fn write_records(path: &Path, records: &[SweepRecord]) -> Result<()> {
         serde_json::to_writer(&mut bytes, record)?;
         bytes.push(b'\n');
     }
-    stage_files::write_atomically(path, &bytes)
+    Ok(stage_files::write_atomically(path, &bytes)?)
 }
 
 /// The length of the newline-terminated part of `bytes`.
