@@ -631,7 +631,7 @@ pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuR
             return report;
         }
     };
-    let description = fmi_host::read_model_description(&mut archive).map_err(anyhow::Error::from);
+    let description = fmi_host::read_model_description(&mut archive);
     let identifier = description
         .as_ref()
         .ok()
@@ -659,12 +659,13 @@ pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuR
             ))
         }
     }));
-    report.checks.push(check(
-        "modelDescription",
-        match &description {
-            Err(e) => Err(anyhow::anyhow!("{e:#}")),
-            Ok(d) => match (d.validate(), &identifier) {
-                (Err(e), _) => Err(anyhow::anyhow!("{e}")),
+    // The check takes the error itself (its source chain kept); the parsed description stays for
+    // the GUID check below.
+    let (description, description_check) = match description {
+        Err(e) => (None, Err(e.into())),
+        Ok(d) => {
+            let checked = match (d.validate(), &identifier) {
+                (Err(e), _) => Err(e.into()),
                 (Ok(()), None) => Err(anyhow::anyhow!(
                     "no CoSimulation element (FMI 2.0 CS required)"
                 )),
@@ -673,28 +674,31 @@ pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuR
                     d.fmi_version,
                     d.variables().len()
                 )),
-            },
-        },
-    ));
+            };
+            (Some(d), checked)
+        }
+    };
+    report
+        .checks
+        .push(check("modelDescription", description_check));
     let point = archive
         .read_text(DESIGN_ENTRY)
         .map_err(anyhow::Error::from)
         .and_then(|t| DesignPoint::from_json(&t).map_err(anyhow::Error::from));
-    report.checks.push(check(
-        "design point",
-        point
-            .as_ref()
-            .map(|p| {
-                format!(
-                    "{:?}: {} modes, {} channels",
-                    p.name,
-                    p.n_modes(),
-                    p.n_channels()
-                )
-            })
-            .map_err(|e| anyhow::anyhow!("{e:#}")),
-    ));
-    if let (Ok(d), Ok(p)) = (&description, &point) {
+    let (point, point_check) = match point {
+        Err(e) => (None, Err(e)),
+        Ok(p) => {
+            let detail = format!(
+                "{:?}: {} modes, {} channels",
+                p.name,
+                p.n_modes(),
+                p.n_channels()
+            );
+            (Some(p), Ok(detail))
+        }
+    };
+    report.checks.push(check("design point", point_check));
+    if let (Some(d), Some(p)) = (&description, &point) {
         let expected = fmu_stage::variables::guid(p);
         report.checks.push(check(
             "GUID",
