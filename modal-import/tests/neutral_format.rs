@@ -320,24 +320,17 @@ fn files_without_what_is_needed_are_clear_errors() {
     write_top_surface(&good, &|_| 1.0);
     let text = std::fs::read_to_string(&good).unwrap();
     let keep = |_: &mut ModalModelSpec| {};
+    // The error of the good file with one piece of it replaced.
+    let replaced =
+        |name: &str, from: &str, to: &str| vtu_error(&scratch, name, &text.replace(from, to), keep);
 
-    let e = vtu_error(
-        &scratch,
-        "nofreq.vtu",
-        &text.replace("Name=\"frequency_hz\"", "Name=\"f\""),
-        keep,
-    );
+    let e = replaced("nofreq.vtu", "Name=\"frequency_hz\"", "Name=\"f\"");
     assert!(
         e.contains("no frequencies") && e.contains("frequency_hz"),
         "{e}"
     );
 
-    let e = vtu_error(
-        &scratch,
-        "nomass.vtu",
-        &text.replace("Name=\"modal_mass\"", "Name=\"m\""),
-        keep,
-    );
+    let e = replaced("nomass.vtu", "Name=\"modal_mass\"", "Name=\"m\"");
     assert!(e.contains("no modal masses"), "{e}");
 
     // A NaN in mode 9's displacements.
@@ -352,22 +345,13 @@ fn files_without_what_is_needed_are_clear_errors() {
         "{e}"
     );
 
-    let e = vtu_error(
-        &scratch,
-        "nomode.vtu",
-        &text.replace("Name=\"mode_4\"", "Name=\"shape_4\""),
-        keep,
-    );
+    let e = replaced("nomode.vtu", "Name=\"mode_4\"", "Name=\"shape_4\"");
     assert!(e.contains("no PointData \"mode_4\""), "{e}");
 
-    let e = vtu_error(
-        &scratch,
+    let e = replaced(
         "binary.vtu",
-        &text.replace(
-            "Name=\"mode_2\" NumberOfComponents=\"3\" format=\"ascii\"",
-            "Name=\"mode_2\" NumberOfComponents=\"3\" format=\"binary\"",
-        ),
-        keep,
+        "Name=\"mode_2\" NumberOfComponents=\"3\" format=\"ascii\"",
+        "Name=\"mode_2\" NumberOfComponents=\"3\" format=\"binary\"",
     );
     assert!(e.contains("only ASCII"), "{e}");
 

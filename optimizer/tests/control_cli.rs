@@ -1,12 +1,11 @@
 //! The `optimizer control` command (issue #5 item 7): spec -> FE modes -> placement -> control ->
 //! `design-point.json` + `control.json`, and what the paper claims for the case-1 proposed stage.
 
+mod common;
+use common::{assert_success, spec_path};
+
 use fmu_stage::design_point::DesignPoint;
 use std::process::Command;
-
-fn spec_path(name: &str) -> String {
-    format!("{}/specs/{name}.toml", env!("CARGO_MANIFEST_DIR"))
-}
 
 #[test]
 fn control_writes_a_valid_design_point_and_the_report_contract() {
@@ -22,11 +21,7 @@ fn control_writes_a_valid_design_point_and_the_report_contract() {
         ))
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
 
     let text = std::fs::read_to_string(out_dir.join("design-point.json")).unwrap();
     let point = DesignPoint::from_json(&text).expect("the written design point validates");

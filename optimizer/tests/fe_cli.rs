@@ -1,17 +1,7 @@
 //! The `optimizer modes` command-line contract (issue #2): JSON fields, errors and exit codes.
 
-use std::process::Command;
-
-fn optimizer(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_optimizer"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn spec_path(name: &str) -> String {
-    format!("{}/specs/{name}.toml", env!("CARGO_MANIFEST_DIR"))
-}
+mod common;
+use common::{assert_success, optimizer, spec_path};
 
 #[test]
 fn json_has_the_contract_fields() {
@@ -24,11 +14,7 @@ fn json_has_the_contract_fields() {
         "1,1,65.87,1,12.74",
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     let text = String::from_utf8(out.stdout).unwrap();
     assert_eq!(
         text.trim().lines().count(),
@@ -87,11 +73,7 @@ fn vtk_and_plots_are_written() {
         "--plot",
         plots.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     let text = std::fs::read_to_string(&vtu).unwrap();
     assert!(text.contains("<VTKFile type=\"UnstructuredGrid\"") && text.contains("flex01_"));
     assert!(text.trim_end().ends_with("</VTKFile>"));
@@ -186,11 +168,7 @@ fn the_quarter_path_reports_symmetry_classes_and_matches_full() {
         let mut args = vec!["modes", "--spec", &spec, "--json"];
         args.extend_from_slice(extra);
         let out = optimizer(&args);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        assert_success(&out);
         serde_json::from_slice(&out.stdout).unwrap()
     };
     let quarter = run(&[]);

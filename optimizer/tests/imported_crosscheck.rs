@@ -11,9 +11,9 @@ use optimizer::imported::{control_request, place_imported, place_on_admissible};
 use optimizer::place::resolve_placement;
 use stage_codesign::control::ControlSettings;
 use stage_codesign::placement::place;
-use stage_codesign::reduced::ReducedSettings;
-use stage_fe::modes::{ModalAnalysis, ModalAnalyzer};
+use stage_codesign::ReducedSettings;
 use stage_fe::spec::Spec;
+use stage_fe::{ModalAnalysis, ModalAnalyzer};
 use std::path::{Path, PathBuf};
 
 struct Scratch(PathBuf);

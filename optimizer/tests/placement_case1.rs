@@ -1,10 +1,13 @@
 //! Placement on the paper's case-1 stage: spec `specs/case1-proposed.toml`, whose theta_p is the
 //! paper's optimum [1, 1, 65.87, 1, 12.74] mm (DESIGN.md section 3), analyzed once by the FE model.
 
+mod common;
+use common::assert_success;
+
 use stage_codesign::placement::{place, symmetric_search, PlacementSettings, Search};
 use stage_codesign::ShapeMatrix;
-use stage_fe::modes::{ModalAnalyzer, SurfaceModes};
 use stage_fe::spec::Spec;
+use stage_fe::{ModalAnalyzer, SurfaceModes};
 use std::sync::OnceLock;
 
 const SPEC: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/specs/case1-proposed.toml");
@@ -120,11 +123,7 @@ fn cli_prints_one_json_object() {
         ])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     for side in ["actuators", "sensors"] {
         assert_eq!(v[side].as_array().unwrap().len(), 4);

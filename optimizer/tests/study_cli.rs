@@ -6,16 +6,11 @@
 //! The studies run on a coarser mesh (--element-size-mm) than the specs' 4 mm so the suite stays
 //! short; the claims do not depend on the mesh density.
 
+mod common;
+use common::{assert_success, optimizer};
+
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn optimizer(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_optimizer"))
-        .args(args)
-        .output()
-        .unwrap()
-}
 
 fn temp_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("study-cli-{name}-{}", std::process::id()));
@@ -35,11 +30,7 @@ fn run_study(case: &str, element_size_mm: &str, out_dir: &Path, extra: &[&str]) 
     ];
     args.extend_from_slice(extra);
     let out = optimizer(&args);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     let stdout: Value = serde_json::from_slice(&out.stdout).expect("--json prints study.json");
     let file: Value =
         serde_json::from_str(&std::fs::read_to_string(out_dir.join("study.json")).unwrap())

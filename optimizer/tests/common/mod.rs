@@ -2,6 +2,30 @@
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// Runs the `optimizer` binary with `args` and waits for it.
+pub fn optimizer(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_optimizer"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// Fails the test with the run's stderr unless it succeeded.
+#[track_caller]
+pub fn assert_success(out: &Output) {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// The path of the spec `specs/NAME.toml`.
+pub fn spec_path(name: &str) -> String {
+    format!("{}/specs/{name}.toml", env!("CARGO_MANIFEST_DIR"))
+}
 
 /// case2-proposed on a 20 mm mesh (2 elements through the ribs), swept `from_hz` -> `to_hz` in
 /// `step_hz` steps, written to `dir/coarse-case2.toml`.
