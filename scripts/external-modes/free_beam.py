@@ -21,7 +21,8 @@ import subprocess
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from ribbed_plate import HEX20, E_MPA, NU, RHO_T_MM3, parse_dat  # noqa: E402
+from ribbed_plate import E_MPA, NU, RHO_T_MM3, parse_dat  # noqa: E402
+from stage_solid import HEX20, write_hex20, write_nodes  # noqa: E402  (on the path through ribbed_plate)
 
 L, B, H = 400.0, 20.0, 10.0
 NX, NY, NZ = 20, 2, 1
@@ -52,11 +53,10 @@ def main():
     job = "free_beam"
     with open(os.path.join(work, job + ".inp"), "w") as f:
         f.write("** free-free beam 400 x 20 x 10 mm, scripts/external-modes/free_beam.py; mm, N, t, s\n*NODE\n")
-        for n, (x, y, z) in enumerate(coords, 1):
-            f.write("%d, %.12g, %.12g, %.12g\n" % (n, x, y, z))
+        write_nodes(f, coords)
         f.write("*ELEMENT, TYPE=C3D20R, ELSET=EALL\n")
         for e, nodes in enumerate(elements, 1):
-            f.write("%d, %s,\n%s\n" % (e, ", ".join(map(str, nodes[:15])), ", ".join(map(str, nodes[15:]))))
+            write_hex20(f, e, nodes)
         f.write("*MATERIAL, NAME=AL\n*ELASTIC\n%.10g, %.10g\n*DENSITY\n%.10g\n" % (E_MPA, NU, RHO_T_MM3))
         f.write("*SOLID SECTION, ELSET=EALL, MATERIAL=AL\n")
         f.write("*STEP\n*FREQUENCY, SOLVER=SPOOLES\n10\n*NODE FILE\nU\n*END STEP\n")
