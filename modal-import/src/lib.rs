@@ -1,5 +1,5 @@
 //! Bring your own stage: a modal model computed by an external FE tool, made into the
-//! [`SurfaceModes`](stage_fe::modes::SurfaceModes) that placement, the reduced model and control
+//! [`SurfaceModes`](stage_fe::SurfaceModes) that placement, the reduced model and control
 //! design consume.
 //!
 //! Pipeline: a reader ([`frd`]: CalculiX `.frd`; [`vtu`]: the neutral VTK `.vtu`) gives a

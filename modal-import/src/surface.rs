@@ -1,5 +1,5 @@
 //! The candidate surface of an imported model and the resampling of mode shapes onto the tensor
-//! grid that [`SurfaceModes`](stage_fe::modes::SurfaceModes) (placement, the reduced model) uses.
+//! grid that [`SurfaceModes`](stage_fe::SurfaceModes) (placement, the reduced model) uses.
 //!
 //! Why resample: placement and the reduced model read mode shapes through `SurfaceModes`, a tensor
 //! grid `x_m` x `y_m` with bilinear `w_at`; an imported surface is any set of element faces

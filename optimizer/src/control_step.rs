@@ -5,9 +5,9 @@
 use crate::pictures::control::plot_loop_gains;
 use fmu_stage::design_point::{DesignPoint, Point, Provenance};
 use stage_codesign::control::{design_controllers, ControlReport, ControlSettings};
-use stage_codesign::design::{design_point, write_control_outputs};
-use stage_codesign::reduced::{ReducedModel, ReducedSettings};
-use stage_fe::modes::SurfaceModes;
+use stage_codesign::{design_point, write_control_outputs};
+use stage_codesign::{ReducedModel, ReducedSettings};
+use stage_fe::SurfaceModes;
 use std::path::PathBuf;
 
 /// Everything the control step of the pipeline needs: the modal result, the placed points, the

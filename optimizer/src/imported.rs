@@ -21,7 +21,7 @@ use modal_import::ImportedModel;
 use serde::Serialize;
 use stage_codesign::control::ControlSettings;
 use stage_codesign::placement::{place, place_in, Placement, PlacementSettings, Search};
-use stage_codesign::reduced::ReducedSettings;
+use stage_codesign::ReducedSettings;
 use stage_files::write_atomically;
 use std::path::{Path, PathBuf};
 

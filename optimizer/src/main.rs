@@ -7,7 +7,7 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 #[global_allocator]
-static ALLOCATOR: stage_fe::memory::HugePageAllocator = stage_fe::memory::HugePageAllocator;
+static ALLOCATOR: stage_fe::HugePageAllocator = stage_fe::HugePageAllocator;
 
 /// Structure-and-control co-design of lightweight precision motion stages.
 #[derive(Parser)]

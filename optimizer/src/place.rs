@@ -7,11 +7,11 @@ use fmu_stage::design_point::Point;
 use serde::Serialize;
 use stage_codesign::placement::rerank::{rerank, Rerank, RerankSettings, DEFAULT_CANDIDATES};
 use stage_codesign::placement::{gamma_sweep, place, Placement, PlacementSettings, Search};
-use stage_codesign::reduced::{ReducedModel, ReducedSettings};
-use stage_fe::geometry::StageGeometry;
-use stage_fe::modes::{ModalAnalysis, ModalAnalyzer, SurfaceModes};
-use stage_fe::settings::ControlSpec;
+use stage_codesign::{ReducedModel, ReducedSettings};
 use stage_fe::spec::{Spec, ThetaP};
+use stage_fe::ControlSpec;
+use stage_fe::StageGeometry;
+use stage_fe::{ModalAnalysis, ModalAnalyzer, SurfaceModes};
 use std::path::{Path, PathBuf};
 
 /// Where the modal result comes from.

@@ -16,7 +16,7 @@ use crate::pictures::control::plot_loop_gains;
 use crate::sweep::{self, plan::RangeOverride, SweepOptions};
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
-use stage_codesign::optimize::Method;
+use stage_codesign::Method;
 use stage_fe::spec::Spec;
 use stage_files::write_atomically;
 use std::collections::BTreeMap;
@@ -470,10 +470,9 @@ fn study_design(role: &str, spec: &Spec, spec_path: &Path, run: &ChainRun) -> Re
     result.design_point = Path::new(role).join(&result.design_point);
     result.fmu = Path::new(role).join(&result.fmu);
     let channels = &run.control.channels;
-    let (flexible_coupling, limiting_mode) =
-        stage_codesign::coupling::flexible_coupling(&run.model);
+    let (flexible_coupling, limiting_mode) = stage_codesign::flexible_coupling(&run.model);
     let theta = stage_fe::spec::ThetaP::from_array(result.theta_mm);
-    let magnet_mass_kg = stage_fe::geometry::StageGeometry::new(spec, &theta)?
+    let magnet_mass_kg = stage_fe::StageGeometry::new(spec, &theta)?
         .magnets
         .iter()
         .map(|m| m.size_m().iter().product::<f64>() * m.material.rho_kg_m3)
@@ -491,7 +490,7 @@ fn study_design(role: &str, spec: &Spec, spec_path: &Path, run: &ChainRun) -> Re
             .map(|(name, ch)| (name.clone(), ch.sampled.max_sensitivity))
             .collect(),
         sampled_mimo_stable: run.control.sampled_mimo_stable,
-        flexible_classes: stage_codesign::coupling::model_classes(run.surface(), &run.model)
+        flexible_classes: stage_codesign::model_classes(run.surface(), &run.model)
             .into_iter()
             .zip(&run.model.modes)
             .filter(|(_, m)| m.omega_rad_s > 0.0)
@@ -502,7 +501,7 @@ fn study_design(role: &str, spec: &Spec, spec_path: &Path, run: &ChainRun) -> Re
     })
 }
 
-pub use stage_codesign::coupling::LimitingMode;
+pub use stage_codesign::LimitingMode;
 
 /// The paper's claims (DESIGN.md section 9), checked on our designs.
 fn claims(weight_reduction: f64, designs: &BTreeMap<String, StudyDesign>) -> Vec<Claim> {

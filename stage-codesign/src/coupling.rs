@@ -9,8 +9,8 @@
 
 use crate::reduced::ReducedModel;
 use serde::{Deserialize, Serialize};
-use stage_fe::modes::{SurfaceMode, SurfaceModes};
 use stage_fe::SymmetryClass;
+use stage_fe::{SurfaceMode, SurfaceModes};
 use std::collections::BTreeMap;
 
 /// One uncontrolled flexible mode's weight in one channel.

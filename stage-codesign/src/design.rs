@@ -48,7 +48,8 @@ pub fn write_control_outputs(
 ) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     write_atomically(&dir.join("design-point.json"), point.to_json().as_bytes())?;
-    write_atomically(&dir.join("control.json"), report.to_json().as_bytes())
+    write_atomically(&dir.join("control.json"), report.to_json().as_bytes())?;
+    Ok(())
 }
 
 #[cfg(test)]
@@ -56,7 +57,7 @@ mod tests {
     use super::*;
     use crate::control::{design_controllers, evaluate_design_point, ControlSettings};
     use crate::fixtures::synthetic_model;
-    use stage_fe::settings::DEFAULT_SAMPLE_TIME_S;
+    use stage_fe::DEFAULT_SAMPLE_TIME_S;
 
     #[test]
     fn designed_point_validates_round_trips_and_re_evaluates_identically() {

@@ -4,7 +4,7 @@
 
 use crate::reduced::{ReducedModel, ReducedSettings};
 use fmu_stage::design_point::Point;
-use stage_fe::modes::{SurfaceMode, SurfaceModes};
+use stage_fe::{SurfaceMode, SurfaceModes};
 
 pub use crate::placement::synthetic::plate_modes;
 

@@ -1,29 +1,37 @@
 //! Structure-and-control co-design on top of the FE modes (`stage-fe`): the stages between the
 //! modal analysis and the FMU.
 //!
-//! - [`reduced`]: the reduced modal model of the placed actuators and sensors (B, C, decoupling),
+//! - `reduced`: the reduced modal model of the placed actuators and sensors (B, C, decoupling),
 //! - [`placement`]: actuator/sensor placement by modal gramians, with the certified convex bound
-//!   ([`conic`]: the one place clarabel runs),
+//!   (`conic`: the one place clarabel runs),
 //! - [`control`]: channel controller tuning, loop analysis, closed-loop poles, sampled-data
 //!   evaluation and the robust bandwidth search,
-//! - [`coupling`]: how the uncontrolled modes enter the channels, and a mode's symmetry class,
-//! - [`design`]: the design point (the FMU's input) of a reduced model and its controllers,
-//! - [`optimize`]: geometry optimization (paper eq. 2) by SLP or COBYLA.
+//! - `coupling`: how the uncontrolled modes enter the channels, and a mode's symmetry class,
+//! - `design`: the design point (the FMU's input) of a reduced model and its controllers,
+//! - `optimize`: geometry optimization (paper eq. 2) by SLP or COBYLA.
 
-pub mod conic;
+// The public surface; the stage modules are private, except `control` and `placement`, the two
+// namespaces the tool uses with many items (each a facade over its own private sections).
+pub use control::{design_controllers, ControlDesign, ControlReport, ControlSettings};
+pub use coupling::{flexible_coupling, mode_class, model_classes, ChannelCouplings, LimitingMode};
+pub use design::{design_point, write_control_outputs};
+pub use optimize::{
+    eigenvalue_sensitivities_with, optimize_geometry, EvaluatedDesign, Method, OptimizationResult,
+    OptimizationSpec, OptimizeSettings,
+};
+pub use placement::{place, Placement};
+pub use reduced::{
+    ChannelInfo, ModalPlant, ReducedModel, ReducedSettings, RetainedMode, StateSpace,
+};
+pub use shapes::ShapeMatrix;
+
+mod conic;
 pub mod control;
-pub mod coupling;
-pub mod design;
+mod coupling;
+mod design;
 #[doc(hidden)]
 pub mod fixtures;
-pub mod optimize;
+mod optimize;
 pub mod placement;
-pub mod reduced;
-pub mod shapes;
-
-pub use control::{design_controllers, ControlDesign, ControlReport, ControlSettings};
-pub use design::{design_point, write_control_outputs};
-pub use optimize::{optimize_geometry, OptimizationResult, OptimizeSettings};
-pub use placement::{place, Placement};
-pub use reduced::{ModalPlant, ReducedModel, ReducedSettings};
-pub use shapes::ShapeMatrix;
+mod reduced;
+mod shapes;

@@ -15,11 +15,11 @@
 
 use anyhow::{anyhow, bail, Context, Result};
 use serde::Serialize;
-use stage_fe::geometry::StageGeometry;
-use stage_fe::mesh::{Mesh, MeshTopology};
-use stage_fe::modes::{EigenStep, EigenStepFactory, ModalAnalysis, ModalAnalyzer};
-pub use stage_fe::settings::{Method, OptimizationSpec};
 use stage_fe::spec::{Spec, ThetaP, THETA_NAMES};
+use stage_fe::StageGeometry;
+use stage_fe::{EigenStep, EigenStepFactory, ModalAnalysis, ModalAnalyzer};
+use stage_fe::{Mesh, MeshTopology};
+pub use stage_fe::{Method, OptimizationSpec};
 use std::cell::RefCell;
 use std::sync::Arc;
 use std::time::Instant;
@@ -165,7 +165,7 @@ pub struct OptimizationResult {
     pub status: String,
     /// The top-surface modes of the re-analyzed optimum (what placement and control start from).
     #[serde(skip)]
-    pub optimum_surface: stage_fe::modes::SurfaceModes,
+    pub optimum_surface: stage_fe::SurfaceModes,
 }
 
 /// The problem in scaled variables, with an FE evaluator that counts and caches.

@@ -11,7 +11,7 @@
 //! candidate), and a general k-of-N selection (exhaustive when small, greedy + 1-exchange otherwise)
 //! with an upper bound from a Boolean relaxation solved by clarabel ([`relaxation`]).
 
-pub mod relaxation;
+mod relaxation;
 pub mod rerank;
 pub(crate) mod synthetic;
 
@@ -20,8 +20,8 @@ use anyhow::{bail, ensure, Context, Result};
 use fmu_stage::design_point::Point;
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
-use stage_fe::modes::{SurfaceMode, SurfaceModes};
-pub use stage_fe::settings::{PlacementSettings, Rect, Search};
+pub use stage_fe::{PlacementSettings, Rect, Search};
+use stage_fe::{SurfaceMode, SurfaceModes};
 
 /// Controllability gramian of one flexible mode (paper eq. 5): ||phi_i(points)||^2 / (4 zeta omega).
 ///

@@ -2,7 +2,7 @@
 //! A trait on the FE crate's [`SurfaceModes`], since B and C are the reduced model's.
 
 use fmu_stage::design_point::Point;
-use stage_fe::modes::{SurfaceMode, SurfaceModes};
+use stage_fe::{SurfaceMode, SurfaceModes};
 
 /// The vertical displacement of mode shapes at surface points.
 pub trait ShapeMatrix {

@@ -1,13 +1,11 @@
 //! Geometry optimization (paper eq. 2, DESIGN.md section 9) on a coarse mesh with the
 //! production sparse eigen-solver (the sensitivities are checked against its full re-analyses).
 
-use stage_codesign::optimize::{
-    eigenvalue_sensitivities_with, optimize_geometry, Method, OptimizeSettings,
-};
-use stage_fe::geometry::StageGeometry;
-use stage_fe::mesh::MeshTopology;
-use stage_fe::modes::{sparse_solver, ModalAnalyzer};
+use stage_codesign::{eigenvalue_sensitivities_with, optimize_geometry, Method, OptimizeSettings};
 use stage_fe::spec::{Spec, ThetaP};
+use stage_fe::MeshTopology;
+use stage_fe::StageGeometry;
+use stage_fe::{sparse_solver, ModalAnalyzer};
 
 /// A case spec on a coarse mesh (seconds per analysis in the dev profile).
 fn coarse_spec(name: &str) -> Spec {

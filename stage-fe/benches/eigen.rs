@@ -8,8 +8,8 @@
 use std::time::Instant;
 
 use faer::Par;
-use stage_fe::eigen::pencils::{q1_vector_laplacian, q1_vector_null_space};
-use stage_fe::eigen::{EigenPairs, EigenSettings, SparseEigenSolver};
+use stage_fe::pencils::{q1_vector_laplacian, q1_vector_null_space};
+use stage_fe::{EigenPairs, EigenSettings, SparseEigenSolver};
 
 fn report(label: &str, pairs: &EigenPairs, wall_s: f64, exact: &[f64]) {
     let worst_rel = (pairs.n_rigid.max(6)..pairs.eigenvalues.len())

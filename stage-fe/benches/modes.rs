@@ -7,14 +7,14 @@
 //! Run: `cargo bench -p stage-fe --bench modes` (or `bash scripts/bench-modes.sh`);
 //! `MODES_BENCH_REPS=5` for more repetitions.
 
-use stage_fe::modes::{ModalAnalysis, ModalAnalyzer};
 use stage_fe::spec::{ModelChoice, Spec, ThetaP};
+use stage_fe::{ModalAnalysis, ModalAnalyzer};
 use std::process::Command;
 use std::time::Instant;
 
 // The allocator of the `optimizer` binary, so the figures match the CLI.
 #[global_allocator]
-static ALLOCATOR: stage_fe::memory::HugePageAllocator = stage_fe::memory::HugePageAllocator;
+static ALLOCATOR: stage_fe::HugePageAllocator = stage_fe::HugePageAllocator;
 
 const CHILD_ENV: &str = "MODES_BENCH_CHILD";
 

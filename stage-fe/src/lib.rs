@@ -7,27 +7,40 @@
 //! No optimizer, plotting or FMU loading here: `cargo tree -p stage-fe` shows no clarabel,
 //! plotters or libloading.
 
-pub mod assembly;
-pub mod eigen;
-pub mod geometry;
-pub mod memory;
-pub mod mesh;
-pub mod modes;
-pub mod settings;
-pub mod solid;
-pub mod spec;
-pub mod symmetry;
-pub mod vtk;
-
-pub use assembly::{AssemblyPattern, SystemMatrices};
-pub use eigen::{EigenError, EigenSettings, SolveWorkspace, SparseEigenSolver};
-pub use geometry::StageGeometry;
-pub use mesh::{Mesh, MeshModel, MeshTopology};
+// The public surface, in pipeline order; the modules themselves are private. `spec` stays a
+// public namespace: it is the whole TOML schema, every section type of it.
+pub use assembly::{AssemblyPattern, SystemMatrices, NODE_DOFS};
+pub use eigen::{
+    EigenError, EigenPairs, EigenSettings, Shift, SolveStats, SolveWorkspace, SparseEigenSolver,
+};
+pub use geometry::{MagnetBody, MassProperties, Rib, RibPlane, StageGeometry};
+pub use memory::HugePageAllocator;
+pub use mesh::{Element, Mesh, MeshModel, MeshTopology, SurfaceGrid};
 pub use modes::{
     sparse_solver, EigenSolution, EigenStep, EigenStepFactory, FullView, ModalAnalysis,
     ModalAnalyzer, ModeRef, ModelPart, ModesSummary, SolvedModel, SurfaceMode, SurfaceModes,
+    Timings,
 };
-pub use settings::{ControlSpec, Method, OptimizationSpec, PlacementSettings, Rect, Search};
-pub use spec::{ModelChoice, Spec, ThetaP, THETA_NAMES};
+pub use settings::{
+    ControlSpec, Method, OptimizationSpec, PlacementSettings, Rect, Search, DEFAULT_SAMPLE_TIME_S,
+};
+pub use solid::SolidMaterial;
+pub use spec::{ModelChoice, Spec, SweepSpec, ThetaBounds, ThetaP, THETA_NAMES};
 pub use symmetry::SymmetryClass;
 pub use vtk::write_vtu;
+
+/// Test pencils of the eigen-solver (its unit tests and `benches/eigen.rs`); not part of the API.
+#[doc(hidden)]
+pub use eigen::pencils;
+
+mod assembly;
+mod eigen;
+mod geometry;
+mod memory;
+mod mesh;
+mod modes;
+mod settings;
+mod solid;
+pub mod spec;
+mod symmetry;
+mod vtk;

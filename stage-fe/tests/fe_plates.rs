@@ -6,9 +6,9 @@ mod fe_support;
 
 use faer::Mat;
 use fe_support::{rel_err, subspace_modes};
-use stage_fe::assembly::{AssemblyPattern, SystemMatrices};
-use stage_fe::mesh::Mesh;
-use stage_fe::solid::SolidMaterial;
+use stage_fe::Mesh;
+use stage_fe::SolidMaterial;
+use stage_fe::{AssemblyPattern, SystemMatrices};
 use std::f64::consts::PI;
 
 struct Solved {

@@ -9,8 +9,8 @@
 //! solid model at every design, and the FE mass equal to the closed form.
 
 use serde_json::Value;
-use stage_fe::modes::ModalAnalyzer;
 use stage_fe::spec::{Spec, ThetaP};
+use stage_fe::ModalAnalyzer;
 
 const TOLERANCE: f64 = 0.02;
 const CHECKED_MODES: usize = 6;

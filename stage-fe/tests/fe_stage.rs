@@ -4,8 +4,8 @@
 mod fe_support;
 
 use faer::Mat;
-use stage_fe::modes::{ModalAnalysis, ModalAnalyzer};
 use stage_fe::spec::{Spec, ThetaP};
+use stage_fe::{ModalAnalysis, ModalAnalyzer};
 
 fn spec(name: &str) -> Spec {
     Spec::load(format!(
@@ -194,12 +194,12 @@ fn thick_plate_with_tall_ribs_converges_in_one_run() {
     // restart at step 11, so the solver ran all 60 block steps, failed, and only the production
     // step's retry (a larger basis) converged: 8.4 s instead of 2. Reference for "converged": the
     // solver's own true residual check against K and M, the rigid basis deflated.
-    use stage_fe::assembly::AssemblyPattern;
-    use stage_fe::eigen::{EigenSettings, SparseEigenSolver};
+    use stage_fe::AssemblyPattern;
+    use stage_fe::{EigenSettings, SparseEigenSolver};
     let s = spec("case1-proposed");
     let theta = ThetaP::from_array([4.562, 2.358, 91.603, 1.652, 32.617]);
-    let geometry = stage_fe::geometry::StageGeometry::new(&s, &theta).unwrap();
-    let mesh = stage_fe::mesh::MeshTopology::new(&geometry, &s.mesh)
+    let geometry = stage_fe::StageGeometry::new(&s, &theta).unwrap();
+    let mesh = stage_fe::MeshTopology::new(&geometry, &s.mesh)
         .mesh(&geometry)
         .unwrap();
     let pattern = AssemblyPattern::new(&mesh);

@@ -7,7 +7,7 @@ use optimizer::pictures::control::plot_loop_gains;
 use optimizer::place::{analyze_spec, place_for_control};
 use stage_codesign::control::ControlSettings;
 use stage_codesign::placement::rerank::{Rerank, DEFAULT_CANDIDATES};
-use stage_codesign::reduced::ReducedSettings;
+use stage_codesign::ReducedSettings;
 use std::path::PathBuf;
 
 // The arguments of `optimizer control`.

@@ -2,10 +2,10 @@
 
 use anyhow::Result;
 use optimizer::pictures::mode_shapes::plot_flexible_modes;
-use stage_fe::modes::{
+use stage_fe::spec::{ModelChoice, Spec, ThetaP};
+use stage_fe::{
     sparse_solver, EigenStep, EigenStepFactory, ModalAnalyzer, ModesSummary, SolvedModel,
 };
-use stage_fe::spec::{ModelChoice, Spec, ThetaP};
 use std::time::Instant;
 
 // The arguments of `optimizer modes`.
@@ -94,7 +94,7 @@ pub fn run_modes_with<S: EigenStep>(
         eprintln!("note: the design is not mirror-symmetric about x = 0 and y = 0; solved the whole stage");
     }
     if let Some(path) = &opts.vtk {
-        stage_fe::vtk::write_vtu(path, &analysis)?;
+        stage_fe::write_vtu(path, &analysis)?;
     }
     let plots = match &opts.plot {
         Some(dir) => plot_flexible_modes(&analysis.surface, dir, PLOTTED_MODES)?,

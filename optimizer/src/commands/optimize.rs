@@ -1,8 +1,8 @@
 //! `optimizer optimize`: geometry optimization (paper eq. 2) of one spec.
 
 use anyhow::{anyhow, Result};
-use stage_codesign::optimize::{optimize_geometry, Method, OptimizationResult, OptimizeSettings};
-use stage_fe::modes::sparse_solver;
+use stage_codesign::{optimize_geometry, Method, OptimizationResult, OptimizeSettings};
+use stage_fe::sparse_solver;
 use stage_fe::spec::Spec;
 
 // The arguments of `optimizer optimize`.

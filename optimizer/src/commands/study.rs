@@ -1,6 +1,6 @@
 //! `optimizer study`: a case study end to end.
 
-use stage_codesign::optimize::Method;
+use stage_codesign::Method;
 
 // The arguments of `optimizer study`.
 #[derive(clap::Args)]

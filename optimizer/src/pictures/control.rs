@@ -5,7 +5,7 @@ use anyhow::{ensure, Context};
 use fmu_stage::design_point::DesignPoint;
 use nalgebra::Complex;
 use stage_codesign::control::*;
-use stage_codesign::reduced::{ModalPlant, ReducedModel};
+use stage_codesign::{ModalPlant, ReducedModel};
 use std::f64::consts::PI;
 use std::path::Path;
 
@@ -339,7 +339,7 @@ mod tests {
     #[test]
     fn pictures_overlay_proposed_and_baseline() {
         use stage_codesign::fixtures::{corner_points, synthetic_surface};
-        use stage_codesign::reduced::ReducedSettings;
+        use stage_codesign::ReducedSettings;
         let surface = synthetic_surface();
         let reduced = ReducedSettings::default().with_n_flexible(5);
         let proposed = stage_codesign::fixtures::synthetic_model();
@@ -359,7 +359,7 @@ mod tests {
                 let design =
                     design_controllers(model, &vec![*target; model.n_channels()], &settings)
                         .unwrap();
-                stage_codesign::design::design_point(
+                stage_codesign::design_point(
                     "p",
                     model,
                     &design.controllers,

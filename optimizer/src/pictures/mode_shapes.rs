@@ -4,7 +4,7 @@
 use crate::pictures::{write_png, Canvas, FONT};
 use anyhow::{anyhow, Result};
 use plotters::prelude::*;
-use stage_fe::modes::{SurfaceMode, SurfaceModes};
+use stage_fe::{SurfaceMode, SurfaceModes};
 use std::path::{Path, PathBuf};
 
 /// Writes `flex01.png`, ... for the first `count` flexible modes into `dir`; returns the paths.

@@ -5,7 +5,7 @@ use crate::pictures::{write_png, FONT};
 use anyhow::{anyhow, Result};
 use plotters::prelude::*;
 use stage_codesign::placement::{Candidates, Placement, PlacementSettings};
-use stage_fe::modes::{SurfaceMode, SurfaceModes};
+use stage_fe::{SurfaceMode, SurfaceModes};
 use std::path::Path;
 
 /// A straight piece of a contour line, (x, y) in metres.

@@ -28,7 +28,7 @@ use crate::reduced::{ReducedModel, ReducedSettings};
 use anyhow::{ensure, Result};
 use fmu_stage::design_point::Point;
 use serde::{Deserialize, Serialize};
-use stage_fe::modes::SurfaceModes;
+use stage_fe::SurfaceModes;
 use std::collections::BTreeMap;
 use std::f64::consts::PI;
 

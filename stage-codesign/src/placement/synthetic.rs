@@ -5,7 +5,7 @@
 //! mass-normalized on the lumped grid. The frequencies are prescribed (case-1-like: 38 Hz, then
 //! >= 500 Hz); only the shapes' symmetries matter to the tests.
 
-use stage_fe::modes::{SurfaceMode, SurfaceModes};
+use stage_fe::{SurfaceMode, SurfaceModes};
 
 /// Free-free beam function k on xi in [0, 1]: 0 = rigid translation, 1 = rigid rotation,
 /// 2, 3 = first two elastic modes.

@@ -4,7 +4,7 @@
 
 use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
 use faer::{Mat, Par, Side};
-use stage_fe::assembly::SystemMatrices;
+use stage_fe::SystemMatrices;
 
 /// All eigenpairs of K phi = lambda M phi, ascending, M-orthonormal: dense shift-invert
 /// (K - sigma M = L L^T, eigen of L^-1 M L^-T), valid with a singular M.
@@ -105,7 +105,7 @@ fn small_generalized(k: &Mat<f64>, m: &Mat<f64>) -> (Vec<f64>, Mat<f64>) {
 /// The reference subspace iteration as a modal-analysis eigen step.
 pub struct ReferenceSolver;
 
-impl stage_fe::modes::EigenStep for ReferenceSolver {
+impl stage_fe::EigenStep for ReferenceSolver {
     type Workspace = ();
 
     fn solve(
@@ -115,11 +115,11 @@ impl stage_fe::modes::EigenStep for ReferenceSolver {
         n_modes: usize,
         _rigid_basis: faer::MatRef<'_, f64>,
         _warm_start: Option<faer::MatRef<'_, f64>>,
-    ) -> anyhow::Result<stage_fe::modes::EigenSolution> {
+    ) -> anyhow::Result<stage_fe::EigenSolution> {
         // Shift at about -(2 pi 1 Hz)^2: K - sigma M is positive definite, the rigid modes stay
         // well separated from the flexible ones.
         let (eigenvalues, vectors) = subspace_modes(system, n_modes, -40.0);
-        Ok(stage_fe::modes::EigenSolution {
+        Ok(stage_fe::EigenSolution {
             eigenvalues,
             vectors,
             factorization_s: 0.0,
@@ -128,7 +128,7 @@ impl stage_fe::modes::EigenStep for ReferenceSolver {
 }
 
 pub fn reference_factory(
-    _: &stage_fe::assembly::AssemblyPattern,
+    _: &stage_fe::AssemblyPattern,
     _: usize,
 ) -> anyhow::Result<ReferenceSolver> {
     Ok(ReferenceSolver)
