@@ -8,12 +8,32 @@
 //! model) -> this crate (FMU export, validation, study, sweep), with `fmi-host` (FMU import,
 //! simulation, co-simulation) beside it.
 
-pub mod control_step;
+// The public surface, for the binary (`main.rs`, `commands/`) and the integration tests: the
+// stages' entry points are re-exported here from private modules; `cosim`, `imported` and `sweep`
+// stay namespaces, each the whole API of its command (`sweep::plan`, `sweep::store`,
+// `cosim::example`, ...). Three command entry points are renamed so that they read at the root.
+pub use control_step::{run_control, ControlOutcome, ControlRequest};
+pub use export::{export_fmu, fmu_binary, fmu_entries, write_fmu};
+pub use pictures::{control::plot_loop_gains, mode_shapes::plot_flexible_modes};
+pub use place::{
+    analyze_spec, parse_gammas, place_for_control, print_rerank, resolve_placement,
+    run as run_place, ModesSource, PlaceRequest,
+};
+pub use study::{
+    design_chain, run_design_chain, run_study, summary as study_summary, ChainOptions,
+    ChainOverrides, ChainRun, ChannelResult, DesignResult, StudyReport, StudyRequest,
+};
+pub use validation::{
+    run_cli as run_validate_fmu, stepping_check, validate_fmu, ClosedLoop, FmuReport,
+    SteppingSettings,
+};
+
+mod control_step;
 pub mod cosim;
-pub mod export;
+mod export;
 pub mod imported;
-pub mod pictures;
-pub mod place;
-pub mod study;
+mod pictures;
+mod place;
+mod study;
 pub mod sweep;
-pub mod validation;
+mod validation;

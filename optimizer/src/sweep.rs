@@ -13,9 +13,9 @@
 //! the task directories and reports what is missing ([`report`]).
 
 pub mod plan;
-pub mod plots;
-pub mod report;
-pub mod select;
+pub(crate) mod plots;
+pub(crate) mod report;
+pub(crate) mod select;
 pub mod store;
 
 pub use crate::study::{ChainOptions, ChannelResult, DesignResult};

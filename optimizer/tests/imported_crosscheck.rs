@@ -6,9 +6,9 @@
 use modal_import::model::{MassSpec, ModalModelSpec, SurfaceSpec, Units};
 use modal_import::vtu::{self, ModeOut};
 use modal_import::{Cell, CellKind};
-use optimizer::control_step::{run_control, ControlRequest};
 use optimizer::imported::{control_request, place_imported, place_on_admissible};
-use optimizer::place::resolve_placement;
+use optimizer::resolve_placement;
+use optimizer::{run_control, ControlRequest};
 use stage_codesign::control::ControlSettings;
 use stage_codesign::placement::place;
 use stage_codesign::ReducedSettings;

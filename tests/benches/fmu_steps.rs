@@ -9,7 +9,7 @@ use fmi_host::Fmu;
 use fmi_host::{write_zip_atomically, TempDir};
 use fmu_stage::design_point::DesignPoint;
 use model_description::Causality;
-use optimizer::export::{fmu_binary, fmu_entries};
+use optimizer::{fmu_binary, fmu_entries};
 use std::time::Instant;
 
 fn main() {

@@ -7,7 +7,7 @@ use fmi_host::Binary;
 use fmi_host::Fmu;
 use fmi_host::{binary_entry, DESIGN_ENTRY, MODEL_DESCRIPTION};
 use fmi_host::{simulate, InputTable, SimulationSettings};
-use optimizer::validation::{validate_fmu, SteppingSettings};
+use optimizer::{validate_fmu, SteppingSettings};
 
 fn open_error(path: &std::path::Path) -> String {
     format!("{:#}", Fmu::open(path).err().expect("opening must fail"))
@@ -167,29 +167,26 @@ fn export_and_validate_cli_report_failures() {
     let design = scratch.dir.path().join("design.json");
     std::fs::write(&design, fixture().to_json()).unwrap();
     let out = scratch.dir.path().join("stage.fmu");
-    optimizer::export::export_fmu(&design, &out).unwrap();
+    optimizer::export_fmu(&design, &out).unwrap();
     // validate-fmu: success returns Ok (exit 0), a broken FMU an error (exit 1).
-    optimizer::validation::run_cli(&out, true).unwrap();
+    optimizer::run_validate_fmu(&out, true).unwrap();
     let junk = scratch.dir.path().join("junk.fmu");
     std::fs::write(&junk, b"junk").unwrap();
     let message = format!(
         "{:#}",
-        optimizer::validation::run_cli(&junk, false).unwrap_err()
+        optimizer::run_validate_fmu(&junk, false).unwrap_err()
     );
     assert!(message.contains("failed validation"), "{message}");
     // export-fmu: the output must be a .fmu; a broken design point is named.
     let message = format!(
         "{:#}",
-        optimizer::export::export_fmu(&design, &scratch.dir.path().join("x.zip")).unwrap_err()
+        optimizer::export_fmu(&design, &scratch.dir.path().join("x.zip")).unwrap_err()
     );
     assert!(message.contains("must end in .fmu"), "{message}");
     let mut broken = fixture();
     broken.t_u.pop();
     std::fs::write(&design, broken.to_json()).unwrap();
-    let message = format!(
-        "{:#}",
-        optimizer::export::export_fmu(&design, &out).unwrap_err()
-    );
+    let message = format!("{:#}", optimizer::export_fmu(&design, &out).unwrap_err());
     assert!(message.contains("t_u"), "{message}");
 }
 
@@ -319,7 +316,7 @@ fn symlink_entries_are_refused_by_validate_and_simulate() {
 // Issue 17 item 7: export-fmu wrote FMUs its own validation refuses.
 #[test]
 fn export_refuses_design_points_validation_would_refuse() {
-    let binary = optimizer::export::fmu_binary().unwrap();
+    let binary = optimizer::fmu_binary().unwrap();
     let mut renamed = fixture();
     renamed.channels[0].name = "zz".into();
     let mut doubled = fixture();
@@ -334,7 +331,7 @@ fn export_refuses_design_points_validation_would_refuse() {
         ("zeta", damped, "MAX_ZETA"),
         ("omega", fast, "MAX_OMEGA_RAD_S"),
     ] {
-        let err = optimizer::export::fmu_entries(&point, &binary)
+        let err = optimizer::fmu_entries(&point, &binary)
             .err()
             .unwrap_or_else(|| panic!("{name} exported"))
             .to_string();

@@ -1,5 +1,5 @@
 //! The FMU's step responses (through the Rust importer) against the independent continuous-time
-//! closed loop of `optimizer::validation` (nalgebra matrix exponential of all modes + the
+//! closed loop of `optimizer::stepping_check` (nalgebra matrix exponential of all modes + the
 //! continuous controllers).
 
 mod common;
@@ -7,7 +7,7 @@ mod common;
 use common::{fixture, fixture_with_sample_time, Scratch};
 use fmi_host::setpoint_step;
 use fmi_host::Fmu;
-use optimizer::validation::{stepping_check, ClosedLoop, SteppingSettings};
+use optimizer::{stepping_check, ClosedLoop, SteppingSettings};
 
 fn z_error(scratch: &Scratch, sample_time_s: f64) -> f64 {
     let point = fixture_with_sample_time(sample_time_s);

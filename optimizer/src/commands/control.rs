@@ -2,9 +2,9 @@
 
 use anyhow::Context as _;
 use fmu_stage::design_point::{DesignPoint, Provenance};
-use optimizer::control_step::{run_control, ControlOutcome, ControlRequest};
-use optimizer::pictures::control::plot_loop_gains;
-use optimizer::place::{analyze_spec, place_for_control};
+use optimizer::plot_loop_gains;
+use optimizer::{analyze_spec, place_for_control};
+use optimizer::{run_control, ControlOutcome, ControlRequest};
 use stage_codesign::control::ControlSettings;
 use stage_codesign::placement::rerank::{Rerank, DEFAULT_CANDIDATES};
 use stage_codesign::ReducedSettings;
@@ -51,7 +51,7 @@ pub fn run(args: ControlArgs) -> anyhow::Result<()> {
     };
     let (outcome, reranked) = run_control_command(&command)?;
     if let Some(rr) = &reranked {
-        optimizer::place::print_rerank(rr);
+        optimizer::print_rerank(rr);
     }
     print!("{}", outcome.report.summary());
     println!("wrote {}", command.out_dir.display());

@@ -18,13 +18,13 @@ pub struct ExportFmuArgs {
 /// Runs `optimizer export-fmu`.
 pub fn run(args: ExportFmuArgs) -> anyhow::Result<()> {
     match (&args.design, &args.modes) {
-        (Some(design), _) => optimizer::export::export_fmu(design, &args.output),
+        (Some(design), _) => optimizer::export_fmu(design, &args.output),
         (None, Some(modes)) => {
             let model = optimizer::imported::load(modes)?;
             let placement = optimizer::imported::place_imported(&model, &model.placement)?;
             let request = optimizer::imported::control_request(&model, &placement, None);
-            let outcome = optimizer::control_step::run_control(&request)?;
-            optimizer::export::write_fmu(&outcome.point, &args.output)
+            let outcome = optimizer::run_control(&request)?;
+            optimizer::write_fmu(&outcome.point, &args.output)
         }
         (None, None) => anyhow::bail!("export-fmu needs a design point or --modes"),
     }

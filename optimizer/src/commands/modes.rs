@@ -1,7 +1,7 @@
 //! `optimizer modes`: FE free-free modes of one design, with the VTK file and mode pictures.
 
 use anyhow::Result;
-use optimizer::pictures::mode_shapes::plot_flexible_modes;
+use optimizer::plot_flexible_modes;
 use stage_fe::spec::{ModelChoice, Spec, ThetaP};
 use stage_fe::{
     sparse_solver, EigenStep, EigenStepFactory, ModalAnalyzer, ModesSummary, SolvedModel,

@@ -1,6 +1,6 @@
 //! `optimizer place`: actuator/sensor placement on one design (or a modal result file).
 
-use optimizer::place::{parse_gammas, ModesSource, PlaceRequest};
+use optimizer::{parse_gammas, ModesSource, PlaceRequest};
 
 // The arguments of `optimizer place`.
 #[derive(clap::Args)]
@@ -65,5 +65,5 @@ impl PlaceArgs {
 
 /// Runs `optimizer place`.
 pub fn run(args: PlaceArgs) -> anyhow::Result<()> {
-    optimizer::place::run(&args.into_request()?)
+    optimizer::run_place(&args.into_request()?)
 }

@@ -74,7 +74,7 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
         );
         return Ok(());
     }
-    let request = optimizer::study::StudyRequest {
+    let request = optimizer::StudyRequest {
         source: args
             .case
             .ok_or_else(|| anyhow::anyhow!("study needs a case or --modes"))?,
@@ -89,7 +89,7 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
         },
         rerank_candidates: args.rerank,
     };
-    let report = optimizer::study::run_study(&request)?;
-    print!("{}", optimizer::study::summary(&report, args.json)?);
+    let report = optimizer::run_study(&request)?;
+    print!("{}", optimizer::study_summary(&report, args.json)?);
     Ok(())
 }

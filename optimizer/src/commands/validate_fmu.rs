@@ -11,5 +11,5 @@ pub struct ValidateFmuArgs {
 
 /// Runs `optimizer validate-fmu`.
 pub fn run(args: ValidateFmuArgs) -> anyhow::Result<()> {
-    optimizer::validation::run_cli(&args.fmu, args.json)
+    optimizer::run_validate_fmu(&args.fmu, args.json)
 }

@@ -3,7 +3,7 @@
 
 use fmi_host::{write_zip_atomically, TempDir};
 use fmu_stage::design_point::DesignPoint;
-use optimizer::export::{fmu_binary, fmu_entries};
+use optimizer::{fmu_binary, fmu_entries};
 use std::path::PathBuf;
 
 /// `tests/fixtures/design-point.json` (derived in tests/fixture.rs).
