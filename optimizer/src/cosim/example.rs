@@ -71,7 +71,7 @@ pub fn drive_fmu_entries(binary: &[u8]) -> Result<Vec<(String, Vec<u8>)>> {
     let description = fmu_drive::variables::model_description();
     description
         .validate()
-        .map_err(|e| anyhow!("the drive's model description is invalid: {e}"))?;
+        .context("the drive's model description is invalid")?;
     let xml = model_description::write(&description)?;
     Ok(vec![
         (MODEL_DESCRIPTION.to_string(), xml.into_bytes()),

@@ -2,7 +2,7 @@
 //! negative, red positive) with the nodal lines (w = 0) in black.
 
 use crate::pictures::{write_png, Canvas, FONT};
-use anyhow::{anyhow, Result};
+use anyhow::{anyhow, Context, Result};
 use plotters::prelude::*;
 use stage_fe::{SurfaceMode, SurfaceModes};
 use std::path::{Path, PathBuf};
@@ -13,7 +13,7 @@ pub fn plot_flexible_modes(
     dir: &Path,
     count: usize,
 ) -> Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(dir).map_err(|e| anyhow!("cannot create {}: {e}", dir.display()))?;
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let mut paths = Vec::new();
     for (i, mode) in surface.flexible.iter().take(count).enumerate() {
         let path = dir.join(format!("flex{:02}.png", i + 1));
