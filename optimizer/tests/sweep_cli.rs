@@ -4,6 +4,7 @@
 //! the mass does not increase as omega_high falls.
 
 mod common;
+use common::lines;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -28,14 +29,6 @@ fn sweep(spec: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
         .args(extra)
         .output()
         .unwrap()
-}
-
-fn lines(path: &Path) -> Vec<String> {
-    std::fs::read_to_string(path)
-        .unwrap_or_default()
-        .lines()
-        .map(String::from)
-        .collect()
 }
 
 #[test]

@@ -15,6 +15,7 @@
 //! It compares runs with each other, never with fixed numbers.
 
 mod common;
+use common::lines;
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -177,14 +178,6 @@ fn logs(out: &Path) -> String {
 /// case2-proposed on a 20 mm mesh, 450 -> 300 Hz in 50 Hz steps (4 points).
 fn fixture(dir: &Path) -> PathBuf {
     common::coarse_case2_spec(dir, 450.0, 300.0, 50.0)
-}
-
-fn lines(path: &Path) -> Vec<String> {
-    std::fs::read_to_string(path)
-        .unwrap_or_default()
-        .lines()
-        .map(String::from)
-        .collect()
 }
 
 /// The records of a sweep directory by point index, without the run-dependent `seconds`.

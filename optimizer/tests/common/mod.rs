@@ -22,6 +22,15 @@ pub fn assert_success(out: &Output) {
     );
 }
 
+/// The lines of the text file at `path` (none when it does not exist yet).
+pub fn lines(path: &Path) -> Vec<String> {
+    std::fs::read_to_string(path)
+        .unwrap_or_default()
+        .lines()
+        .map(String::from)
+        .collect()
+}
+
 /// The path of the spec `specs/NAME.toml`.
 pub fn spec_path(name: &str) -> String {
     format!("{}/specs/{name}.toml", env!("CARGO_MANIFEST_DIR"))
