@@ -346,7 +346,7 @@ impl Default for ModesSpec {
 impl Spec {
     /// Parses and validates a spec from TOML text.
     pub fn from_toml_str(text: &str) -> Result<Self> {
-        let spec: Spec = toml::from_str(text).map_err(|e| anyhow::anyhow!("invalid spec: {e}"))?;
+        let spec: Spec = toml::from_str(text).context("invalid spec")?;
         spec.validate()?;
         Ok(spec)
     }

@@ -11,7 +11,7 @@ const RETRY_BASIS_PER_MODE: usize = 8;
 /// Residual tolerance of the retry relative to the settings' tolerance.
 const RETRY_TOL_FACTOR: f64 = 10.0;
 use crate::spec::Spec;
-use anyhow::{anyhow, Result};
+use anyhow::{Context, Result};
 use faer::MatRef;
 
 impl EigenStep for SparseEigenSolver {
@@ -27,8 +27,7 @@ impl EigenStep for SparseEigenSolver {
     ) -> Result<EigenSolution> {
         if self.settings().n_modes != n_modes {
             let settings = self.settings().clone().n_modes(n_modes);
-            self.set_settings(settings)
-                .map_err(|e| anyhow!("eigen-solver: {e}"))?;
+            self.set_settings(settings).context("eigen-solver")?;
         }
         let k = system.k.as_ref();
         let m = system.m.as_ref();
@@ -49,16 +48,14 @@ impl EigenStep for SparseEigenSolver {
                     .max_basis(2 * RETRY_BASIS_PER_MODE * original.n_modes)
                     .max_iterations(2 * original.max_iterations)
                     .seed(original.seed ^ 0x9E37_79B9_7F4A_7C15);
-                self.set_settings(retry)
-                    .map_err(|e| anyhow!("eigen-solver: {e}"))?;
+                self.set_settings(retry).context("eigen-solver")?;
                 let second = self.solve_in(workspace, k, m, Some(rigid_basis), None);
-                self.set_settings(original)
-                    .map_err(|e| anyhow!("eigen-solver: {e}"))?;
+                self.set_settings(original).context("eigen-solver")?;
                 second
             }
             first => first,
         }
-        .map_err(|e| anyhow!("eigen-solver: {e}"))?;
+        .context("eigen-solver")?;
         if std::env::var_os("FE_EIGEN_STATS").is_some() {
             eprintln!(
                 "eigen: {} block steps, K nnz {}, M nonzeros {}, factor nnz {}, {:?}",
@@ -89,7 +86,7 @@ pub fn sparse_solver(pattern: &AssemblyPattern, n_modes: usize) -> Result<Sparse
         pattern.symbolic().as_ref(),
         EigenSettings::default().n_modes(n_modes),
     )
-    .map_err(|e| anyhow!("eigen-solver set-up: {e}"))?;
+    .context("eigen-solver set-up")?;
     if std::env::var_os("FE_EIGEN_STATS").is_some() {
         eprintln!(
             "eigen set-up: symbolic Cholesky {:.3} s",
