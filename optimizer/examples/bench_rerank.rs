@@ -10,7 +10,7 @@
 //! Hz (120: the spec's target, met by a later candidate; 150: met by none, so all 200 candidates
 //! are evaluated).
 
-use optimizer::place::analyze_spec;
+use optimizer::analyze_spec;
 use stage_codesign::placement::place;
 use stage_codesign::placement::rerank::{rerank, rerank_exhaustive, RerankSettings};
 use std::path::PathBuf;

@@ -179,9 +179,17 @@ pub struct OptimizationResult {
     /// spec's start design on the coarse mesh; the other fields are the spec's mesh's, except
     /// `fe_evaluations`, which counts both phases).
     pub coarse: Option<CoarsePhase>,
-    /// The top-surface modes of the re-analyzed optimum (what placement and control start from).
+    /// The analysis of `optimum` on its own mesh (its top-surface modes are what placement and
+    /// control start from; a next optimization starting at this design can take it over).
     #[serde(skip)]
-    pub optimum_surface: stage_fe::SurfaceModes,
+    pub optimum_analysis: Arc<ModalAnalysis>,
+}
+
+impl OptimizationResult {
+    /// The top-surface modes of the optimum.
+    pub fn optimum_surface(&self) -> &stage_fe::SurfaceModes {
+        &self.optimum_analysis.surface
+    }
 }
 
 /// The problem in scaled variables, with an FE evaluator that counts and caches.
@@ -200,7 +208,6 @@ struct Evaluator<S: EigenStep> {
     best_analysis: Option<Arc<ModalAnalysis>>,
     evaluations: usize,
     assemblies: usize,
-    remeshes: usize,
     max_evaluations: usize,
     best: Option<EvaluatedDesign>,
     feasibility_tol: f64,
@@ -288,27 +295,29 @@ impl<S: EigenStep> Evaluator<S> {
         Ok(design)
     }
 
-    /// Does design `x`'s own mesh have other node lines than the mesh being morphed? A topology
-    /// keeps the element counts of the design it was built at: started from 30 mm ribs 75 mm
-    /// apart, the case-1 baseline's optimum (8.2 mm ribs 41 mm apart) was solved with 145,233
-    /// DOFs where its own mesh has 83,229, and on a 7.5 mm mesh the morphed optimum's f_1 was
-    /// 2% above its own mesh's.
-    fn mesh_drifted(&self, x: &[f64]) -> Result<bool> {
-        let Some(morphed) = &self.topology else {
+    /// Is `analysis` the analysis of `theta` on its own mesh under this spec (same nodes, elements
+    /// and materials, as many flexible modes)?
+    fn is_own_analysis(&self, analysis: &ModalAnalysis, theta: &ThetaP) -> Result<bool> {
+        if analysis.theta != *theta || analysis.flexible_hz.len() != self.spec.modes.flexible_modes
+        {
             return Ok(false);
-        };
-        let geometry = StageGeometry::new(&self.spec, &self.theta(x))?;
-        let own = MeshTopology::new(&geometry, &self.spec.mesh);
-        Ok(own.line_counts() != morphed.line_counts())
+        }
+        let geometry = StageGeometry::new(&self.spec, theta)?;
+        let topology = MeshTopology::new(&geometry, &self.spec.mesh);
+        Ok(analysis.model_mesh(&topology, &geometry)? == analysis.mesh)
     }
 
-    /// Re-meshes at design `x` and evaluates it on its own mesh (one FE evaluation, cold).
-    fn remesh_at(&mut self, x: &[f64]) -> Result<EvaluatedDesign> {
-        self.remeshes += 1;
-        self.topology = None;
-        self.analyzer.remesh();
-        self.last = None;
-        self.evaluate(x)
+    /// Takes `analysis` (see [`Evaluator::is_own_analysis`]) as the evaluation of `x`, without an
+    /// FE solve.
+    fn adopt(&mut self, x: Vec<f64>, analysis: Arc<ModalAnalysis>) -> Result<EvaluatedDesign> {
+        let geometry = StageGeometry::new(&self.spec, &analysis.theta)?;
+        self.topology = Some(MeshTopology::new(&geometry, &self.spec.mesh));
+        let design = self.design_of(&analysis);
+        if self.record(&design) {
+            self.best_analysis = Some(analysis.clone());
+        }
+        self.last = Some((x, analysis, design.clone()));
+        Ok(design)
     }
 
     fn design_of(&self, analysis: &ModalAnalysis) -> EvaluatedDesign {
@@ -505,6 +514,18 @@ pub fn optimize_geometry<S: EigenStep>(
     factory: EigenStepFactory<S>,
     settings: &OptimizeSettings,
 ) -> Result<OptimizationResult> {
+    optimize_geometry_from(spec, factory, settings, None)
+}
+
+/// [`optimize_geometry`] with the analysis of the start design at hand (a sweep's previous
+/// optimum, whose point differs only in its frequency bounds): it stands for the first FE
+/// evaluation when it is the start's analysis on the spec's own mesh, and is ignored otherwise.
+pub fn optimize_geometry_from<S: EigenStep>(
+    spec: &Spec,
+    factory: EigenStepFactory<S>,
+    settings: &OptimizeSettings,
+    start_analysis: Option<Arc<ModalAnalysis>>,
+) -> Result<OptimizationResult> {
     let opt = spec.optimization.as_ref().ok_or_else(|| {
         anyhow!("the spec has no [optimization] table (the constraints of eq. 2)")
     })?;
@@ -515,7 +536,7 @@ pub fn optimize_geometry<S: EigenStep>(
         Some(mesh) if settings.method == Method::Slp => {
             let mut coarse_spec = spec.clone();
             coarse_spec.mesh = mesh.clone();
-            let phase = run_phase(&coarse_spec, factory, settings)
+            let phase = run_phase(&coarse_spec, factory, settings, None)
                 .context("the coarse-mesh phase of the optimization")?;
             let summary = CoarsePhase {
                 element_size_mm: mesh.element_size_mm,
@@ -533,7 +554,26 @@ pub fn optimize_geometry<S: EigenStep>(
     };
     let mut fine_spec = spec.clone();
     fine_spec.geometry.theta_p = fine_start;
-    let phase = run_phase(&fine_spec, factory, settings)?;
+    let start_analysis = start_analysis.filter(|_| coarse.is_none());
+    let mut phase = run_phase(&fine_spec, factory, settings, start_analysis)?;
+    let mut discarded_evaluations = 0;
+    if coarse.is_some() && !phase.best.is_feasible(settings.feasibility_tol) {
+        // The coarse mesh can lead into a region where the spec's mesh has no feasible design
+        // nearby (seen on the case-2 baseline: ribs as high as the magnets are thick); then the
+        // coarse start is no help, and the optimization runs on the spec's mesh from the start.
+        discarded_evaluations = phase.evaluations;
+        let margin = phase
+            .best
+            .margins
+            .iter()
+            .fold(f64::INFINITY, |a, &m| a.min(m));
+        phase = run_phase(spec, factory, settings, None)?;
+        phase.status = format!(
+            "{} (the coarse start ended infeasible on the spec's mesh, worst margin {margin:.4}: \
+             re-run on the spec's mesh from the initial design)",
+            phase.status
+        );
+    }
     let best = phase.best.clone();
     let (analysis, reanalyzed) = optimum_analysis(spec, factory, &best, phase.best_analysis)?;
     let bounds = constraints(opt);
@@ -570,14 +610,17 @@ pub fn optimize_geometry<S: EigenStep>(
         initial: coarse_initial.unwrap_or(phase.initial),
         constraints,
         active_bounds,
-        fe_evaluations: coarse_evaluations + phase.evaluations + usize::from(reanalyzed),
+        fe_evaluations: coarse_evaluations
+            + discarded_evaluations
+            + phase.evaluations
+            + usize::from(reanalyzed),
         optimum_reanalyzed: reanalyzed,
         sensitivity_assemblies: phase.assemblies,
         iterations: phase.iterations,
         seconds: start.elapsed().as_secs_f64(),
         status: phase.status,
         coarse,
-        optimum_surface: analysis.surface.clone(),
+        optimum_analysis: analysis,
     })
 }
 
@@ -631,11 +674,13 @@ struct Phase {
     status: String,
 }
 
-/// Runs the settings' method on `spec`'s mesh from `spec.geometry.theta_p`.
+/// Runs the settings' method on `spec`'s mesh from `spec.geometry.theta_p` (whose analysis
+/// `start_analysis` may already be).
 fn run_phase<S: EigenStep>(
     spec: &Spec,
     factory: EigenStepFactory<S>,
     settings: &OptimizeSettings,
+    start_analysis: Option<Arc<ModalAnalysis>>,
 ) -> Result<Phase> {
     let opt = spec
         .optimization
@@ -661,7 +706,6 @@ fn run_phase<S: EigenStep>(
         best_analysis: None,
         evaluations: 0,
         assemblies: 0,
-        remeshes: 0,
         max_evaluations: settings.max_evaluations,
         best: None,
         feasibility_tol: settings.feasibility_tol,
@@ -670,7 +714,12 @@ fn run_phase<S: EigenStep>(
     };
     ev.mass_ref_kg = ev.mass_kg(&spec.geometry.theta_p)?;
     let x0 = ev.scaled(&spec.geometry.theta_p);
-    let initial = ev.evaluate(&x0).context("analysis of the initial design")?;
+    let initial = match start_analysis {
+        Some(analysis) if ev.is_own_analysis(&analysis, &spec.geometry.theta_p)? => {
+            ev.adopt(x0.clone(), analysis)?
+        }
+        _ => ev.evaluate(&x0).context("analysis of the initial design")?,
+    };
     let (iterations, status) = match settings.method {
         Method::Cobyla => run_cobyla(&mut ev, &x0, settings)?,
         Method::Slp => run_slp(&mut ev, &x0, settings)?,
@@ -812,9 +861,6 @@ const SLP_PENALTY: f64 = 20.0;
 /// Initial and largest move limit of the SLP steps (scaled units).
 const SLP_INITIAL_RADIUS: f64 = 0.1;
 const SLP_MAX_RADIUS: f64 = 0.5;
-/// Re-meshes an SLP run may make (see `Evaluator::mesh_drifted`): a bound on the extra cold
-/// evaluations of a design path that keeps crossing a topology boundary.
-const MAX_REMESHES: usize = 6;
 /// The SLP stops when the model predicts less merit decrease than this.
 const SLP_MIN_PREDICTED: f64 = 1e-6;
 
@@ -874,17 +920,6 @@ fn run_slp<S: EigenStep>(
         if ratio >= 0.1 {
             x = trial_x;
             design = trial;
-            // Between accepted steps only: the ratio test always compares two designs on one
-            // mesh, and the gradients below are those of the new mesh.
-            if ev.remeshes < MAX_REMESHES && ev.mesh_drifted(&x)? {
-                design = match ev.remesh_at(&x) {
-                    Ok(d) => d,
-                    Err(e) if e.is::<BudgetExhausted>() => {
-                        return Ok((iteration, "FE evaluation budget used up".into()));
-                    }
-                    Err(e) => return Err(e),
-                };
-            }
             jacobian = ev.margin_gradients(settings.sensitivity_step)?;
             gradient = ev.objective_gradient(&x)?;
             if ratio > 0.75 && norm >= 0.99 * radius {

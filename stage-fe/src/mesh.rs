@@ -505,15 +505,6 @@ impl MeshTopology {
             && self.z.nodes(z_features(geometry)).is_some()
     }
 
-    /// Node lines along x, y and z: two topologies with equal counts mesh a design alike.
-    pub fn line_counts(&self) -> [usize; 3] {
-        [
-            self.x.line_count(),
-            self.y.line_count(),
-            self.z.line_count(),
-        ]
-    }
-
     /// Bounds on the whole stage's DOFs, from the node lines alone (before any mesh is built):
     /// the plate's nodes (every grid node from the top down to the plate bottom) and every grid
     /// node.

@@ -228,6 +228,18 @@ pub struct ModalAnalysis {
     pub parts: Vec<ModelPart>,
 }
 
+impl std::fmt::Debug for ModalAnalysis {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ModalAnalysis")
+            .field("theta", &self.theta)
+            .field("mass_kg", &self.mass_kg)
+            .field("flexible_hz", &self.flexible_hz)
+            .field("dofs", &self.dofs)
+            .field("model", &self.model)
+            .finish_non_exhaustive()
+    }
+}
+
 impl ModalAnalysis {
     /// The symmetry class of mode `mode` (index into `eigenvalues`), if the analysis knows it.
     pub fn symmetry(&self, mode: usize) -> Option<SymmetryClass> {
@@ -477,12 +489,6 @@ impl<S: EigenStep> ModalAnalyzer<S> {
 
     pub fn spec(&self) -> &Spec {
         &self.spec
-    }
-
-    /// Forgets the mesh topology: the next analysis meshes its design afresh (by default a
-    /// topology is kept, and its mesh morphed, for as long as the features keep their order).
-    pub fn remesh(&mut self) {
-        self.state = None;
     }
 
     /// Modal analysis of design `theta`; `warm_start` (a previous result of this analyzer) speeds

@@ -17,6 +17,10 @@ pub struct OptimizeArgs {
     /// Budget of FE evaluations; overrides optimization.max_evaluations.
     #[arg(long)]
     max_evaluations: Option<usize>,
+    /// Optimize on the spec's mesh from the start (no coarse-mesh phase first); overrides
+    /// optimization.coarse_start.
+    #[arg(long)]
+    no_coarse_start: bool,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     json: bool,
@@ -28,6 +32,7 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
         spec: args.spec,
         method: args.method,
         max_evaluations: args.max_evaluations,
+        no_coarse_start: args.no_coarse_start,
         json: args.json,
     };
     print!("{}", run_optimize(&opts)?);
@@ -41,6 +46,7 @@ pub struct OptimizeOptions {
     /// Overrides the spec's `optimization.method`.
     pub method: Option<Method>,
     pub max_evaluations: Option<usize>,
+    pub no_coarse_start: bool,
     pub json: bool,
 }
 
@@ -63,6 +69,9 @@ pub fn run_optimize(opts: &OptimizeOptions) -> Result<String> {
     if let Some(n) = opts.max_evaluations {
         settings = settings.max_evaluations(n);
     }
+    if opts.no_coarse_start {
+        settings = settings.coarse_start(false);
+    }
     let result = optimize_geometry(&spec, sparse_solver, &settings)?;
     if opts.json {
         return Ok(serde_json::to_string(&result)? + "\n");
@@ -81,6 +90,19 @@ fn result_table(name: &str, r: &OptimizationResult) -> String {
         "{} FE evaluations, {} sensitivity assemblies, {} iterations, {:.2} s",
         r.fe_evaluations, r.sensitivity_assemblies, r.iterations, r.seconds
     );
+    if let Some(c) = &r.coarse {
+        let _ = writeln!(
+            out,
+            "coarse start: {} FE evaluations on a {} mm mesh ({} elements over the rib height, \
+             {:.2} s, {}), to theta_p {:.3?} mm",
+            c.fe_evaluations,
+            c.element_size_mm,
+            c.min_rib_height_elements,
+            c.seconds,
+            c.status,
+            c.optimum.theta_mm
+        );
+    }
     let _ = writeln!(
         out,
         "theta_p [mm]: t_b {:.3} w_e {:.3} s {:.3} w_i {:.3} h_r {:.3}",
