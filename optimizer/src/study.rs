@@ -8,8 +8,8 @@ pub mod chain;
 mod report;
 
 pub use chain::{
-    design_chain, run_design_chain, sweep_point_chain, AnalysisHandover, ChainOptions,
-    ChainOverrides, ChainRun, ChannelResult, DesignResult,
+    design_chain, run_design_chain, ChainOptions, ChainOverrides, ChainRun, ChannelResult,
+    DesignResult,
 };
 
 use crate::pictures::control::plot_loop_gains;
@@ -331,7 +331,6 @@ fn run_chains(
         }
         let options = ChainOptions {
             start_theta,
-            start_analysis: None,
             progress: request.progress,
         };
         let run = design_chain(spec, spec_path, &out_dir.join(role), &options, overrides)
@@ -407,16 +406,19 @@ fn sweep_and_pick(
             options.out_dir.display()
         );
     }
-    let handover = AnalysisHandover::default();
     let summary = sweep::run_sweep_with(spec, spec_path, &options, |point| {
-        sweep_point_chain(
+        let chain_options = ChainOptions {
+            start_theta: point.start_theta,
+            progress: false,
+        };
+        Ok(design_chain(
             point.spec,
             point.spec_path,
             point.out_dir,
-            point.start_theta,
+            &chain_options,
             overrides,
-            &handover,
-        )
+        )?
+        .result)
     })
     .with_context(|| {
         format!(

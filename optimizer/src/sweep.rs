@@ -18,7 +18,6 @@ pub(crate) mod report;
 pub(crate) mod select;
 pub mod store;
 
-use crate::study::{sweep_point_chain, AnalysisHandover, ChainOverrides};
 pub use crate::study::{ChainOptions, ChannelResult, DesignResult};
 
 use anyhow::{bail, Context, Result};
@@ -168,15 +167,15 @@ pub struct SweepSummary {
 /// Runs `optimizer sweep` with the real design chain.
 pub fn run_sweep(spec_path: &Path, options: &SweepOptions) -> Result<SweepSummary> {
     let spec = Spec::load(spec_path)?;
-    let handover = AnalysisHandover::default();
     run_sweep_with(&spec, spec_path, options, |point| {
-        sweep_point_chain(
+        crate::study::run_design_chain(
             point.spec,
             point.spec_path,
             point.out_dir,
-            point.start_theta,
-            ChainOverrides::default(),
-            &handover,
+            &ChainOptions {
+                start_theta: point.start_theta,
+                progress: false,
+            },
         )
     })
 }

@@ -180,7 +180,7 @@ pub struct OptimizationResult {
     /// `fe_evaluations`, which counts both phases).
     pub coarse: Option<CoarsePhase>,
     /// The analysis of `optimum` on its own mesh (its top-surface modes are what placement and
-    /// control start from; a next optimization starting at this design can take it over).
+    /// control start from).
     #[serde(skip)]
     pub optimum_analysis: Arc<ModalAnalysis>,
 }
@@ -288,31 +288,6 @@ impl<S: EigenStep> Evaluator<S> {
         self.evaluations += 1;
         let design = self.design_of(&analysis);
         let analysis = Arc::new(analysis);
-        if self.record(&design) {
-            self.best_analysis = Some(analysis.clone());
-        }
-        self.last = Some((x, analysis, design.clone()));
-        Ok(design)
-    }
-
-    /// Is `analysis` the analysis of `theta` on its own mesh under this spec (same nodes, elements
-    /// and materials, as many flexible modes)?
-    fn is_own_analysis(&self, analysis: &ModalAnalysis, theta: &ThetaP) -> Result<bool> {
-        if analysis.theta != *theta || analysis.flexible_hz.len() != self.spec.modes.flexible_modes
-        {
-            return Ok(false);
-        }
-        let geometry = StageGeometry::new(&self.spec, theta)?;
-        let topology = MeshTopology::new(&geometry, &self.spec.mesh);
-        Ok(analysis.model_mesh(&topology, &geometry)? == analysis.mesh)
-    }
-
-    /// Takes `analysis` (see [`Evaluator::is_own_analysis`]) as the evaluation of `x`, without an
-    /// FE solve.
-    fn adopt(&mut self, x: Vec<f64>, analysis: Arc<ModalAnalysis>) -> Result<EvaluatedDesign> {
-        let geometry = StageGeometry::new(&self.spec, &analysis.theta)?;
-        self.topology = Some(MeshTopology::new(&geometry, &self.spec.mesh));
-        let design = self.design_of(&analysis);
         if self.record(&design) {
             self.best_analysis = Some(analysis.clone());
         }
@@ -514,18 +489,6 @@ pub fn optimize_geometry<S: EigenStep>(
     factory: EigenStepFactory<S>,
     settings: &OptimizeSettings,
 ) -> Result<OptimizationResult> {
-    optimize_geometry_from(spec, factory, settings, None)
-}
-
-/// [`optimize_geometry`] with the analysis of the start design at hand (a sweep's previous
-/// optimum, whose point differs only in its frequency bounds): it stands for the first FE
-/// evaluation when it is the start's analysis on the spec's own mesh, and is ignored otherwise.
-pub fn optimize_geometry_from<S: EigenStep>(
-    spec: &Spec,
-    factory: EigenStepFactory<S>,
-    settings: &OptimizeSettings,
-    start_analysis: Option<Arc<ModalAnalysis>>,
-) -> Result<OptimizationResult> {
     let opt = spec.optimization.as_ref().ok_or_else(|| {
         anyhow!("the spec has no [optimization] table (the constraints of eq. 2)")
     })?;
@@ -536,7 +499,7 @@ pub fn optimize_geometry_from<S: EigenStep>(
         Some(mesh) if settings.method == Method::Slp => {
             let mut coarse_spec = spec.clone();
             coarse_spec.mesh = mesh.clone();
-            let phase = run_phase(&coarse_spec, factory, settings, None)
+            let phase = run_phase(&coarse_spec, factory, settings)
                 .context("the coarse-mesh phase of the optimization")?;
             let summary = CoarsePhase {
                 element_size_mm: mesh.element_size_mm,
@@ -554,8 +517,7 @@ pub fn optimize_geometry_from<S: EigenStep>(
     };
     let mut fine_spec = spec.clone();
     fine_spec.geometry.theta_p = fine_start;
-    let start_analysis = start_analysis.filter(|_| coarse.is_none());
-    let mut phase = run_phase(&fine_spec, factory, settings, start_analysis)?;
+    let mut phase = run_phase(&fine_spec, factory, settings)?;
     let mut discarded_evaluations = 0;
     if coarse.is_some() && !phase.best.is_feasible(settings.feasibility_tol) {
         // The coarse mesh can lead into a region where the spec's mesh has no feasible design
@@ -567,7 +529,7 @@ pub fn optimize_geometry_from<S: EigenStep>(
             .margins
             .iter()
             .fold(f64::INFINITY, |a, &m| a.min(m));
-        phase = run_phase(spec, factory, settings, None)?;
+        phase = run_phase(spec, factory, settings)?;
         phase.status = format!(
             "{} (the coarse start ended infeasible on the spec's mesh, worst margin {margin:.4}: \
              re-run on the spec's mesh from the initial design)",
@@ -674,13 +636,11 @@ struct Phase {
     status: String,
 }
 
-/// Runs the settings' method on `spec`'s mesh from `spec.geometry.theta_p` (whose analysis
-/// `start_analysis` may already be).
+/// Runs the settings' method on `spec`'s mesh from `spec.geometry.theta_p`.
 fn run_phase<S: EigenStep>(
     spec: &Spec,
     factory: EigenStepFactory<S>,
     settings: &OptimizeSettings,
-    start_analysis: Option<Arc<ModalAnalysis>>,
 ) -> Result<Phase> {
     let opt = spec
         .optimization
@@ -714,12 +674,7 @@ fn run_phase<S: EigenStep>(
     };
     ev.mass_ref_kg = ev.mass_kg(&spec.geometry.theta_p)?;
     let x0 = ev.scaled(&spec.geometry.theta_p);
-    let initial = match start_analysis {
-        Some(analysis) if ev.is_own_analysis(&analysis, &spec.geometry.theta_p)? => {
-            ev.adopt(x0.clone(), analysis)?
-        }
-        _ => ev.evaluate(&x0).context("analysis of the initial design")?,
-    };
+    let initial = ev.evaluate(&x0).context("analysis of the initial design")?;
     let (iterations, status) = match settings.method {
         Method::Cobyla => run_cobyla(&mut ev, &x0, settings)?,
         Method::Slp => run_slp(&mut ev, &x0, settings)?,

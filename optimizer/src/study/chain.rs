@@ -14,14 +14,13 @@ use serde::{Deserialize, Serialize};
 use stage_codesign::control::ControlReport;
 use stage_codesign::placement::rerank::{Rerank, DEFAULT_CANDIDATES};
 use stage_codesign::placement::Placement;
-use stage_codesign::{optimize_geometry_from, Method, OptimizationResult, OptimizeSettings};
+use stage_codesign::{optimize_geometry, Method, OptimizationResult, OptimizeSettings};
 use stage_codesign::{ReducedModel, ReducedSettings};
 use stage_fe::spec::{Spec, ThetaP};
-use stage_fe::{sparse_solver, ModalAnalysis, SurfaceModes};
+use stage_fe::{sparse_solver, SurfaceModes};
 use stage_files::write_atomically;
-use std::collections::{BTreeMap, VecDeque};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 /// How many flexible mode shapes the chain draws.
@@ -32,58 +31,8 @@ const MODE_PICTURES: usize = 4;
 pub struct ChainOptions {
     /// Start the geometry optimization here instead of the spec's theta_p (sweep warm start).
     pub start_theta: Option<ThetaP>,
-    /// The analysis of `start_theta` (a previous optimum's), taken over when it is that design's
-    /// on this spec's mesh (see [`stage_codesign::optimize_geometry_from`]).
-    pub start_analysis: Option<Arc<ModalAnalysis>>,
     /// Progress output on stderr.
     pub progress: bool,
-}
-
-/// The optima a sweep hands from one point to the next: a point starting at a previous optimum
-/// takes over its analysis instead of repeating it (one FE evaluation of about three a point).
-/// Keeps the last few (one per chain running at once).
-#[derive(Default)]
-pub struct AnalysisHandover {
-    recent: Mutex<VecDeque<Arc<ModalAnalysis>>>,
-}
-
-impl AnalysisHandover {
-    const KEPT: usize = 4;
-
-    /// The kept analysis of `theta`, removed from the handover.
-    fn take(&self, theta: &ThetaP) -> Option<Arc<ModalAnalysis>> {
-        let mut recent = self.recent.lock().unwrap_or_else(|p| p.into_inner());
-        let at = recent.iter().position(|a| a.theta == *theta)?;
-        recent.remove(at)
-    }
-
-    fn keep(&self, analysis: Arc<ModalAnalysis>) {
-        let mut recent = self.recent.lock().unwrap_or_else(|p| p.into_inner());
-        if recent.len() == Self::KEPT {
-            recent.pop_front();
-        }
-        recent.push_back(analysis);
-    }
-}
-
-/// The chain of one sweep point starting at `start_theta` (None: the spec's theta_p), with the
-/// previous optimum's analysis from `handover` and its own optimum's left there.
-pub fn sweep_point_chain(
-    spec: &Spec,
-    spec_path: &Path,
-    out_dir: &Path,
-    start_theta: Option<ThetaP>,
-    overrides: ChainOverrides,
-    handover: &AnalysisHandover,
-) -> Result<DesignResult> {
-    let options = ChainOptions {
-        start_theta,
-        start_analysis: start_theta.and_then(|theta| handover.take(&theta)),
-        progress: false,
-    };
-    let run = design_chain(spec, spec_path, out_dir, &options, overrides)?;
-    handover.keep(run.optimization.optimum_analysis.clone());
-    Ok(run.result)
 }
 
 /// Bandwidth and robustness of one decoupled channel.
@@ -289,13 +238,8 @@ fn optimize(
     if options.start_theta.is_some() {
         settings = settings.coarse_start(false);
     }
-    optimize_geometry_from(
-        &spec,
-        sparse_solver,
-        &settings,
-        options.start_analysis.clone(),
-    )
-    .with_context(|| format!("geometry optimization of {}", spec.name))
+    optimize_geometry(&spec, sparse_solver, &settings)
+        .with_context(|| format!("geometry optimization of {}", spec.name))
 }
 
 fn channel_results(report: &ControlReport) -> BTreeMap<String, ChannelResult> {
