@@ -131,7 +131,7 @@ impl Study {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("reading study file {}", path.display()))?;
         let file: StudyFile = toml::from_str(&text)
-            .map_err(|e| anyhow::anyhow!("invalid study file {}: {e}", path.display()))?;
+            .with_context(|| format!("invalid study file {}", path.display()))?;
         let dir = path.parent().unwrap_or(Path::new("."));
         let spec = |relative: &Path| -> Result<(Spec, PathBuf)> {
             let spec_path = dir.join(relative);
