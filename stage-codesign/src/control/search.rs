@@ -9,6 +9,34 @@ pub fn is_robust(
     w_bw_rad_s: f64,
     settings: &ControlSettings,
 ) -> anyhow::Result<bool> {
+    robust(plant, w_bw_rad_s, settings, Shortcuts::On)
+}
+
+/// [`is_robust`] as it was computed before its shortcuts (`ModalPlant::response`, the whole
+/// refined peak): the reference of the exactness tests and the re-ranking benchmark.
+#[doc(hidden)]
+pub fn is_robust_reference(
+    plant: &ModalPlant,
+    w_bw_rad_s: f64,
+    settings: &ControlSettings,
+) -> anyhow::Result<bool> {
+    robust(plant, w_bw_rad_s, settings, Shortcuts::Off)
+}
+
+/// Whether [`robust`] takes the exact shortcuts: the matrix-free plant response and the peak
+/// test that stops at the first value above the limit.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Shortcuts {
+    On,
+    Off,
+}
+
+fn robust(
+    plant: &ModalPlant,
+    w_bw_rad_s: f64,
+    settings: &ControlSettings,
+    shortcuts: Shortcuts,
+) -> anyhow::Result<bool> {
     plant.ensure_siso("is_robust")?;
     // No finite non-zero plant gain at w_bw (an exact antiresonance): no loop can be tuned there.
     let Ok(ctrl) = tune_channel(plant, w_bw_rad_s, settings) else {
@@ -20,46 +48,24 @@ pub fn is_robust(
     }
     let grid = frequency_grid(plant, w_bw_rad_s, None, settings.grid_points_per_decade);
     let sensitivity = |w: f64| {
-        let l = channel_response(plant, Complex::new(0.0, w)) * controller_response(&ctrl, w);
-        1.0 / (l + 1.0).norm()
+        let s = Complex::new(0.0, w);
+        let g = match shortcuts {
+            Shortcuts::On => channel_response(plant, s),
+            Shortcuts::Off => plant.response(s)[(0, 0)],
+        };
+        1.0 / (g * controller_response(&ctrl, w) + 1.0).norm()
     };
-    if refined_peak_exceeds(&sensitivity, &grid, settings.max_sensitivity) {
+    let limit = settings.max_sensitivity;
+    let exceeds = match shortcuts {
+        Shortcuts::On => refined_peak_exceeds(&sensitivity, &grid, limit),
+        Shortcuts::Off => refined_peak(&sensitivity, &grid).1 > limit,
+    };
+    if exceeds {
         return Ok(false);
     }
     if settings.sampled_robustness {
         let sampled = analyze_sampled_channel(plant, &ctrl, settings)?;
-        return Ok(sampled.stable && sampled.margins.max_sensitivity <= settings.max_sensitivity);
-    }
-    Ok(true)
-}
-
-/// [`is_robust`] as it was computed before its shortcuts (`ModalPlant::response`, the whole
-/// refined peak): the reference of the exactness tests and the re-ranking benchmark.
-#[doc(hidden)]
-pub fn is_robust_reference(
-    plant: &ModalPlant,
-    w_bw_rad_s: f64,
-    settings: &ControlSettings,
-) -> anyhow::Result<bool> {
-    plant.ensure_siso("is_robust")?;
-    let Ok(ctrl) = tune_channel(plant, w_bw_rad_s, settings) else {
-        return Ok(false);
-    };
-    let a = closed_loop_matrix(&plant.state_space(), &[realization::continuous(&ctrl)]);
-    if !continuous_stable(&eigenvalues(&a)?) {
-        return Ok(false);
-    }
-    let grid = frequency_grid(plant, w_bw_rad_s, None, settings.grid_points_per_decade);
-    let sensitivity = |w: f64| {
-        let l = plant.response(Complex::new(0.0, w))[(0, 0)] * controller_response(&ctrl, w);
-        1.0 / (l + 1.0).norm()
-    };
-    if refined_peak(&sensitivity, &grid).1 > settings.max_sensitivity {
-        return Ok(false);
-    }
-    if settings.sampled_robustness {
-        let sampled = analyze_sampled_channel(plant, &ctrl, settings)?;
-        return Ok(sampled.stable && sampled.margins.max_sensitivity <= settings.max_sensitivity);
+        return Ok(sampled.stable && sampled.margins.max_sensitivity <= limit);
     }
     Ok(true)
 }
