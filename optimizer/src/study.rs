@@ -331,6 +331,7 @@ fn run_chains(
         }
         let options = ChainOptions {
             start_theta,
+            coarse_start: true,
             progress: request.progress,
         };
         let run = design_chain(spec, spec_path, &out_dir.join(role), &options, overrides)
@@ -409,6 +410,7 @@ fn sweep_and_pick(
     let summary = sweep::run_sweep_with(spec, spec_path, &options, |point| {
         let chain_options = ChainOptions {
             start_theta: point.start_theta,
+            coarse_start: false,
             progress: false,
         };
         Ok(design_chain(

@@ -174,6 +174,7 @@ pub fn run_sweep(spec_path: &Path, options: &SweepOptions) -> Result<SweepSummar
             point.out_dir,
             &ChainOptions {
                 start_theta: point.start_theta,
+                coarse_start: false,
                 progress: false,
             },
         )

@@ -87,8 +87,9 @@ pub struct OptimizeSettings {
     pub progress: bool,
     /// Run the SLP on a mesh twice as coarse first (see [`optimize_geometry`]).
     pub coarse_start: bool,
-    /// A feasible SLP design is converged when the step's linear model predicts less than this
-    /// relative mass decrease (a flat direction otherwise costs many evaluations for nothing).
+    /// A feasible SLP design is converged when the step predicts less than this relative mass
+    /// decrease (the flat s direction otherwise costs many evaluations for 0.03% of mass); 0
+    /// leaves only the move-limit test (sweeps: segments and shards must reproduce one chain).
     pub f_tol: f64,
 }
 
@@ -104,6 +105,11 @@ impl OptimizeSettings {
             coarse_start: spec.coarse_start,
             f_tol: 1e-3,
         }
+    }
+
+    pub fn f_tol(mut self, f_tol: f64) -> Self {
+        self.f_tol = f_tol;
+        self
     }
 
     pub fn coarse_start(mut self, coarse_start: bool) -> Self {
@@ -659,7 +665,7 @@ fn run_phase<S: EigenStep>(
         lower: bounds.lower(),
         upper: bounds.upper(),
         bounds: constraints(opt),
-        analyzer: ModalAnalyzer::with_solver(spec, factory),
+        analyzer: ModalAnalyzer::with_solver(spec, factory).keep_workspaces(true),
         topology: None,
         mass_ref_kg: 1.0,
         last: None,
@@ -853,6 +859,8 @@ fn run_slp<S: EigenStep>(
             .sum::<f64>()
             * ev.mass_ref_kg
             / design.mass_kg;
+        // The prediction is bounded by the move limit, so f_tol also ends a run whose limit has
+        // shrunk: a precision of about f_tol in mass (sweeps set 0, see `f_tol`).
         if design.is_feasible(settings.feasibility_tol) && mass_decrease < settings.f_tol {
             return Ok((
                 iteration,

@@ -296,8 +296,8 @@ pub struct EigenPairs {
     pub stats: SolveStats,
 }
 
-/// The large buffers of a solve: the Cholesky factor's values, the shifted matrix `K - sigma M`,
-/// the factorization scratch and the Krylov basis (`V` and `M V`). A design loop keeps one per
+/// The large buffers of a solve: the Cholesky factor's values, the shifted matrix `K - sigma M`
+/// and the Krylov basis (`V` and `M V`). A design loop keeps one per
 /// worker thread and lends it to whichever solver runs there: memory the process already has is
 /// reused instead of being mapped and cleared by the kernel for every solve (that clearing was a
 /// third of an optimization's time on the 2-core machine), while the peak stays that of the
@@ -306,33 +306,7 @@ pub struct EigenPairs {
 pub struct SolveWorkspace {
     factor_values: Vec<f64>,
     shifted_values: Vec<f64>,
-    factor_scratch: FactorScratch,
     basis: KrylovStorage,
-}
-
-/// The numeric factorization's scratch, grown to the largest requirement seen.
-#[derive(Default)]
-struct FactorScratch {
-    buffer: Option<(StackReq, MemBuffer)>,
-}
-
-impl FactorScratch {
-    fn at_least(&mut self, req: StackReq) -> Result<&mut MemBuffer, EigenError> {
-        let fits = |held: &StackReq| {
-            held.size_bytes() >= req.size_bytes() && held.align_bytes() >= req.align_bytes()
-        };
-        if !self.buffer.as_ref().is_some_and(|(held, _)| fits(held)) {
-            let grown = match self.buffer.take() {
-                Some((held, _)) => held.or(req),
-                None => req,
-            };
-            let buffer = MemBuffer::try_new(grown).map_err(|_| {
-                EigenError::Numerical("out of memory for the factorization workspace".into())
-            })?;
-            self.buffer = Some((grown, buffer));
-        }
-        Ok(&mut self.buffer.as_mut().expect("allocated above").1)
-    }
 }
 
 /// The buffers a Lanczos run works in: the product scratch and the basis storage.
@@ -356,7 +330,7 @@ pub struct SparseEigenSolver {
     /// parallelism is explicit and the factorization workspace is allocated once.
     symbolic: SymbolicCholesky<usize>,
     settings: EigenSettings,
-    /// The numeric factorization's scratch requirement (the buffer lives in a [`SolveWorkspace`]).
+    /// The numeric factorization's scratch requirement (allocated by each factorization).
     factor_workspace_req: StackReq,
     spmm_work: SpmmWork,
     /// M without its exact zeros, for the products (see [`CompactMatrix`]).
@@ -553,12 +527,20 @@ impl SparseEigenSolver {
             Shift::Auto => (auto_shift(k, m), 2),
         };
         let mut attempt = 0;
-        workspace.factor_values.resize(self.symbolic.len_val(), 0.0);
-        let scratch = workspace
-            .factor_scratch
-            .at_least(self.factor_workspace_req)?;
+        // Exact growth: a workspace serves solvers of several sizes, and the amortized doubling of
+        // `resize` could hold twice the largest factor.
+        let len = self.symbolic.len_val();
+        let values = &mut workspace.factor_values;
+        values.reserve_exact(len.saturating_sub(values.len()));
+        values.resize(len, 0.0);
+        // The scratch is only needed here: freed before the iterations, it does not add to the
+        // solve's peak.
+        let mut scratch = MemBuffer::try_new(self.factor_workspace_req).map_err(|_| {
+            EigenError::Numerical("out of memory for the factorization workspace".into())
+        })?;
         loop {
             workspace.shifted_values.clear();
+            workspace.shifted_values.reserve_exact(k.val().len());
             workspace.shifted_values.extend(
                 k.val()
                     .iter()
@@ -572,7 +554,7 @@ impl SparseEigenSolver {
                 Side::Lower,
                 LltRegularization::default(),
                 self.settings.par,
-                MemStack::new(scratch),
+                MemStack::new(&mut scratch),
                 Default::default(),
             );
             match result {
@@ -885,7 +867,7 @@ impl<'w> Basis<'w> {
         for buffer in [&mut storage.v, &mut storage.mv] {
             // Reserved, not filled: the basis grows as it fills, and zeroing all columns at the
             // start would touch memory most solves never use.
-            buffer.reserve((n * columns).saturating_sub(buffer.len()));
+            buffer.reserve_exact((n * columns).saturating_sub(buffer.len()));
         }
         Basis {
             n,

@@ -431,8 +431,9 @@ pub struct ModalAnalyzer<S: EigenStep> {
     spec: Spec,
     factory: EigenStepFactory<S>,
     state: Option<TopologyState<S>>,
-    /// One per worker thread, kept across designs and topologies.
+    /// One per worker thread; kept across designs and topologies when `keep_workspaces`.
     workspaces: Vec<S::Workspace>,
+    keep_workspaces: bool,
 }
 
 struct TopologyState<S> {
@@ -484,7 +485,17 @@ impl<S: EigenStep> ModalAnalyzer<S> {
             factory,
             state: None,
             workspaces: Vec::new(),
+            keep_workspaces: false,
         }
+    }
+
+    /// Keeps the eigen-solves' buffers between analyses (a design loop: no fresh pages mapped and
+    /// cleared for every solve, a third of an optimization's time on the 2-core machine). By
+    /// default each solve allocates them and frees them after it, so a single analysis peaks
+    /// lower (the case-1 CLI run: 373-394 against 440-510 MB).
+    pub fn keep_workspaces(mut self, keep: bool) -> Self {
+        self.keep_workspaces = keep;
+        self
     }
 
     pub fn spec(&self) -> &Spec {
@@ -547,7 +558,7 @@ impl<S: EigenStep> ModalAnalyzer<S> {
         let t = Instant::now();
         let solved = solve_parts(
             &mut state.parts,
-            &mut self.workspaces,
+            self.keep_workspaces.then_some(&mut self.workspaces),
             &mesh,
             mass_properties.com_m,
             n_flexible,
@@ -698,7 +709,7 @@ fn hz_of(lambda: f64) -> f64 {
 /// above the cut-off has no uncomputed mode below it.
 fn solve_parts<S: EigenStep>(
     parts: &mut [PartState<S>],
-    workspaces: &mut Vec<S::Workspace>,
+    mut workspaces: Option<&mut Vec<S::Workspace>>,
     mesh: &Mesh,
     com_m: [f64; 3],
     n_flexible: usize,
@@ -716,7 +727,14 @@ fn solve_parts<S: EigenStep>(
             .zip(&warm)
             .map(|(own, warm)| own.as_ref().map(PartSolution::flexible_vectors).or(*warm))
             .collect();
-        let results = solve_in_parallel(parts, workspaces, &pending, mesh, com_m, &starts)?;
+        let results = solve_in_parallel(
+            parts,
+            workspaces.as_deref_mut(),
+            &pending,
+            mesh,
+            com_m,
+            &starts,
+        )?;
         drop(starts);
         for (i, r) in pending.iter().zip(results) {
             solved[*i] = Some(r);
@@ -752,9 +770,11 @@ fn warm_vectors<'a, S>(
 }
 
 /// Solves the parts `which` on the worker threads, each from its `starts` vectors.
+/// With `workspaces` (kept by the analyzer), each worker lends its own to its solves; without,
+/// every solve allocates its buffers and frees them after it (a lower peak for one analysis).
 fn solve_in_parallel<S: EigenStep>(
     parts: &mut [PartState<S>],
-    workspaces: &mut Vec<S::Workspace>,
+    workspaces: Option<&mut Vec<S::Workspace>>,
     which: &[usize],
     mesh: &Mesh,
     com_m: [f64; 3],
@@ -771,16 +791,24 @@ fn solve_in_parallel<S: EigenStep>(
     }
     let queue = std::sync::Mutex::new(jobs.iter_mut().collect::<Vec<_>>());
     let results = std::sync::Mutex::new(Vec::new());
-    if workspaces.len() < threads.workers {
-        workspaces.resize_with(threads.workers, Default::default);
-    }
+    let mut lent: Vec<Option<&mut S::Workspace>> = match workspaces {
+        Some(kept) => {
+            if kept.len() < threads.workers {
+                kept.resize_with(threads.workers, Default::default);
+            }
+            kept.iter_mut().take(threads.workers).map(Some).collect()
+        }
+        None => (0..threads.workers).map(|_| None).collect(),
+    };
     std::thread::scope(|scope| {
-        for workspace in workspaces.iter_mut().take(threads.workers) {
+        for mut kept in lent.drain(..) {
             let (queue, results) = (&queue, &results);
             scope.spawn(move || loop {
                 let Some((i, part)) = queue.lock().expect("queue").pop() else {
                     break;
                 };
+                let mut own = S::Workspace::default();
+                let workspace = kept.as_deref_mut().unwrap_or(&mut own);
                 let result = solve_part(part, workspace, mesh, com_m, starts[*i]);
                 results.lock().expect("results").push((*i, result));
             });

@@ -31,6 +31,10 @@ const MODE_PICTURES: usize = 4;
 pub struct ChainOptions {
     /// Start the geometry optimization here instead of the spec's theta_p (sweep warm start).
     pub start_theta: Option<ThetaP>,
+    /// Let the spec's `[optimization] coarse_start` apply (a study's baseline and proposed
+    /// chains); a sweep keeps every point on the spec's mesh, so that its shards and segments,
+    /// which start cold mid-range, reproduce one chain's optima.
+    pub coarse_start: bool,
     /// Progress output on stderr.
     pub progress: bool,
 }
@@ -235,8 +239,14 @@ fn optimize(
         settings = settings.method(method);
     }
     // A start next to the optimum (the previous sweep point's) gains nothing from a coarse phase.
-    if options.start_theta.is_some() {
+    if options.start_theta.is_some() || !options.coarse_start {
         settings = settings.coarse_start(false);
+    }
+    // Sweep points converge by the move limit alone, so that a cold segment start and the warm
+    // chain reach the same optimum (the f_tol stop left them 1.5e-4 of mass and 0.24 mm of s
+    // apart at 350 Hz).
+    if !options.coarse_start {
+        settings = settings.f_tol(0.0);
     }
     optimize_geometry(&spec, sparse_solver, &settings)
         .with_context(|| format!("geometry optimization of {}", spec.name))
