@@ -417,8 +417,8 @@ impl SparseEigenSolver {
         )
     }
 
-    /// [`SparseEigenSolver::solve`] with the factor, the shifted matrix, the factorization
-    /// scratch and the Krylov basis held in `workspace`, which any solver may reuse afterwards
+    /// [`SparseEigenSolver::solve`] with the factor, the shifted matrix and the Krylov basis
+    /// held in `workspace`, which any solver may reuse afterwards
     /// (whatever its size: the buffers grow as needed and are overwritten before they are read).
     pub fn solve_in(
         &mut self,
