@@ -20,8 +20,8 @@ pub use place::{
     run as run_place, ModesSource, PlaceRequest,
 };
 pub use study::{
-    design_chain, run_design_chain, run_study, summary as study_summary, ChainOptions,
-    ChainOverrides, ChainRun, ChannelResult, DesignResult, StudyReport, StudyRequest,
+    design_chain, run_design_chain, run_study, summary as study_summary, AnalyzedStarts,
+    ChainOptions, ChainOverrides, ChainRun, ChannelResult, DesignResult, StudyReport, StudyRequest,
 };
 pub use validation::{
     run_cli as run_validate_fmu, stepping_check, validate_fmu, ClosedLoop, FmuReport,

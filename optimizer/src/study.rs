@@ -8,8 +8,8 @@ pub mod chain;
 mod report;
 
 pub use chain::{
-    design_chain, run_design_chain, ChainOptions, ChainOverrides, ChainRun, ChannelResult,
-    DesignResult,
+    design_chain, run_design_chain, AnalyzedStarts, ChainOptions, ChainOverrides, ChainRun,
+    ChannelResult, DesignResult,
 };
 
 use crate::pictures::control::plot_loop_gains;
@@ -21,6 +21,7 @@ use stage_fe::spec::Spec;
 use stage_files::write_atomically;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// A channel reaches its target when it is within this relative distance of it (the bandwidth
@@ -329,10 +330,12 @@ fn run_chains(
         if request.progress {
             eprintln!("== {} {role}: {} ==", study.case, spec_path.display());
         }
+        // A re-run of a sweep point (a start given) runs as the sweep ran it.
         let options = ChainOptions {
             start_theta,
-            coarse_start: true,
+            coarse_start: start_theta.is_none(),
             progress: request.progress,
+            analyzed_starts: None,
         };
         let run = design_chain(spec, spec_path, &out_dir.join(role), &options, overrides)
             .with_context(|| format!("{} {role}", study.case))?;
@@ -407,11 +410,13 @@ fn sweep_and_pick(
             options.out_dir.display()
         );
     }
+    let analyzed_starts = Arc::new(AnalyzedStarts::new(options.jobs.max(1)));
     let summary = sweep::run_sweep_with(spec, spec_path, &options, |point| {
         let chain_options = ChainOptions {
             start_theta: point.start_theta,
             coarse_start: false,
             progress: false,
+            analyzed_starts: Some(analyzed_starts.clone()),
         };
         Ok(design_chain(
             point.spec,

@@ -18,7 +18,7 @@ pub(crate) mod report;
 pub(crate) mod select;
 pub mod store;
 
-pub use crate::study::{ChainOptions, ChannelResult, DesignResult};
+pub use crate::study::{AnalyzedStarts, ChainOptions, ChannelResult, DesignResult};
 
 use anyhow::{bail, Context, Result};
 use plan::{point_dir, Chain, RangeOverride, Shard, SweepPlan, Unit};
@@ -27,7 +27,7 @@ use stage_fe::spec::{Spec, ThetaP};
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 use store::{csv_text, ResultStore, SweepRecord, CSV_FILE, RESULTS_FILE};
 
@@ -167,6 +167,7 @@ pub struct SweepSummary {
 /// Runs `optimizer sweep` with the real design chain.
 pub fn run_sweep(spec_path: &Path, options: &SweepOptions) -> Result<SweepSummary> {
     let spec = Spec::load(spec_path)?;
+    let analyzed_starts = Arc::new(AnalyzedStarts::new(options.jobs.max(1)));
     run_sweep_with(&spec, spec_path, options, |point| {
         crate::study::run_design_chain(
             point.spec,
@@ -176,6 +177,7 @@ pub fn run_sweep(spec_path: &Path, options: &SweepOptions) -> Result<SweepSummar
                 start_theta: point.start_theta,
                 coarse_start: false,
                 progress: false,
+                analyzed_starts: Some(analyzed_starts.clone()),
             },
         )
     })

@@ -16,8 +16,9 @@ pub use control::{design_controllers, ControlDesign, ControlReport, ControlSetti
 pub use coupling::{flexible_coupling, mode_class, model_classes, ChannelCouplings, LimitingMode};
 pub use design::{design_point, write_control_outputs};
 pub use optimize::{
-    coarse_mesh, eigenvalue_sensitivities_with, optimize_geometry, CoarsePhase, EvaluatedDesign,
-    Method, OptimizationResult, OptimizationSpec, OptimizeSettings,
+    coarse_mesh, eigenvalue_sensitivities_with, optimize_geometry, optimize_geometry_from,
+    AnalyzedStart, CoarsePhase, EvaluatedDesign, Method, OptimizationResult, OptimizationSpec,
+    OptimizeSettings,
 };
 pub use placement::{place, Placement};
 pub use reduced::{

@@ -175,6 +175,10 @@ pub struct OptimizationResult {
     /// Whether the optimum needed a re-analysis on its own mesh (false: the optimizer's mesh
     /// already was that mesh, node for node).
     pub optimum_reanalyzed: bool,
+    /// Whether the start design's analysis was taken over from a previous optimization (a
+    /// sweep's previous point, see [`AnalyzedStart`]) instead of computed: `fe_evaluations`
+    /// does not count it.
+    pub start_adopted: bool,
     /// Matrix assemblies for the SLP sensitivities (no eigen-solve each).
     pub sensitivity_assemblies: usize,
     pub iterations: usize,
@@ -204,10 +208,9 @@ struct Evaluator<S: EigenStep> {
     lower: [f64; 5],
     upper: [f64; 5],
     bounds: Vec<FrequencyBound>,
+    /// Its topology (`analyzer.topology()`) is the mesh topology of the last analysis, under
+    /// which the sensitivities' perturbed meshes are built.
     analyzer: ModalAnalyzer<S>,
-    /// Mirrors the analyzer's mesh topology (same rule: built at the first design, rebuilt only
-    /// when the feature lines reorder), so perturbed meshes match its assembly pattern.
-    topology: Option<MeshTopology>,
     mass_ref_kg: f64,
     last: Option<(Vec<f64>, Arc<ModalAnalysis>, EvaluatedDesign)>,
     /// The analysis of `best`, to hand back as the optimum's when its mesh is the optimum's own.
@@ -278,10 +281,6 @@ impl<S: EigenStep> Evaluator<S> {
             return Err(BudgetExhausted(self.max_evaluations).into());
         }
         let theta = self.theta(&x);
-        let geometry = StageGeometry::new(&self.spec, &theta)?;
-        if !self.topology.as_ref().is_some_and(|t| t.matches(&geometry)) {
-            self.topology = Some(MeshTopology::new(&geometry, &self.spec.mesh));
-        }
         let warm = self.last.take().map(|(_, a, _)| a);
         // A warm start that fails to converge is retried cold: the previous design's modes are
         // only a starting subspace, never needed for the answer.
@@ -292,13 +291,17 @@ impl<S: EigenStep> Evaluator<S> {
         }
         .with_context(|| format!("FE analysis at theta_p = {:?} mm", theta.to_array()))?;
         self.evaluations += 1;
+        Ok(self.keep(x, Arc::new(analysis)))
+    }
+
+    /// Makes `analysis` (of scaled design `x`) the last design, and the best if it is.
+    fn keep(&mut self, x: Vec<f64>, analysis: Arc<ModalAnalysis>) -> EvaluatedDesign {
         let design = self.design_of(&analysis);
-        let analysis = Arc::new(analysis);
         if self.record(&design) {
             self.best_analysis = Some(analysis.clone());
         }
         self.last = Some((x, analysis, design.clone()));
-        Ok(design)
+        design
     }
 
     fn design_of(&self, analysis: &ModalAnalysis) -> EvaluatedDesign {
@@ -344,8 +347,8 @@ impl<S: EigenStep> Evaluator<S> {
     fn margin_gradients(&mut self, step: f64) -> Result<Vec<[f64; 5]>> {
         let (_, analysis, _) = self.last.as_ref().ok_or_else(|| anyhow!("no design"))?;
         let topology = self
-            .topology
-            .as_ref()
+            .analyzer
+            .topology()
             .ok_or_else(|| anyhow!("no topology"))?;
         let modes: Vec<usize> = self.bounds.iter().map(|b| b.mode).collect();
         let step_mm: Vec<f64> = (0..5)
@@ -485,6 +488,38 @@ fn perturbed_mesh(
     Ok(mesh)
 }
 
+/// An analyzer left at a design it has just analyzed from scratch (an optimum's re-analysis on
+/// its own mesh), with that analysis: a later optimization of the same FE model that starts at
+/// that design takes both over instead of analyzing its start again. A sweep point starts at
+/// the previous point's optimum, so this saves one of its three or so FE evaluations; the
+/// analyzer is in the state a fresh one would reach by analyzing the start, so the optimization
+/// runs as it would from a cold start there.
+pub struct AnalyzedStart<S: EigenStep> {
+    analyzer: ModalAnalyzer<S>,
+    analysis: Arc<ModalAnalysis>,
+}
+
+impl<S: EigenStep> AnalyzedStart<S> {
+    /// The design the analyzer was left at.
+    pub fn theta(&self) -> ThetaP {
+        self.analysis.theta
+    }
+
+    /// Whether an optimization of `spec` can take this over: the same FE model, and `spec`
+    /// starts at exactly this design.
+    pub fn fits(&self, spec: &Spec) -> bool {
+        self.analysis.theta == spec.geometry.theta_p && self.analyzer.spec().same_fe_model(spec)
+    }
+}
+
+impl<S: EigenStep> std::fmt::Debug for AnalyzedStart<S> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("AnalyzedStart")
+            .field("analysis", &self.analysis)
+            .finish_non_exhaustive()
+    }
+}
+
 /// Minimizes the stage mass of `spec` under its `[optimization]` constraints (paper eq. 2).
 ///
 /// With `settings.coarse_start` (SLP from the spec's own start), the optimization first runs on
@@ -495,6 +530,19 @@ pub fn optimize_geometry<S: EigenStep>(
     factory: EigenStepFactory<S>,
     settings: &OptimizeSettings,
 ) -> Result<OptimizationResult> {
+    Ok(optimize_geometry_from(spec, factory, settings, None)?.0)
+}
+
+/// [`optimize_geometry`], taking over `start` when it [fits](AnalyzedStart::fits) the spec
+/// (else it is dropped), and handing back the analyzer left at the optimum for the next
+/// optimization (None when the optimum needed no re-analysis: that analyzer has seen the
+/// optimization's path, so a start there is analyzed afresh).
+pub fn optimize_geometry_from<S: EigenStep>(
+    spec: &Spec,
+    factory: EigenStepFactory<S>,
+    settings: &OptimizeSettings,
+    analyzed_start: Option<AnalyzedStart<S>>,
+) -> Result<(OptimizationResult, Option<AnalyzedStart<S>>)> {
     let opt = spec.optimization.as_ref().ok_or_else(|| {
         anyhow!("the spec has no [optimization] table (the constraints of eq. 2)")
     })?;
@@ -505,7 +553,7 @@ pub fn optimize_geometry<S: EigenStep>(
         Some(mesh) if settings.method == Method::Slp => {
             let mut coarse_spec = spec.clone();
             coarse_spec.mesh = mesh.clone();
-            let phase = run_phase(&coarse_spec, factory, settings)
+            let phase = run_phase(&coarse_spec, factory, settings, None)
                 .context("the coarse-mesh phase of the optimization")?;
             let summary = CoarsePhase {
                 element_size_mm: mesh.element_size_mm,
@@ -523,7 +571,8 @@ pub fn optimize_geometry<S: EigenStep>(
     };
     let mut fine_spec = spec.clone();
     fine_spec.geometry.theta_p = fine_start;
-    let mut phase = run_phase(&fine_spec, factory, settings)?;
+    let adopted = analyzed_start.filter(|s| s.fits(&fine_spec));
+    let mut phase = run_phase(&fine_spec, factory, settings, adopted)?;
     let mut discarded_evaluations = 0;
     if coarse.is_some() && !phase.best.is_feasible(settings.feasibility_tol) {
         // The coarse mesh can lead into a region where the spec's mesh has no feasible design
@@ -535,7 +584,7 @@ pub fn optimize_geometry<S: EigenStep>(
             .margins
             .iter()
             .fold(f64::INFINITY, |a, &m| a.min(m));
-        phase = run_phase(spec, factory, settings)?;
+        phase = run_phase(spec, factory, settings, None)?;
         phase.status = format!(
             "{} (the coarse start ended infeasible on the spec's mesh, worst margin {margin:.4}: \
              re-run on the spec's mesh from the initial design)",
@@ -543,7 +592,8 @@ pub fn optimize_geometry<S: EigenStep>(
         );
     }
     let best = phase.best.clone();
-    let (analysis, reanalyzed) = optimum_analysis(spec, factory, &best, phase.best_analysis)?;
+    let (analysis, handover) = optimum_analysis(spec, factory, &best, phase.best_analysis)?;
+    let reanalyzed = handover.is_some();
     let bounds = constraints(opt);
     let optimum = design_of(&bounds, &analysis);
     let constraints: Vec<String> = bounds.iter().map(|b| b.describe()).collect();
@@ -571,7 +621,7 @@ pub fn optimize_geometry<S: EigenStep>(
     }
     let active_bounds = active_bounds(spec, &optimum.theta_mm);
     let coarse_evaluations = coarse.as_ref().map_or(0, |c| c.fe_evaluations);
-    Ok(OptimizationResult {
+    let result = OptimizationResult {
         method: settings.method,
         optimum,
         optimizer_view: best,
@@ -583,13 +633,15 @@ pub fn optimize_geometry<S: EigenStep>(
             + phase.evaluations
             + usize::from(reanalyzed),
         optimum_reanalyzed: reanalyzed,
+        start_adopted: phase.start_adopted,
         sensitivity_assemblies: phase.assemblies,
         iterations: phase.iterations,
         seconds: start.elapsed().as_secs_f64(),
         status: phase.status,
         coarse,
         optimum_analysis: analysis,
-    })
+    };
+    Ok((result, handover))
 }
 
 fn design_of(bounds: &[FrequencyBound], analysis: &ModalAnalysis) -> EvaluatedDesign {
@@ -634,6 +686,7 @@ pub fn coarse_mesh(spec: &Spec) -> Option<stage_fe::spec::MeshSpec> {
 /// What one optimization run on one mesh leaves.
 struct Phase {
     initial: EvaluatedDesign,
+    start_adopted: bool,
     best: EvaluatedDesign,
     best_analysis: Option<Arc<ModalAnalysis>>,
     evaluations: usize,
@@ -642,11 +695,13 @@ struct Phase {
     status: String,
 }
 
-/// Runs the settings' method on `spec`'s mesh from `spec.geometry.theta_p`.
+/// Runs the settings' method on `spec`'s mesh from `spec.geometry.theta_p` (whose analysis
+/// `adopted`, which fits `spec`, already holds).
 fn run_phase<S: EigenStep>(
     spec: &Spec,
     factory: EigenStepFactory<S>,
     settings: &OptimizeSettings,
+    adopted: Option<AnalyzedStart<S>>,
 ) -> Result<Phase> {
     let opt = spec
         .optimization
@@ -660,13 +715,17 @@ fn run_phase<S: EigenStep>(
     } else {
         indicatif::ProgressBar::hidden()
     };
+    let start_adopted = adopted.is_some();
+    let (analyzer, start_analysis) = match adopted {
+        Some(AnalyzedStart { analyzer, analysis }) => (analyzer, Some(analysis)),
+        None => (ModalAnalyzer::with_solver(spec, factory), None),
+    };
     let mut ev = Evaluator {
         spec: spec.clone(),
         lower: bounds.lower(),
         upper: bounds.upper(),
         bounds: constraints(opt),
-        analyzer: ModalAnalyzer::with_solver(spec, factory).keep_workspaces(true),
-        topology: None,
+        analyzer: analyzer.keep_workspaces(true),
         mass_ref_kg: 1.0,
         last: None,
         best_analysis: None,
@@ -679,8 +738,15 @@ fn run_phase<S: EigenStep>(
         error: None,
     };
     ev.mass_ref_kg = ev.mass_kg(&spec.geometry.theta_p)?;
-    let x0 = ev.scaled(&spec.geometry.theta_p);
-    let initial = ev.evaluate(&x0).context("analysis of the initial design")?;
+    let x0: Vec<f64> = ev
+        .scaled(&spec.geometry.theta_p)
+        .iter()
+        .map(|v| v.clamp(0.0, 1.0))
+        .collect();
+    let initial = match start_analysis {
+        Some(analysis) => ev.keep(x0.clone(), analysis),
+        None => ev.evaluate(&x0).context("analysis of the initial design")?,
+    };
     let (iterations, status) = match settings.method {
         Method::Cobyla => run_cobyla(&mut ev, &x0, settings)?,
         Method::Slp => run_slp(&mut ev, &x0, settings)?,
@@ -692,6 +758,7 @@ fn run_phase<S: EigenStep>(
         .ok_or_else(|| anyhow!("no design evaluated"))?;
     Ok(Phase {
         initial,
+        start_adopted,
         best,
         best_analysis: ev.best_analysis.take(),
         evaluations: ev.evaluations,
@@ -701,32 +768,36 @@ fn run_phase<S: EigenStep>(
     })
 }
 
-/// The analysis of the optimum on the optimum's own mesh, and whether that took a new FE
-/// analysis.
+/// The analysis of the optimum on the optimum's own mesh, and, when that took a new FE analysis,
+/// the fresh analyzer left at the optimum (the next optimization's [`AnalyzedStart`]).
 ///
-/// The optimizer morphs the mesh topology (element counts) of the design it started from; the
-/// optimum's own topology may differ, and the result must not depend on the path. When the mesh
-/// the best design was analyzed on is exactly the mesh a fresh analysis would build (same
-/// topology, same nodes), that analysis is the answer (the eigenpairs differ only by the solver's
-/// start, far below its tolerance): the common case for a sweep point warm-started next to its
-/// optimum, which saves one eigen-solve a point. Otherwise the optimum is re-analyzed by a fresh
-/// analyzer.
+/// The optimizer morphs the mesh topology (element counts and the grading towards the magnets)
+/// of the design it started from; the optimum's own topology usually differs, and the result
+/// must not depend on the path. When the mesh the best design was analyzed on is exactly the
+/// mesh a fresh analysis would build (same topology, same nodes), that analysis is the answer
+/// (the eigenpairs differ only by the solver's start, far below its tolerance). Otherwise the
+/// optimum is re-analyzed by a fresh analyzer.
 fn optimum_analysis<S: EigenStep>(
     spec: &Spec,
     factory: EigenStepFactory<S>,
     best: &EvaluatedDesign,
     best_analysis: Option<Arc<ModalAnalysis>>,
-) -> Result<(Arc<ModalAnalysis>, bool)> {
+) -> Result<(Arc<ModalAnalysis>, Option<AnalyzedStart<S>>)> {
     let theta = ThetaP::from_array(best.theta_mm);
     if let Some(analysis) = best_analysis {
         let geometry = StageGeometry::new(spec, &theta)?;
         let own_mesh = analysis.model_mesh(&MeshTopology::new(&geometry, &spec.mesh), &geometry)?;
         if analysis.theta == theta && analysis.mesh == own_mesh {
-            return Ok((analysis, false));
+            return Ok((analysis, None));
         }
     }
-    let mut fresh = ModalAnalyzer::with_solver(spec, factory);
-    Ok((Arc::new(fresh.analyze(&theta, None)?), true))
+    let mut analyzer = ModalAnalyzer::with_solver(spec, factory);
+    let analysis = Arc::new(analyzer.analyze(&theta, None)?);
+    let handover = AnalyzedStart {
+        analyzer,
+        analysis: analysis.clone(),
+    };
+    Ok((analysis, Some(handover)))
 }
 
 fn active_bounds(spec: &Spec, theta_mm: &[f64; 5]) -> Vec<(String, String)> {

@@ -2,6 +2,7 @@
 //! production sparse eigen-solver (the sensitivities are checked against its full re-analyses).
 
 use stage_codesign::{eigenvalue_sensitivities_with, optimize_geometry, Method, OptimizeSettings};
+use stage_codesign::{optimize_geometry_from, OptimizationResult};
 use stage_fe::spec::{Spec, ThetaP};
 use stage_fe::MeshTopology;
 use stage_fe::StageGeometry;
@@ -189,6 +190,66 @@ fn restart_at_the_optimum_reuses_its_analysis_and_matches_a_fresh_one() {
         second.optimum_reanalyzed
     );
     assert!(!second.optimum_reanalyzed);
+}
+
+#[test]
+fn a_handed_over_analyzer_saves_the_start_analysis_and_changes_no_result() {
+    // A sweep's next point (f_2 bound 10 Hz lower) starts at the previous optimum. Reference: the
+    // same optimization from a cold start there (a fresh analyzer analyzes the start first), which
+    // the handed-over analyzer must reproduce with one FE evaluation fewer.
+    // On the 50 mm mesh f_1 <= 50 Hz is out of reach with the magnets; the sweep test's 20 mm is not.
+    let mut s = coarse_spec("case2-proposed");
+    s.mesh.element_size_mm = 20.0;
+    let slp = settings(&s, Method::Slp);
+    let (first, handover) = optimize_geometry_from(&s, sparse_solver, &slp, None).unwrap();
+    let handover = handover.expect("the optimum is re-analyzed on its own (graded) mesh");
+    assert_eq!(handover.theta().to_array(), first.optimum.theta_mm);
+    let mut next = s.clone();
+    next.geometry.theta_p = handover.theta();
+    let table = next.optimization.as_mut().unwrap();
+    table.f_high_hz -= 10.0;
+    // What may take it over: the same FE model, starting exactly there.
+    assert!(handover.fits(&next));
+    let mut elsewhere = next.clone();
+    elsewhere.geometry.theta_p.s_mm += 1e-9;
+    let mut other_mesh = next.clone();
+    other_mesh.mesh.element_size_mm = 25.0;
+    let mut bare = next.clone();
+    bare.magnets = None;
+    for (what, other) in [
+        ("start", &elsewhere),
+        ("mesh", &other_mesh),
+        ("magnets", &bare),
+    ] {
+        assert!(!handover.fits(other), "another {what} must not fit");
+    }
+    let (cold, _) = optimize_geometry_from(&next, sparse_solver, &slp, None).unwrap();
+    let (warm, _) = optimize_geometry_from(&next, sparse_solver, &slp, Some(handover)).unwrap();
+    assert!(warm.start_adopted && !cold.start_adopted);
+    assert_eq!(warm.fe_evaluations + 1, cold.fe_evaluations);
+    assert_same_optimum(&warm, &cold);
+    // One that does not fit is dropped: the optimization runs cold.
+    let (_, handover) = optimize_geometry_from(&s, sparse_solver, &slp, None).unwrap();
+    let (dropped, _) = optimize_geometry_from(&other_mesh, sparse_solver, &slp, handover).unwrap();
+    assert!(!dropped.start_adopted);
+}
+
+/// The same optimum to rounding: design, mass, frequencies, status.
+fn assert_same_optimum(a: &OptimizationResult, b: &OptimizationResult) {
+    let close = |x: f64, y: f64| (x - y).abs() <= 1e-12 * y.abs().max(1.0);
+    assert_eq!(a.status, b.status);
+    for (x, y) in a.optimum.theta_mm.iter().zip(&b.optimum.theta_mm) {
+        assert!(
+            close(*x, *y),
+            "theta {:?} vs {:?}",
+            a.optimum.theta_mm,
+            b.optimum.theta_mm
+        );
+    }
+    assert!(close(a.optimum.mass_kg, b.optimum.mass_kg));
+    for (x, y) in a.optimum.flexible_hz.iter().zip(&b.optimum.flexible_hz) {
+        assert!(close(*x, *y), "{x} vs {y} Hz");
+    }
 }
 
 #[test]

@@ -502,6 +502,12 @@ impl<S: EigenStep> ModalAnalyzer<S> {
         &self.spec
     }
 
+    /// The mesh topology of the last analysis (None before the first): later designs are meshed
+    /// under it until their feature lines reorder.
+    pub fn topology(&self) -> Option<&MeshTopology> {
+        self.state.as_ref().map(|s| &s.topology)
+    }
+
     /// Modal analysis of design `theta`; `warm_start` (a previous result of this analyzer) speeds
     /// up the eigen-solve after a small design change.
     pub fn analyze(

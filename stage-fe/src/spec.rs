@@ -359,6 +359,18 @@ impl Spec {
         Self::from_toml_str(&text).with_context(|| format!("spec {}", path.display()))
     }
 
+    /// Whether `other` describes the same FE model: geometry family, plate, material, magnets,
+    /// mesh and modes equal, so any design analyzes alike under both (the design vector, its
+    /// bounds and the later stages' settings may differ, as between a sweep's points).
+    pub fn same_fe_model(&self, other: &Spec) -> bool {
+        self.geometry.family == other.geometry.family
+            && self.geometry.plate_side_mm == other.geometry.plate_side_mm
+            && self.material == other.material
+            && self.magnets == other.magnets
+            && self.mesh == other.mesh
+            && self.modes == other.modes
+    }
+
     /// Range checks of every value (the parser only checks types and key names).
     pub fn validate(&self) -> Result<()> {
         let g = &self.geometry;

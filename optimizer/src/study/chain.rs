@@ -14,13 +14,15 @@ use serde::{Deserialize, Serialize};
 use stage_codesign::control::ControlReport;
 use stage_codesign::placement::rerank::{Rerank, DEFAULT_CANDIDATES};
 use stage_codesign::placement::Placement;
-use stage_codesign::{optimize_geometry, Method, OptimizationResult, OptimizeSettings};
+use stage_codesign::{optimize_geometry_from, AnalyzedStart, Method};
+use stage_codesign::{OptimizationResult, OptimizeSettings};
 use stage_codesign::{ReducedModel, ReducedSettings};
 use stage_fe::spec::{Spec, ThetaP};
-use stage_fe::{sparse_solver, SurfaceModes};
+use stage_fe::{sparse_solver, SparseEigenSolver, SurfaceModes};
 use stage_files::write_atomically;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 /// How many flexible mode shapes the chain draws.
@@ -37,6 +39,50 @@ pub struct ChainOptions {
     pub coarse_start: bool,
     /// Progress output on stderr.
     pub progress: bool,
+    /// Analyzers left at earlier chains' optima (a sweep's): a chain starting at one of those
+    /// designs takes its analyzer over, and leaves its own optimum's here.
+    pub analyzed_starts: Option<Arc<AnalyzedStarts>>,
+}
+
+/// The analyzers a sweep's chains leave at their optima, for the points that start there (see
+/// [`AnalyzedStart`]); shared by the sweep's workers, the `capacity` most recent kept (each
+/// holds its solver's buffers, about a hundred MB at the default mesh).
+pub struct AnalyzedStarts {
+    capacity: usize,
+    kept: Mutex<Vec<AnalyzedStart<SparseEigenSolver>>>,
+}
+
+impl AnalyzedStarts {
+    pub fn new(capacity: usize) -> Self {
+        AnalyzedStarts {
+            capacity,
+            kept: Mutex::new(Vec::new()),
+        }
+    }
+
+    /// Takes out the one that fits `spec` (its start design, its FE model), if any.
+    fn take(&self, spec: &Spec) -> Option<AnalyzedStart<SparseEigenSolver>> {
+        let mut kept = self.kept.lock().unwrap_or_else(|p| p.into_inner());
+        let found = kept.iter().position(|s| s.fits(spec))?;
+        Some(kept.remove(found))
+    }
+
+    fn put(&self, start: AnalyzedStart<SparseEigenSolver>) {
+        let mut kept = self.kept.lock().unwrap_or_else(|p| p.into_inner());
+        kept.push(start);
+        let excess = kept.len().saturating_sub(self.capacity);
+        kept.drain(..excess);
+    }
+}
+
+impl std::fmt::Debug for AnalyzedStarts {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let kept = self.kept.lock().map_or(0, |k| k.len());
+        f.debug_struct("AnalyzedStarts")
+            .field("capacity", &self.capacity)
+            .field("kept", &kept)
+            .finish()
+    }
 }
 
 /// Bandwidth and robustness of one decoupled channel.
@@ -248,8 +294,14 @@ fn optimize(
     if !options.coarse_start {
         settings = settings.f_tol(0.0);
     }
-    optimize_geometry(&spec, sparse_solver, &settings)
-        .with_context(|| format!("geometry optimization of {}", spec.name))
+    let starts = options.analyzed_starts.as_deref();
+    let start = starts.and_then(|s| s.take(&spec));
+    let (result, handover) = optimize_geometry_from(&spec, sparse_solver, &settings, start)
+        .with_context(|| format!("geometry optimization of {}", spec.name))?;
+    if let (Some(starts), Some(handover)) = (starts, handover) {
+        starts.put(handover);
+    }
+    Ok(result)
 }
 
 fn channel_results(report: &ControlReport) -> BTreeMap<String, ChannelResult> {
