@@ -7,7 +7,8 @@
 //! - COBYLA (the `cobyla` crate, derivative-free, as in the paper);
 //! - SLP: sequential linear programming with move limits (a trust region) solved by clarabel, with
 //!   semi-analytic eigenvalue sensitivities d lambda/d p = phi^T (dK/dp - lambda dM/dp) phi, where
-//!   dK/dp and dM/dp are central differences of the *assembled* matrices (no extra eigen-solve).
+//!   dK/dp and dM/dp follow from each element's matrices differentiated exactly in its own box
+//!   size and the sizes' change with p (no extra eigen-solve).
 //!
 //! Everything is solved in scaled variables: x in [0, 1]^5 maps linearly onto the bounds, the
 //! objective is mass / (mass of the initial design), and the constraints are relative frequency
@@ -393,8 +394,10 @@ const CLUSTER_REL_GAP: f64 = 1e-3;
 
 /// d lambda / d theta (per mm) of the flexible modes `modes` (0-based) of `analysis`.
 ///
-/// Semi-analytic: phi^T (dK - lambda dM) phi with dK, dM the central differences of the assembled
-/// matrices at theta +- `step_mm` (one-sided at a bound), so no extra eigen-solve is needed. A mode
+/// Semi-analytic: phi^T (dK - lambda dM) phi, so no extra eigen-solve is needed. dK and dM are
+/// summed over the elements: each element's matrices differentiated exactly in its own box size
+/// ([`stage_fe::RayleighGradients`]) times the size's change between the meshes at theta +-
+/// `step_mm` (one-sided at a bound; exact, the sizes being affine in theta). A mode
 /// in a cluster of (nearly) repeated eigenvalues gets the cluster's mean derivative
 /// trace(Phi_c^T (dK - lambda dM) Phi_c) / r: exact for the symmetry-degenerate pairs of the
 /// square stage (its r x r matrix is a multiple of the identity), the derivative of the cluster's
@@ -415,6 +418,7 @@ pub fn eigenvalue_sensitivities_with(
     let needed: Vec<usize> = (lo..hi).collect();
     let bounds = spec.geometry.bounds.to_array();
     let theta = analysis.theta.to_array();
+    let gradients = analysis.rayleigh_gradients(&needed);
     let mut result = vec![[0.0; 5]; modes.len()];
     for k in 0..5 {
         let [lo_k, hi_k] = bounds[k];
@@ -423,20 +427,18 @@ pub fn eigenvalue_sensitivities_with(
         if plus <= minus {
             continue; // a fixed variable
         }
-        let terms = |value: f64| -> Result<Vec<(f64, f64)>> {
+        let mesh = |value: f64| -> Result<Mesh> {
             let mut t = theta;
             t[k] = value;
-            let mesh = perturbed_mesh(spec, topology, analysis, &ThetaP::from_array(t))?;
-            Ok(analysis.rayleigh_terms(&mesh, &needed))
+            perturbed_mesh(spec, topology, analysis, &ThetaP::from_array(t))
         };
-        let (at_plus, at_minus) = (terms(plus)?, terms(minus)?);
-        let h = plus - minus;
+        let slopes = gradients.slopes(&mesh(minus)?, &mesh(plus)?, plus - minus);
         for (out, cluster) in result.iter_mut().zip(&clusters) {
             let r = cluster.len();
             let mut trace = 0.0;
             for c in cluster.clone() {
-                let ((k_p, m_p), (k_m, m_m)) = (at_plus[c - lo], at_minus[c - lo]);
-                trace += (k_p - k_m) / h - lambdas[c] * (m_p - m_m) / h;
+                let (dk, dm) = slopes[c - lo];
+                trace += dk - lambdas[c] * dm;
             }
             out[k] = trace / r as f64;
         }
@@ -599,12 +601,13 @@ pub fn optimize_geometry_from<S: EigenStep>(
     let constraints: Vec<String> = bounds.iter().map(|b| b.describe()).collect();
     // Feasibility is judged on the optimizer's own analyses (the mesh it optimized on); the
     // re-analysis on the optimum's own topology may shift the frequencies by the discretization
-    // difference, which `optimum.margins` shows.
+    // difference, which `optimum.margins` shows. The error names the most violated constraint.
     if let Some((i, m)) = best
         .margins
         .iter()
         .enumerate()
-        .find(|(_, m)| **m < -settings.feasibility_tol)
+        .filter(|(_, m)| **m < -settings.feasibility_tol)
+        .min_by(|a, b| a.1.total_cmp(b.1))
     {
         let b = bounds[i];
         bail!(

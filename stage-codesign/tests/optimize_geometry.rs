@@ -25,19 +25,48 @@ fn settings(s: &Spec, method: Method) -> OptimizeSettings {
     OptimizeSettings::from_spec(s.optimization.as_ref().unwrap()).method(method)
 }
 
-/// The semi-analytic sensitivities (assembled-matrix central differences, no re-solve) against
-/// central finite differences of full re-analyses (independent: two eigen-solves per variable).
+/// The semi-analytic sensitivities (no re-solve) against central finite differences of full
+/// re-analyses (independent: two eigen-solves per variable).
 #[test]
 fn eigenvalue_sensitivities_match_finite_differences_of_reanalysis() {
     let s = coarse_spec("case1-proposed");
     let theta = ThetaP::from_array([2.0, 2.0, 70.0, 2.0, 15.0]);
-    let mut an = ModalAnalyzer::with_solver(&s, sparse_solver);
+    // Both are O(h^2) accurate; 1 % of the largest component of the mode's gradient.
+    assert_sensitivities_match(&s, theta, [0.02, 0.02, 0.2, 0.02, 0.1], 1e-2);
+}
+
+#[test]
+fn eigenvalue_sensitivities_hold_next_to_a_sliver() {
+    // Ribs 0.01 mm short of or beyond the magnets' 6 mm: a layer of elements 0.01 mm thin
+    // across the stage (the case-2 baseline's optimum region). Differences of the element
+    // matrices at the optimizer's step gave an h_r derivative with the wrong sign here; the
+    // exact element-size derivatives agree with re-analyses (steps 1e-3 mm, far inside the
+    // sliver) to 1e-3 of each gradient.
+    let mut s = coarse_spec("case2-baseline");
+    s.mesh.element_size_mm = 8.0;
+    s.mesh.min_rib_height_elements = 3;
+    for h_r_mm in [5.99, 6.01] {
+        let theta = ThetaP::from_array([7.95, 4.61, 20.69, 9.56, h_r_mm]);
+        assert_sensitivities_match(&s, theta, [1e-3; 5], 1e-3);
+    }
+}
+
+/// `eigenvalue_sensitivities_with` at the optimizer's step (1e-4 of each bound span) against
+/// central differences of re-analyses with steps `h_mm`, for the first three flexible modes:
+/// within `tol` of the largest component of each mode's gradient.
+fn assert_sensitivities_match(s: &Spec, theta: ThetaP, h_mm: [f64; 5], tol: f64) {
+    let mut an = ModalAnalyzer::with_solver(s, sparse_solver);
     let base = an.analyze(&theta, None).unwrap();
-    let topology = MeshTopology::new(&StageGeometry::new(&s, &theta).unwrap(), &s.mesh);
+    let topology = MeshTopology::new(&StageGeometry::new(s, &theta).unwrap(), &s.mesh);
     let modes = [0, 1, 2];
-    let step_mm = [1e-3; 5];
-    let semi = eigenvalue_sensitivities_with(&s, &topology, &base, &modes, &step_mm).unwrap();
-    let h_mm = [0.02, 0.02, 0.2, 0.02, 0.1];
+    let step_mm: Vec<f64> = s
+        .geometry
+        .bounds
+        .to_array()
+        .iter()
+        .map(|[lo, hi]| 1e-4 * (hi - lo))
+        .collect();
+    let semi = eigenvalue_sensitivities_with(s, &topology, &base, &modes, &step_mm).unwrap();
     for k in 0..5 {
         let mut plus = theta.to_array();
         let mut minus = theta.to_array();
@@ -48,10 +77,10 @@ fn eigenvalue_sensitivities_match_finite_differences_of_reanalysis() {
         for (j, &mode) in modes.iter().enumerate() {
             let fd = (ap.eigenvalues[6 + mode] - am.eigenvalues[6 + mode]) / (2.0 * h_mm[k]);
             let scale = semi[j].iter().fold(0.0_f64, |a, v| a.max(v.abs()));
-            // Both are O(h^2) accurate; 1 % of the largest component of the mode's gradient.
             assert!(
-                (semi[j][k] - fd).abs() <= 1e-2 * scale,
-                "mode {} variable {k}: semi-analytic {} vs finite difference {fd}",
+                (semi[j][k] - fd).abs() <= tol * scale,
+                "theta {:?}, mode {} variable {k}: semi-analytic {} vs finite difference {fd}",
+                theta.to_array(),
                 mode + 1,
                 semi[j][k]
             );

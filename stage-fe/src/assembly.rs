@@ -7,7 +7,8 @@
 //! refills the values for moved nodes.
 
 use crate::mesh::{Element, Mesh};
-use crate::solid::{hex8_incompatible, ElementMatrix};
+use crate::solid::SolidMatrices;
+use crate::solid::{hex8_incompatible, hex8_incompatible_size_gradients, ElementMatrix};
 use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 use faer::{ColRef, Mat};
 use std::collections::HashMap;
@@ -165,37 +166,48 @@ impl AssemblyPattern {
         }
     }
 
-    /// `(phi^T K phi, phi^T M phi)` of each of `vectors` (over the free DOFs), summed element by
-    /// element: the Rayleigh-quotient terms of a perturbed mesh without assembling its K and M
-    /// (equal to the assembled products up to rounding; the fixed DOFs count as zero).
-    pub fn quadratic_forms(&self, mesh: &Mesh, vectors: &[ColRef<'_, f64>]) -> Vec<(f64, f64)> {
+    /// The Rayleigh-quotient terms' derivatives with respect to the element box sizes: for each
+    /// of `vectors` (over the free DOFs; fixed DOFs count as zero), element e and box dimension d,
+    /// `(phi^T dK_e/ds_d phi, phi^T dM_e/ds_d phi)`, indexed `[vector][element][d]`.
+    ///
+    /// Each element is differentiated exactly in its own size
+    /// ([`crate::solid::hex8_incompatible_size_gradients`]), so a design derivative follows by the
+    /// chain rule through the sizes, which are affine in the design under a fixed topology.
+    /// Central differences of the element matrices at a design step do not do: next to a sliver
+    /// (an element a few hundredths of a millimetre thin between two nearly coincident feature
+    /// lines, e.g. ribs about as high as the magnets are thick) the matrices are far from linear
+    /// over any useful step, and their rounding divided by a small one swamps the slope (the
+    /// optimizer's h_r derivative was off by 16% at a 0.06 mm sliver, with the wrong sign at
+    /// 0.01 mm).
+    pub fn size_gradient_forms(
+        &self,
+        mesh: &Mesh,
+        vectors: &[ColRef<'_, f64>],
+    ) -> Vec<Vec<[(f64, f64); 3]>> {
         assert_eq!(
             mesh.elements.len(),
             self.pos.len(),
             "mesh does not match the pattern"
         );
         const N: usize = ELEMENT_NODES * NODE_DOFS;
-        let mut library = ElementLibrary::default();
-        let mut sums = vec![(0.0, 0.0); vectors.len()];
+        let mut library = SizeGradientLibrary::default();
+        let mut forms = vec![Vec::with_capacity(mesh.elements.len()); vectors.len()];
         let mut local = [0.0; N];
         for el in &mesh.elements {
-            let (ke, me) = library.matrices(mesh, el);
-            for (v, (k_sum, m_sum)) in vectors.iter().zip(&mut sums) {
+            let gradients = library.gradients(mesh, el);
+            for (v, out) in vectors.iter().zip(&mut forms) {
                 for (a, &node) in el.nodes.iter().enumerate() {
                     for (d, dof) in self.dof_of[node].iter().enumerate() {
                         local[NODE_DOFS * a + d] = dof.map_or(0.0, |i| v[i]);
                     }
                 }
-                for i in 0..N {
-                    let (ki, mi) = (0..N).fold((0.0, 0.0), |(k, m), j| {
-                        (k + ke[i][j] * local[j], m + me[i][j] * local[j])
-                    });
-                    *k_sum += local[i] * ki;
-                    *m_sum += local[i] * mi;
-                }
+                out.push(std::array::from_fn(|d| {
+                    let g = &gradients[d];
+                    (quadratic_form(&g.k, &local), quadratic_form(&g.m, &local))
+                }));
             }
         }
-        sums
+        forms
     }
 
     /// The 6 rigid-body motions of the assembled model (translations x, y, z; rotations about the
@@ -256,6 +268,40 @@ impl ElementLibrary {
             });
         let (k, m) = &self.matrices[slot];
         (k, m)
+    }
+}
+
+/// `x^T A x` of one element matrix.
+fn quadratic_form(a: &ElementMatrix, x: &[f64; ELEMENT_NODES * NODE_DOFS]) -> f64 {
+    a.iter()
+        .zip(x)
+        .map(|(row, xi)| xi * row.iter().zip(x).map(|(a, b)| a * b).sum::<f64>())
+        .sum()
+}
+
+/// `(dK_e/ds_d, dM_e/ds_d)` for d = x, y, z of one element box and material.
+type SizeGradients = [SolidMatrices; 3];
+
+/// The elements' size derivatives by box and material (as [`ElementLibrary`]).
+#[derive(Default)]
+struct SizeGradientLibrary {
+    slots: HashMap<ElementKey, usize>,
+    gradients: Vec<Box<SizeGradients>>,
+}
+
+impl SizeGradientLibrary {
+    fn gradients(&mut self, mesh: &Mesh, el: &Element) -> &SizeGradients {
+        let size = mesh.element_size_m(el);
+        let gradients = &mut self.gradients;
+        let slot = *self
+            .slots
+            .entry(ElementKey::new(size, el))
+            .or_insert_with(|| {
+                let material = &mesh.materials[el.material];
+                gradients.push(Box::new(hex8_incompatible_size_gradients(size, material)));
+                gradients.len() - 1
+            });
+        &self.gradients[slot]
     }
 }
 

@@ -18,8 +18,8 @@ pub use memory::HugePageAllocator;
 pub use mesh::{Element, Mesh, MeshModel, MeshTopology, SurfaceGrid};
 pub use modes::{
     sparse_solver, EigenSolution, EigenStep, EigenStepFactory, FullView, ModalAnalysis,
-    ModalAnalyzer, ModeRef, ModelPart, ModesSummary, SolvedModel, SurfaceMode, SurfaceModes,
-    Timings,
+    ModalAnalyzer, ModeRef, ModelPart, ModesSummary, RayleighGradients, SolvedModel, SurfaceMode,
+    SurfaceModes, Timings,
 };
 pub use settings::{
     ControlSpec, Method, OptimizationSpec, PlacementSettings, Rect, Search, DEFAULT_SAMPLE_TIME_S,

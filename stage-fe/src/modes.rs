@@ -240,6 +240,43 @@ impl std::fmt::Debug for ModalAnalysis {
     }
 }
 
+/// Per mode, per element of the solved mesh, per box dimension: `phi^T dK_e/ds phi` and
+/// `phi^T dM_e/ds phi` (see [`ModalAnalysis::rayleigh_gradients`]).
+#[derive(Debug, Clone)]
+pub struct RayleighGradients {
+    forms: Vec<Vec<[(f64, f64); 3]>>,
+}
+
+impl RayleighGradients {
+    /// `d(phi^T K phi)/dp` and `d(phi^T M phi)/dp` of each mode for a design change dp = `h`
+    /// that moves the solved mesh from `minus` to `plus` (the mesh's topology at both ends, so
+    /// the element sizes change linearly in between).
+    pub fn slopes(&self, minus: &Mesh, plus: &Mesh, h: f64) -> Vec<(f64, f64)> {
+        let size_slopes: Vec<[f64; 3]> = minus
+            .elements
+            .iter()
+            .zip(&plus.elements)
+            .map(|(a, b)| {
+                let (sa, sb) = (minus.element_size_m(a), plus.element_size_m(b));
+                std::array::from_fn(|d| (sb[d] - sa[d]) / h)
+            })
+            .collect();
+        self.forms
+            .iter()
+            .map(|elements| {
+                elements
+                    .iter()
+                    .zip(&size_slopes)
+                    .fold((0.0, 0.0), |(k, m), (terms, ds)| {
+                        (0..3).fold((k, m), |(k, m), d| {
+                            (k + terms[d].0 * ds[d], m + terms[d].1 * ds[d])
+                        })
+                    })
+            })
+            .collect()
+    }
+}
+
 impl ModalAnalysis {
     /// The symmetry class of mode `mode` (index into `eigenvalues`), if the analysis knows it.
     pub fn symmetry(&self, mode: usize) -> Option<SymmetryClass> {
@@ -252,11 +289,11 @@ impl ModalAnalysis {
         topology.model_mesh(geometry, self.model.mesh_model())
     }
 
-    /// `phi^T K phi` and `phi^T M phi` of the flexible modes `flexible` (0-based) on `mesh` (the
-    /// solved mesh moved to another design, same connectivity), each with its part's matrices:
-    /// the Rayleigh quotient's terms whose design derivatives give the eigenvalues'.
-    pub fn rayleigh_terms(&self, mesh: &Mesh, flexible: &[usize]) -> Vec<(f64, f64)> {
-        let mut terms = vec![(0.0, 0.0); flexible.len()];
+    /// The element-size derivatives of the Rayleigh quotient's terms of the flexible modes
+    /// `flexible` (0-based), each with its part's matrices: what the eigenvalues' design
+    /// derivatives follow from ([`RayleighGradients::slopes`]).
+    pub fn rayleigh_gradients(&self, flexible: &[usize]) -> RayleighGradients {
+        let mut forms = vec![Vec::new(); flexible.len()];
         for (p, part) in self.parts.iter().enumerate() {
             let (slots, vectors): (Vec<usize>, Vec<ColRef<'_, f64>>) = flexible
                 .iter()
@@ -269,14 +306,14 @@ impl ModalAnalysis {
             if slots.is_empty() {
                 continue;
             }
-            for (slot, t) in slots
+            for (slot, f) in slots
                 .into_iter()
-                .zip(part.pattern.quadratic_forms(mesh, &vectors))
+                .zip(part.pattern.size_gradient_forms(&self.mesh, &vectors))
             {
-                terms[slot] = t;
+                forms[slot] = f;
             }
         }
-        terms
+        RayleighGradients { forms }
     }
 
     /// The whole stage's mesh, and the displacements of its nodes in each mode.

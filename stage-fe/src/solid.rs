@@ -57,7 +57,6 @@ pub fn hex8_incompatible(size_m: [f64; 3], material: &SolidMaterial) -> SolidMat
     let mut k_cc = [[0.0; 24]; 24];
     let mut k_ci = [[0.0; N_INTERNAL]; 24];
     let mut k_ii = [[0.0; N_INTERNAL]; N_INTERNAL];
-    let mut m = [[0.0; 24]; 24];
     for gp in gauss_points() {
         let (b_c, b_i) = strain_matrices(gp, inv_j);
         let db_c = mat_mul_6(&d, &b_c);
@@ -65,20 +64,100 @@ pub fn hex8_incompatible(size_m: [f64; 3], material: &SolidMaterial) -> SolidMat
         accumulate(&mut k_cc, &b_c, &db_c, det_j);
         accumulate(&mut k_ci, &b_c, &db_i, det_j);
         accumulate(&mut k_ii, &b_i, &db_i, det_j);
+    }
+    SolidMatrices {
+        k: condense(k_cc, &k_ci, k_ii),
+        m: consistent_mass(det_j, material.rho_kg_m3),
+    }
+}
+
+/// The consistent mass matrix of a box with Jacobian determinant `det_j`.
+fn consistent_mass(det_j: f64, rho_kg_m3: f64) -> ElementMatrix {
+    let mut m = [[0.0; 24]; 24];
+    for gp in gauss_points() {
         let n = shape_functions(gp);
         for a in 0..8 {
             for b in 0..8 {
-                let mab = material.rho_kg_m3 * n[a] * n[b] * det_j;
+                let mab = rho_kg_m3 * n[a] * n[b] * det_j;
                 for c in 0..3 {
                     m[3 * a + c][3 * b + c] += mab;
                 }
             }
         }
     }
-    SolidMatrices {
-        k: condense(k_cc, &k_ci, k_ii),
-        m,
+    m
+}
+
+/// The derivatives of [`hex8_incompatible`]'s stiffness and mass with respect to each box edge
+/// length d = x, y, z, exact (no differencing: an element a hundredth of a millimetre thin
+/// differentiates as accurately as any other).
+///
+/// With a = 2 / size and the strain matrices linear in a, B = sum_k a_k B_k, so dB/ds_d =
+/// -(a_d B_d) / s_d and d(det J)/ds_d = det J / s_d. Each block K_xy = sum det J B_x^T D B_y
+/// thus has dK_xy/ds_d = (K_xy - P_xy - P_yx^T) / s_d with P_xy = sum det J (a_d B_d)_x^T D B_y
+/// (cheap: a_d B_d has one direction's entries only), and the condensed K = K_cc - K_ci X
+/// (X = K_ii^-1 K_ic) has dK = dK_cc - dK_ci X - X^T dK_ic + X^T dK_ii X. The mass is linear in
+/// each edge: dM/ds_d = M / s_d.
+pub fn hex8_incompatible_size_gradients(
+    size_m: [f64; 3],
+    material: &SolidMaterial,
+) -> [SolidMatrices; 3] {
+    let d = elasticity(material);
+    let inv_j: [f64; 3] = std::array::from_fn(|k| 2.0 / size_m[k]);
+    let det_j = size_m.iter().product::<f64>() / 8.0;
+    let mut k_cc = [[0.0; 24]; 24];
+    let mut k_ci = [[0.0; N_INTERNAL]; 24];
+    let mut k_ii = [[0.0; N_INTERNAL]; N_INTERNAL];
+    let mut p_cc = [[[0.0; 24]; 24]; 3];
+    let mut p_ci = [[[0.0; N_INTERNAL]; 24]; 3];
+    let mut p_ic = [[[0.0; 24]; N_INTERNAL]; 3];
+    let mut p_ii = [[[0.0; N_INTERNAL]; N_INTERNAL]; 3];
+    for gp in gauss_points() {
+        let (b_c, b_i) = strain_matrices(gp, inv_j);
+        let (db_c, db_i) = (mat_mul_6(&d, &b_c), mat_mul_6(&d, &b_i));
+        accumulate(&mut k_cc, &b_c, &db_c, det_j);
+        accumulate(&mut k_ci, &b_c, &db_i, det_j);
+        accumulate(&mut k_ii, &b_i, &db_i, det_j);
+        for dim in 0..3 {
+            let mut along = [0.0; 3];
+            along[dim] = inv_j[dim];
+            // a_d B_d: the part of the strain matrices that scales with 1 / s_d.
+            let (bd_c, bd_i) = strain_matrices(gp, along);
+            accumulate(&mut p_cc[dim], &bd_c, &db_c, det_j);
+            accumulate(&mut p_ci[dim], &bd_c, &db_i, det_j);
+            accumulate(&mut p_ic[dim], &bd_i, &db_c, det_j);
+            accumulate(&mut p_ii[dim], &bd_i, &db_i, det_j);
+        }
     }
+    let l = cholesky(k_ii);
+    // Row r of X^T, i.e. K_ii^-1 (K_ic column r).
+    let x: [[f64; N_INTERNAL]; 24] = std::array::from_fn(|r| cholesky_solve(&l, k_ci[r]));
+    let mass = consistent_mass(det_j, material.rho_kg_m3);
+    std::array::from_fn(|dim| {
+        let s_d = size_m[dim];
+        let (pcc, pci, pic, pii) = (&p_cc[dim], &p_ci[dim], &p_ic[dim], &p_ii[dim]);
+        let dci: [[f64; N_INTERNAL]; 24] = std::array::from_fn(|r| {
+            std::array::from_fn(|i| (k_ci[r][i] - pci[r][i] - pic[i][r]) / s_d)
+        });
+        let dii: [[f64; N_INTERNAL]; N_INTERNAL] = std::array::from_fn(|i| {
+            std::array::from_fn(|j| (k_ii[i][j] - pii[i][j] - pii[j][i]) / s_d)
+        });
+        // X^T dK_ii, row r.
+        let xd: [[f64; N_INTERNAL]; 24] = std::array::from_fn(|r| {
+            std::array::from_fn(|j| (0..N_INTERNAL).map(|i| x[r][i] * dii[i][j]).sum())
+        });
+        let k = std::array::from_fn(|r| {
+            std::array::from_fn(|c| {
+                let mut v = (k_cc[r][c] - pcc[r][c] - pcc[c][r]) / s_d;
+                for i in 0..N_INTERNAL {
+                    v += xd[r][i] * x[c][i] - dci[r][i] * x[c][i] - x[r][i] * dci[c][i];
+                }
+                v
+            })
+        });
+        let m = mass.map(|row| row.map(|v| v / s_d));
+        SolidMatrices { k, m }
+    })
 }
 
 /// The isotropic elasticity matrix, strains [e_xx, e_yy, e_zz, g_xy, g_yz, g_zx].
@@ -245,6 +324,56 @@ mod tests {
         nu: 0.33,
         rho_kg_m3: 2700.0,
     };
+
+    #[test]
+    fn size_gradients_match_differences_and_euler_identities() {
+        // References: central differences of the element matrices (a regular box, relative step
+        // 1e-5, where they are accurate to ~1e-9), and Euler's theorem for homogeneous
+        // functions (K scales with length, M with length^3: sum_d s_d dK/ds_d = K and
+        // sum_d s_d dM/ds_d = 3 M), which also holds for a sliver 1/800 of its width thin.
+        for size in [[4e-3, 3e-3, 2e-3], [8e-3, 8e-3, 1e-5]] {
+            let e = hex8_incompatible(size, &ALU);
+            let g = hex8_incompatible_size_gradients(size, &ALU);
+            let k_scale = e.k.iter().flatten().fold(0.0_f64, |a, v| a.max(v.abs()));
+            let m_scale = e.m.iter().flatten().fold(0.0_f64, |a, v| a.max(v.abs()));
+            for r in 0..24 {
+                for c in 0..24 {
+                    let euler_k: f64 = (0..3).map(|d| size[d] * g[d].k[r][c]).sum();
+                    let euler_m: f64 = (0..3).map(|d| size[d] * g[d].m[r][c]).sum();
+                    assert!(
+                        (euler_k - e.k[r][c]).abs() <= 1e-10 * k_scale,
+                        "K[{r}][{c}]"
+                    );
+                    assert!((euler_m - 3.0 * e.m[r][c]).abs() <= 1e-12 * m_scale);
+                }
+            }
+            if size[2] < 1e-4 {
+                continue;
+            }
+            for dim in 0..3 {
+                let h = 1e-5 * size[dim];
+                let at = |sign: f64| {
+                    let mut s = size;
+                    s[dim] += sign * h;
+                    hex8_incompatible(s, &ALU)
+                };
+                let (p, m) = (at(1.0), at(-1.0));
+                let scale = k_scale / size[dim];
+                for r in 0..24 {
+                    for c in 0..24 {
+                        let fd = (p.k[r][c] - m.k[r][c]) / (2.0 * h);
+                        assert!(
+                            (g[dim].k[r][c] - fd).abs() <= 1e-7 * scale,
+                            "dK/ds_{dim}[{r}][{c}]: {} vs {fd}",
+                            g[dim].k[r][c]
+                        );
+                        let fd_m = (p.m[r][c] - m.m[r][c]) / (2.0 * h);
+                        assert!((g[dim].m[r][c] - fd_m).abs() <= 1e-7 * m_scale / size[dim]);
+                    }
+                }
+            }
+        }
+    }
 
     fn nodes(size: [f64; 3]) -> [[f64; 3]; 8] {
         NODE_XI.map(|xi| std::array::from_fn(|k| 0.5 * (1.0 + xi[k]) * size[k]))

@@ -123,10 +123,12 @@ fn topology_is_reused_while_features_keep_their_order() {
 }
 
 #[test]
-fn quadratic_forms_equal_the_assembled_products() {
-    // Reference: phi^T K phi and phi^T M phi with the assembled matrices, for the rigid motions
-    // (K-products 0; the tz mass is the closed-form mass) and for smooth non-rigid fields, on the
-    // whole stage and on a pattern with fixed DOFs (a symmetry class's mirror conditions).
+fn size_gradient_forms_satisfy_euler_against_the_assembled_products() {
+    // Reference: phi^T K phi and phi^T M phi with the assembled matrices. An element's K scales
+    // with its length and M with its volume, so by Euler's theorem the size derivatives weighted
+    // by the sizes sum to phi^T K phi and 3 phi^T M phi; checked for the rigid motions (K-products
+    // 0) and smooth non-rigid fields, on the whole stage and on a pattern with fixed DOFs (a
+    // symmetry class's mirror conditions).
     let s = spec("case2-proposed");
     let g = StageGeometry::new(&s, &ThetaP::from_array([2.0, 3.0, 70.0, 2.5, 14.0])).unwrap();
     let p = g.mass_properties();
@@ -141,26 +143,25 @@ fn quadratic_forms_equal_the_assembled_products() {
         let n = pattern.dofs();
         let wave = Mat::from_fn(n, 2, |i, j| ((i as f64) * 0.37 * (j + 1) as f64).sin());
         let vectors = [rigid.col(2), rigid.col(4), wave.col(0), wave.col(1)];
-        let forms = pattern.quadratic_forms(&mesh, &vectors);
-        for (v, (k, m)) in vectors.iter().zip(&forms) {
+        let forms = pattern.size_gradient_forms(&mesh, &vectors);
+        let k_scale = m_inner(&sys.k, wave.col(0), wave.col(0));
+        for (v, per_element) in vectors.iter().zip(&forms) {
+            let (k, m) =
+                mesh.elements
+                    .iter()
+                    .zip(per_element)
+                    .fold((0.0, 0.0), |(k, m), (el, terms)| {
+                        let size = mesh.element_size_m(el);
+                        (0..3).fold((k, m), |(k, m), d| {
+                            (k + size[d] * terms[d].0, m + size[d] * terms[d].1)
+                        })
+                    });
             let (k_ref, m_ref) = (m_inner(&sys.k, *v, *v), m_inner(&sys.m, *v, *v));
             assert!(
-                (m - m_ref).abs() <= 1e-12 * m_ref.abs(),
-                "M: {m} vs {m_ref}"
+                (m - 3.0 * m_ref).abs() <= 1e-10 * m_ref.abs(),
+                "M: {m} vs 3 x {m_ref}"
             );
-            let k_scale = m_inner(&sys.k, wave.col(0), wave.col(0));
-            assert!((k - k_ref).abs() <= 1e-12 * k_scale, "K: {k} vs {k_ref}");
-        }
-        let (k_tz, m_tz) = forms[0];
-        assert!(
-            k_tz.abs() <= 1e-12 * forms[2].0,
-            "rigid tz strain energy {k_tz}"
-        );
-        if pattern.dofs() == 3 * mesh.nodes_m.len() {
-            assert!(
-                (m_tz - p.mass_kg).abs() < 1e-10 * p.mass_kg,
-                "tz mass {m_tz}"
-            );
+            assert!((k - k_ref).abs() <= 1e-10 * k_scale, "K: {k} vs {k_ref}");
         }
     }
 }
