@@ -182,6 +182,20 @@ fn fixture(dir: &Path) -> PathBuf {
 
 /// The records of a sweep directory by point index, without the run-dependent `seconds`.
 fn records(dir: &Path) -> Vec<Value> {
+    records_with_costs(dir)
+        .into_iter()
+        .map(|mut v| {
+            // What a point cost depends on the process's history: a point resumed in a new
+            // process analyzes its start itself, one in an unbroken chain takes the previous
+            // point's analyzer over (one FE evaluation fewer); its results do not.
+            v.as_object_mut().unwrap().remove("fe_evaluations");
+            v
+        })
+        .collect()
+}
+
+/// The records of `dir` in grid order, without `seconds`.
+fn records_with_costs(dir: &Path) -> Vec<Value> {
     let mut records: Vec<Value> = lines(&dir.join("sweep.jsonl"))
         .iter()
         .map(|l| {
@@ -297,6 +311,15 @@ fn case2_sweep_as_a_slurm_array_matches_one_process_survives_a_requeue_and_repor
     ));
     let merged = records(&out.join("merged"));
     assert_eq!(merged, one_process, "merged Slurm tasks = one process");
+    let (merged_costs, chain_costs) = (
+        records_with_costs(&out.join("merged")),
+        records_with_costs(&dir.join("chain")),
+    );
+    assert_eq!(
+        merged_costs,
+        records_with_costs(&dir.join("jobs2")),
+        "the same FE evaluations too (each segment's chain unbroken in both)"
+    );
     assert_optima_agree(&merged, &chain);
     // The segment starts (450 and 350 Hz) are cold, at the spec's theta_p; their FE evaluations
     // are in the records (and the merge report).
@@ -311,10 +334,10 @@ fn case2_sweep_as_a_slurm_array_matches_one_process_survives_a_requeue_and_repor
     assert!(report.starts_with("complete: all 4 point(s)"), "{report}");
     timings.push(format!(
         "FE evaluations: segmented {} (cold start at 350 Hz: {}), one chain {} (warm at 350 Hz: {})",
-        fe_total(&merged),
-        merged[2]["fe_evaluations"],
-        fe_total(&chain),
-        chain[2]["fe_evaluations"]
+        fe_total(&merged_costs),
+        merged_costs[2]["fe_evaluations"],
+        fe_total(&chain_costs),
+        chain_costs[2]["fe_evaluations"]
     ));
     for name in ["task-0.out", "task-1.out", "merge.out"] {
         assert!(out.join("logs").join(name).is_file(), "{name}");
@@ -382,6 +405,22 @@ fn case2_sweep_as_a_slurm_array_matches_one_process_survives_a_requeue_and_repor
     assert_eq!(
         merged, one_process,
         "no point lost or duplicated, the same results"
+    );
+    // The resumed point analyzed its start afresh: one FE evaluation more, no other.
+    let evaluations = |dir: &Path| -> Vec<u64> {
+        records_with_costs(dir)
+            .iter()
+            .map(|r| r["fe_evaluations"].as_u64().unwrap())
+            .collect()
+    };
+    let extra: Vec<i64> = evaluations(&out.join("merged"))
+        .iter()
+        .zip(evaluations(&dir.join("jobs2")))
+        .map(|(a, b)| *a as i64 - b as i64)
+        .collect();
+    assert!(
+        extra.iter().all(|&e| e == 0 || e == 1) && extra.iter().sum::<i64>() <= 1,
+        "{extra:?}"
     );
 
     // 3. A task that fails for good (cancelled, never requeued): the merge job fails and names
