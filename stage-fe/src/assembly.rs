@@ -7,8 +7,8 @@
 //! refills the values for moved nodes.
 
 use crate::mesh::{Element, Mesh};
-use crate::solid::SolidMatrices;
 use crate::solid::{hex8_incompatible, hex8_incompatible_size_gradients, ElementMatrix};
+use crate::solid::{SolidMaterial, SolidMatrices};
 use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 use faer::{ColRef, Mat};
 use std::collections::HashMap;
@@ -136,9 +136,9 @@ impl AssemblyPattern {
         let mut kv = vec![0.0; nnz];
         let mut mv = vec![0.0; nnz];
         let col_ptr = self.symbolic.col_ptr();
-        let mut library = ElementLibrary::default();
+        let mut library = ElementCache::new(hex8_incompatible);
         for (el, p) in mesh.elements.iter().zip(&self.pos) {
-            let (ke, me) = library.matrices(mesh, el);
+            let SolidMatrices { k: ke, m: me } = library.get(mesh, el);
             let t = &el.nodes;
             for j in 0..ELEMENT_NODES {
                 for dj in 0..NODE_DOFS {
@@ -190,11 +190,11 @@ impl AssemblyPattern {
             "mesh does not match the pattern"
         );
         const N: usize = ELEMENT_NODES * NODE_DOFS;
-        let mut library = SizeGradientLibrary::default();
+        let mut library = ElementCache::new(hex8_incompatible_size_gradients);
         let mut forms = vec![Vec::with_capacity(mesh.elements.len()); vectors.len()];
         let mut local = [0.0; N];
         for el in &mesh.elements {
-            let gradients = library.gradients(mesh, el);
+            let gradients = library.get(mesh, el);
             for (v, out) in vectors.iter().zip(&mut forms) {
                 for (a, &node) in el.nodes.iter().enumerate() {
                     for (d, dof) in self.dof_of[node].iter().enumerate() {
@@ -245,29 +245,34 @@ impl AssemblyPattern {
 #[derive(Hash, PartialEq, Eq)]
 struct ElementKey([u64; 4]);
 
-/// Element matrices by element box and material: identical elements share their matrices, and a
-/// structured mesh has few distinct ones.
-#[derive(Default)]
-struct ElementLibrary {
+/// Per-element data computed once per distinct element box and material: identical elements
+/// share it, and a structured mesh has few distinct ones.
+struct ElementCache<T> {
     slots: HashMap<ElementKey, usize>,
-    matrices: Vec<(Box<ElementMatrix>, Box<ElementMatrix>)>,
+    items: Vec<Box<T>>,
+    compute: fn([f64; 3], &SolidMaterial) -> T,
 }
 
-impl ElementLibrary {
-    /// `(K_e, M_e)` of `el`.
-    fn matrices(&mut self, mesh: &Mesh, el: &Element) -> (&ElementMatrix, &ElementMatrix) {
+impl<T> ElementCache<T> {
+    fn new(compute: fn([f64; 3], &SolidMaterial) -> T) -> Self {
+        ElementCache {
+            slots: HashMap::new(),
+            items: Vec::new(),
+            compute,
+        }
+    }
+
+    fn get(&mut self, mesh: &Mesh, el: &Element) -> &T {
         let size = mesh.element_size_m(el);
-        let matrices = &mut self.matrices;
+        let (items, compute) = (&mut self.items, self.compute);
         let slot = *self
             .slots
             .entry(ElementKey::new(size, el))
             .or_insert_with(|| {
-                let em = hex8_incompatible(size, &mesh.materials[el.material]);
-                matrices.push((Box::new(em.k), Box::new(em.m)));
-                matrices.len() - 1
+                items.push(Box::new(compute(size, &mesh.materials[el.material])));
+                items.len() - 1
             });
-        let (k, m) = &self.matrices[slot];
-        (k, m)
+        &self.items[slot]
     }
 }
 
@@ -277,32 +282,6 @@ fn quadratic_form(a: &ElementMatrix, x: &[f64; ELEMENT_NODES * NODE_DOFS]) -> f6
         .zip(x)
         .map(|(row, xi)| xi * row.iter().zip(x).map(|(a, b)| a * b).sum::<f64>())
         .sum()
-}
-
-/// `(dK_e/ds_d, dM_e/ds_d)` for d = x, y, z of one element box and material.
-type SizeGradients = [SolidMatrices; 3];
-
-/// The elements' size derivatives by box and material (as [`ElementLibrary`]).
-#[derive(Default)]
-struct SizeGradientLibrary {
-    slots: HashMap<ElementKey, usize>,
-    gradients: Vec<Box<SizeGradients>>,
-}
-
-impl SizeGradientLibrary {
-    fn gradients(&mut self, mesh: &Mesh, el: &Element) -> &SizeGradients {
-        let size = mesh.element_size_m(el);
-        let gradients = &mut self.gradients;
-        let slot = *self
-            .slots
-            .entry(ElementKey::new(size, el))
-            .or_insert_with(|| {
-                let material = &mesh.materials[el.material];
-                gradients.push(Box::new(hex8_incompatible_size_gradients(size, material)));
-                gradients.len() - 1
-            });
-        &self.gradients[slot]
-    }
 }
 
 impl ElementKey {

@@ -50,24 +50,55 @@ const N_INTERNAL: usize = 9;
 /// Stiffness (internal modes condensed) and consistent mass of the box with edge lengths
 /// `size_m` = [dx, dy, dz].
 pub fn hex8_incompatible(size_m: [f64; 3], material: &SolidMaterial) -> SolidMatrices {
-    let d = elasticity(material);
-    // d(xi)/dx per direction: the Jacobian of a box is diagonal and constant.
-    let inv_j: [f64; 3] = std::array::from_fn(|k| 2.0 / size_m[k]);
-    let det_j = size_m.iter().product::<f64>() / 8.0;
-    let mut k_cc = [[0.0; 24]; 24];
-    let mut k_ci = [[0.0; N_INTERNAL]; 24];
-    let mut k_ii = [[0.0; N_INTERNAL]; N_INTERNAL];
-    for gp in gauss_points() {
-        let (b_c, b_i) = strain_matrices(gp, inv_j);
-        let db_c = mat_mul_6(&d, &b_c);
-        let db_i = mat_mul_6(&d, &b_i);
-        accumulate(&mut k_cc, &b_c, &db_c, det_j);
-        accumulate(&mut k_ci, &b_c, &db_i, det_j);
-        accumulate(&mut k_ii, &b_i, &db_i, det_j);
-    }
+    let blocks = StiffnessBlocks::of_box(size_m, material, |_, _| {});
     SolidMatrices {
-        k: condense(k_cc, &k_ci, k_ii),
-        m: consistent_mass(det_j, material.rho_kg_m3),
+        k: condense(blocks.k_cc, &blocks.k_ci, blocks.k_ii),
+        m: consistent_mass(blocks.det_j, material.rho_kg_m3),
+    }
+}
+
+/// The uncondensed stiffness of a box: nodal-nodal, nodal-internal and internal-internal blocks.
+struct StiffnessBlocks {
+    k_cc: [[f64; 24]; 24],
+    k_ci: [[f64; N_INTERNAL]; 24],
+    k_ii: [[f64; N_INTERNAL]; N_INTERNAL],
+    det_j: f64,
+}
+
+/// D times the strain matrices at one Gauss point (the stresses of unit nodal and internal
+/// displacements).
+struct StressMatrices {
+    db_c: [[f64; 24]; 6],
+    db_i: [[f64; N_INTERNAL]; 6],
+}
+
+impl StiffnessBlocks {
+    /// The blocks of the box `size_m`, with `visit` called at each Gauss point (its natural
+    /// coordinates and stress matrices) for quantities integrated alongside.
+    fn of_box(
+        size_m: [f64; 3],
+        material: &SolidMaterial,
+        mut visit: impl FnMut([f64; 3], &StressMatrices),
+    ) -> Self {
+        let d = elasticity(material);
+        // d(xi)/dx per direction: the Jacobian of a box is diagonal and constant.
+        let inv_j: [f64; 3] = std::array::from_fn(|k| 2.0 / size_m[k]);
+        let det_j = size_m.iter().product::<f64>() / 8.0;
+        let mut blocks = StiffnessBlocks {
+            k_cc: [[0.0; 24]; 24],
+            k_ci: [[0.0; N_INTERNAL]; 24],
+            k_ii: [[0.0; N_INTERNAL]; N_INTERNAL],
+            det_j,
+        };
+        for gp in gauss_points() {
+            let (b_c, b_i) = strain_matrices(gp, inv_j);
+            let (db_c, db_i) = (mat_mul_6(&d, &b_c), mat_mul_6(&d, &b_i));
+            accumulate(&mut blocks.k_cc, &b_c, &db_c, det_j);
+            accumulate(&mut blocks.k_ci, &b_c, &db_i, det_j);
+            accumulate(&mut blocks.k_ii, &b_i, &db_i, det_j);
+            visit(gp, &StressMatrices { db_c, db_i });
+        }
+        blocks
     }
 }
 
@@ -102,33 +133,27 @@ pub fn hex8_incompatible_size_gradients(
     size_m: [f64; 3],
     material: &SolidMaterial,
 ) -> [SolidMatrices; 3] {
-    let d = elasticity(material);
     let inv_j: [f64; 3] = std::array::from_fn(|k| 2.0 / size_m[k]);
     let det_j = size_m.iter().product::<f64>() / 8.0;
-    let mut k_cc = [[0.0; 24]; 24];
-    let mut k_ci = [[0.0; N_INTERNAL]; 24];
-    let mut k_ii = [[0.0; N_INTERNAL]; N_INTERNAL];
     let mut p_cc = [[[0.0; 24]; 24]; 3];
     let mut p_ci = [[[0.0; N_INTERNAL]; 24]; 3];
     let mut p_ic = [[[0.0; 24]; N_INTERNAL]; 3];
     let mut p_ii = [[[0.0; N_INTERNAL]; N_INTERNAL]; 3];
-    for gp in gauss_points() {
-        let (b_c, b_i) = strain_matrices(gp, inv_j);
-        let (db_c, db_i) = (mat_mul_6(&d, &b_c), mat_mul_6(&d, &b_i));
-        accumulate(&mut k_cc, &b_c, &db_c, det_j);
-        accumulate(&mut k_ci, &b_c, &db_i, det_j);
-        accumulate(&mut k_ii, &b_i, &db_i, det_j);
+    let blocks = StiffnessBlocks::of_box(size_m, material, |gp, g| {
         for dim in 0..3 {
             let mut along = [0.0; 3];
             along[dim] = inv_j[dim];
             // a_d B_d: the part of the strain matrices that scales with 1 / s_d.
             let (bd_c, bd_i) = strain_matrices(gp, along);
-            accumulate(&mut p_cc[dim], &bd_c, &db_c, det_j);
-            accumulate(&mut p_ci[dim], &bd_c, &db_i, det_j);
-            accumulate(&mut p_ic[dim], &bd_i, &db_c, det_j);
-            accumulate(&mut p_ii[dim], &bd_i, &db_i, det_j);
+            accumulate(&mut p_cc[dim], &bd_c, &g.db_c, det_j);
+            accumulate(&mut p_ci[dim], &bd_c, &g.db_i, det_j);
+            accumulate(&mut p_ic[dim], &bd_i, &g.db_c, det_j);
+            accumulate(&mut p_ii[dim], &bd_i, &g.db_i, det_j);
         }
-    }
+    });
+    let StiffnessBlocks {
+        k_cc, k_ci, k_ii, ..
+    } = blocks;
     let l = cholesky(k_ii);
     // Row r of X^T, i.e. K_ii^-1 (K_ic column r).
     let x: [[f64; N_INTERNAL]; 24] = std::array::from_fn(|r| cholesky_solve(&l, k_ci[r]));
