@@ -535,7 +535,7 @@ pub fn optimize_geometry<S: EigenStep>(
     Ok(optimize_geometry_from(spec, factory, settings, None)?.0)
 }
 
-/// [`optimize_geometry`], taking over `start` when it [fits](AnalyzedStart::fits) the spec
+/// [`optimize_geometry`], taking over `analyzed_start` when it [fits](AnalyzedStart::fits) the spec
 /// (else it is dropped), and handing back the analyzer left at the optimum for the next
 /// optimization (None when the optimum needed no re-analysis: that analyzer has seen the
 /// optimization's path, so a start there is analyzed afresh).
