@@ -676,7 +676,7 @@ pub struct CoarsePhase {
 const COARSE_MIN_ELEMENTS_ACROSS: f64 = 20.0;
 
 /// The mesh of the coarse phase: elements twice the size, half the elements over the rib height
-/// (rounded up); None when that mesh would have fewer than [`COARSE_MIN_ELEMENTS_ACROSS`]
+/// (rounded up); None when that mesh would have fewer than `COARSE_MIN_ELEMENTS_ACROSS` (20)
 /// elements across the plate (too coarse to lead the way).
 pub fn coarse_mesh(spec: &Spec) -> Option<stage_fe::spec::MeshSpec> {
     let mut mesh = spec.mesh.clone();

@@ -9,7 +9,7 @@
 //!
 //! Searches: the paper's symmetric direct search (four points (+-x, +-y) from one quarter-domain
 //! candidate), and a general k-of-N selection (exhaustive when small, greedy + 1-exchange otherwise)
-//! with an upper bound from a Boolean relaxation solved by clarabel ([`relaxation`]).
+//! with an upper bound from a Boolean relaxation solved by clarabel (the `relaxation` module).
 
 mod relaxation;
 pub mod rerank;
