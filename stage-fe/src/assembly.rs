@@ -171,7 +171,7 @@ impl AssemblyPattern {
     /// `(phi^T dK_e/ds_d phi, phi^T dM_e/ds_d phi)`, indexed `[vector][element][d]`.
     ///
     /// Each element is differentiated exactly in its own size
-    /// ([`crate::solid::hex8_incompatible_size_gradients`]), so a design derivative follows by the
+    /// (`hex8_incompatible_size_gradients` in `solid.rs`), so a design derivative follows by the
     /// chain rule through the sizes, which are affine in the design under a fixed topology.
     /// Central differences of the element matrices at a design step do not do: next to a sliver
     /// (an element a few hundredths of a millimetre thin between two nearly coincident feature
