@@ -21,7 +21,8 @@ use anyhow::Result;
 /// Coordinates closer than this are the same feature line.
 const MERGE_TOL_M: f64 = 1e-9;
 
-/// One 8-node hexahedron: an axis-aligned box (node order as `NODE_XI` in `solid.rs`: the bottom face counter-clockwise, then the top).
+/// One 8-node hexahedron: an axis-aligned box (node order as `NODE_XI` in `solid.rs`: the bottom
+/// face counter-clockwise, then the top).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Element {
     pub nodes: [usize; 8],
