@@ -218,10 +218,11 @@ pub fn resolve_placement(spec: &Spec, theta: &ThetaP) -> Result<PlacementSetting
     if placement.actuators_at_magnets {
         let geometry = StageGeometry::new(spec, theta)?;
         ensure!(
-            !geometry.magnets.is_empty(),
-            "placement.actuators_at_magnets is set but the spec has no [magnets]"
+            geometry.actuator_blocks().next().is_some(),
+            "placement.actuators_at_magnets is set but the spec has no [magnets] (no block with \
+             actuator = true)"
         );
-        let centres = geometry.magnets.iter().map(|m| {
+        let centres = geometry.actuator_blocks().map(|m| {
             let [x_m, y_m, _] = m.centre_m();
             Point { x_m, y_m }
         });

@@ -480,9 +480,9 @@ fn study_design(role: &str, spec: &Spec, spec_path: &Path, run: &ChainRun) -> Re
     let (flexible_coupling, limiting_mode) = stage_codesign::flexible_coupling(&run.model);
     let theta = stage_fe::spec::ThetaP::from_array(result.theta_mm);
     let magnet_mass_kg = stage_fe::StageGeometry::new(spec, &theta)?
-        .magnets
+        .blocks
         .iter()
-        .map(|m| m.size_m().iter().product::<f64>() * m.material.rho_kg_m3)
+        .map(|m| m.mass_kg())
         .sum();
     Ok(StudyDesign {
         result,

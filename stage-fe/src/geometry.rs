@@ -1,13 +1,14 @@
 //! Closed-form geometry of the ribbed stage: solid layout, exact mass, centre of mass, inertia tensor.
 //!
 //! Coordinates in metres, origin at the centre of the plate's top surface, z up: the plate occupies
-//! -t_b <= z <= 0, the ribs -t_b - h_r <= z <= -t_b, corner magnets -t_b - h_m <= z <= -t_b.
-//! The solid is a union of axis-aligned boxes; its mass properties are computed exactly as a signed sum
-//! of boxes (inclusion-exclusion: rib crossings once, magnets replace the rib volume they overlap).
+//! -t_b <= z <= 0, each rib -t_b - h_i <= z <= -t_b, each block -t_b - h <= z <= -t_b.
+//! The solid is a union of axis-aligned boxes (blocks win where they overlap a rib); its mass
+//! properties are computed exactly over the disjoint cells of the tensor grid of its faces.
 
+use crate::layout::Layout;
 use crate::spec::{Material, Spec, ThetaP};
 use anyhow::Result;
-
+use serde::{Deserialize, Serialize};
 /// Which way a rib's centre plane faces.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum RibPlane {
@@ -17,12 +18,26 @@ pub enum RibPlane {
     Y,
 }
 
-/// One straight rib running edge to edge under the plate.
+impl RibPlane {
+    /// The axis across the rib (0 = x, 1 = y).
+    pub fn across_axis(self) -> usize {
+        match self {
+            RibPlane::X => 0,
+            RibPlane::Y => 1,
+        }
+    }
+}
+
+/// One straight rib under the plate.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Rib {
     pub plane: RibPlane,
     pub centre_m: f64,
     pub width_m: f64,
+    /// Height below the plate.
+    pub height_m: f64,
+    /// [start, end] along the rib; `None`: edge to edge.
+    pub extent_m: Option<[f64; 2]>,
 }
 
 impl Rib {
@@ -33,17 +48,43 @@ impl Rib {
             self.centre_m + 0.5 * self.width_m,
         ]
     }
+
+    /// The rib's extent along its length on a plate of half sides `half_m`.
+    pub fn along_m(&self, half_m: [f64; 2]) -> [f64; 2] {
+        let h = half_m[1 - self.plane.across_axis()];
+        match self.extent_m {
+            None => [-h, h],
+            Some([a, b]) => [a.max(-h), b.min(h)],
+        }
+    }
+
+    /// The rib's solid as [min, max] corners.
+    pub fn solid_box_m(&self, half_m: [f64; 2], t_b_m: f64) -> ([f64; 3], [f64; 3]) {
+        let a = self.plane.across_axis();
+        let across = self.across_m();
+        let across = [across[0].max(-half_m[a]), across[1].min(half_m[a])];
+        let along = self.along_m(half_m);
+        let z = [-t_b_m - self.height_m, -t_b_m];
+        let mut lo = [0.0; 3];
+        let mut hi = [0.0; 3];
+        (lo[a], hi[a]) = (across[0], across[1]);
+        (lo[1 - a], hi[1 - a]) = (along[0], along[1]);
+        (lo[2], hi[2]) = (z[0], z[1]);
+        (lo, hi)
+    }
 }
 
-/// A magnet array: a solid box glued under the plate.
+/// A block glued under the plate: a magnet array, a mount, a mirror block.
 #[derive(Debug, Clone, PartialEq)]
-pub struct MagnetBody {
+pub struct Block {
     pub min_m: [f64; 3],
     pub max_m: [f64; 3],
     pub material: Material,
+    /// Whether the levitation/actuation force acts at its centre.
+    pub actuator: bool,
 }
 
-impl MagnetBody {
+impl Block {
     pub fn centre_m(&self) -> [f64; 3] {
         std::array::from_fn(|i| 0.5 * (self.min_m[i] + self.max_m[i]))
     }
@@ -59,19 +100,25 @@ impl MagnetBody {
     pub fn contains(&self, p: [f64; 3]) -> bool {
         (0..3).all(|i| p[i] > self.min_m[i] && p[i] < self.max_m[i])
     }
+
+    /// Do the two blocks share volume?
+    pub fn overlaps(&self, other: &Block) -> bool {
+        (0..3).all(|i| self.min_m[i] < other.max_m[i] && other.min_m[i] < self.max_m[i])
+    }
 }
 
 /// The solid layout of one design.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StageGeometry {
-    pub side_m: f64,
+    /// Half the plate's sides along x and y.
+    pub half_m: [f64; 2],
     pub t_b_m: f64,
-    pub h_r_m: f64,
     /// Plate and rib material.
     pub material: Material,
-    /// The perimeter and inner ribs, planes X first, each sorted by centre.
+    /// The ribs (the grid family: planes X first, each sorted by centre).
     pub ribs: Vec<Rib>,
-    pub magnets: Vec<MagnetBody>,
+    /// The attached blocks (the grid family's corner magnets).
+    pub blocks: Vec<Block>,
 }
 
 /// Mass, centre of mass and inertia tensor about the centre of mass.
@@ -82,201 +129,216 @@ pub struct MassProperties {
     pub inertia_kg_m2: [[f64; 3]; 3],
 }
 
+/// One box of the instantiated solid, as `optimizer modes --geometry` writes it: the boxes are
+/// disjoint and their union is the solid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SolidBox {
+    pub min_mm: [f64; 3],
+    pub max_mm: [f64; 3],
+    pub material: String,
+    pub rho_kg_m3: f64,
+    pub e_pa: f64,
+    pub nu: f64,
+}
+
+/// What a point of the stage is made of.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Occupant {
+    /// The plate or a rib (the structure material).
+    Structure,
+    /// Block `i` (its own material).
+    Block(usize),
+}
+
 impl StageGeometry {
     /// The "grid" stage of `spec` at design `theta` (checked against the spec's bounds).
     pub fn new(spec: &Spec, theta: &ThetaP) -> Result<Self> {
         spec.geometry.bounds.check(theta)?;
-        let mm = 1e-3;
-        let side_m = spec.geometry.plate_side_mm * mm;
-        let half = 0.5 * side_m;
-        let (w_e, w_i, s) = (theta.w_e_mm * mm, theta.w_i_mm * mm, theta.s_mm * mm);
-        let t_b_m = theta.t_b_mm * mm;
-        let mut ribs = Vec::new();
-        for plane in [RibPlane::X, RibPlane::Y] {
-            let perimeter = half - 0.5 * w_e;
-            for (centre_m, width_m) in [
-                (-perimeter, w_e),
-                (-s, w_i),
-                (0.0, w_i),
-                (s, w_i),
-                (perimeter, w_e),
-            ] {
-                ribs.push(Rib {
-                    plane,
-                    centre_m,
-                    width_m,
-                });
-            }
-        }
-        let magnets = match &spec.magnets {
-            None => Vec::new(),
-            Some(m) => {
-                let [ax, ay, h] = m.size_mm.map(|v| v * mm);
-                let z = [-t_b_m - h, -t_b_m];
-                [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
-                    .iter()
-                    .map(|&(sx, sy): &(f64, f64)| {
-                        let xs = order(sx * half, sx * (half - ax));
-                        let ys = order(sy * half, sy * (half - ay));
-                        MagnetBody {
-                            min_m: [xs[0], ys[0], z[0]],
-                            max_m: [xs[1], ys[1], z[1]],
-                            material: m.material.clone(),
-                        }
-                    })
-                    .collect()
-            }
-        };
-        Ok(StageGeometry {
-            side_m,
-            t_b_m,
-            h_r_m: theta.h_r_mm * mm,
-            material: spec.material.clone(),
-            ribs,
-            magnets,
-        })
+        Layout::grid(spec).instantiate(&theta.to_array())
     }
 
-    pub fn half_side_m(&self) -> f64 {
-        0.5 * self.side_m
-    }
-
-    /// z range [bottom, top] of the ribs.
-    pub fn rib_z_m(&self) -> [f64; 2] {
-        [-self.t_b_m - self.h_r_m, -self.t_b_m]
+    /// The plate's sides [Lx, Ly].
+    pub fn plate_m(&self) -> [f64; 2] {
+        self.half_m.map(|h| 2.0 * h)
     }
 
     pub fn ribs_in(&self, plane: RibPlane) -> impl Iterator<Item = &Rib> {
         self.ribs.iter().filter(move |r| r.plane == plane)
     }
 
+    /// The blocks the actuation forces act at.
+    pub fn actuator_blocks(&self) -> impl Iterator<Item = &Block> {
+        self.blocks.iter().filter(|b| b.actuator)
+    }
+
     /// Is `p` strictly inside the base plate?
     pub fn in_plate(&self, p: [f64; 3]) -> bool {
-        let h = self.half_side_m();
-        p[0].abs() < h && p[1].abs() < h && p[2] > -self.t_b_m && p[2] < 0.0
+        p[0].abs() < self.half_m[0]
+            && p[1].abs() < self.half_m[1]
+            && p[2] > -self.t_b_m
+            && p[2] < 0.0
     }
 
     /// Number of rib solids that contain `p` (crossings count 2).
     pub fn rib_count(&self, p: [f64; 3]) -> usize {
-        let h = self.half_side_m();
-        let [zb, zt] = self.rib_z_m();
-        if !(p[2] > zb && p[2] < zt && p[0].abs() < h && p[1].abs() < h) {
-            return 0;
-        }
         self.ribs
             .iter()
             .filter(|r| {
-                let [a, b] = r.across_m();
-                let c = if r.plane == RibPlane::X { p[0] } else { p[1] };
-                c > a && c < b
+                let (lo, hi) = r.solid_box_m(self.half_m, self.t_b_m);
+                (0..3).all(|k| p[k] > lo[k] && p[k] < hi[k])
             })
             .count()
     }
 
-    pub fn in_magnet(&self, p: [f64; 3]) -> bool {
-        self.magnets.iter().any(|m| m.contains(p))
+    /// The block containing `p`.
+    pub fn block_at(&self, p: [f64; 3]) -> Option<usize> {
+        self.blocks.iter().position(|b| b.contains(p))
     }
 
-    /// Exact mass properties of the solid (closed form).
+    /// What `p` is made of: plate, then block (a block wins over a rib), then rib; `None` in the void.
+    pub fn occupant(&self, p: [f64; 3]) -> Option<Occupant> {
+        if self.in_plate(p) {
+            Some(Occupant::Structure)
+        } else if let Some(i) = self.block_at(p) {
+            Some(Occupant::Block(i))
+        } else if self.rib_count(p) > 0 {
+            Some(Occupant::Structure)
+        } else {
+            None
+        }
+    }
+
+    fn occupant_material(&self, o: Occupant) -> &Material {
+        match o {
+            Occupant::Structure => &self.material,
+            Occupant::Block(i) => &self.blocks[i].material,
+        }
+    }
+
+    /// Every face coordinate of the solid along x, y and z, ascending, each once.
+    pub fn face_lines_m(&self) -> [Vec<f64>; 3] {
+        let mut lines: [Vec<f64>; 3] = [
+            vec![-self.half_m[0], self.half_m[0]],
+            vec![-self.half_m[1], self.half_m[1]],
+            vec![0.0, -self.t_b_m],
+        ];
+        let mut add = |lo: [f64; 3], hi: [f64; 3]| {
+            for k in 0..3 {
+                lines[k].extend([lo[k], hi[k]]);
+            }
+        };
+        for r in &self.ribs {
+            let (lo, hi) = r.solid_box_m(self.half_m, self.t_b_m);
+            add(lo, hi);
+        }
+        for b in &self.blocks {
+            add(b.min_m, b.max_m);
+        }
+        for l in lines.iter_mut() {
+            l.sort_by(f64::total_cmp);
+            l.dedup();
+        }
+        lines
+    }
+
+    /// The occupied cells of the tensor grid of the face lines: disjoint boxes whose union is
+    /// the solid, each with its occupant.
+    fn cells(&self) -> Vec<([f64; 3], [f64; 3], Occupant)> {
+        let [x, y, z] = self.face_lines_m();
+        let mut out = Vec::new();
+        for k in z.windows(2) {
+            for j in y.windows(2) {
+                for i in x.windows(2) {
+                    let c = [
+                        0.5 * (i[0] + i[1]),
+                        0.5 * (j[0] + j[1]),
+                        0.5 * (k[0] + k[1]),
+                    ];
+                    if let Some(o) = self.occupant(c) {
+                        out.push(([i[0], j[0], k[0]], [i[1], j[1], k[1]], o));
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// Exact mass properties of the solid (closed form over its disjoint cells).
     pub fn mass_properties(&self) -> MassProperties {
         let mut acc = Moments::default();
-        for b in self.signed_boxes() {
-            acc.add_box(&b);
+        for (lo, hi, o) in self.cells() {
+            acc.add_box(&SignedBox {
+                lo,
+                hi,
+                rho_kg_m3: self.occupant_material(o).rho_kg_m3,
+            });
         }
         acc.properties()
     }
 
-    /// The solid as a signed sum of boxes (sign folded into the density).
-    fn signed_boxes(&self) -> Vec<SignedBox> {
-        let h = self.half_side_m();
-        let rho = self.material.rho_kg_m3;
-        let full = [-h, h];
-        let mut boxes = vec![SignedBox {
-            lo: [-h, -h, -self.t_b_m],
-            hi: [h, h, 0.0],
-            rho_kg_m3: rho,
-        }];
-        let bands_x = union_of(self.ribs_in(RibPlane::X).map(|r| clip(r.across_m(), full)));
-        let bands_y = union_of(self.ribs_in(RibPlane::Y).map(|r| clip(r.across_m(), full)));
-        // Ribs: x bands + y bands - crossings, over the rib height.
-        let rib_z = self.rib_z_m();
-        push_grid_union(&mut boxes, &bands_x, &bands_y, full, full, rib_z, rho);
-        for m in &self.magnets {
-            let (fx, fy) = ([m.min_m[0], m.max_m[0]], [m.min_m[1], m.max_m[1]]);
-            // Magnets win: remove the rib volume inside the magnet, then add the magnet.
-            let z = [rib_z[0].max(m.min_m[2]), rib_z[1].min(m.max_m[2])];
-            if z[1] > z[0] {
-                let bx = bands_x
-                    .iter()
-                    .filter_map(|&b| intersect(b, fx))
-                    .collect::<Vec<_>>();
-                let by = bands_y
-                    .iter()
-                    .filter_map(|&b| intersect(b, fy))
-                    .collect::<Vec<_>>();
-                push_grid_union(&mut boxes, &bx, &by, fx, fy, z, -rho);
+    /// The solid as disjoint boxes (the cells, runs along x merged), in mm with their materials.
+    pub fn solid_boxes(&self) -> Vec<SolidBox> {
+        let mut merged: Vec<([f64; 3], [f64; 3], Occupant)> = Vec::new();
+        for (lo, hi, o) in self.cells() {
+            match merged.last_mut() {
+                Some(last)
+                    if last.2 == o
+                        && last.1[0] == lo[0]
+                        && last.0[1..] == lo[1..]
+                        && last.1[1..] == hi[1..] =>
+                {
+                    last.1[0] = hi[0]
+                }
+                _ => merged.push((lo, hi, o)),
             }
-            boxes.push(SignedBox {
-                lo: m.min_m,
-                hi: m.max_m,
-                rho_kg_m3: m.material.rho_kg_m3,
-            });
         }
-        boxes
+        merged
+            .into_iter()
+            .map(|(lo, hi, o)| {
+                let m = self.occupant_material(o);
+                SolidBox {
+                    min_mm: lo.map(|v| v * 1e3),
+                    max_mm: hi.map(|v| v * 1e3),
+                    material: m.name.clone(),
+                    rho_kg_m3: m.rho_kg_m3,
+                    e_pa: m.e_pa,
+                    nu: m.nu,
+                }
+            })
+            .collect()
     }
-}
 
-fn order(a: f64, b: f64) -> [f64; 2] {
-    if a <= b {
-        [a, b]
-    } else {
-        [b, a]
-    }
-}
-
-/// Boxes of the union of the bands `bx` x `span_y` and `span_x` x `by` (disjoint bands each way).
-fn push_grid_union(
-    boxes: &mut Vec<SignedBox>,
-    bx: &[[f64; 2]],
-    by: &[[f64; 2]],
-    span_x: [f64; 2],
-    span_y: [f64; 2],
-    z: [f64; 2],
-    rho_kg_m3: f64,
-) {
-    let mk = |x: [f64; 2], y: [f64; 2], rho_kg_m3: f64| SignedBox {
-        lo: [x[0], y[0], z[0]],
-        hi: [x[1], y[1], z[1]],
-        rho_kg_m3,
-    };
-    boxes.extend(bx.iter().map(|&x| mk(x, span_y, rho_kg_m3)));
-    boxes.extend(by.iter().map(|&y| mk(span_x, y, rho_kg_m3)));
-    for &x in bx {
-        boxes.extend(by.iter().map(|&y| mk(x, y, -rho_kg_m3)));
-    }
-}
-
-fn clip(a: [f64; 2], to: [f64; 2]) -> [f64; 2] {
-    [a[0].max(to[0]), a[1].min(to[1])]
-}
-
-fn intersect(a: [f64; 2], b: [f64; 2]) -> Option<[f64; 2]> {
-    let c = clip(a, b);
-    (c[1] > c[0]).then_some(c)
-}
-
-/// Union of intervals as a sorted list of disjoint intervals.
-fn union_of(intervals: impl Iterator<Item = [f64; 2]>) -> Vec<[f64; 2]> {
-    let mut v: Vec<[f64; 2]> = intervals.filter(|i| i[1] > i[0]).collect();
-    v.sort_by(|a, b| a[0].total_cmp(&b[0]));
-    let mut out: Vec<[f64; 2]> = Vec::new();
-    for i in v {
-        match out.last_mut() {
-            Some(last) if i[0] <= last[1] => last[1] = last[1].max(i[1]),
-            _ => out.push(i),
+    /// Is the solid its own mirror image in the plane x = 0 (`axis` 0) or y = 0 (`axis` 1)?
+    /// Checked cell by cell on the tensor grid of the face lines (mirrored lines included), so
+    /// rib heights, extents and block materials count, not only the feature positions.
+    pub fn is_mirror_symmetric(&self, axis: usize) -> bool {
+        let lines = self.face_lines_m();
+        let l = &lines[axis];
+        let n = l.len();
+        let tol = 1e-9;
+        if !(0..n).all(|i| (l[i] + l[n - 1 - i]).abs() <= tol) {
+            return false;
         }
+        let material_at = |p: [f64; 3]| self.occupant(p).map(|o| self.occupant_material(o));
+        let [x, y, z] = &lines;
+        for k in z.windows(2) {
+            for j in y.windows(2) {
+                for i in x.windows(2) {
+                    let c = [
+                        0.5 * (i[0] + i[1]),
+                        0.5 * (j[0] + j[1]),
+                        0.5 * (k[0] + k[1]),
+                    ];
+                    let mut m = c;
+                    m[axis] = -m[axis];
+                    if material_at(c) != material_at(m) {
+                        return false;
+                    }
+                }
+            }
+        }
+        true
     }
-    out
 }
 
 struct SignedBox {
@@ -335,12 +397,6 @@ impl Moments {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn union_merges_overlaps() {
-        let u = union_of([[0.0, 1.0], [3.0, 4.0], [0.5, 2.0]].into_iter());
-        assert_eq!(u, vec![[0.0, 2.0], [3.0, 4.0]]);
-    }
 
     #[test]
     fn single_box_inertia_is_the_textbook_value() {

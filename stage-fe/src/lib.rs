@@ -13,7 +13,8 @@ pub use assembly::{AssemblyPattern, SystemMatrices, NODE_DOFS};
 pub use eigen::{
     EigenError, EigenPairs, EigenSettings, Shift, SolveStats, SolveWorkspace, SparseEigenSolver,
 };
-pub use geometry::{MagnetBody, MassProperties, Rib, RibPlane, StageGeometry};
+pub use geometry::{Block, MassProperties, Occupant, Rib, RibPlane, SolidBox, StageGeometry};
+pub use layout::{Affine, Layout};
 pub use memory::HugePageAllocator;
 pub use mesh::{Element, Mesh, MeshModel, MeshTopology, SurfaceGrid};
 pub use modes::{
@@ -36,6 +37,7 @@ pub use eigen::pencils;
 mod assembly;
 mod eigen;
 mod geometry;
+pub mod layout;
 mod memory;
 mod mesh;
 mod modes;

@@ -13,7 +13,7 @@
 //! features, the same topology yields meshes with identical connectivity whose nodes just move:
 //! the optimizer sees a smooth objective, and assembly reuses its sparsity pattern.
 
-use crate::geometry::{RibPlane, StageGeometry};
+use crate::geometry::{Occupant, RibPlane, StageGeometry};
 use crate::solid::{SolidMaterial, NODE_XI};
 use crate::spec::{Material, MeshSpec};
 use anyhow::Result;
@@ -359,7 +359,7 @@ fn in_plane_fractions(labels: &[Vec<u32>], coords: &[f64], size_m: f64) -> Vec<V
     let refined = |i: usize| {
         let magnet_edge = labels[i]
             .iter()
-            .any(|&l| l >= label::MAGNET && (l - label::MAGNET) % 3 != 1);
+            .any(|&l| (label::MAGNET..label::RIB_END).contains(&l) && (l - label::MAGNET) % 3 != 1);
         (magnet_edge && coords[i].abs() < half - MERGE_TOL_M)
             .then_some(size_m / MAGNET_EDGE_GRADING)
     };
@@ -416,23 +416,33 @@ mod label {
     /// The mirror plane's line of a mirrored axis.
     pub const CENTRE: u32 = 50;
     pub const RIB: u32 = 100; // + 3 * rib index + {0: low face, 2: high face}
-    pub const MAGNET: u32 = 1000; // + 3 * magnet index + {0: low edge, 1: centre, 2: high edge}
+    pub const MAGNET: u32 = 1000; // + 3 * block index + {0: low edge, 1: centre, 2: high edge}
+    /// The ends of ribs shorter than the plate: + 2 * rib index + {0: start, 1: end}.
+    pub const RIB_END: u32 = 1000 + 3 * crate::layout::MAX_BLOCKS as u32;
     pub const TOP: u32 = 0;
     pub const PLATE_BOTTOM: u32 = 1;
-    pub const RIB_BOTTOM: u32 = 2;
-    pub const MAGNET_BOTTOM: u32 = 3;
+    /// + rib index.
+    pub const RIB_BOTTOM: u32 = 100;
+    /// + block index.
+    pub const MAGNET_BOTTOM: u32 = 1000;
 }
 
 fn in_plane_features(g: &StageGeometry, plane: RibPlane) -> Vec<Feature> {
-    let h = g.half_side_m();
-    let axis = if plane == RibPlane::X { 0 } else { 1 };
+    let axis = plane.across_axis();
+    let h = g.half_m[axis];
     let mut f = vec![(label::EDGE, -h), (label::EDGE + 1, h)];
-    for (i, r) in g.ribs.iter().enumerate().filter(|(_, r)| r.plane == plane) {
-        let [lo, hi] = r.across_m();
-        let base = label::RIB + 3 * i as u32;
-        f.extend([(base, lo.max(-h)), (base + 2, hi.min(h))]);
+    for (i, r) in g.ribs.iter().enumerate() {
+        if r.plane == plane {
+            let [lo, hi] = r.across_m();
+            let base = label::RIB + 3 * i as u32;
+            f.extend([(base, lo.max(-h)), (base + 2, hi.min(h))]);
+        } else if r.extent_m.is_some() {
+            let [start, end] = r.along_m(g.half_m);
+            let base = label::RIB_END + 2 * i as u32;
+            f.extend([(base, start), (base + 1, end)]);
+        }
     }
-    for (i, m) in g.magnets.iter().enumerate() {
+    for (i, m) in g.blocks.iter().enumerate() {
         let base = label::MAGNET + 3 * i as u32;
         f.extend([
             (base, m.min_m[axis]),
@@ -444,23 +454,47 @@ fn in_plane_features(g: &StageGeometry, plane: RibPlane) -> Vec<Feature> {
 }
 
 fn z_features(g: &StageGeometry) -> Vec<Feature> {
-    let mut f = vec![
-        (label::TOP, 0.0),
-        (label::PLATE_BOTTOM, -g.t_b_m),
-        (label::RIB_BOTTOM, -g.t_b_m - g.h_r_m),
-    ];
-    if let Some(m) = g.magnets.first() {
-        f.push((label::MAGNET_BOTTOM, m.min_m[2]));
+    let mut f = vec![(label::TOP, 0.0), (label::PLATE_BOTTOM, -g.t_b_m)];
+    for (i, r) in g.ribs.iter().enumerate() {
+        f.push((label::RIB_BOTTOM + i as u32, -g.t_b_m - r.height_m));
+    }
+    for (i, b) in g.blocks.iter().enumerate() {
+        f.push((label::MAGNET_BOTTOM + i as u32, b.min_m[2]));
     }
     f
 }
 
-/// Which model of the stage a mesh is: the whole stage, or its quarter x >= 0, y >= 0 (solved
-/// per symmetry class).
+/// Which model of the stage a mesh is: the whole stage, its quarter x >= 0, y >= 0, or its half
+/// x >= 0 (`HalfX`, a stage symmetric about x = 0 only) or y >= 0 (`HalfY`), solved per
+/// symmetry class.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MeshModel {
     Full,
     Quarter,
+    HalfX,
+    HalfY,
+}
+
+impl MeshModel {
+    /// The model of a stage mirror-symmetric about x = 0 (`mirrors[0]`) and/or y = 0.
+    pub fn of_mirrors(mirrors: [bool; 2]) -> Self {
+        match mirrors {
+            [true, true] => MeshModel::Quarter,
+            [true, false] => MeshModel::HalfX,
+            [false, true] => MeshModel::HalfY,
+            [false, false] => MeshModel::Full,
+        }
+    }
+
+    /// Which mirror planes (x = 0, y = 0) cut the model.
+    pub fn mirrors(self) -> [bool; 2] {
+        match self {
+            MeshModel::Full => [false, false],
+            MeshModel::Quarter => [true, true],
+            MeshModel::HalfX => [true, false],
+            MeshModel::HalfY => [false, true],
+        }
+    }
 }
 
 /// The fixed part of a stage mesh: feature order and element counts per segment.
@@ -475,8 +509,9 @@ impl MeshTopology {
     /// The topology of `geometry` with element counts from the mesh density `mesh`.
     pub fn new(geometry: &StageGeometry, mesh: &MeshSpec) -> Self {
         let size_m = mesh.element_size_mm * 1e-3;
-        let plane = |p| {
-            AxisTopology::new(in_plane_features(geometry, p), true, |l, c| {
+        let plane = |p: RibPlane| {
+            let mirror = geometry.is_mirror_symmetric(p.across_axis());
+            AxisTopology::new(in_plane_features(geometry, p), mirror, |l, c| {
                 in_plane_fractions(l, c, size_m)
             })
         };
@@ -496,9 +531,17 @@ impl MeshTopology {
 
     /// Does `geometry` have this topology (same feature order)?
     pub fn matches(&self, geometry: &StageGeometry) -> bool {
-        self.x
-            .nodes(in_plane_features(geometry, RibPlane::X))
-            .is_some()
+        // A mirrored axis needs the solid symmetric, not only its feature lines (a rib height or
+        // a block material may differ between mirror images).
+        let symmetric = [&self.x, &self.y]
+            .iter()
+            .enumerate()
+            .all(|(axis, t)| !t.mirrored || geometry.is_mirror_symmetric(axis));
+        symmetric
+            && self
+                .x
+                .nodes(in_plane_features(geometry, RibPlane::X))
+                .is_some()
             && self
                 .y
                 .nodes(in_plane_features(geometry, RibPlane::Y))
@@ -535,27 +578,48 @@ impl MeshTopology {
         self.x.mirrored && self.y.mirrored
     }
 
-    /// The mesh of `geometry` under this topology, whole or its quarter.
+    /// The mirror planes x = 0, y = 0 the mesh is symmetric about (each with a node line on it).
+    pub fn mirrors(&self) -> [bool; 2] {
+        [self.x.mirrored, self.y.mirrored]
+    }
+
+    /// The mesh of `geometry` under this topology: whole, its quarter or a half.
     pub fn model_mesh(&self, geometry: &StageGeometry, model: MeshModel) -> Result<Mesh> {
-        match model {
-            MeshModel::Full => self.mesh(geometry),
-            MeshModel::Quarter => self.quarter_mesh(geometry),
+        let cut = model.mirrors();
+        let have = self.mirrors();
+        if (0..2).any(|a| cut[a] && !have[a]) {
+            let plane = if cut[0] && !have[0] { "x = 0" } else { "y = 0" };
+            anyhow::bail!(
+                "the stage is not mirror-symmetric about {plane}, so it has no {} model (use the \
+                 full model)",
+                if model == MeshModel::Quarter {
+                    "quarter"
+                } else {
+                    "half"
+                }
+            );
         }
+        let (x_m, y_m, z_m) = self.lines(geometry)?;
+        let half = |lines: Vec<f64>, c: bool| {
+            if c {
+                lines[lines.len() / 2..].to_vec()
+            } else {
+                lines
+            }
+        };
+        Ok(stage_mesh(
+            geometry,
+            &half(x_m, cut[0]),
+            &half(y_m, cut[1]),
+            &z_m,
+        ))
     }
 
     /// The quarter x >= 0, y >= 0 of the mesh of `geometry` (a mirror-symmetric topology): its
     /// elements are exactly the whole mesh's in that quarter, cells on the mirror planes split
     /// by the centre lines.
     pub fn quarter_mesh(&self, geometry: &StageGeometry) -> Result<Mesh> {
-        if !self.is_mirror_symmetric() {
-            anyhow::bail!(
-                "the stage is not mirror-symmetric about x = 0 and y = 0, so it has no quarter \
-                 model (use the full model)"
-            );
-        }
-        let (x_m, y_m, z_m) = self.lines(geometry)?;
-        let quarter = |lines: &[f64]| lines[lines.len() / 2..].to_vec();
-        Ok(stage_mesh(geometry, &quarter(&x_m), &quarter(&y_m), &z_m))
+        self.model_mesh(geometry, MeshModel::Quarter)
     }
 
     /// The mesh of `geometry` under this topology.
@@ -618,31 +682,33 @@ fn z_counts(z_ascending: &[f64], t_b_m: f64, size_m: f64, mesh: &MeshSpec) -> Ve
     counts
 }
 
-/// The hexahedral mesh of the stage on the grid lines `x_m`, `y_m`, `z_m` (ascending).
+/// The hexahedral mesh of the stage on the grid lines `x_m`, `y_m`, `z_m` (ascending): the
+/// structure material first, then each distinct block material in block order.
 fn stage_mesh(g: &StageGeometry, x_m: &[f64], y_m: &[f64], z_m: &[f64]) -> Mesh {
     let as_solid = |m: &Material| SolidMaterial {
         e_pa: m.e_pa,
         nu: m.nu,
         rho_kg_m3: m.rho_kg_m3,
     };
-    let mut materials = vec![as_solid(&g.material)];
-    let mut names = vec![g.material.name.clone()];
-    if let Some(magnet) = g.magnets.first() {
-        materials.push(as_solid(&magnet.material));
-        names.push(magnet.material.name.clone());
-    }
-    const STRUCTURE: usize = 0;
-    const MAGNET: usize = 1;
+    let mut distinct: Vec<&Material> = vec![&g.material];
+    let block_material: Vec<usize> = g
+        .blocks
+        .iter()
+        .map(|b| match distinct.iter().position(|m| **m == b.material) {
+            Some(i) => i,
+            None => {
+                distinct.push(&b.material);
+                distinct.len() - 1
+            }
+        })
+        .collect();
+    let materials = distinct.iter().map(|m| as_solid(m)).collect();
+    let names = distinct.iter().map(|m| m.name.clone()).collect();
     let material_at = |p: [f64; 3]| {
-        if g.in_plate(p) {
-            Some(STRUCTURE)
-        } else if g.in_magnet(p) {
-            Some(MAGNET)
-        } else if g.rib_count(p) > 0 {
-            Some(STRUCTURE)
-        } else {
-            None
-        }
+        g.occupant(p).map(|o| match o {
+            Occupant::Structure => 0,
+            Occupant::Block(i) => block_material[i],
+        })
     };
     GridBuilder::new(x_m, y_m, z_m).build(material_at, materials, names, true)
 }

@@ -3,10 +3,11 @@
 
 use crate::assembly::{AssemblyPattern, SystemMatrices};
 use crate::geometry::{MassProperties, StageGeometry};
+use crate::layout::Layout;
 use crate::mesh::{Element, Mesh, MeshModel, MeshTopology};
 use crate::solid::NODE_XI;
 use crate::spec::{ModelChoice, Spec, ThetaP};
-use crate::symmetry::{image_count, mirrored_lines, mirrored_surface, SymmetryClass};
+use crate::symmetry::{image_count, mirrored_lines, mirrored_surface, Parity, SymmetryClass};
 use anyhow::{anyhow, bail, Context, Result};
 use faer::{ColRef, Mat, MatRef};
 use serde::{Deserialize, Serialize};
@@ -162,6 +163,12 @@ pub enum SolvedModel {
     Full,
     /// A quarter of the stage, one eigenproblem per symmetry class.
     Quarter,
+    /// The half x >= 0 of a stage symmetric about x = 0 only: two eigenproblems.
+    #[serde(rename = "half-x")]
+    HalfX,
+    /// The half y >= 0 of a stage symmetric about y = 0 only.
+    #[serde(rename = "half-y")]
+    HalfY,
 }
 
 impl SolvedModel {
@@ -169,14 +176,40 @@ impl SolvedModel {
         match self {
             SolvedModel::Full => MeshModel::Full,
             SolvedModel::Quarter => MeshModel::Quarter,
+            SolvedModel::HalfX => MeshModel::HalfX,
+            SolvedModel::HalfY => MeshModel::HalfY,
         }
+    }
+
+    fn of_mirrors(mirrors: [bool; 2]) -> Self {
+        match MeshModel::of_mirrors(mirrors) {
+            MeshModel::Full => SolvedModel::Full,
+            MeshModel::Quarter => SolvedModel::Quarter,
+            MeshModel::HalfX => SolvedModel::HalfX,
+            MeshModel::HalfY => SolvedModel::HalfY,
+        }
+    }
+
+    /// The mirror planes (x = 0, y = 0) that cut the solved mesh.
+    pub fn mirrors(self) -> [bool; 2] {
+        self.mesh_model().mirrors()
     }
 
     /// Copies of the solved mesh in the whole stage.
     fn multiplicity(self) -> f64 {
+        self.mirrors()
+            .iter()
+            .map(|&c| if c { 2.0 } else { 1.0 })
+            .product()
+    }
+
+    /// How the CLI describes it.
+    pub fn describe(self) -> &'static str {
         match self {
-            SolvedModel::Full => 1.0,
-            SolvedModel::Quarter => 4.0,
+            SolvedModel::Full => "the whole stage",
+            SolvedModel::Quarter => "four quarter models, one per symmetry class",
+            SolvedModel::HalfX => "two half models (x >= 0), even and odd about x = 0",
+            SolvedModel::HalfY => "two half models (y >= 0), even and odd about y = 0",
         }
     }
 }
@@ -184,7 +217,10 @@ impl SolvedModel {
 /// One eigenproblem of an analysis: the whole stage, or one symmetry class of its quarter.
 #[derive(Clone)]
 pub struct ModelPart {
+    /// The quarter model's symmetry class of the part.
     pub symmetry: Option<SymmetryClass>,
+    /// The part's parities about the planes that cut the model (quarter or half).
+    pub parity: Parity,
     pub pattern: Arc<AssemblyPattern>,
     /// omega^2: the part's rigid modes first, then its flexible modes ascending.
     pub eigenvalues: Vec<f64>,
@@ -204,7 +240,10 @@ pub struct ModeRef {
 /// The result of one modal analysis.
 #[derive(Clone)]
 pub struct ModalAnalysis {
+    /// The grid family's design (all zero for a layout).
     pub theta: ThetaP,
+    /// The design variables' values in the layout's variable order (the grid family: theta_p).
+    pub design_mm: Vec<f64>,
     /// Closed-form mass of the solid.
     pub mass_kg: f64,
     /// Total mass of the FE model (the whole stage).
@@ -338,6 +377,7 @@ impl ModalAnalysis {
             dofs: self.dofs,
             seconds: self.seconds,
             timings: self.timings,
+            variables_mm: Default::default(),
         }
     }
 }
@@ -363,11 +403,19 @@ impl<'a> FullView<'a> {
                     .collect(),
             };
         }
-        let images = [(false, false), (true, false), (false, true), (true, true)];
+        let cut = analysis.model.mirrors();
+        // The images: slot mx + 2 my, only for the planes that cut the model.
+        let images: Vec<(usize, bool, bool)> =
+            [(false, false), (true, false), (false, true), (true, true)]
+                .into_iter()
+                .enumerate()
+                .filter(|&(_, (mx, my))| (!mx || cut[0]) && (!my || cut[1]))
+                .map(|(k, (mx, my))| (k, mx, my))
+                .collect();
         let mut image_of = vec![[usize::MAX; 4]; solved.nodes_m.len()];
         let mut nodes_m = Vec::new();
         let mut source = Vec::new();
-        for (k, &(mx, my)) in images.iter().enumerate() {
+        for &(k, mx, my) in &images {
             for (n, p) in solved.nodes_m.iter().enumerate() {
                 let on_plane = (mx && p[0] == 0.0) || (my && p[1] == 0.0);
                 image_of[n][k] = if on_plane {
@@ -386,7 +434,7 @@ impl<'a> FullView<'a> {
             }
         }
         let mut elements = Vec::with_capacity(4 * solved.elements.len());
-        for (k, &(mx, my)) in images.iter().enumerate() {
+        for &(k, mx, my) in &images {
             for e in &solved.elements {
                 // Corner c of the image box is the image of the solved corner whose local
                 // coordinates are c's reflected.
@@ -434,10 +482,7 @@ impl<'a> FullView<'a> {
             .iter()
             .map(|&(n, mx, my)| {
                 let u = part.pattern.node_dofs(&x, n).map(|v| v * scale);
-                match part.symmetry {
-                    Some(class) => class.image_displacement(u, mx, my),
-                    None => u,
-                }
+                part.parity.image_displacement(u, [mx, my])
             })
             .collect()
     }
@@ -460,12 +505,18 @@ pub struct ModesSummary {
     pub dofs: usize,
     pub seconds: f64,
     pub timings: Timings,
+    /// The layout family's design variables by name (absent for the grid family, whose design
+    /// is `theta_p_mm`).
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub variables_mm: std::collections::BTreeMap<String, f64>,
 }
 
 /// A reusable modal analyzer: keeps the mesh topology, the assembly patterns and the eigen-solvers'
 /// symbolic factorizations while theta_p changes, so an optimization loop only pays for values.
 pub struct ModalAnalyzer<S: EigenStep> {
     spec: Spec,
+    /// The spec's stage description, compiled on first use.
+    layout: Option<Layout>,
     factory: EigenStepFactory<S>,
     state: Option<TopologyState<S>>,
     /// One per worker thread; kept across designs and topologies when `keep_workspaces`.
@@ -481,6 +532,7 @@ struct TopologyState<S> {
 
 struct PartState<S> {
     symmetry: Option<SymmetryClass>,
+    parity: Parity,
     pattern: Arc<AssemblyPattern>,
     solver: S,
     /// Modes (rigid included) the next solve asks for: adapted from solve to solve.
@@ -519,6 +571,7 @@ impl<S: EigenStep> ModalAnalyzer<S> {
     pub fn with_solver(spec: &Spec, factory: EigenStepFactory<S>) -> Self {
         ModalAnalyzer {
             spec: spec.clone(),
+            layout: None,
             factory,
             state: None,
             workspaces: Vec::new(),
@@ -556,6 +609,31 @@ impl<S: EigenStep> ModalAnalyzer<S> {
         self.analyze_geometry(&geometry, theta, warm_start)
     }
 
+    /// The spec's stage description (compiled once).
+    pub fn layout(&mut self) -> Result<&Layout> {
+        if self.layout.is_none() {
+            self.layout = Some(Layout::of_spec(&self.spec)?);
+        }
+        Ok(self.layout.as_ref().expect("set above"))
+    }
+
+    /// Modal analysis of the spec's stage (either family) at the design variables `values_mm`
+    /// (the layout's variable order; the grid family's is theta_p's).
+    pub fn analyze_design(
+        &mut self,
+        values_mm: &[f64],
+        warm_start: Option<&ModalAnalysis>,
+    ) -> Result<ModalAnalysis> {
+        let geometry = self.layout()?.instantiate(values_mm)?;
+        let theta = match <[f64; 5]>::try_from(values_mm) {
+            Ok(v) if self.spec.geometry.family == "grid" => ThetaP::from_array(v),
+            _ => ThetaP::default(),
+        };
+        let mut analysis = self.analyze_geometry(&geometry, &theta, warm_start)?;
+        analysis.design_mm = values_mm.to_vec();
+        Ok(analysis)
+    }
+
     /// Modal analysis of a stage layout (`theta` labels the result). The quarter path needs a
     /// layout symmetric about x = 0 and y = 0; any other is solved whole.
     pub fn analyze_geometry(
@@ -576,8 +654,8 @@ impl<S: EigenStep> ModalAnalyzer<S> {
             let topology = MeshTopology::new(geometry, &self.spec.mesh);
             topology.check_size(self.spec.mesh.max_dofs)?;
             let model = match self.spec.modes.model {
-                ModelChoice::Auto if topology.is_mirror_symmetric() => SolvedModel::Quarter,
-                _ => SolvedModel::Full,
+                ModelChoice::Auto => SolvedModel::of_mirrors(topology.mirrors()),
+                ModelChoice::Full => SolvedModel::Full,
             };
             let mesh = topology.model_mesh(geometry, model.mesh_model())?;
             timings.mesh_s = t.elapsed().as_secs_f64();
@@ -642,6 +720,7 @@ impl<S: EigenStep> ModalAnalyzer<S> {
             .zip(solved)
             .map(|(p, s)| ModelPart {
                 symmetry: p.symmetry,
+                parity: p.parity,
                 pattern: p.pattern.clone(),
                 n_rigid: s.rigid_basis.ncols(),
                 eigenvalues: s.eigenvalues,
@@ -651,10 +730,18 @@ impl<S: EigenStep> ModalAnalyzer<S> {
         let multiplicity = model.multiplicity();
         let dofs = match model {
             SolvedModel::Full => parts[0].pattern.dofs(),
-            SolvedModel::Quarter => 3 * mesh.nodes_m.iter().map(|&p| image_count(p)).sum::<usize>(),
+            _ => {
+                let cut = model.mirrors();
+                3 * mesh
+                    .nodes_m
+                    .iter()
+                    .map(|&p| image_count(p, cut))
+                    .sum::<usize>()
+            }
         };
         Ok(ModalAnalysis {
             theta: *theta,
+            design_mm: theta.to_array().to_vec(),
             mass_kg: mass_properties.mass_kg,
             fe_mass_kg: multiplicity * mesh.mass_kg(),
             mass_properties,
@@ -680,30 +767,26 @@ impl<S: EigenStep> ModalAnalyzer<S> {
         model: SolvedModel,
         n_flexible: usize,
     ) -> Result<Vec<PartState<S>>> {
-        let classes: Vec<Option<SymmetryClass>> = match model {
-            SolvedModel::Full => vec![None],
-            SolvedModel::Quarter => SymmetryClass::ALL.iter().copied().map(Some).collect(),
-        };
+        let classes = Parity::parts(model.mirrors());
         let factory = self.factory;
         let threads = worker_threads(classes.len());
-        let set_up = |symmetry: Option<SymmetryClass>| -> Result<PartState<S>> {
-            let pattern = Arc::new(match symmetry {
-                None => AssemblyPattern::new(mesh),
-                Some(class) => AssemblyPattern::with_fixed(mesh, |n| {
-                    let p = mesh.nodes_m[n];
-                    class.fixed_components(p[0] == 0.0, p[1] == 0.0)
-                }),
+        let n_classes = classes.len();
+        let set_up = |parity: Parity| -> Result<PartState<S>> {
+            let pattern = Arc::new(if model == SolvedModel::Full {
+                AssemblyPattern::new(mesh)
+            } else {
+                AssemblyPattern::with_fixed(mesh, |n| parity.fixed_components(mesh.nodes_m[n]))
             });
-            let n_modes = match symmetry {
-                None => 6 + n_flexible,
-                Some(class) => {
-                    class.rigid_columns().len() + n_flexible.div_ceil(4) + CLASS_MARGIN_MODES
-                }
+            let n_modes = if model == SolvedModel::Full {
+                6 + n_flexible
+            } else {
+                parity.rigid_columns().len() + n_flexible.div_ceil(n_classes) + CLASS_MARGIN_MODES
             };
             let mut solver = factory(&pattern, n_modes)?;
             solver.set_threads(threads.solve);
             Ok(PartState {
-                symmetry,
+                symmetry: parity.class(),
+                parity,
                 pattern,
                 solver,
                 n_modes,
@@ -806,7 +889,7 @@ fn warm_vectors<'a, S>(
     let previous = warm?
         .parts
         .iter()
-        .find(|w| w.symmetry == part.symmetry && w.pattern.dofs() == part.pattern.dofs())?;
+        .find(|w| w.parity == part.parity && w.pattern.dofs() == part.pattern.dofs())?;
     let v = previous.vectors.as_ref();
     (v.ncols() > previous.n_rigid)
         .then(|| v.subcols(previous.n_rigid, v.ncols() - previous.n_rigid))
@@ -862,9 +945,13 @@ fn solve_in_parallel<S: EigenStep>(
     results
         .into_iter()
         .map(|(i, r)| {
-            r.with_context(|| match parts[i].symmetry {
-                Some(class) => format!("symmetry class {class} of the quarter model"),
-                None => "the whole stage".to_string(),
+            r.with_context(|| match (parts[i].symmetry, parts[i].parity.mirrors()) {
+                (Some(class), _) => format!("symmetry class {class} of the quarter model"),
+                (None, [false, false]) => "the whole stage".to_string(),
+                (None, _) => format!(
+                    "symmetry class {} of the half model",
+                    parts[i].parity.label()
+                ),
             })
         })
         .collect()
@@ -882,10 +969,7 @@ fn solve_part<S: EigenStep>(
     let system = part.pattern.assemble(mesh);
     let assembly_s = t.elapsed().as_secs_f64();
     let all_rigid = part.pattern.rigid_body_modes(mesh, com_m);
-    let columns: Vec<usize> = match part.symmetry {
-        Some(class) => class.rigid_columns().to_vec(),
-        None => (0..6).collect(),
-    };
+    let columns = part.parity.rigid_columns();
     let rigid_basis = Mat::from_fn(all_rigid.nrows(), columns.len(), |i, j| {
         all_rigid[(i, columns[j])]
     });
@@ -1034,9 +1118,10 @@ fn surface_modes<S>(
             .iter()
             .map(|&n| parts[part].pattern.node_dofs(&x, n)[2])
             .collect();
-        match parts[part].symmetry {
-            Some(class) => mirrored_surface(&w, grid.x_m.len(), grid.y_m.len(), class),
-            None => w,
+        if model == SolvedModel::Full {
+            w
+        } else {
+            mirrored_surface(&w, grid.x_m.len(), grid.y_m.len(), parts[part].parity)
         }
     };
     // The rigid motion `motion` (0..6): its part, basis column and mass over the whole stage.
@@ -1079,13 +1164,11 @@ fn surface_modes<S>(
             }
         })
         .collect();
-    let lines = |l: &[f64]| match model {
-        SolvedModel::Full => l.to_vec(),
-        SolvedModel::Quarter => mirrored_lines(l),
-    };
+    let cut = model.mirrors();
+    let lines = |l: &[f64], cut: bool| if cut { mirrored_lines(l) } else { l.to_vec() };
     Ok(SurfaceModes {
-        x_m: lines(&grid.x_m),
-        y_m: lines(&grid.y_m),
+        x_m: lines(&grid.x_m, cut[0]),
+        y_m: lines(&grid.y_m, cut[1]),
         rigid,
         flexible,
         mass_kg: multiplicity * mesh.mass_kg(),

@@ -96,18 +96,25 @@ impl SweepSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GeometrySpec {
-    /// Only "grid" (square plate, perimeter rib, inner ribs at 0 and +-s both ways) for now.
+    /// "grid" (square plate, perimeter rib, inner ribs at 0 and +-s both ways; the keys below)
+    /// or "layout" (any plate, ribs and blocks over named variables: `[geometry.layout]`).
     pub family: String,
-    /// Side of the square base plate.
+    /// Side of the square base plate (grid).
+    #[serde(default)]
     pub plate_side_mm: f64,
-    /// The initial design.
+    /// The initial design (grid).
+    #[serde(default)]
     pub theta_p: ThetaP,
-    /// Lower and upper bound of every design variable.
+    /// Lower and upper bound of every design variable (grid).
+    #[serde(default)]
     pub bounds: ThetaBounds,
+    /// The general stage description (layout).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub layout: Option<crate::layout::LayoutSpec>,
 }
 
 /// The design vector theta_p = [t_b, w_e, s, w_i, h_r] in mm (the paper's order).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ThetaP {
     /// Base plate thickness.
@@ -167,7 +174,7 @@ impl ThetaP {
 }
 
 /// [lower, upper] bounds of every design variable, mm.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ThetaBounds {
     pub t_b_mm: [f64; 2],
@@ -236,7 +243,7 @@ impl Material {
         self.e_pa / (2.0 * (1.0 + self.nu))
     }
 
-    fn validate(&self, key: &str) -> Result<()> {
+    pub(crate) fn validate(&self, key: &str) -> Result<()> {
         positive(&format!("{key}.e_pa"), self.e_pa)?;
         positive(&format!("{key}.rho_kg_m3"), self.rho_kg_m3)?;
         if !(self.nu > -1.0 && self.nu < 0.5) {
@@ -365,6 +372,7 @@ impl Spec {
     pub fn same_fe_model(&self, other: &Spec) -> bool {
         self.geometry.family == other.geometry.family
             && self.geometry.plate_side_mm == other.geometry.plate_side_mm
+            && self.geometry.layout == other.geometry.layout
             && self.material == other.material
             && self.magnets == other.magnets
             && self.mesh == other.mesh
@@ -374,14 +382,23 @@ impl Spec {
     /// Range checks of every value (the parser only checks types and key names).
     pub fn validate(&self) -> Result<()> {
         let g = &self.geometry;
-        if g.family != "grid" {
-            bail!(
-                "geometry.family = \"{}\" is unknown (supported: \"grid\")",
-                g.family
-            );
+        match g.family.as_str() {
+            "grid" if g.layout.is_some() => {
+                bail!("[geometry.layout] belongs to geometry.family = \"layout\", not \"grid\"")
+            }
+            "grid" => self.validate_grid()?,
+            "layout" => crate::layout::validate_layout_spec(self)?,
+            other => {
+                bail!("geometry.family = \"{other}\" is unknown (supported: \"grid\", \"layout\")")
+            }
         }
+        self.validate_common()
+    }
+
+    /// The grid family's keys.
+    fn validate_grid(&self) -> Result<()> {
+        let g = &self.geometry;
         positive("geometry.plate_side_mm", g.plate_side_mm)?;
-        self.control.validate()?;
         for (name, [lo, hi]) in THETA_NAMES.iter().zip(g.bounds.to_array()) {
             if !(lo.is_finite() && hi.is_finite()) {
                 bail!("geometry.bounds.{name} = [{lo}, {hi}] must be finite");
@@ -397,17 +414,27 @@ impl Spec {
         let [_, w_e_hi] = g.bounds.w_e_mm;
         let [_, s_hi] = g.bounds.s_mm;
         let [_, w_i_hi] = g.bounds.w_i_mm;
-        if s_hi + 0.5 * w_i_hi > half || w_e_hi > half {
+        if s_hi + 0.5 * w_i_hi > half {
             bail!(
-                "geometry.bounds: ribs must stay on the plate (s + w_i/2 <= L/2 and w_e <= L/2 \
-                 with L = geometry.plate_side_mm = {})",
+                "geometry.bounds: the outer inner ribs leave the {} mm plate at the upper bounds: \
+                 s + w_i/2 = {s_hi} + {} = {} > {half} = L/2; lower geometry.bounds.s_mm (to at \
+                 most {}) or geometry.bounds.w_i_mm, or raise geometry.plate_side_mm",
+                g.plate_side_mm,
+                0.5 * w_i_hi,
+                s_hi + 0.5 * w_i_hi,
+                half - 0.5 * w_i_hi
+            );
+        }
+        if w_e_hi > half {
+            bail!(
+                "geometry.bounds: the perimeter rib is wider than half the {} mm plate at its \
+                 upper bound: w_e = {w_e_hi} > {half} = L/2; lower geometry.bounds.w_e_mm",
                 g.plate_side_mm
             );
         }
         g.bounds
             .check(&g.theta_p)
             .context("geometry.theta_p (initial design)")?;
-        self.material.validate("material")?;
         if let Some(m) = &self.magnets {
             if m.layout != "corners" {
                 bail!(
@@ -423,17 +450,24 @@ impl Spec {
             }
             m.material.validate("magnets.material")?;
         }
+        Ok(())
+    }
+
+    /// The checks every family shares.
+    fn validate_common(&self) -> Result<()> {
+        self.control.validate()?;
+        self.material.validate("material")?;
         positive("mesh.element_size_mm", self.mesh.element_size_mm)?;
-        let across = self.geometry.plate_side_mm / self.mesh.element_size_mm;
+        let side = self.smallest_plate_side_mm();
+        let across = side / self.mesh.element_size_mm;
         if across < MIN_ELEMENTS_ACROSS {
             bail!(
-                "mesh.element_size_mm = {} is too coarse for the {} mm plate: {across:.2} elements \
-                 across it, at least {MIN_ELEMENTS_ACROSS} are needed (element_size_mm <= {}); the \
-                 default 4 mm gives {:.0} across",
+                "mesh.element_size_mm = {} is too coarse for the {side} mm plate: {across:.2} \
+                 elements across it, at least {MIN_ELEMENTS_ACROSS} are needed (element_size_mm \
+                 <= {}); the default 4 mm gives {:.0} across",
                 self.mesh.element_size_mm,
-                self.geometry.plate_side_mm,
-                self.geometry.plate_side_mm / MIN_ELEMENTS_ACROSS,
-                self.geometry.plate_side_mm / 4.0
+                side / MIN_ELEMENTS_ACROSS,
+                side / 4.0
             );
         }
         if !(1..=MAX_RIB_HEIGHT_ELEMENTS).contains(&self.mesh.min_rib_height_elements) {
@@ -462,7 +496,8 @@ impl Spec {
     /// What is legal in the spec but likely not what the user wants (printed by the CLI).
     pub fn warnings(&self) -> Vec<String> {
         let mut out = Vec::new();
-        let across = self.geometry.plate_side_mm / self.mesh.element_size_mm;
+        let side = self.smallest_plate_side_mm();
+        let across = side / self.mesh.element_size_mm;
         if across < WARN_ELEMENTS_ACROSS {
             out.push(format!(
                 "mesh.element_size_mm = {} gives only {across:.1} elements across the {} mm plate \
@@ -470,11 +505,23 @@ impl Spec {
                  or more; the default 4 mm gives {:.0} across and stays within 2% of the solid \
                  reference",
                 self.mesh.element_size_mm,
-                self.geometry.plate_side_mm,
-                self.geometry.plate_side_mm / 4.0
+                side,
+                side / 4.0
             ));
         }
         out
+    }
+}
+
+impl Spec {
+    /// The plate's shortest side (the layout family: its smallest value inside the bounds).
+    pub fn smallest_plate_side_mm(&self) -> f64 {
+        match &self.geometry.layout {
+            Some(l) if self.geometry.family == "layout" => {
+                crate::layout::smallest_plate_side_mm(l).unwrap_or(0.0)
+            }
+            _ => self.geometry.plate_side_mm,
+        }
     }
 }
 
@@ -533,6 +580,15 @@ mod tests {
         let text = MINIMAL.replace("nu = 0.33", "nu = 0.7");
         let err = format!("{:#}", Spec::from_toml_str(&text).unwrap_err());
         assert!(err.contains("material.nu"), "{err}");
+    }
+
+    #[test]
+    fn ribs_off_the_plate_give_the_numbers_and_the_key() {
+        // #29 row 9: a 250 mm plate with the case-1 bounds (s up to 130, w_i up to 10).
+        let text = MINIMAL.replace("plate_side_mm = 300.0", "plate_side_mm = 250.0");
+        let err = format!("{:#}", Spec::from_toml_str(&text).unwrap_err());
+        assert!(err.contains("130 + 5 = 135 > 125"), "{err}");
+        assert!(err.contains("geometry.bounds.s_mm"), "{err}");
     }
 
     #[test]

@@ -1,5 +1,6 @@
-//! The mirror symmetry of the "grid" stage family: the stage is symmetric about the planes x = 0
-//! and y = 0, so every mode is even or odd about each of them.
+//! Mirror symmetry of a stage: a stage symmetric about the plane x = 0 and/or y = 0 (detected from
+//! the instantiated solid) has modes even or odd about each such plane, and is solved as a quarter
+//! (both planes) or a half (one plane), one eigenproblem per combination of parities.
 
 use serde::{Deserialize, Serialize};
 
@@ -104,6 +105,111 @@ impl SymmetryClass {
     }
 }
 
+/// The parities of one part of a quarter or half model: per mirror plane (x = 0, y = 0) that
+/// cuts the model, whether w is odd about it; `None` for a plane that does not cut it.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash)]
+pub struct Parity {
+    pub odd: [Option<bool>; 2],
+}
+
+impl Parity {
+    /// The parts of a model cut by the planes `mirrors` (x = 0, y = 0): one without any cut; the
+    /// quarter's in the order of [`SymmetryClass::ALL`].
+    pub fn parts(mirrors: [bool; 2]) -> Vec<Parity> {
+        let options = |cut: bool| {
+            if cut {
+                vec![Some(false), Some(true)]
+            } else {
+                vec![None]
+            }
+        };
+        options(mirrors[0])
+            .into_iter()
+            .flat_map(|x| {
+                options(mirrors[1])
+                    .into_iter()
+                    .map(move |y| Parity { odd: [x, y] })
+            })
+            .collect()
+    }
+
+    /// The class of a quarter model's part.
+    pub fn class(self) -> Option<SymmetryClass> {
+        match self.odd {
+            [Some(x), Some(y)] => Some(SymmetryClass::from_parity(x, y)),
+            _ => None,
+        }
+    }
+
+    /// "SS", "SA", ... for a quarter's part, "S-", "-A", ... for a half's, "full" for neither.
+    pub fn label(self) -> String {
+        if self.odd == [None, None] {
+            return "full".into();
+        }
+        self.odd
+            .iter()
+            .map(|o| match o {
+                None => '-',
+                Some(false) => 'S',
+                Some(true) => 'A',
+            })
+            .collect()
+    }
+
+    /// The columns of the rigid-body basis (translations x, y, z, rotations about x, y, z) of
+    /// this part: even about x = 0 are y, z and theta_x, odd x, theta_y, theta_z; even about
+    /// y = 0 are x, z and theta_y, odd y, theta_x, theta_z.
+    pub fn rigid_columns(self) -> Vec<usize> {
+        const EVEN: [[usize; 3]; 2] = [[1, 2, 3], [0, 2, 4]];
+        const ODD: [[usize; 3]; 2] = [[0, 4, 5], [1, 3, 5]];
+        (0..6)
+            .filter(|c| {
+                (0..2).all(|a| match self.odd[a] {
+                    None => true,
+                    Some(false) => EVEN[a].contains(c),
+                    Some(true) => ODD[a].contains(c),
+                })
+            })
+            .collect()
+    }
+
+    /// The displacement components held at zero at the node `p` of the model (see
+    /// [`SymmetryClass::fixed_components`]; only the planes that cut the model count).
+    pub fn fixed_components(self, p: [f64; 3]) -> [bool; 3] {
+        let mut fixed = [false; 3];
+        for a in 0..2 {
+            if let Some(odd) = self.odd[a] {
+                if p[a] == 0.0 {
+                    for (d, f) in fixed.iter_mut().enumerate() {
+                        *f |= if odd { d != a } else { d == a };
+                    }
+                }
+            }
+        }
+        fixed
+    }
+
+    /// The displacement at the mirror image of a point (see
+    /// [`SymmetryClass::image_displacement`]); `mirror` says which planes reflect it.
+    pub fn image_displacement(self, u: [f64; 3], mirror: [bool; 2]) -> [f64; 3] {
+        let mut v = u;
+        for a in 0..2 {
+            if mirror[a] {
+                v[a] = -v[a];
+                if self.odd[a] == Some(true) {
+                    v.iter_mut().for_each(|c| *c = -*c);
+                }
+            }
+        }
+        v
+    }
+
+    /// The planes that cut the model.
+    pub fn mirrors(self) -> [bool; 2] {
+        self.odd.map(|o| o.is_some())
+    }
+}
+
 /// The lines of the whole stage from the lines of its quarter (`quarter[0] == 0`, ascending).
 pub fn mirrored_lines(quarter: &[f64]) -> Vec<f64> {
     let mut full: Vec<f64> = quarter[1..].iter().rev().map(|v| -v).collect();
@@ -112,34 +218,39 @@ pub fn mirrored_lines(quarter: &[f64]) -> Vec<f64> {
 }
 
 /// The vertical displacement on the whole top-surface grid (`w[iy * nx + ix]`, the mirrored
-/// lines) from its values on the quarter's grid (`nx_q` x `ny_q`), for a field of `class`.
-pub fn mirrored_surface(
-    quarter_w: &[f64],
-    nx_q: usize,
-    ny_q: usize,
-    class: SymmetryClass,
-) -> Vec<f64> {
-    let (nx, ny) = (2 * nx_q - 1, 2 * ny_q - 1);
-    let fold = |i: usize, n_q: usize, odd: bool| {
-        let centre = n_q - 1;
-        let sign = if odd && i < centre { -1.0 } else { 1.0 };
-        (i.abs_diff(centre), sign)
+/// lines) from its values on the solved model's grid (`nx_q` x `ny_q`), for a field of parities
+/// `parity` (an axis the model does not cut is copied as it is).
+pub fn mirrored_surface(quarter_w: &[f64], nx_q: usize, ny_q: usize, parity: Parity) -> Vec<f64> {
+    let whole = |n_q: usize, cut: bool| if cut { 2 * n_q - 1 } else { n_q };
+    let (nx, ny) = (
+        whole(nx_q, parity.odd[0].is_some()),
+        whole(ny_q, parity.odd[1].is_some()),
+    );
+    let fold = |i: usize, n_q: usize, odd: Option<bool>| match odd {
+        None => (i, 1.0),
+        Some(odd) => {
+            let centre = n_q - 1;
+            let sign = if odd && i < centre { -1.0 } else { 1.0 };
+            (i.abs_diff(centre), sign)
+        }
     };
     let mut w = Vec::with_capacity(nx * ny);
     for iy in 0..ny {
-        let (jy, sy) = fold(iy, ny_q, class.odd_in_y());
+        let (jy, sy) = fold(iy, ny_q, parity.odd[1]);
         for ix in 0..nx {
-            let (jx, sx) = fold(ix, nx_q, class.odd_in_x());
+            let (jx, sx) = fold(ix, nx_q, parity.odd[0]);
             w.push(sx * sy * quarter_w[jy * nx_q + jx]);
         }
     }
     w
 }
 
-/// How many images a node of the quarter model has in the whole stage: 4, 2 on one mirror
-/// plane, 1 on both.
-pub fn image_count(p: [f64; 3]) -> usize {
-    (if p[0] == 0.0 { 1 } else { 2 }) * (if p[1] == 0.0 { 1 } else { 2 })
+/// How many images a node of a model cut by the planes `mirrors` has in the whole stage: one
+/// per cutting plane it does not lie on, doubled.
+pub fn image_count(p: [f64; 3], mirrors: [bool; 2]) -> usize {
+    (0..2)
+        .map(|a| if mirrors[a] && p[a] != 0.0 { 2 } else { 1 })
+        .product()
 }
 
 #[cfg(test)]
@@ -214,7 +325,12 @@ mod tests {
                 .iter()
                 .flat_map(|&y| x_q.iter().map(move |&x| g(x, y)))
                 .collect();
-            let w = mirrored_surface(&quarter, nx_q, ny_q, class);
+            let parity = Parity {
+                odd: [Some(class.odd_in_x()), Some(class.odd_in_y())],
+            };
+            assert_eq!(parity.class(), Some(class));
+            assert_eq!(parity.rigid_columns(), class.rigid_columns());
+            let w = mirrored_surface(&quarter, nx_q, ny_q, parity);
             let (x, y) = (mirrored_lines(&x_q), mirrored_lines(&y_q));
             let expect: Vec<f64> = y
                 .iter()

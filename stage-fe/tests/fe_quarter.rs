@@ -183,7 +183,7 @@ fn quarter_model_matches_the_whole_stage_with_magnets() {
 }
 
 #[test]
-fn a_layout_off_its_mirror_symmetry_is_solved_whole() {
+fn a_layout_off_one_mirror_symmetry_is_solved_as_the_other_half() {
     let s = spec("case1-proposed", 8.0, ModelChoice::Auto);
     let theta = ThetaP::from_array([2.0, 2.0, 65.0, 2.0, 12.0]);
     let mut geometry = StageGeometry::new(&s, &theta).unwrap();
@@ -201,8 +201,19 @@ fn a_layout_off_its_mirror_symmetry_is_solved_whole() {
     let a = ModalAnalyzer::new(&s)
         .analyze_geometry(&geometry, &theta, None)
         .unwrap();
-    assert_eq!(a.model, SolvedModel::Full);
+    // Still symmetric about y = 0 (the moved rib runs along y): the half y >= 0 is solved, and
+    // it gives the whole model's modes.
+    assert_eq!(a.model, SolvedModel::HalfY);
     assert!(a.surface.flexible.iter().all(|m| m.symmetry.is_none()));
+    let mut whole = s.clone();
+    whole.modes.model = ModelChoice::Full;
+    let w = ModalAnalyzer::new(&whole)
+        .analyze_geometry(&geometry, &theta, None)
+        .unwrap();
+    assert_eq!(w.model, SolvedModel::Full);
+    for (h, f) in a.flexible_hz.iter().zip(&w.flexible_hz) {
+        assert!((h - f).abs() < 1e-7 * f, "half {h} Hz, whole {f} Hz");
+    }
     // The symmetric layout is solved as quarters.
     let b = ModalAnalyzer::new(&s).analyze(&theta, None).unwrap();
     assert_eq!(b.model, SolvedModel::Quarter);

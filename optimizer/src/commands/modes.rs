@@ -1,11 +1,12 @@
 //! `optimizer modes`: FE free-free modes of one design, with the VTK file and mode pictures.
 
-use anyhow::Result;
+use anyhow::{bail, Result};
 use optimizer::plot_flexible_modes;
 use stage_fe::spec::{ModelChoice, Spec, ThetaP};
 use stage_fe::{
     sparse_solver, EigenStep, EigenStepFactory, ModalAnalyzer, ModesSummary, SolvedModel,
 };
+use stage_fe::{Layout, StageGeometry};
 use std::time::Instant;
 
 // The arguments of `optimizer modes`.
@@ -34,6 +35,10 @@ pub struct ModesArgs {
     /// `[mesh] max_dofs`, 2,000,000).
     #[arg(long)]
     max_dofs: Option<usize>,
+    /// Write the instantiated solid to this JSON file as disjoint boxes (min/max corner in mm,
+    /// material name, density, E, nu), for CAD or another FE code.
+    #[arg(long)]
+    geometry: Option<std::path::PathBuf>,
 }
 
 impl From<ModesArgs> for ModesOptions {
@@ -46,6 +51,7 @@ impl From<ModesArgs> for ModesOptions {
             plot: a.plot,
             full: a.full,
             max_dofs: a.max_dofs,
+            geometry: a.geometry,
         }
     }
 }
@@ -61,6 +67,7 @@ pub struct ModesOptions {
     pub plot: Option<std::path::PathBuf>,
     pub full: bool,
     pub max_dofs: Option<usize>,
+    pub geometry: Option<std::path::PathBuf>,
 }
 
 /// Number of flexible modes `--plot` draws.
@@ -81,17 +88,37 @@ pub fn run_modes_with<S: EigenStep>(
     for warning in spec.warnings() {
         eprintln!("warning: {warning}");
     }
-    let theta = match &opts.theta {
-        Some(text) => ThetaP::parse_csv(text)?,
-        None => spec.geometry.theta_p,
+    let layout = Layout::of_spec(&spec)?;
+    let design_mm = match (&opts.theta, spec.geometry.family.as_str()) {
+        (Some(_), "layout") => bail!(
+            "--theta is the grid family's t_b,w_e,s,w_i,h_r; a layout's design is its \
+             [geometry.layout.variables] values"
+        ),
+        (Some(text), _) => {
+            let theta = ThetaP::parse_csv(text)?;
+            spec.geometry.bounds.check(&theta)?;
+            theta.to_array().to_vec()
+        }
+        (None, _) => layout.initial_mm.clone(),
     };
-    spec.geometry.bounds.check(&theta)?;
+    let geometry = layout.instantiate(&design_mm)?;
+    if let Some(path) = &opts.geometry {
+        write_geometry(path, &spec, &geometry)?;
+    }
     let start = Instant::now();
     let mut analyzer = ModalAnalyzer::with_solver(&spec, factory);
-    let mut analysis = analyzer.analyze(&theta, None)?;
+    let mut analysis = analyzer.analyze_design(&design_mm, None)?;
     analysis.seconds = start.elapsed().as_secs_f64();
-    if spec.modes.model == ModelChoice::Auto && analysis.model == SolvedModel::Full {
-        eprintln!("note: the design is not mirror-symmetric about x = 0 and y = 0; solved the whole stage");
+    if spec.modes.model == ModelChoice::Auto && analysis.model != SolvedModel::Quarter {
+        let planes = match analysis.model.mirrors() {
+            [true, false] => "about x = 0 only",
+            [false, true] => "about y = 0 only",
+            _ => "about neither x = 0 nor y = 0",
+        };
+        eprintln!(
+            "note: the design is mirror-symmetric {planes}; solved as {}",
+            analysis.model.describe()
+        );
     }
     if let Some(path) = &opts.vtk {
         stage_fe::write_vtu(path, &analysis)?;
@@ -105,37 +132,57 @@ pub fn run_modes_with<S: EigenStep>(
     } else {
         spec.name.clone()
     };
-    let summary = analysis.summary(&name);
+    let mut summary = analysis.summary(&name);
+    if spec.geometry.family == "layout" {
+        summary.variables_mm = layout
+            .names
+            .iter()
+            .cloned()
+            .zip(design_mm.iter().copied())
+            .collect();
+    }
     if opts.json {
         return Ok(serde_json::to_string(&summary)? + "\n");
     }
-    Ok(summary_table(&summary, opts.vtk.as_deref(), &plots))
+    Ok(summary_table(
+        &summary,
+        opts.vtk.as_deref(),
+        opts.geometry.as_deref(),
+        &plots,
+    ))
 }
 
 /// The human-readable report of `optimizer modes`.
 fn summary_table(
     s: &ModesSummary,
     vtk: Option<&std::path::Path>,
+    geometry: Option<&std::path::Path>,
     plots: &[std::path::PathBuf],
 ) -> String {
     use std::fmt::Write as _;
     let mut out = String::new();
     let t = s.theta_p_mm;
     let _ = writeln!(out, "spec {}", s.spec);
-    let _ = writeln!(
-        out,
-        "theta_p [mm]: t_b {} w_e {} s {} w_i {} h_r {}",
-        t[0], t[1], t[2], t[3], t[4]
-    );
+    if s.variables_mm.is_empty() {
+        let _ = writeln!(
+            out,
+            "theta_p [mm]: t_b {} w_e {} s {} w_i {} h_r {}",
+            t[0], t[1], t[2], t[3], t[4]
+        );
+    } else {
+        let vars: Vec<String> = s
+            .variables_mm
+            .iter()
+            .map(|(k, v)| format!("{k} {v}"))
+            .collect();
+        let _ = writeln!(out, "variables [mm]: {}", vars.join(" "));
+    }
     let _ = writeln!(
         out,
         "mass {:.4} kg (closed form), {:.4} kg (FE)",
         s.mass_kg, s.fe_mass_kg
     );
-    let model = match s.model {
-        SolvedModel::Full => "the whole stage",
-        SolvedModel::Quarter => "four quarter models, one per symmetry class",
-    };
+    let model = s.model.describe();
     let _ = writeln!(
         out,
         "{} DOFs, solved as {model}, {:.3} s",
@@ -161,6 +208,9 @@ fn summary_table(
     if let Some(p) = vtk {
         let _ = writeln!(out, "wrote {}", p.display());
     }
+    if let Some(p) = geometry {
+        let _ = writeln!(out, "wrote {}", p.display());
+    }
     for p in plots {
         let _ = writeln!(out, "wrote {}", p.display());
     }
@@ -170,5 +220,28 @@ fn summary_table(
 /// Runs `optimizer modes`; prints the JSON object or the table.
 pub fn run(args: ModesArgs) -> Result<()> {
     print!("{}", run_modes_with(&args.into(), sparse_solver)?);
+    Ok(())
+}
+
+/// What `--geometry` writes: the instantiated solid as disjoint boxes.
+#[derive(serde::Serialize)]
+struct GeometryFile<'a> {
+    /// Always "mm" (corners) with SI material values.
+    units: &'static str,
+    spec: &'a str,
+    /// Closed-form mass of the solid.
+    mass_kg: f64,
+    boxes: Vec<stage_fe::SolidBox>,
+}
+
+/// Writes the instantiated solid of `spec` to `path` as JSON boxes.
+fn write_geometry(path: &std::path::Path, spec: &Spec, geometry: &StageGeometry) -> Result<()> {
+    let file = GeometryFile {
+        units: "mm",
+        spec: &spec.name,
+        mass_kg: geometry.mass_properties().mass_kg,
+        boxes: geometry.solid_boxes(),
+    };
+    stage_files::write_atomically(path, serde_json::to_string_pretty(&file)?.as_bytes())?;
     Ok(())
 }
