@@ -18,7 +18,7 @@ pub use design::{design_point, write_control_outputs};
 pub use optimize::{
     coarse_mesh, eigenvalue_sensitivities_with, optimize_geometry, optimize_geometry_from,
     AnalyzedStart, CoarsePhase, EvaluatedDesign, Method, OptimizationResult, OptimizationSpec,
-    OptimizeSettings,
+    OptimizeError, OptimizeSettings, Violation,
 };
 pub use placement::{place, Placement};
 pub use reduced::{

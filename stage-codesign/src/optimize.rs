@@ -222,7 +222,7 @@ struct Evaluator<S: EigenStep> {
     best: Option<EvaluatedDesign>,
     feasibility_tol: f64,
     bar: indicatif::ProgressBar,
-    error: Option<anyhow::Error>,
+    error: Option<EvalError>,
 }
 
 impl<S: EigenStep> Evaluator<S> {
@@ -271,7 +271,7 @@ impl<S: EigenStep> Evaluator<S> {
     }
 
     /// FE analysis of scaled design `x` (cached: the last design is not re-analyzed).
-    fn evaluate(&mut self, x: &[f64]) -> Result<EvaluatedDesign> {
+    fn evaluate(&mut self, x: &[f64]) -> Result<EvaluatedDesign, EvalError> {
         let x: Vec<f64> = x.iter().map(|v| v.clamp(0.0, 1.0)).collect();
         if let Some((lx, _, d)) = &self.last {
             if *lx == x {
@@ -279,7 +279,7 @@ impl<S: EigenStep> Evaluator<S> {
             }
         }
         if self.evaluations >= self.max_evaluations {
-            return Err(BudgetExhausted(self.max_evaluations).into());
+            return Err(EvalError::BudgetExhausted(self.max_evaluations));
         }
         let theta = self.theta(&x);
         let warm = self.last.take().map(|(_, a, _)| a);
@@ -377,17 +377,92 @@ impl<S: EigenStep> Evaluator<S> {
     }
 }
 
-/// The evaluator's FE budget is used up: the methods stop and report their best design.
-#[derive(Debug)]
-struct BudgetExhausted(usize);
+/// Why the evaluator returned no design.
+#[derive(Debug, thiserror::Error)]
+enum EvalError {
+    /// The FE budget is used up: the methods stop and report their best design.
+    #[error("the budget of {0} FE evaluations is used up")]
+    BudgetExhausted(usize),
+    #[error(transparent)]
+    Analysis(#[from] anyhow::Error),
+}
 
-impl std::fmt::Display for BudgetExhausted {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "the budget of {} FE evaluations is used up", self.0)
+/// One violated frequency constraint of a design.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Violation {
+    /// e.g. "f_1 <= 50 Hz".
+    pub constraint: String,
+    /// The constrained mode's frequency.
+    pub f_hz: f64,
+    /// By how much the bound is missed, relative to it (0.085: 8.5%).
+    pub relative: f64,
+}
+
+/// Why a geometry optimization gave no feasible optimum (the typed error of
+/// [`optimize_geometry`]).
+#[derive(Debug, thiserror::Error)]
+pub enum OptimizeError {
+    /// The FE budget ran out before a feasible design was found.
+    #[error(
+        "{used} of {budget} FE evaluations used without a feasible design: the best design \
+         (theta_p = {:?} mm, mass {:.4} kg) violates {}; raise --max-evaluations (or \
+         [optimization] max_evaluations)",
+        .best.theta_mm, .best.mass_kg, describe_violations(.violations)
+    )]
+    BudgetExhausted {
+        used: usize,
+        budget: usize,
+        best: Box<EvaluatedDesign>,
+        violations: Vec<Violation>,
+    },
+    /// The method converged, but not to a feasible design.
+    #[error(
+        "infeasible: no design satisfies {} (the optimizer converged at theta_p = {:?} mm, mass \
+         {:.4} kg, which violates {}; flexible modes {:?} Hz)",
+        .violations[0].constraint, .best.theta_mm, .best.mass_kg,
+        describe_violations(.violations), .shown_hz
+    )]
+    Infeasible {
+        best: Box<EvaluatedDesign>,
+        /// The most violated first.
+        violations: Vec<Violation>,
+        /// The lowest flexible modes (the constrained ones and the next).
+        shown_hz: Vec<f64>,
+    },
+    #[error(transparent)]
+    Other(#[from] anyhow::Error),
+}
+
+impl OptimizeError {
+    /// The best design found, when the optimization ended without a feasible one.
+    pub fn best_design(&self) -> Option<&EvaluatedDesign> {
+        match self {
+            OptimizeError::BudgetExhausted { best, .. }
+            | OptimizeError::Infeasible { best, .. } => Some(best),
+            OptimizeError::Other(_) => None,
+        }
     }
 }
 
-impl std::error::Error for BudgetExhausted {}
+/// "f_1 <= 50 Hz by 8.5% (54.25 Hz) and f_2 >= 700 Hz by 1.3% (690.90 Hz)".
+fn describe_violations(violations: &[Violation]) -> String {
+    let parts: Vec<String> = violations
+        .iter()
+        .map(|v| {
+            format!(
+                "{} by {:.1}% ({:.2} Hz)",
+                v.constraint,
+                100.0 * v.relative,
+                v.f_hz
+            )
+        })
+        .collect();
+    match parts.split_last() {
+        None => "no constraint".into(),
+        Some((last, [])) => last.clone(),
+        Some((last, rest)) => format!("{} and {last}", rest.join(", ")),
+    }
+}
 
 /// Relative gap below which neighbouring eigenvalues form one cluster (a double mode).
 const CLUSTER_REL_GAP: f64 = 1e-3;
@@ -531,7 +606,7 @@ pub fn optimize_geometry<S: EigenStep>(
     spec: &Spec,
     factory: EigenStepFactory<S>,
     settings: &OptimizeSettings,
-) -> Result<OptimizationResult> {
+) -> Result<OptimizationResult, OptimizeError> {
     Ok(optimize_geometry_from(spec, factory, settings, None)?.0)
 }
 
@@ -544,10 +619,11 @@ pub fn optimize_geometry_from<S: EigenStep>(
     factory: EigenStepFactory<S>,
     settings: &OptimizeSettings,
     analyzed_start: Option<AnalyzedStart<S>>,
-) -> Result<(OptimizationResult, Option<AnalyzedStart<S>>)> {
+) -> Result<(OptimizationResult, Option<AnalyzedStart<S>>), OptimizeError> {
     let opt = spec.optimization.as_ref().ok_or_else(|| {
         anyhow!("the spec has no [optimization] table (the constraints of eq. 2)")
     })?;
+    let budget = settings.max_evaluations;
     opt.validate(spec.modes.flexible_modes)?;
     let start = Instant::now();
     let coarse_mesh = coarse_mesh(spec).filter(|_| settings.coarse_start);
@@ -602,25 +678,38 @@ pub fn optimize_geometry_from<S: EigenStep>(
     // Feasibility is judged on the optimizer's own analyses (the mesh it optimized on); the
     // re-analysis on the optimum's own topology may shift the frequencies by the discretization
     // difference, which `optimum.margins` shows. The error names the most violated constraint.
-    if let Some((i, m)) = best
+    let mut violated: Vec<(usize, f64)> = best
         .margins
         .iter()
+        .copied()
         .enumerate()
-        .filter(|(_, m)| **m < -settings.feasibility_tol)
-        .min_by(|a, b| a.1.total_cmp(b.1))
-    {
-        let b = bounds[i];
-        bail!(
-            "infeasible: no design satisfies {} (best design theta_p = {:?} mm, mass {:.4} kg, \
-             f_{} = {:.2} Hz, relative margin {:.4}; flexible modes {:?} Hz)",
-            constraints[i],
-            best.theta_mm,
-            best.mass_kg,
-            b.mode + 1,
-            best.flexible_hz[b.mode],
-            m,
-            &best.flexible_hz[..(opt.low_modes + opt.high_modes + 1)]
-        );
+        .filter(|(_, m)| *m < -settings.feasibility_tol)
+        .collect();
+    if !violated.is_empty() {
+        violated.sort_by(|a, b| a.1.total_cmp(&b.1));
+        let violations = violated
+            .iter()
+            .map(|&(i, m)| Violation {
+                constraint: constraints[i].clone(),
+                f_hz: best.flexible_hz[bounds[i].mode],
+                relative: -m,
+            })
+            .collect();
+        let shown = (opt.low_modes + opt.high_modes + 1).min(best.flexible_hz.len());
+        return Err(if phase.budget_used_up {
+            OptimizeError::BudgetExhausted {
+                used: phase.evaluations,
+                budget,
+                best: Box::new(best),
+                violations,
+            }
+        } else {
+            OptimizeError::Infeasible {
+                shown_hz: best.flexible_hz[..shown].to_vec(),
+                best: Box::new(best),
+                violations,
+            }
+        });
     }
     let active_bounds = active_bounds(spec, &optimum.theta_mm);
     let coarse_evaluations = coarse.as_ref().map_or(0, |c| c.fe_evaluations);
@@ -696,6 +785,8 @@ struct Phase {
     assemblies: usize,
     iterations: usize,
     status: String,
+    /// Whether it stopped because its FE budget was used up.
+    budget_used_up: bool,
 }
 
 /// Runs the settings' method on `spec`'s mesh from `spec.geometry.theta_p` (whose analysis
@@ -768,6 +859,7 @@ fn run_phase<S: EigenStep>(
         assemblies: ev.assemblies,
         iterations,
         status,
+        budget_used_up: ev.evaluations >= ev.max_evaluations,
     })
 }
 
@@ -878,10 +970,8 @@ fn run_cobyla<S: EigenStep>(
             Some(stop),
         )
     };
-    if let Some(err) = ev.error.take() {
-        if !err.is::<BudgetExhausted>() {
-            return Err(err);
-        }
+    if let Some(EvalError::Analysis(err)) = ev.error.take() {
+        return Err(err);
     }
     let status = match outcome {
         Ok((s, _, _)) => format!("{s:?}"),
@@ -948,10 +1038,10 @@ fn run_slp<S: EigenStep>(
             .collect();
         let trial = match ev.evaluate(&trial_x) {
             Ok(d) => d,
-            Err(e) if e.is::<BudgetExhausted>() => {
+            Err(EvalError::BudgetExhausted(_)) => {
                 return Ok((iteration, "FE evaluation budget used up".into()));
             }
-            Err(e) => return Err(e),
+            Err(EvalError::Analysis(e)) => return Err(e),
         };
         let ratio = (current - merit(&trial, ev.mass_ref_kg)) / predicted;
         if ratio >= 0.1 {

@@ -2,7 +2,7 @@
 //! production sparse eigen-solver (the sensitivities are checked against its full re-analyses).
 
 use stage_codesign::{eigenvalue_sensitivities_with, optimize_geometry, Method, OptimizeSettings};
-use stage_codesign::{optimize_geometry_from, OptimizationResult};
+use stage_codesign::{optimize_geometry_from, OptimizationResult, OptimizeError};
 use stage_fe::spec::{Spec, ThetaP};
 use stage_fe::MeshTopology;
 use stage_fe::StageGeometry;
@@ -148,15 +148,57 @@ fn infeasible_spec_names_the_violated_constraint() {
     let mut s = coarse_spec("case1-proposed");
     let opt = s.optimization.as_mut().unwrap();
     opt.f_high_hz = 20000.0;
-    opt.max_evaluations = 6;
-    let err = optimize_geometry(&s, sparse_solver, &settings(&s, Method::Slp))
-        .unwrap_err()
-        .to_string();
+    opt.max_evaluations = 60;
+    let err = optimize_geometry(&s, sparse_solver, &settings(&s, Method::Slp)).unwrap_err();
+    assert!(matches!(err, OptimizeError::Infeasible { .. }), "{err}");
+    assert!(err.best_design().is_some());
+    let err = err.to_string();
     assert!(
-        err.contains("infeasible") && err.contains("f_2 >= 20000 Hz"),
+        err.contains("infeasible: no design satisfies f_2 >= 20000 Hz"),
         "{err}"
     );
-    assert!(err.contains("best design theta_p"), "{err}");
+    assert!(err.contains("converged at theta_p"), "{err}");
+}
+
+/// A budget stop says so, names every violated constraint with its shortfall, and is not
+/// reported as infeasibility (#29 row 1).
+#[test]
+fn a_budget_stop_names_every_violated_constraint() {
+    let mut s = coarse_spec("case1-proposed");
+    let opt = s.optimization.as_mut().unwrap();
+    opt.f_low_hz = Some(5.0);
+    opt.f_high_hz = 20000.0;
+    opt.max_evaluations = 1;
+    let err = optimize_geometry(&s, sparse_solver, &settings(&s, Method::Slp)).unwrap_err();
+    let OptimizeError::BudgetExhausted {
+        used,
+        budget,
+        violations,
+        ..
+    } = &err
+    else {
+        panic!("expected a budget stop: {err}");
+    };
+    assert_eq!((*used, *budget), (1, 1));
+    assert_eq!(violations.len(), 2);
+    let text = err.to_string();
+    assert!(text.starts_with("1 of 1 FE evaluations used"), "{text}");
+    assert!(
+        text.contains("f_1 <= 5 Hz by") && text.contains("f_2 >= 20000 Hz by"),
+        "{text}"
+    );
+    assert!(
+        text.contains("raise --max-evaluations") && !text.contains("infeasible"),
+        "{text}"
+    );
+    // The shortfall is relative to the bound: f_2 misses 20000 Hz by (20000 - f_2) / 20000.
+    let best = err.best_design().unwrap();
+    let f2 = best.flexible_hz[1];
+    let v = violations
+        .iter()
+        .find(|v| v.constraint.starts_with("f_2"))
+        .unwrap();
+    assert!((v.relative - (1.0 - f2 / 20000.0)).abs() < 1e-12);
 }
 
 #[test]

@@ -1,7 +1,9 @@
 //! `optimizer optimize`: geometry optimization (paper eq. 2) of one spec.
 
 use anyhow::{anyhow, Result};
-use stage_codesign::{optimize_geometry, Method, OptimizationResult, OptimizeSettings};
+use stage_codesign::{
+    optimize_geometry, Method, OptimizationResult, OptimizeError, OptimizeSettings,
+};
 use stage_fe::sparse_solver;
 use stage_fe::spec::Spec;
 
@@ -72,7 +74,10 @@ pub fn run_optimize(opts: &OptimizeOptions) -> Result<String> {
     if opts.no_coarse_start {
         settings = settings.coarse_start(false);
     }
-    let result = optimize_geometry(&spec, sparse_solver, &settings)?;
+    let result = match optimize_geometry(&spec, sparse_solver, &settings) {
+        Ok(r) => r,
+        Err(e) => return Err(with_best_design_file(e, &opts.spec)),
+    };
     if opts.json {
         return Ok(serde_json::to_string(&result)? + "\n");
     }
@@ -138,4 +143,23 @@ fn result_table(name: &str, r: &OptimizationResult) -> String {
         );
     }
     out
+}
+
+/// An optimization that ended without a feasible design writes its best design next to the spec
+/// (`<spec>.best-design.json`) and says where; other errors pass unchanged.
+fn with_best_design_file(err: OptimizeError, spec_path: &std::path::Path) -> anyhow::Error {
+    let Some(best) = err.best_design() else {
+        return err.into();
+    };
+    let path = spec_path.with_extension("best-design.json");
+    let written = serde_json::to_vec_pretty(best)
+        .map_err(anyhow::Error::from)
+        .and_then(|bytes| Ok(stage_files::write_atomically(&path, &bytes)?));
+    match written {
+        Ok(()) => anyhow!("{err}; the best design found is in {}", path.display()),
+        Err(w) => anyhow!(
+            "{err} (the best design could not be written to {}: {w:#})",
+            path.display()
+        ),
+    }
 }
