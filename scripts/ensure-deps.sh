@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# Installs what the project needs on a fresh Debian machine (idempotent, quiet when all is there):
-# - liblapack-dev, libblas-dev: clarabel's PSD cone (actuator/sensor placement bound);
+# Installs what the project needs on a fresh Debian machine (idempotent, quiet when all is there).
+# `ensure-deps.sh build` installs only what the build needs (the main job, scripts/run.sh):
+# - liblapack-dev, libblas-dev: clarabel's PSD cone (actuator/sensor placement bound).
+# Without an argument (the test suite, scripts/test.sh) also:
 # - calculix-ccx: the external solid reference (scripts/solid-reference, its self-check in scripts/test.sh);
 # - a Python venv at .venv with fmpy: the external checks of exported FMUs;
 # - munge, slurmctld, slurmd, slurm-client: the single-node Slurm of the sweep's cluster test
@@ -8,9 +10,19 @@
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 
+build_only=0
+case "${1:-}" in
+  build) build_only=1 ;;
+  "") ;;
+  *) echo "usage: ensure-deps.sh [build]" >&2; exit 2 ;;
+esac
+
 need_apt=()
-pkgs=(liblapack-dev libblas-dev calculix-ccx python3-venv)
-[ "${SKIP_SLURM:-0}" = "1" ] || pkgs+=(munge slurmctld slurmd slurm-client)
+pkgs=(liblapack-dev libblas-dev)
+if [ "$build_only" = "0" ]; then
+  pkgs+=(calculix-ccx python3-venv)
+  [ "${SKIP_SLURM:-0}" = "1" ] || pkgs+=(munge slurmctld slurmd slurm-client)
+fi
 for pkg in "${pkgs[@]}"; do
   dpkg -s "$pkg" >/dev/null 2>&1 || need_apt+=("$pkg")
 done
@@ -35,7 +47,7 @@ if [ ${#need_apt[@]} -gt 0 ]; then
   DEBIAN_FRONTEND=noninteractive $sudo_cmd apt-get install -y -qq "${need_apt[@]}" >/dev/null
 fi
 
-if [ "${SKIP_PYTHON:-0}" != "1" ]; then
+if [ "$build_only" = "0" ] && [ "${SKIP_PYTHON:-0}" != "1" ]; then
   if [ ! -x "$root/.venv/bin/python" ] || ! "$root/.venv/bin/python" -c "import fmpy" 2>/dev/null; then
     echo "== creating Python venv .venv with fmpy"
     python3 -m venv "$root/.venv"

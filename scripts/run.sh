@@ -6,7 +6,7 @@
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
-SKIP_PYTHON=1 bash scripts/ensure-deps.sh
+bash scripts/ensure-deps.sh build
 cargo build --release -p optimizer
 target/release/optimizer study case1 --out out/case1 "$@"
 echo "== done: open out/case1/report.md"

@@ -20,7 +20,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     // ---- modal analysis ----
-    /// Free-free modes of a stage design (MITC4 shell model): mass, frequencies, mode shapes.
+    /// Free-free modes of a stage design (hexahedral solid FE model): mass, frequencies, mode shapes.
     Modes(commands::modes::ModesArgs),
     // ---- placement ----
     /// Place actuators and sensors by modal gramians (paper eqs. 3-5), optionally with the
