@@ -12,6 +12,10 @@
 // stages' entry points are re-exported here from private modules; `cosim`, `imported` and `sweep`
 // stay namespaces, each the whole API of its command (`sweep::plan`, `sweep::store`,
 // `cosim::example`, ...). Three command entry points are renamed so that they read at the root.
+pub use chain::{
+    design_chain, run_design_chain, AnalyzedStarts, ChainOptions, ChainOverrides, ChainRun,
+    ChannelResult, DesignResult,
+};
 pub use control_step::{run_control, ControlOutcome, ControlRequest};
 pub use export::{export_fmu, fmu_binary, fmu_entries, write_fmu};
 pub use pictures::{control::plot_loop_gains, mode_shapes::plot_flexible_modes};
@@ -19,15 +23,13 @@ pub use place::{
     analyze_spec, parse_gammas, place_for_control, print_rerank, resolve_placement,
     run as run_place, ModesSource, PlaceRequest,
 };
-pub use study::{
-    design_chain, run_design_chain, run_study, summary as study_summary, AnalyzedStarts,
-    ChainOptions, ChainOverrides, ChainRun, ChannelResult, DesignResult, StudyReport, StudyRequest,
-};
+pub use study::{run_study, summary as study_summary, StudyReport, StudyRequest};
 pub use validation::{
     run_cli as run_validate_fmu, stepping_check, validate_fmu, ClosedLoop, FmuReport,
     SteppingSettings,
 };
 
+mod chain;
 mod control_step;
 pub mod cosim;
 mod export;

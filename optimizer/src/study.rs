@@ -1,15 +1,13 @@
 //! `optimizer study`: the paper's two case studies end to end (DESIGN.md section 9, paper Tables
 //! 3-4). A study is a pair of specs, a baseline and a proposed design; each runs through the
-//! sequential chain ([`chain`]), then the pair is compared: weight reduction, bandwidths,
+//! sequential chain ([`crate::chain`]), then the pair is compared: weight reduction, bandwidths,
 //! robustness, the paper's claims checked on our FE, and a Markdown report next to the paper's
 //! table.
 
-pub mod chain;
 mod report;
 
-pub use chain::{
-    design_chain, run_design_chain, AnalyzedStarts, ChainOptions, ChainOverrides, ChainRun,
-    ChannelResult, DesignResult,
+use crate::chain::{
+    design_chain, AnalyzedStarts, ChainOptions, ChainOverrides, ChainRun, DesignResult,
 };
 
 use crate::pictures::control::plot_loop_gains;

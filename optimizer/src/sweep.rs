@@ -18,7 +18,7 @@ pub(crate) mod report;
 pub(crate) mod select;
 pub mod store;
 
-pub use crate::study::{AnalyzedStarts, ChainOptions, ChannelResult, DesignResult};
+pub use crate::chain::{AnalyzedStarts, ChainOptions, ChannelResult, DesignResult};
 
 use anyhow::{bail, Context, Result};
 use plan::{point_dir, Chain, RangeOverride, Shard, SweepPlan, Unit};
@@ -169,7 +169,7 @@ pub fn run_sweep(spec_path: &Path, options: &SweepOptions) -> Result<SweepSummar
     let spec = Spec::load(spec_path)?;
     let analyzed_starts = Arc::new(AnalyzedStarts::new(options.jobs.max(1)));
     run_sweep_with(&spec, spec_path, options, |point| {
-        crate::study::run_design_chain(
+        crate::chain::run_design_chain(
             point.spec,
             point.spec_path,
             point.out_dir,

@@ -4,8 +4,8 @@
 
 use super::plan::SweepPlan;
 use super::store::SweepRecord;
+use crate::chain::DesignResult;
 use crate::pictures::FONT;
-use crate::study::DesignResult;
 use anyhow::{anyhow, Context, Result};
 use stage_fe::spec::THETA_NAMES;
 use std::path::{Path, PathBuf};

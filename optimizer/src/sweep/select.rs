@@ -231,7 +231,7 @@ pub fn select(records: &[SweepRecord]) -> SweepSelection {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::study::{ChannelResult, DesignResult};
+    use crate::chain::{ChannelResult, DesignResult};
 
     /// A synthetic sweep point: mass, per-channel bandwidths, ||S|| and MIMO stability.
     fn record(

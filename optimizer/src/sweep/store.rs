@@ -6,7 +6,7 @@
 //! one unterminated tail. Opening the store for appending truncates such a tail (it is a point
 //! that never finished; it gets recomputed); readers that only look ignore it.
 
-use crate::study::DesignResult;
+use crate::chain::DesignResult;
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 use std::fs::{File, OpenOptions};
