@@ -69,11 +69,22 @@ pub struct Archive {
 impl Archive {
     /// Opens `path` as a zip; a file that is not one gives an error naming it.
     pub fn open(path: &Path) -> Result<Self> {
-        let file =
-            std::fs::File::open(path).with_context(|| format!("opening FMU {}", path.display()))?;
+        // An `.ssp` is a zip as well; the messages name what the user passed.
+        let noun = match path.extension().and_then(|e| e.to_str()) {
+            Some(e) if e.eq_ignore_ascii_case("ssp") => "SSP",
+            _ => "FMU",
+        };
+        if path.is_dir() {
+            bail!(
+                "{} is a directory, not an {noun} file (an {noun} is a zip archive)",
+                path.display()
+            );
+        }
+        let file = std::fs::File::open(path)
+            .with_context(|| format!("opening {noun} {}", path.display()))?;
         let zip = zip::ZipArchive::new(file).with_context(|| {
             format!(
-                "{} is not an FMU: not a readable zip archive",
+                "{} is not an {noun}: not a readable zip archive",
                 path.display()
             )
         })?;

@@ -106,8 +106,8 @@ impl fmt::Display for CallError {
 
 impl std::error::Error for CallError {}
 
-/// Why an FMU binary could not be used. The loader's own reason (e.g. the unresolved symbol a
-/// Python-built FMU needs) is the error's source, so `{:#}` prints it.
+/// Why an FMU binary could not be used. The loader's own reason is the error's source, so `{:#}`
+/// prints it.
 #[derive(Debug, thiserror::Error)]
 pub enum LoadError {
     /// dlopen refused the library.
@@ -117,6 +117,30 @@ pub enum LoadError {
         #[source]
         source: libloading::Error,
     },
+    /// The binary expects its host process to define `symbol` (dlopen names the first missing
+    /// one), and it is not a runtime this importer can provide.
+    #[error(
+        "cannot load FMU binary {}: it expects its host process to provide the symbol \
+         {symbol} (the FMU was built to be loaded into another program); start the tool with \
+         LD_PRELOAD=<the library that defines {symbol}>",
+        path.display()
+    )]
+    HostSymbol { path: PathBuf, symbol: String },
+    /// The binary calls the Python C API without linking libpython (a pythonfmu FMU) and no
+    /// Python runtime could be loaded for it.
+    #[error(
+        "cannot load FMU binary {}: it needs the Python runtime from its host (undefined \
+         symbol {symbol}; FMUs built with pythonfmu do), and none could be loaded: {reason}. \
+         Fix: put a Python 3 with a shared libpython first on PATH (`python3 -c \"import \
+         sysconfig; print(sysconfig.get_config_var('INSTSONAME'))\"` names it; on Debian: apt \
+         install libpython3-dev), or start the tool with LD_PRELOAD=/path/to/libpython3.X.so.1.0",
+        path.display()
+    )]
+    NeedsPython {
+        path: PathBuf,
+        symbol: String,
+        reason: String,
+    },
     /// One of the 34 FMI 2.0 CS functions is missing (importers refuse such a binary, as fmpy does).
     #[error("{} does not export {function}", path.display())]
     MissingFunction {
@@ -125,6 +149,52 @@ pub enum LoadError {
         #[source]
         source: libloading::Error,
     },
+}
+
+/// `dlopen(path, RTLD_NOW | RTLD_LOCAL)`: every reference resolved at once (as fmpy's ctypes
+/// does), so a missing symbol is an error here and not a process abort at the first call.
+fn open_now(path: &Path) -> Result<libloading::Library, libloading::Error> {
+    use libloading::os::unix::{Library, RTLD_LOCAL, RTLD_NOW};
+    // SAFETY: loading runs the library's initializers; an FMU binary is trusted code here just
+    // as in every FMI importer.
+    unsafe { Library::open(Some(path), RTLD_NOW | RTLD_LOCAL) }.map(Into::into)
+}
+
+/// Opens the binary; one that needs the Python runtime from its host gets it (see
+/// `host_runtime`), other unresolved symbols are named.
+fn open_library(path: &Path) -> Result<libloading::Library, LoadError> {
+    let first = match open_now(path) {
+        Ok(library) => return Ok(library),
+        Err(e) => e,
+    };
+    // libloading shows dlerror()'s text as the error's source.
+    let mut message = first.to_string();
+    let mut source = std::error::Error::source(&first);
+    while let Some(cause) = source {
+        message.push_str(&format!(": {cause}"));
+        source = cause.source();
+    }
+    let Some(symbol) = crate::host_runtime::undefined_symbol(&message) else {
+        return Err(LoadError::Open {
+            path: path.to_path_buf(),
+            source: first,
+        });
+    };
+    if !crate::host_runtime::is_python_symbol(symbol) {
+        return Err(LoadError::HostSymbol {
+            path: path.to_path_buf(),
+            symbol: symbol.to_string(),
+        });
+    }
+    crate::host_runtime::python_runtime().map_err(|reason| LoadError::NeedsPython {
+        path: path.to_path_buf(),
+        symbol: symbol.to_string(),
+        reason,
+    })?;
+    open_now(path).map_err(|source| LoadError::Open {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 macro_rules! fmi2_api {
@@ -207,13 +277,7 @@ impl Binary {
     /// Loads the shared library at `path` and resolves every FMI 2.0 CS function; a missing one
     /// is an error naming it.
     pub fn load(path: &Path) -> Result<Arc<Binary>, LoadError> {
-        // SAFETY: loading runs the library's initializers; an FMU binary is trusted code here
-        // just as in every FMI importer.
-        let library =
-            unsafe { libloading::Library::new(path) }.map_err(|source| LoadError::Open {
-                path: path.to_path_buf(),
-                source,
-            })?;
+        let library = open_library(path)?;
         let api = Api::load(&library, path)?;
         Ok(Arc::new(Binary {
             api,
@@ -548,6 +612,36 @@ impl Instance {
             )
         };
         self.check("fmi2SetReal", raw)
+    }
+
+    pub fn get_integer(&mut self, references: &[u32], values: &mut [i32]) -> Result<(), CallError> {
+        self.usable("fmi2GetInteger")?;
+        same_length("fmi2GetInteger", references.len(), values.len())?;
+        // SAFETY: both buffers hold `references.len()` elements (fmi2Integer is a C int).
+        let raw = unsafe {
+            (self.binary.api.get_integer)(
+                self.component,
+                references.as_ptr(),
+                references.len(),
+                values.as_mut_ptr(),
+            )
+        };
+        self.check("fmi2GetInteger", raw)
+    }
+
+    pub fn set_integer(&mut self, references: &[u32], values: &[i32]) -> Result<(), CallError> {
+        self.usable("fmi2SetInteger")?;
+        same_length("fmi2SetInteger", references.len(), values.len())?;
+        // SAFETY: both buffers hold `references.len()` elements.
+        let raw = unsafe {
+            (self.binary.api.set_integer)(
+                self.component,
+                references.as_ptr(),
+                references.len(),
+                values.as_ptr(),
+            )
+        };
+        self.check("fmi2SetInteger", raw)
     }
 
     pub fn get_boolean(

@@ -6,13 +6,15 @@ use crate::archive::{self, Archive, TempDir};
 use crate::binary::{Binary, Instance, InstanceSpec};
 use crate::error::{bail, invalid, Context, Result};
 use design_point::DesignPoint;
-use model_description::{Causality, ModelDescription, ScalarVariable};
+use model_description::{Causality, ModelDescription, Problem, ScalarVariable};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// An FMU extracted and loaded, ready to instantiate (any number of times).
 pub struct Fmu {
     description: ModelDescription,
+    /// The conformance warnings of the model description (none under `strict`).
+    warnings: Vec<Problem>,
     model_identifier: String,
     resource_uri: String,
     binary: Arc<Binary>,
@@ -28,17 +30,32 @@ pub fn read_model_description(archive: &mut Archive) -> Result<ModelDescription>
 }
 
 impl Fmu {
-    /// Opens the FMU at `path`. Errors name the problem: not a zip, no modelDescription.xml,
-    /// a model description that fails `ModelDescription::validate`, no Co-Simulation interface, no linux64 binary, a binary missing an FMI function.
+    /// Opens the FMU at `path`, accepting conformance warnings (see [`Fmu::open_checked`]).
     pub fn open(path: &Path) -> Result<Fmu> {
+        Fmu::open_checked(path, false)
+    }
+
+    /// Opens the FMU at `path`. Errors name the problem: not a zip, no modelDescription.xml,
+    /// a model description with an error (with `strict`: with any problem; see
+    /// `ModelDescription::validate_for_run`), no linux64 binary, a binary that does not load or
+    /// misses an FMI function. The warnings of a lenient open are kept in [`Fmu::warnings`].
+    pub fn open_checked(path: &Path, strict: bool) -> Result<Fmu> {
         let mut archive = Archive::open(path)?;
         let description = read_model_description(&mut archive)
             .with_context(|| format!("reading the model description of {}", path.display()))?;
-        // The checks validate-fmu runs (FMI version, unique value references, causality and
-        // variability, ...): an FMU it refuses is not simulated either.
-        description
-            .validate()
-            .with_context(|| format!("the model description of {} is invalid", path.display()))?;
+        // Errors make a run impossible or unsafe (what validate-fmu fails on too); warnings are
+        // conformance gaps a master runs through, as fmpy does.
+        let warnings = description.validate_for_run(strict).with_context(|| {
+            let refused = if strict {
+                " (--strict: warnings refused too)"
+            } else {
+                ""
+            };
+            format!(
+                "the model description of {} is refused{refused}",
+                path.display()
+            )
+        })?;
         let model_identifier = description
             .co_simulation
             .as_ref()
@@ -62,6 +79,7 @@ impl Fmu {
         let resource_uri = archive::file_uri(&dir.path().join("resources"))?;
         Ok(Fmu {
             description,
+            warnings,
             model_identifier,
             resource_uri,
             binary,
@@ -72,6 +90,11 @@ impl Fmu {
 
     pub fn description(&self) -> &ModelDescription {
         &self.description
+    }
+
+    /// The model description's conformance warnings (empty for a valid one or a strict open).
+    pub fn warnings(&self) -> &[Problem] {
+        &self.warnings
     }
 
     pub fn model_identifier(&self) -> &str {
@@ -146,4 +169,23 @@ impl Fmu {
             .filter(|v| v.causality == causality)
             .collect()
     }
+}
+
+/// The conformance warnings of one FMU as the commands print them (once per FMU), or `None`
+/// when there are none: a headline naming the FMU (`label`), then one line per warning with its
+/// rule.
+pub fn warnings_text(label: &str, warnings: &[Problem]) -> Option<String> {
+    if warnings.is_empty() {
+        return None;
+    }
+    let n = warnings.len();
+    let mut text = format!(
+        "warning: {label}: {n} conformance warning{} in modelDescription.xml (the FMU runs, as in \
+         fmpy; `optimizer validate-fmu` fails it, --strict refuses it):\n",
+        if n == 1 { "" } else { "s" }
+    );
+    for w in warnings {
+        text.push_str(&format!("  - {w}\n"));
+    }
+    Some(text)
 }

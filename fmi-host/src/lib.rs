@@ -1,7 +1,8 @@
 //! The FMI 2.0 Co-Simulation host: everything the tool needs to run FMUs, its own and others'.
 //!
 //! - `archive`: the FMU zip (entries, atomic writing, unpacking into a temporary directory),
-//! - `binary`: loading a binary and calling its 34 functions under the FMI 2.0 status rules
+//! - `binary`: loading a binary (with `host_runtime`: the Python runtime pythonfmu binaries
+//!   expect from their host) and calling its 34 functions under the FMI 2.0 status rules
 //!   (the C ABI is `fmi2-abi`'s; the variadic logger is the C shim `csrc/logger_shim.c`),
 //! - `import`: an opened FMU (modelDescription.xml + binary + resources),
 //! - `simulate`: fixed-step simulation with input tables,
@@ -18,7 +19,8 @@ pub use binary::{
     FMI2_CS_FUNCTIONS,
 };
 pub use error::{Error, Result};
-pub use import::{read_model_description, Fmu};
+pub use host_runtime::loaded_python_runtime;
+pub use import::{read_model_description, warnings_text, Fmu};
 pub use master::{CosimSettings, Scheme, System};
 pub use simulate::{
     communication_points, setpoint_step, simulate, InputTable, SimulationResult,
@@ -29,6 +31,7 @@ pub use ssp::SystemStructure;
 mod archive;
 mod binary;
 mod error;
+mod host_runtime;
 mod import;
 mod master;
 mod simulate;

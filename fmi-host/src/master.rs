@@ -23,7 +23,7 @@ use crate::error::{bail, invalid, Context, Result};
 use crate::import::Fmu;
 use crate::simulate::{communication_points, set_parameters, SimulationResult};
 use crate::ssp::{self, Kind, ParameterValue, SignalType, SystemStructure};
-use model_description::{BaseType, Causality};
+use model_description::{BaseType, Causality, Problem};
 use std::collections::HashMap;
 use std::path::Path;
 
@@ -117,8 +117,22 @@ fn base_type_of(t: SignalType) -> BaseType {
 
 impl System {
     /// Opens `path` (an `.ssp`): reads the SSD, extracts the archive, loads every FMU and checks
-    /// every connector, connection and parameter against the FMUs.
+    /// every connector, connection and parameter against the FMUs. Conformance warnings of the
+    /// FMUs are accepted (see [`System::warnings`]).
     pub fn open(path: &Path) -> Result<System> {
+        System::open_checked(path, false)
+    }
+
+    /// As [`System::open`]; with `strict` an FMU with a conformance warning is refused
+    /// (`Fmu::open_checked`).
+    pub fn open_checked(path: &Path, strict: bool) -> Result<System> {
+        if path.is_dir() {
+            bail!(
+                "{} is a directory; cosim runs an .ssp file (write one with `optimizer cosim \
+                 --example DIR`, then run DIR/system.ssp)",
+                path.display()
+            );
+        }
         let mut archive = Archive::open(path)?;
         let xml = archive
             .read_text(ssp::SSD_ENTRY)
@@ -127,10 +141,10 @@ impl System {
             ssp::parse_ssd(&xml).with_context(|| format!("reading {}", path.display()))?;
         let dir = TempDir::new("cosim-ssp")?;
         archive.extract(dir.path())?;
-        System::load(structure, dir).with_context(|| format!("in {}", path.display()))
+        System::load(structure, dir, strict).with_context(|| format!("in {}", path.display()))
     }
 
-    fn load(structure: SystemStructure, dir: TempDir) -> Result<System> {
+    fn load(structure: SystemStructure, dir: TempDir, strict: bool) -> Result<System> {
         let mut fmus: Vec<Fmu> = Vec::new();
         let mut fmu_of_source: HashMap<&str, usize> = HashMap::new();
         let mut component_index: HashMap<&str, usize> = HashMap::new();
@@ -147,7 +161,8 @@ impl System {
                         c.source
                     );
                 }
-                let fmu = Fmu::open(&file).with_context(|| format!("component {:?}", c.name))?;
+                let fmu = Fmu::open_checked(&file, strict)
+                    .with_context(|| format!("component {:?}", c.name))?;
                 fmu_of_source.insert(&c.source, fmus.len());
                 fmus.push(fmu);
             }
@@ -293,6 +308,23 @@ impl System {
             fmus,
             _dir: dir,
         })
+    }
+
+    /// The conformance warnings of each FMU with any, once per FMU file: (its source in the
+    /// archive, the components that use it, the warnings).
+    pub fn warnings(&self) -> Vec<(String, Vec<&str>, &[Problem])> {
+        let mut sources: Vec<(String, Vec<&str>, &[Problem])> = Vec::new();
+        for (c, w) in self.structure.components.iter().zip(&self.wiring) {
+            let warnings = self.fmus[w.fmu].warnings();
+            if warnings.is_empty() {
+                continue;
+            }
+            match sources.iter_mut().find(|(source, ..)| *source == c.source) {
+                Some((_, components, _)) => components.push(&c.name),
+                None => sources.push((c.source.clone(), vec![&c.name], warnings)),
+            }
+        }
+        sources
     }
 
     /// The exchanged signals `<component>.<connector>`, in connection order.

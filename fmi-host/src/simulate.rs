@@ -10,7 +10,7 @@
 use crate::binary::Instance;
 use crate::error::{bail, invalid, Context, Result, WithContext};
 use crate::import::Fmu;
-use model_description::{BaseType, Causality};
+use model_description::{BaseType, Causality, ScalarVariable};
 
 /// A piecewise-constant input table.
 #[derive(Debug, Clone, PartialEq)]
@@ -232,28 +232,117 @@ pub fn set_parameters(
                 };
                 instance.set_boolean(&reference, &[value])?;
             }
-            other => bail!("parameter {name}: {other:?} parameters are not supported"),
+            BaseType::Integer => {
+                let value: i32 = text
+                    .parse()
+                    .map_err(|_| invalid!("parameter {name} is Integer: {text:?} is not one"))?;
+                instance.set_integer(&reference, &[value])?;
+            }
+            BaseType::String => bail!("parameter {name}: String parameters are not supported"),
         }
     }
     Ok(())
 }
 
-/// Value references of the input table's columns (each must be a Real input of the FMU).
-fn input_references(fmu: &Fmu, table: &InputTable) -> Result<Vec<u32>> {
-    table
+/// Value references of the input table's columns (each must be an input of the FMU).
+fn input_references(fmu: &Fmu, table: &InputTable) -> Result<Typed> {
+    let variables = table
         .names
         .iter()
         .map(|name| {
             let variable = fmu
                 .variable(name)
                 .with_context(|| format!("input CSV column {name:?}"))?;
-            if variable.causality != Causality::Input || variable.kind.base_type() != BaseType::Real
-            {
-                bail!("input CSV column {name:?} is not a Real input of the FMU");
+            if variable.causality != Causality::Input {
+                bail!("input CSV column {name:?} is not an input of the FMU");
             }
-            Ok(variable.value_reference)
+            Ok(variable)
         })
-        .collect()
+        .collect::<Result<Vec<_>>>()?;
+    Typed::of(&variables, |v| format!("input CSV column {:?}", v.name))
+}
+
+/// Variables read or written together, by base type: for Real, Integer and Boolean, the
+/// positions in a row of numbers and the value references. Integers are rows' numbers as
+/// written, Booleans 0/1 (nonzero is true), as in fmpy's results and input tables.
+#[derive(Default)]
+struct Typed {
+    slots: [Vec<usize>; 3],
+    references: [Vec<u32>; 3],
+}
+
+impl Typed {
+    fn of(
+        variables: &[&ScalarVariable],
+        what: impl Fn(&ScalarVariable) -> String,
+    ) -> Result<Typed> {
+        let mut typed = Typed::default();
+        for (slot, v) in variables.iter().enumerate() {
+            let k = match v.kind.base_type() {
+                BaseType::Real => 0,
+                BaseType::Integer => 1,
+                BaseType::Boolean => 2,
+                BaseType::String => bail!("{}: String variables are not supported", what(v)),
+            };
+            typed.slots[k].push(slot);
+            typed.references[k].push(v.value_reference);
+        }
+        Ok(typed)
+    }
+
+    fn read(&self, instance: &mut Instance, row: &mut [f64]) -> Result<()> {
+        let [real, integer, boolean] = &self.references;
+        // Types without variables are not called (the FMU sees only the calls it needs).
+        let mut reals = vec![0.0; real.len()];
+        if !real.is_empty() {
+            instance.get_real(real, &mut reals)?;
+        }
+        let mut integers = vec![0; integer.len()];
+        if !integer.is_empty() {
+            instance.get_integer(integer, &mut integers)?;
+        }
+        let mut booleans = vec![false; boolean.len()];
+        if !boolean.is_empty() {
+            instance.get_boolean(boolean, &mut booleans)?;
+        }
+        let values = reals
+            .into_iter()
+            .chain(integers.into_iter().map(f64::from))
+            .chain(booleans.into_iter().map(|b| f64::from(u8::from(b))));
+        for (slot, value) in self.slots.iter().flatten().zip(values) {
+            row[*slot] = value;
+        }
+        Ok(())
+    }
+
+    fn write(&self, instance: &mut Instance, row: &[f64]) -> Result<()> {
+        let [real_slots, integer_slots, boolean_slots] = &self.slots;
+        let [real, integer, boolean] = &self.references;
+        let reals: Vec<f64> = real_slots.iter().map(|&s| row[s]).collect();
+        if !real.is_empty() {
+            instance.set_real(real, &reals)?;
+        }
+        let integers = integer_slots
+            .iter()
+            .map(|&s| {
+                let v = row[s];
+                let whole = v.fract() == 0.0 && v.abs() <= f64::from(i32::MAX);
+                // Checked above: a whole number within the i32 range.
+                #[allow(clippy::cast_possible_truncation)]
+                whole
+                    .then_some(v as i32)
+                    .ok_or_else(|| invalid!("{v} is no value for an Integer input"))
+            })
+            .collect::<Result<Vec<i32>>>()?;
+        if !integer.is_empty() {
+            instance.set_integer(integer, &integers)?;
+        }
+        let booleans: Vec<bool> = boolean_slots.iter().map(|&s| row[s] != 0.0).collect();
+        if !boolean.is_empty() {
+            instance.set_boolean(boolean, &booleans)?;
+        }
+        Ok(())
+    }
 }
 
 /// Runs the FMU from 0 to `settings.stop_time_s`: inputs set at every communication point before
@@ -277,23 +366,16 @@ pub fn simulate(
     }
     let outputs = fmu.variables_with(Causality::Output);
     let output_names: Vec<String> = outputs.iter().map(|v| v.name.clone()).collect();
-    let output_refs: Vec<u32> = outputs
-        .iter()
-        .filter(|v| v.kind.base_type() == BaseType::Real)
-        .map(|v| v.value_reference)
-        .collect();
-    if output_refs.len() != outputs.len() {
-        bail!("only Real outputs are supported");
-    }
+    let output_refs = Typed::of(&outputs, |v| format!("output {:?}", v.name))?;
     let input_refs = match input {
         Some(table) => input_references(fmu, table)?,
-        None => Vec::new(),
+        None => Typed::default(),
     };
     let mut instance = fmu.instantiate("simulation")?;
     set_parameters(fmu, &mut instance, &settings.parameters)?;
     instance.enter_initialization(0.0, Some(settings.stop_time_s))?;
     if let Some(table) = input {
-        instance.set_real(&input_refs, table.values_at(0.0))?;
+        input_refs.write(&mut instance, table.values_at(0.0))?;
     }
     instance.exit_initialization()?;
     let mut result = SimulationResult {
@@ -301,19 +383,19 @@ pub fn simulate(
         time_s: Vec::with_capacity(points.len()),
         rows: Vec::with_capacity(points.len()),
     };
-    let mut values = vec![0.0; output_refs.len()];
-    instance.get_real(&output_refs, &mut values)?;
+    let mut values = vec![0.0; outputs.len()];
+    output_refs.read(&mut instance, &mut values)?;
     result.time_s.push(points[0]);
     result.rows.push(values.clone());
     for window in points.windows(2) {
         let (t, t_next) = (window[0], window[1]);
         if let Some(table) = input {
-            instance.set_real(&input_refs, table.values_at(t))?;
+            input_refs.write(&mut instance, table.values_at(t))?;
         }
         instance
             .do_step(t, t_next - t)
             .with_context(|| format!("stepping from t = {t} s"))?;
-        instance.get_real(&output_refs, &mut values)?;
+        output_refs.read(&mut instance, &mut values)?;
         result.time_s.push(t_next);
         result.rows.push(values.clone());
     }

@@ -3,21 +3,112 @@
 //! unique names and value references, units and declared types, ModelStructure (section 2.2.8),
 //! variable naming (section 2.2.9). The same set fmpy's `validate_fmu` enforces, plus index and
 //! ordering checks fmpy leaves to its XML schema.
+//!
+//! Every finding names its [`Rule`], and every rule has a [`Severity`]: an *error* makes a run
+//! impossible or unsafe (the importer could call the wrong variable or a binary outside the
+//! archive), a *warning* is a conformance gap a master can run through (fmpy's `simulate_fmu`
+//! runs such FMUs too and reports the gaps only in `fmpy validate`).
 
 use crate::naming::is_structured_name;
 use crate::types::*;
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::fmt;
 
-/// One violation; `variable` names the ScalarVariable it concerns (if any).
+/// How bad a finding is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Severity {
+    /// A conformance gap a master can run through.
+    Warning,
+    /// A run is impossible or unsafe.
+    Error,
+}
+
+impl fmt::Display for Severity {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Severity::Warning => "warning",
+            Severity::Error => "error",
+        })
+    }
+}
+
+macro_rules! rules {
+    ($($rule:ident = $name:literal, $severity:ident, $doc:literal;)*) => {
+        /// The rule a finding breaks; [`Rule::name`] is what reports show.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+        pub enum Rule {
+            $(#[doc = $doc] $rule,)*
+        }
+
+        impl Rule {
+            /// Every rule, in report order.
+            pub const ALL: &'static [Rule] = &[$(Rule::$rule),*];
+
+            /// The rule's name in reports (kebab-case, stable).
+            pub fn name(self) -> &'static str {
+                match self { $(Rule::$rule => $name,)* }
+            }
+
+            pub fn severity(self) -> Severity {
+                match self { $(Rule::$rule => Severity::$severity,)* }
+            }
+
+            /// One sentence saying what the rule requires.
+            pub fn description(self) -> &'static str {
+                match self { $(Rule::$rule => $doc,)* }
+            }
+        }
+    };
+}
+
+rules! {
+    FmiVersion = "fmi-version", Error, "fmiVersion is \"2.0\" (the only version this importer speaks).";
+    CoSimulation = "co-simulation", Error, "a CoSimulation element exists (the tool runs FMI 2.0 Co-Simulation only).";
+    ModelIdentifier = "model-identifier", Error, "the CoSimulation modelIdentifier is a C identifier (it names the binary file and prefixes its functions).";
+    NameUnique = "name-unique", Error, "variable names are unique (variables are connected and set by name).";
+    ValueReferenceUnique = "value-reference-unique", Error, "value references are unique per base type (aliases are not supported: a shared reference would read or write another variable).";
+    ModelName = "model-name", Warning, "modelName is not empty.";
+    Guid = "guid", Warning, "guid is not empty.";
+    LogCategoryUnique = "log-category-unique", Warning, "log categories are declared once.";
+    DefaultExperiment = "default-experiment", Warning, "DefaultExperiment values are finite, stopTime >= startTime, stepSize > 0.";
+    NameEmpty = "name-empty", Warning, "variable names are not empty.";
+    NamingConvention = "naming-convention", Warning, "names follow variableNamingConvention (section 2.2.9).";
+    CausalityVariability = "causality-variability", Warning, "the causality x variability combination is legal (section 2.2.7, first table).";
+    ContinuousReal = "continuous-real", Warning, "only Real variables have variability=\"continuous\".";
+    InitialAllowed = "initial-allowed", Warning, "initial is allowed for the causality and variability (section 2.2.7, second table).";
+    StartRequired = "start-required", Warning, "inputs and variables with initial exact/approx have a start value.";
+    StartForbidden = "start-forbidden", Warning, "variables with initial calculated and the independent variable have no start value.";
+    DeclaredType = "declared-type", Warning, "a declaredType is defined in TypeDefinitions and of the variable's type.";
+    UnitDefined = "unit-defined", Warning, "a unit is defined in UnitDefinitions.";
+    DisplayUnitDefined = "display-unit-defined", Warning, "a displayUnit is defined for the variable's unit.";
+    MinMax = "min-max", Warning, "min <= max.";
+    StartInRange = "start-in-range", Warning, "the start value lies in [min, max].";
+    Derivative = "derivative", Warning, "a derivative attribute is the 1-based index of another Real variable.";
+    StructureIndex = "structure-index", Warning, "ModelStructure indices and dependencies are 1-based variable indices, not the variable itself.";
+    StructureDependencies = "structure-dependencies", Warning, "dependenciesKind comes with dependencies, one per dependency.";
+    StructureOrder = "structure-order", Warning, "ModelStructure lists are in ascending index order without repeats.";
+    OutputsListed = "outputs-listed", Warning, "ModelStructure/Outputs lists exactly the outputs (section 2.2.8).";
+    DerivativesListed = "derivatives-listed", Warning, "ModelStructure/Derivatives lists only variables with a derivative attribute.";
+    InitialUnknownsListed = "initial-unknowns-listed", Warning, "ModelStructure/InitialUnknowns lists exactly the initial unknowns (section 2.2.8).";
+}
+
+/// One finding: the rule broken, the ScalarVariable it concerns (if any), what is wrong.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Problem {
+    pub rule: Rule,
     pub variable: Option<String>,
     pub message: String,
 }
 
+impl Problem {
+    pub fn severity(&self) -> Severity {
+        self.rule.severity()
+    }
+}
+
 impl fmt::Display for Problem {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} [{}]: ", self.severity(), self.rule.name())?;
         match &self.variable {
             Some(name) => write!(f, "variable \"{name}\": {}", self.message),
             None => f.write_str(&self.message),
@@ -25,16 +116,26 @@ impl fmt::Display for Problem {
     }
 }
 
-/// Every problem found in a model description.
+/// The problems that make a model description unacceptable (errors first, then warnings).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ValidationError(pub Vec<Problem>);
 
+fn plural(n: usize, word: &str) -> String {
+    format!("{n} {word}{}", if n == 1 { "" } else { "s" })
+}
+
 impl fmt::Display for ValidationError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let errors = self
+            .0
+            .iter()
+            .filter(|p| p.severity() == Severity::Error)
+            .count();
         writeln!(
             f,
-            "invalid modelDescription.xml ({} problems):",
-            self.0.len()
+            "modelDescription.xml has {} and {}:",
+            plural(errors, "error"),
+            plural(self.0.len() - errors, "warning")
         )?;
         for p in &self.0 {
             writeln!(f, "  - {p}")?;
@@ -46,7 +147,7 @@ impl fmt::Display for ValidationError {
 impl std::error::Error for ValidationError {}
 
 impl ModelDescription {
-    /// All problems of this description; empty when it is valid.
+    /// All problems of this description, errors first; empty when it is valid.
     pub fn problems(&self) -> Vec<Problem> {
         let mut found = Problems::default();
         check_header(self, &mut found);
@@ -57,10 +158,12 @@ impl ModelDescription {
             check_variable(v, &units, &types, &mut found);
         }
         check_model_structure(self, &mut found);
+        // Stable: within a severity, the order the checks found them in.
+        found.0.sort_by_key(|p| std::cmp::Reverse(p.severity()));
         found.0
     }
 
-    /// `Ok` when [`ModelDescription::problems`] finds nothing.
+    /// The conformance check (`validate-fmu`): `Ok` only when there is no problem at all.
     pub fn validate(&self) -> Result<(), ValidationError> {
         let problems = self.problems();
         if problems.is_empty() {
@@ -69,21 +172,37 @@ impl ModelDescription {
             Err(ValidationError(problems))
         }
     }
+
+    /// The check before a run: the warnings when there is no error (none at all with `strict`),
+    /// else every problem.
+    pub fn validate_for_run(&self, strict: bool) -> Result<Vec<Problem>, ValidationError> {
+        let problems = self.problems();
+        let refused = problems
+            .iter()
+            .any(|p| strict || p.severity() == Severity::Error);
+        if refused {
+            Err(ValidationError(problems))
+        } else {
+            Ok(problems)
+        }
+    }
 }
 
 #[derive(Default)]
 struct Problems(Vec<Problem>);
 
 impl Problems {
-    fn general(&mut self, message: String) {
+    fn general(&mut self, rule: Rule, message: String) {
         self.0.push(Problem {
+            rule,
             variable: None,
             message,
         });
     }
 
-    fn variable(&mut self, v: &ScalarVariable, message: String) {
+    fn variable(&mut self, rule: Rule, v: &ScalarVariable, message: String) {
         self.0.push(Problem {
+            rule,
             variable: Some(v.name.clone()),
             message,
         });
@@ -92,30 +211,39 @@ impl Problems {
 
 fn check_header(md: &ModelDescription, found: &mut Problems) {
     if md.fmi_version != "2.0" {
-        found.general(format!(
-            "fmiVersion is {:?}, expected \"2.0\"",
-            md.fmi_version
-        ));
+        found.general(
+            Rule::FmiVersion,
+            format!("fmiVersion is {:?}, expected \"2.0\"", md.fmi_version),
+        );
     }
     if md.model_name.is_empty() {
-        found.general("modelName is empty".into());
+        found.general(Rule::ModelName, "modelName is empty".into());
     }
     if md.guid.is_empty() {
-        found.general("guid is empty".into());
+        found.general(Rule::Guid, "guid is empty".into());
     }
-    if let Some(cs) = &md.co_simulation {
-        if !is_c_identifier(&cs.model_identifier) {
-            found.general(format!(
+    match &md.co_simulation {
+        None => found.general(
+            Rule::CoSimulation,
+            "no CoSimulation element (FMI 2.0 Co-Simulation required)".into(),
+        ),
+        Some(cs) if !is_c_identifier(&cs.model_identifier) => found.general(
+            Rule::ModelIdentifier,
+            format!(
                 "CoSimulation modelIdentifier {:?} is not a valid C identifier (it names the binary and prefixes its functions)",
                 cs.model_identifier
-            ));
-        }
+            ),
+        ),
+        Some(_) => {}
     }
     if let Some(log) = &md.log_categories {
         let mut seen = BTreeSet::new();
         for c in &log.categories {
             if !seen.insert(c.name.as_str()) {
-                found.general(format!("log category {:?} is declared twice", c.name));
+                found.general(
+                    Rule::LogCategoryUnique,
+                    format!("log category {:?} is declared twice", c.name),
+                );
             }
         }
     }
@@ -132,18 +260,25 @@ fn check_default_experiment(de: &DefaultExperiment, found: &mut Problems) {
         ("stepSize", de.step_size),
     ] {
         if value.is_some_and(|x| !x.is_finite()) {
-            found.general(format!("DefaultExperiment {name} is not finite"));
+            found.general(
+                Rule::DefaultExperiment,
+                format!("DefaultExperiment {name} is not finite"),
+            );
         }
     }
     if let (Some(start), Some(stop)) = (de.start_time, de.stop_time) {
         if stop < start {
-            found.general(format!(
-                "DefaultExperiment stopTime {stop} is before startTime {start}"
-            ));
+            found.general(
+                Rule::DefaultExperiment,
+                format!("DefaultExperiment stopTime {stop} is before startTime {start}"),
+            );
         }
     }
     if de.step_size.is_some_and(|h| h <= 0.0) {
-        found.general("DefaultExperiment stepSize must be positive".into());
+        found.general(
+            Rule::DefaultExperiment,
+            "DefaultExperiment stepSize must be positive".into(),
+        );
     }
 }
 
@@ -163,6 +298,7 @@ fn check_names_and_references(md: &ModelDescription, found: &mut Problems) {
     for (i, v) in md.variables().iter().enumerate() {
         if let Some(first) = names.insert(v.name.as_str(), i + 1) {
             found.variable(
+                Rule::NameUnique,
                 v,
                 format!(
                     "name is not unique (also variable {first}, index {} here)",
@@ -173,6 +309,7 @@ fn check_names_and_references(md: &ModelDescription, found: &mut Problems) {
         let key = (v.kind.base_type(), v.value_reference);
         if let Some(other) = references.get(&key) {
             found.variable(
+                Rule::ValueReferenceUnique,
                 v,
                 format!(
                     "valueReference {} of type {:?} is also used by variable \"{other}\"",
@@ -184,18 +321,20 @@ fn check_names_and_references(md: &ModelDescription, found: &mut Problems) {
         }
         match md.variable_naming_convention {
             NamingConvention::Structured if !is_structured_name(&v.name) => found.variable(
+                Rule::NamingConvention,
                 v,
                 "is not a legal name for variableNamingConvention=\"structured\" (e.g. a.b, x[1], der(x))"
                     .into(),
             ),
             NamingConvention::Flat if v.name.contains(['\r', '\n', '\t']) => found.variable(
+                Rule::NamingConvention,
                 v,
                 "name contains a carriage return, line feed or tab".into(),
             ),
             _ => {}
         }
         if v.name.is_empty() {
-            found.variable(v, "name is empty".into());
+            found.variable(Rule::NameEmpty, v, "name is empty".into());
         }
     }
 }
@@ -270,6 +409,7 @@ fn check_variable(
     let (causality, variability) = (v.causality, v.variability);
     if !is_legal_combination(causality, variability) {
         found.variable(
+                Rule::CausalityVariability,
             v,
             format!("the combination causality=\"{causality:?}\" and variability=\"{variability:?}\" is not allowed (FMI 2.0 section 2.2.7)"),
         );
@@ -277,6 +417,7 @@ fn check_variable(
     }
     if variability == Variability::Continuous && v.kind.base_type() != BaseType::Real {
         found.variable(
+            Rule::ContinuousReal,
             v,
             "only Real variables can have variability=\"continuous\"".into(),
         );
@@ -285,6 +426,7 @@ fn check_variable(
     if let Some(initial) = v.initial {
         if !allowed.contains(&initial) {
             found.variable(
+                Rule::InitialAllowed,
                 v,
                 format!("initial=\"{initial:?}\" is not allowed for causality=\"{causality:?}\" and variability=\"{variability:?}\" (allowed: {allowed:?})"),
             );
@@ -302,8 +444,8 @@ fn check_start(v: &ScalarVariable, found: &mut Problems) {
         || v.causality == Causality::Input;
     let forbidden = initial == Some(Initial::Calculated) || v.causality == Causality::Independent;
     match (v.kind.has_start(), required, forbidden) {
-        (false, true, _) => found.variable(v, "has no start value (required for an input or initial exact/approx)".into()),
-        (true, _, true) => found.variable(v, "has a start value, which is not allowed with initial=\"calculated\" or causality=\"independent\"".into()),
+        (false, true, _) => found.variable(Rule::StartRequired, v, "has no start value (required for an input or initial exact/approx)".into()),
+        (true, _, true) => found.variable(Rule::StartForbidden, v, "has a start value, which is not allowed with initial=\"calculated\" or causality=\"independent\"".into()),
         _ => {}
     }
 }
@@ -318,6 +460,7 @@ fn check_type(
         let matches_kind = match (types.get(name), &v.kind) {
             (None, _) => {
                 found.variable(
+                    Rule::DeclaredType,
                     v,
                     format!("declaredType \"{name}\" is not defined in TypeDefinitions"),
                 );
@@ -331,7 +474,11 @@ fn check_type(
             _ => false,
         };
         if !matches_kind {
-            found.variable(v, format!("declaredType \"{name}\" is of a different type"));
+            found.variable(
+                Rule::DeclaredType,
+                v,
+                format!("declaredType \"{name}\" is of a different type"),
+            );
         }
     }
     if let VariableKind::Real(real) = &v.kind {
@@ -346,6 +493,7 @@ fn check_type(
         if let Some(unit) = unit {
             match units.get(unit) {
                 None => found.variable(
+                    Rule::UnitDefined,
                     v,
                     format!("unit \"{unit}\" is not defined in UnitDefinitions"),
                 ),
@@ -356,6 +504,7 @@ fn check_type(
                         .filter(|d| !display.contains(d))
                     {
                         found.variable(
+                            Rule::DisplayUnitDefined,
                             v,
                             format!("displayUnit \"{d}\" is not defined for unit \"{unit}\""),
                         );
@@ -376,12 +525,20 @@ fn check_range(
 ) {
     if let (Some(lo), Some(hi)) = (min, max) {
         if lo > hi {
-            found.variable(v, format!("min {lo} is greater than max {hi}"));
+            found.variable(
+                Rule::MinMax,
+                v,
+                format!("min {lo} is greater than max {hi}"),
+            );
         }
     }
     if let Some(s) = start {
         if min.is_some_and(|lo| s < lo) || max.is_some_and(|hi| s > hi) {
-            found.variable(v, format!("start {s} is outside [min, max]"));
+            found.variable(
+                Rule::StartInRange,
+                v,
+                format!("start {s} is outside [min, max]"),
+            );
         }
     }
 }
@@ -412,6 +569,7 @@ fn check_model_structure(md: &ModelDescription, found: &mut Problems) {
     let listed: Vec<u32> = ms.outputs.unknowns.iter().map(|u| u.index).collect();
     compare_lists(
         md,
+        Rule::OutputsListed,
         "Outputs",
         "causality=\"output\"",
         &expected,
@@ -431,6 +589,7 @@ fn check_model_structure(md: &ModelDescription, found: &mut Problems) {
                 .is_none_or(|s| !is_real(s) || s.name == v.name)
             {
                 found.variable(
+                    Rule::Derivative,
                     v,
                     format!(
                         "derivative=\"{state}\" is not the 1-based index of another Real variable"
@@ -442,6 +601,7 @@ fn check_model_structure(md: &ModelDescription, found: &mut Problems) {
     for u in &ms.derivatives.unknowns {
         match md.variable_at(u.index) {
             Some(v) if !matches!(&v.kind, VariableKind::Real(r) if r.derivative.is_some()) => found.variable(
+                Rule::DerivativesListed,
                 v,
                 format!("is listed in ModelStructure/Derivatives (index {}) but has no \"derivative\" attribute", u.index),
             ),
@@ -483,6 +643,7 @@ fn check_model_structure(md: &ModelDescription, found: &mut Problems) {
         .collect();
     compare_lists(
         md,
+        Rule::InitialUnknownsListed,
         "InitialUnknowns",
         "an initial unknown (output or state with initial approx/calculated, or calculatedParameter)",
         &expected,
@@ -510,30 +671,40 @@ fn check_unknowns(
     let in_range = |i: u32| i >= 1 && (i as usize) <= n;
     for (k, u) in unknowns.iter().enumerate() {
         if !in_range(u.index) {
-            found.general(format!(
+            found.general(
+                Rule::StructureIndex,
+                format!(
                 "ModelStructure/{list} entry {} has index {} outside 1..={n} (indices are 1-based)",
                 k + 1,
                 u.index
-            ));
+            ),
+            );
             continue;
         }
         let v = md.variable_at(u.index).expect("index checked");
         for &d in u.dependencies.iter().flatten() {
             if !in_range(d) {
                 found.variable(
+                    Rule::StructureIndex,
                     v,
                     format!("ModelStructure/{list}: dependency {d} is outside 1..={n}"),
                 );
             } else if d == u.index {
-                found.variable(v, format!("ModelStructure/{list}: depends on itself"));
+                found.variable(
+                    Rule::StructureIndex,
+                    v,
+                    format!("ModelStructure/{list}: depends on itself"),
+                );
             }
         }
         match (&u.dependencies, &u.dependencies_kind) {
             (None, Some(_)) => found.variable(
+                Rule::StructureDependencies,
                 v,
                 format!("ModelStructure/{list}: dependenciesKind without dependencies"),
             ),
             (Some(d), Some(kind)) if d.len() != kind.len() => found.variable(
+                Rule::StructureDependencies,
                 v,
                 format!(
                     "ModelStructure/{list}: {} dependencies but {} dependenciesKind",
@@ -544,13 +715,14 @@ fn check_unknowns(
             _ => {}
         }
         if k > 0 && unknowns[k - 1].index >= u.index {
-            found.variable(v, format!("ModelStructure/{list}: entries are not in ascending index order without repeats"));
+            found.variable(Rule::StructureOrder, v, format!("ModelStructure/{list}: entries are not in ascending index order without repeats"));
         }
     }
 }
 
 fn compare_lists(
     md: &ModelDescription,
+    rule: Rule,
     list: &str,
     what: &str,
     expected: &[u32],
@@ -564,6 +736,7 @@ fn compare_lists(
             .variable_at(*i)
             .expect("expected indices come from the variable list");
         found.variable(
+            rule,
             v,
             format!("is {what} but is missing from ModelStructure/{list}"),
         );
@@ -571,6 +744,7 @@ fn compare_lists(
     for i in listed_set.difference(&expected_set) {
         if let Some(v) = md.variable_at(*i) {
             found.variable(
+                rule,
                 v,
                 format!("is listed in ModelStructure/{list} (index {i}) but is not {what}"),
             );

@@ -13,7 +13,7 @@ mod check;
 mod naming;
 mod types;
 
-pub use check::{Problem, ValidationError};
+pub use check::{Problem, Rule, Severity, ValidationError};
 pub use naming::is_structured_name;
 pub use types::*;
 

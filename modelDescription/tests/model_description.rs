@@ -391,6 +391,10 @@ fn illegal_causality_variability_combinations() {
             V::Continuous,
         ] {
             let mut md = ModelDescription::new("m", "g");
+            md.co_simulation = Some(CoSimulation {
+                model_identifier: "m".into(),
+                ..Default::default()
+            });
             let start = if c == C::Independent { None } else { Some(1.0) };
             let mut sv = var("x", 0, c, v, real(None, start));
             // Give each legal cell its only/first allowed initial so start rules are met.
@@ -684,4 +688,127 @@ fn header_checks() {
         None,
         "stopTime",
     );
+}
+
+/// The one problem `edit` causes in the sample.
+fn only_problem(edit: impl FnOnce(&mut ModelDescription)) -> Problem {
+    let mut md = sample();
+    edit(&mut md);
+    let problems = md.problems();
+    assert_eq!(problems.len(), 1, "{problems:#?}");
+    problems.into_iter().next().unwrap()
+}
+
+#[test]
+fn each_finding_names_its_rule_and_severity() {
+    // Errors: what makes a run impossible or unsafe (issue #27's list).
+    use Rule as R;
+    let cases: Vec<(Box<dyn FnOnce(&mut ModelDescription)>, Rule, Severity)> = vec![
+        (
+            Box::new(|md| md.fmi_version = "3.0".into()),
+            R::FmiVersion,
+            Severity::Error,
+        ),
+        (
+            Box::new(|md| md.co_simulation = None),
+            R::CoSimulation,
+            Severity::Error,
+        ),
+        (
+            Box::new(|md| md.co_simulation.as_mut().unwrap().model_identifier = "../x".into()),
+            R::ModelIdentifier,
+            Severity::Error,
+        ),
+        (
+            Box::new(|md| find(md, "gain").value_reference = 1),
+            R::ValueReferenceUnique,
+            Severity::Error,
+        ),
+        (
+            Box::new(|md| find(md, "count").name = "mode".into()),
+            R::NameUnique,
+            Severity::Error,
+        ),
+        // Warnings: conformance gaps a master runs through.
+        (
+            Box::new(|md| {
+                md.model_structure.initial_unknowns.unknowns.pop();
+            }),
+            R::InitialUnknownsListed,
+            Severity::Warning,
+        ),
+        (
+            Box::new(|md| {
+                md.model_structure.outputs.unknowns.remove(1);
+            }),
+            R::OutputsListed,
+            Severity::Warning,
+        ),
+        (
+            Box::new(|md| find(md, "gain").name = "2gain".into()),
+            R::NamingConvention,
+            Severity::Warning,
+        ),
+        (
+            Box::new(|md| find(md, "setpoint.z").kind = real(Some("m"), None)),
+            R::StartRequired,
+            Severity::Warning,
+        ),
+        (
+            Box::new(|md| find(md, "force[1]").kind = real(Some("kN"), Some(0.0))),
+            R::UnitDefined,
+            Severity::Warning,
+        ),
+        (Box::new(|md| md.guid.clear()), R::Guid, Severity::Warning),
+    ];
+    for (edit, rule, severity) in cases {
+        let problem = only_problem(edit);
+        assert_eq!(
+            (problem.rule, problem.severity()),
+            (rule, severity),
+            "{problem}"
+        );
+        assert!(
+            problem
+                .to_string()
+                .starts_with(&format!("{severity} [{}]: ", rule.name())),
+            "{problem}"
+        );
+    }
+}
+
+#[test]
+fn rule_names_are_unique_and_documented() {
+    let names: std::collections::BTreeSet<&str> = Rule::ALL.iter().map(|r| r.name()).collect();
+    assert_eq!(names.len(), Rule::ALL.len());
+    assert!(Rule::ALL.iter().all(|r| r.description().ends_with('.')));
+}
+
+#[test]
+fn a_run_accepts_warnings_unless_strict_and_never_errors() {
+    // The gap pythonfmu 0.7 FMUs have: an output (initial calculated by default) missing from
+    // InitialUnknowns. fmpy's simulate_fmu runs it; `fmpy validate` reports it.
+    let mut md = sample();
+    md.model_structure.initial_unknowns.unknowns.clear();
+    let warnings = md.validate_for_run(false).expect("warnings only: runs");
+    assert!(!warnings.is_empty());
+    assert!(warnings
+        .iter()
+        .all(|p| p.rule == Rule::InitialUnknownsListed));
+    let strict = md.validate_for_run(true).unwrap_err();
+    assert_eq!(strict.0, warnings);
+    let text = md.validate().unwrap_err().to_string();
+    assert!(
+        text.starts_with("modelDescription.xml has 0 errors and 3 warnings:"),
+        "{text}"
+    );
+    assert!(
+        text.contains("warning [initial-unknowns-listed]: variable \"position.z\""),
+        "{text}"
+    );
+    // One error refuses the run even with warnings beside it; errors are listed first.
+    find(&mut md, "gain").value_reference = 1;
+    let refused = md.validate_for_run(false).unwrap_err();
+    assert_eq!(refused.0[0].rule, Rule::ValueReferenceUnique);
+    assert_eq!(sample().validate_for_run(true), Ok(vec![]));
 }

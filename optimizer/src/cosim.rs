@@ -39,6 +39,8 @@ pub struct CliArgs {
     pub record: Vec<String>,
     /// Results CSV; standard output if absent.
     pub output: Option<PathBuf>,
+    /// Conformance warnings of the FMUs are errors.
+    pub strict: bool,
 }
 
 fn read_design(path: &std::path::Path) -> Result<DesignPoint> {
@@ -76,7 +78,13 @@ pub fn run_cli(args: &CliArgs) -> Result<()> {
         .system
         .as_ref()
         .ok_or_else(|| anyhow!("cosim needs an SSP file (or --example DIR)"))?;
-    let system = System::open(path)?;
+    let system = System::open_checked(path, args.strict)?;
+    for (source, components, warnings) in system.warnings() {
+        let label = format!("{source} (component {})", components.join(", "));
+        if let Some(text) = fmi_host::warnings_text(&label, warnings) {
+            eprint!("{text}");
+        }
+    }
     let stop_time_s = args
         .stop_time_s
         .or(system.structure.stop_time_s)

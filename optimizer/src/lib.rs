@@ -14,6 +14,7 @@
 // `cosim::example`, ...). Three command entry points are renamed so that they read at the root.
 pub use control_step::{run_control, ControlOutcome, ControlRequest};
 pub use export::{export_fmu, fmu_binary, fmu_entries, write_fmu};
+pub use fmu_kind::FmuKind;
 pub use pictures::{control::plot_loop_gains, mode_shapes::plot_flexible_modes};
 pub use place::{
     analyze_spec, parse_gammas, place_for_control, print_rerank, resolve_placement,
@@ -31,6 +32,7 @@ pub use validation::{
 mod control_step;
 pub mod cosim;
 mod export;
+mod fmu_kind;
 pub mod imported;
 mod pictures;
 mod place;

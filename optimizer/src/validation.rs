@@ -7,6 +7,7 @@
 //! digitally (Tustin controllers, zero-order-hold force commands, exact plant blocks), so the two
 //! agree to within the sample-and-hold effect, which shrinks linearly with the sample time.
 
+use crate::fmu_kind::{self, FmuKind};
 use anyhow::{bail, Context, Result};
 use fmi_host::Fmu;
 use fmi_host::{setpoint_step, SimulationResult};
@@ -530,6 +531,8 @@ pub struct Check {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FmuReport {
     pub fmu: String,
+    /// Which check groups apply (see `fmu_kind`).
+    pub kind: FmuKind,
     pub checks: Vec<Check>,
     pub stepping: Option<SteppingReport>,
 }
@@ -541,7 +544,7 @@ impl FmuReport {
 
     /// A readable report, one line per check, then the step table.
     pub fn to_text(&self) -> String {
-        let mut text = format!("FMU {}\n", self.fmu);
+        let mut text = format!("FMU {} ({})\n", self.fmu, self.kind.label());
         for check in &self.checks {
             let mark = if check.passed { "ok  " } else { "FAIL" };
             text.push_str(&format!("  [{mark}] {:<18} {}\n", check.name, check.detail));
@@ -609,18 +612,21 @@ fn check(name: &'static str, result: Result<String>) -> Check {
         Err(e) => Check {
             name,
             passed: false,
-            detail: format!("{e:#}"),
+            detail: format!("{e:#}").trim_end().to_string(),
         },
     }
 }
 
 /// Checks the FMU at `path`: archive structure, model description (parse + FMI 2.0 semantic
-/// rules), binary (loads, all 34 functions), design point and GUID, then the stepping check.
-/// Later checks that need an earlier one's result are skipped when it failed.
+/// rules, errors and warnings), binary (loads, all 34 functions); then, for a stage FMU
+/// ([`FmuKind`]), design point, GUID and the stepping check, for any other FMU a short run.
+/// Later checks that need an earlier one's result are skipped when it failed (conformance
+/// warnings fail the report without stopping the checks).
 pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuReport {
-    use fmi_host::{binary_entry, Archive, DESIGN_ENTRY};
+    use fmi_host::{binary_entry, Archive};
     let mut report = FmuReport {
         fmu: path.display().to_string(),
+        kind: FmuKind::Other,
         checks: Vec::new(),
         stepping: None,
     };
@@ -637,8 +643,12 @@ pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuR
         .ok()
         .and_then(|d| d.co_simulation.as_ref())
         .map(|cs| cs.model_identifier.clone());
+    report.kind = FmuKind::of(&archive, description.as_ref().ok());
     report.checks.push(check("archive", {
-        let mut required: Vec<String> = REQUIRED_ENTRIES.iter().map(|s| s.to_string()).collect();
+        let mut required: Vec<String> = match report.kind {
+            FmuKind::Stage => REQUIRED_ENTRIES.iter().map(|s| s.to_string()).collect(),
+            FmuKind::Other => vec![fmi_host::MODEL_DESCRIPTION.to_string()],
+        };
         if let Some(id) = &identifier {
             required.push(binary_entry(id));
         }
@@ -661,9 +671,11 @@ pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuR
     }));
     // The check takes the error itself (its source chain kept); the parsed description stays for
     // the GUID check below.
+    let mut only_warnings = false;
     let (description, description_check) = match description {
         Err(e) => (None, Err(e.into())),
         Ok(d) => {
+            only_warnings = d.validate_for_run(false).is_ok();
             let checked = match (d.validate(), &identifier) {
                 (Err(e), _) => Err(e.into()),
                 (Ok(()), None) => Err(anyhow::anyhow!(
@@ -681,38 +693,17 @@ pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuR
     report
         .checks
         .push(check("modelDescription", description_check));
-    let point = archive
-        .read_text(DESIGN_ENTRY)
-        .map_err(anyhow::Error::from)
-        .and_then(|t| DesignPoint::from_json(&t).map_err(anyhow::Error::from));
-    let (point, point_check) = match point {
-        Err(e) => (None, Err(e)),
-        Ok(p) => {
-            let detail = format!(
-                "{:?}: {} modes, {} channels",
-                p.name,
-                p.n_modes(),
-                p.n_channels()
-            );
-            (Some(p), Ok(detail))
-        }
+    let point = match report.kind {
+        FmuKind::Stage => design_point_checks(&mut archive, description.as_ref(), &mut report),
+        FmuKind::Other => None,
     };
-    report.checks.push(check("design point", point_check));
-    if let (Some(d), Some(p)) = (&description, &point) {
-        let expected = fmu_stage::variables::guid(p);
-        report.checks.push(check(
-            "GUID",
-            if d.guid == expected {
-                Ok(format!("{} matches resources/design.json", d.guid))
-            } else {
-                Err(anyhow::anyhow!(
-                    "modelDescription has {} but resources/design.json gives {expected}",
-                    d.guid
-                ))
-            },
-        ));
-    }
-    if !report.passed() {
+    // Conformance warnings fail the report but do not stop the checks after them: the binary
+    // loads and runs as in `simulate` and `cosim`.
+    let blocking = report
+        .checks
+        .iter()
+        .any(|c| !c.passed && !(c.name == "modelDescription" && only_warnings));
+    if blocking {
         return report;
     }
     let fmu = match Fmu::open(path) {
@@ -731,6 +722,61 @@ pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuR
             fmu.binary().version()
         )),
     ));
+    match point {
+        Some(point) => stage_checks(&fmu, &point, settings, &mut report),
+        None => report.checks.push(check("run", fmu_kind::run_check(&fmu))),
+    }
+    report
+}
+
+/// The design point in resources/design.json and the GUID derived from it (stage FMUs).
+fn design_point_checks(
+    archive: &mut fmi_host::Archive,
+    description: Option<&model_description::ModelDescription>,
+    report: &mut FmuReport,
+) -> Option<DesignPoint> {
+    use fmi_host::DESIGN_ENTRY;
+    let point = archive
+        .read_text(DESIGN_ENTRY)
+        .map_err(anyhow::Error::from)
+        .and_then(|t| DesignPoint::from_json(&t).map_err(anyhow::Error::from));
+    let (point, point_check) = match point {
+        Err(e) => (None, Err(e)),
+        Ok(p) => {
+            let detail = format!(
+                "{:?}: {} modes, {} channels",
+                p.name,
+                p.n_modes(),
+                p.n_channels()
+            );
+            (Some(p), Ok(detail))
+        }
+    };
+    report.checks.push(check("design point", point_check));
+    if let (Some(d), Some(p)) = (description, &point) {
+        let expected = fmu_stage::variables::guid(p);
+        report.checks.push(check(
+            "GUID",
+            if d.guid == expected {
+                Ok(format!("{} matches resources/design.json", d.guid))
+            } else {
+                Err(anyhow::anyhow!(
+                    "modelDescription has {} but resources/design.json gives {expected}",
+                    d.guid
+                ))
+            },
+        ));
+    }
+    point
+}
+
+/// The variables and the closed-loop stepping check against the design point (stage FMUs).
+fn stage_checks(
+    fmu: &Fmu,
+    point: &DesignPoint,
+    settings: &SteppingSettings,
+    report: &mut FmuReport,
+) {
     let missing: Vec<&str> = STEPPING_VARIABLES
         .iter()
         .copied()
@@ -741,10 +787,9 @@ pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuR
             "variables",
             Err(anyhow::anyhow!("missing {}", missing.join(", "))),
         ));
-        return report;
+        return;
     }
-    let point = point.expect("checked above");
-    match stepping_check(&fmu, &point, settings) {
+    match stepping_check(fmu, point, settings) {
         Ok(stepping) => {
             report.checks.push(check(
                 "closed loop",
@@ -775,7 +820,6 @@ pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuR
         }
         Err(e) => report.checks.push(check("stepping", Err(e))),
     }
-    report
 }
 
 /// `optimizer validate-fmu`: prints the report (text or JSON); an error when a check failed.

@@ -38,6 +38,10 @@ pub struct CosimArgs {
     /// Results CSV (`time,<component.connector>...`); standard output if absent.
     #[arg(long)]
     output: Option<std::path::PathBuf>,
+    /// Refuse FMUs whose model descriptions have conformance warnings (by default they are
+    /// printed once per FMU and the system runs).
+    #[arg(long)]
+    strict: bool,
 }
 
 /// `--scheme`: the command-line names of [`fmi_host::Scheme`] (the library has no clap).
@@ -71,5 +75,6 @@ pub fn run(a: CosimArgs) -> anyhow::Result<()> {
         order: a.order,
         record: a.record,
         output: a.output,
+        strict: a.strict,
     })
 }

@@ -1,8 +1,8 @@
 //! `optimizer simulate`: steps an FMU and writes every output as CSV.
 
 use anyhow::{anyhow, Context, Result};
-use fmi_host::Fmu;
 use fmi_host::{simulate, InputTable, SimulationSettings};
+use fmi_host::{warnings_text, Fmu};
 use stage_files::write_atomically;
 use std::path::PathBuf;
 
@@ -25,6 +25,10 @@ pub struct SimulateArgs {
     /// A parameter, `name=value` (e.g. internal_actuation=false); repeatable.
     #[arg(long = "param", value_name = "NAME=VALUE")]
     params: Vec<String>,
+    /// Refuse an FMU whose model description has conformance warnings (by default they are
+    /// printed and the FMU runs).
+    #[arg(long)]
+    strict: bool,
 }
 
 /// Runs `optimizer simulate`.
@@ -36,6 +40,7 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         input: a.input,
         output: a.output,
         params: a.params,
+        strict: a.strict,
     })
 }
 
@@ -49,6 +54,8 @@ pub struct CliArgs {
     pub output: Option<PathBuf>,
     /// `name=value` strings.
     pub params: Vec<String>,
+    /// Conformance warnings are errors.
+    pub strict: bool,
 }
 
 /// `optimizer simulate`: runs the FMU and writes the output CSV (to stdout without `--output`).
@@ -70,7 +77,10 @@ pub fn run_cli(args: &CliArgs) -> Result<()> {
         }
         None => None,
     };
-    let fmu = Fmu::open(&args.fmu)?;
+    let fmu = Fmu::open_checked(&args.fmu, args.strict)?;
+    if let Some(text) = warnings_text(&args.fmu.display().to_string(), fmu.warnings()) {
+        eprint!("{text}");
+    }
     let settings = SimulationSettings {
         stop_time_s: args.stop_time_s,
         step_s: args.step_s,
