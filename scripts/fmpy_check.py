@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """External check of a stage FMU with fmpy (PyPI), the reference FMI importer.
 
-    fmpy_check.py simulate FMU --stop-time T --step H [--input IN.csv] --output OUT.csv
+    fmpy_check.py simulate FMU --stop-time T --step H [--input IN.csv] [--param NAME=VALUE]... --output OUT.csv
 
 runs fmpy's Co-Simulation master with communication step H (fmpy's `output_interval`) and writes
 `time,<every output>` in model-description order, floats in repr (round-trip) form, so the Rust
@@ -12,6 +12,11 @@ Input semantics: fmpy interpolates Real inputs linearly between rows and, at a r
 at repeated times is therefore piecewise constant in both importers; the callers write such tables.
 fmpy evaluates a held value as w0 v0 + w1 v1, which may differ from v by one ulp, so the two runs agree
 to about 1e-10 relative, not bit for bit.
+
+`--param NAME=VALUE` sets a start value before initialization (fmpy's `start_values`): true/false
+for a Boolean, a whole number for an Integer, else a float, chosen by the variable's type. Outputs
+of type Integer and Boolean are written as floats (a Boolean as 1.0/0.0), as `optimizer simulate`
+writes them.
 
 `fmpy validate FMU` (the other external check) is run as `python -m fmpy validate FMU`.
 """
@@ -31,6 +36,21 @@ def read_input(path):
     return np.array([tuple(float(v) for v in r) for r in data], dtype=dtype)
 
 
+def start_values(md, params):
+    types = {v.name: v.type for v in md.modelVariables}
+    values = {}
+    for text in params:
+        name, value = text.split("=", 1)
+        kind = types[name]
+        if kind == "Boolean":
+            values[name] = {"true": True, "1": True, "false": False, "0": False}[value]
+        elif kind in ("Integer", "Enumeration"):
+            values[name] = int(value)
+        else:
+            values[name] = float(value)
+    return values
+
+
 def simulate(args):
     md = read_model_description(args.fmu)
     outputs = [v.name for v in md.modelVariables if v.causality == "output"]
@@ -43,6 +63,7 @@ def simulate(args):
         output_interval=args.step,
         input=signals,
         output=outputs,
+        start_values=start_values(md, args.param),
     )
     with open(args.output, "w", newline="") as f:
         f.write(",".join(["time"] + outputs) + "\n")
@@ -58,6 +79,7 @@ def main():
     sim.add_argument("--stop-time", type=float, required=True)
     sim.add_argument("--step", type=float, required=True)
     sim.add_argument("--input")
+    sim.add_argument("--param", action="append", default=[])
     sim.add_argument("--output", required=True)
     args = parser.parse_args()
     if args.command == "simulate":
