@@ -1,5 +1,5 @@
 //! Third-party FMUs: a corpus built in the test run with pythonfmu (PyPI, installed into the venv
-//! by scripts/ensure-deps.sh) from small Python models written here, run by our importer and
+//! by scripts/ensure-deps.sh) from small Python models (tests/fixtures/pythonfmu/), run by our importer and
 //! master and by fmpy (the reference: `simulate_fmu` through scripts/fmpy_check.py,
 //! `simulate_ssp` through scripts/fmpy_ssp.py), results equal to 1e-9.
 //!
@@ -8,163 +8,22 @@
 //! simulation runs them) and a binary that calls the Python C API without linking libpython (it
 //! expects a Python host). Both are run here as a user runs them: no LD_PRELOAD, nothing set.
 //!
-//! The corpus is built once per test binary (pythonfmu takes about a second per FMU).
+//! The corpus (tests/tests/common/pythonfmu.rs, models in tests/fixtures/pythonfmu/) is built
+//! once per test binary.
 //! fmpy and pythonfmu run in the Python named by `FMPY_PYTHON` (see tests/fmpy.rs);
 //! `SKIP_FMPY=1` skips these tests with the other fmpy checks.
 
 mod common;
 
-use common::{fixture, fmpy_python, parse_csv, run_python, Scratch, Table};
+use common::pythonfmu::{corpus, Corpus};
+use common::{fixture, parse_csv, run_python, Scratch, Table};
 use fmi_host::ssp::{
     write_ssd, Component, Connection, Connector, Kind, Parameter, ParameterValue, SignalType,
     SystemStructure, SSD_ENTRY,
 };
 use fmi_host::{write_zip_atomically, CosimSettings, Fmu, InputTable, Scheme, System};
 use model_description::Rule;
-use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
-
-/// A first-order lag with a tunable time constant: exact discretization over each step.
-const LAG: &str = r#"
-import math
-from pythonfmu import Fmi2Causality, Fmi2Variability, Fmi2Slave, Real
-
-
-class lag(Fmi2Slave):
-    description = "first-order lag: force follows force_cmd with time constant tau"
-
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        self.force_cmd = 0.0
-        self.force = 0.0
-        self.tau = 8e-5
-        self.register_variable(Real("force_cmd", causality=Fmi2Causality.input))
-        self.register_variable(Real("force", causality=Fmi2Causality.output))
-        self.register_variable(Real("tau", causality=Fmi2Causality.parameter,
-                                    variability=Fmi2Variability.tunable))
-
-    def do_step(self, current_time, step_size):
-        decay = math.exp(-step_size / self.tau)
-        self.force = self.force_cmd + (self.force - self.force_cmd) * decay
-        return True
-"#;
-
-/// A feed-through: force = force_cmd after every step.
-const FEEDTHROUGH: &str = r#"
-from pythonfmu import Fmi2Causality, Fmi2Slave, Real
-
-
-class feedthrough(Fmi2Slave):
-    description = "ideal drive: force = force_cmd"
-
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        self.force_cmd = 0.0
-        self.force = 0.0
-        self.register_variable(Real("force_cmd", causality=Fmi2Causality.input))
-        self.register_variable(Real("force", causality=Fmi2Causality.output))
-
-    def do_step(self, current_time, step_size):
-        self.force = self.force_cmd
-        return True
-"#;
-
-/// Integer and Boolean parameters and outputs beside a Real signal path.
-const INTBOOL: &str = r#"
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, Fmi2Slave, Integer, Real
-
-
-class intbool(Fmi2Slave):
-    description = "scaled drive: force = percent/100 force_cmd when enabled; counts steps"
-
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        self.force_cmd = 0.0
-        self.force = 0.0
-        self.percent = 100
-        self.enabled = True
-        self.steps = 0
-        self.saturated = False
-        self.register_variable(Real("force_cmd", causality=Fmi2Causality.input))
-        self.register_variable(Real("force", causality=Fmi2Causality.output))
-        self.register_variable(Integer("percent", causality=Fmi2Causality.parameter,
-                                       variability=Fmi2Variability.tunable))
-        self.register_variable(Boolean("enabled", causality=Fmi2Causality.parameter,
-                                       variability=Fmi2Variability.tunable))
-        self.register_variable(Integer("steps", causality=Fmi2Causality.output,
-                                       variability=Fmi2Variability.discrete))
-        self.register_variable(Boolean("saturated", causality=Fmi2Causality.output,
-                                       variability=Fmi2Variability.discrete))
-
-    def do_step(self, current_time, step_size):
-        self.force = self.percent / 100.0 * self.force_cmd if self.enabled else 0.0
-        self.steps += 1
-        self.saturated = abs(self.force) > 1.0
-        return True
-"#;
-
-/// The corpus: (model name, FMU path), built once.
-struct Corpus {
-    python: PathBuf,
-    fmus: Vec<(&'static str, PathBuf)>,
-}
-
-impl Corpus {
-    fn fmu(&self, name: &str) -> &Path {
-        &self
-            .fmus
-            .iter()
-            .find(|(n, _)| *n == name)
-            .expect("in the corpus")
-            .1
-    }
-}
-
-/// Builds every model with `python -m pythonfmu build` into the cargo test scratch folder;
-/// `None` with SKIP_FMPY=1.
-fn corpus() -> Option<&'static Corpus> {
-    static CORPUS: OnceLock<Option<Corpus>> = OnceLock::new();
-    CORPUS
-        .get_or_init(|| {
-            let python = fmpy_python()?;
-            let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("third-party-fmus");
-            // A fresh folder: the FMUs come from this run's pythonfmu, not an earlier one.
-            let _ = std::fs::remove_dir_all(&dir);
-            std::fs::create_dir_all(&dir).unwrap();
-            let fmus = [
-                ("lag", LAG),
-                ("feedthrough", FEEDTHROUGH),
-                ("intbool", INTBOOL),
-            ]
-            .into_iter()
-            .map(|(name, source)| (name, build_fmu(&python, &dir, name, source)))
-            .collect();
-            Some(Corpus { python, fmus })
-        })
-        .as_ref()
-}
-
-fn build_fmu(python: &Path, dir: &Path, name: &str, source: &str) -> PathBuf {
-    let script = dir.join(format!("{name}.py"));
-    std::fs::write(&script, source).unwrap();
-    let output = std::process::Command::new(python)
-        .args(["-m", "pythonfmu", "build", "-f"])
-        .arg(&script)
-        .arg("-d")
-        .arg(dir)
-        .output()
-        .expect("runs FMPY_PYTHON");
-    assert!(
-        output.status.success(),
-        "pythonfmu build {name} failed (is pythonfmu installed in FMPY_PYTHON's venv? run \
-         scripts/ensure-deps.sh):\n{}{}",
-        String::from_utf8_lossy(&output.stdout),
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let fmu = dir.join(format!("{name}.fmu"));
-    assert!(fmu.is_file(), "pythonfmu wrote no {}", fmu.display());
-    fmu
-}
+use std::path::PathBuf;
 
 /// Every column of `ours` equals `reference`'s to 1e-9 of the column's largest magnitude.
 fn assert_same_tables(reference: &Table, ours: &Table, what: &str) {

@@ -209,3 +209,4 @@ pub fn fmpy_and_rust_tables(
     .unwrap();
     (fmpy, parse_csv(&ours.to_csv()))
 }
+pub mod pythonfmu;
