@@ -52,7 +52,7 @@ impl Fmu {
                 ""
             };
             format!(
-                "the model description of {} is refused{refused}",
+                "the model description of {} is invalid{refused}",
                 path.display()
             )
         })?;

@@ -1,6 +1,8 @@
 //! FMI 2.0 `modelDescription.xml` as plain Rust types: [`write`] produces the XML (elements in
 //! XSD order), [`read`] parses it back, [`ModelDescription::validate`] runs the semantic checks of
-//! the FMI 2.0 standard (section 2.2) that a schema cannot express.
+//! the FMI 2.0 standard (section 2.2) that a schema cannot express. Every finding names its
+//! [`Rule`]; a rule's [`Severity`] says whether it makes a run unsafe (error) or is a conformance
+//! gap a master runs through (warning, see [`ModelDescription::validate_for_run`]).
 //!
 //! ```
 //! use model_description::*;

@@ -703,7 +703,8 @@ fn only_problem(edit: impl FnOnce(&mut ModelDescription)) -> Problem {
 fn each_finding_names_its_rule_and_severity() {
     // Errors: what makes a run impossible or unsafe (issue #27's list).
     use Rule as R;
-    let cases: Vec<(Box<dyn FnOnce(&mut ModelDescription)>, Rule, Severity)> = vec![
+    type Edit = Box<dyn FnOnce(&mut ModelDescription)>;
+    let cases: Vec<(Edit, Rule, Severity)> = vec![
         (
             Box::new(|md| md.fmi_version = "3.0".into()),
             R::FmiVersion,

@@ -699,10 +699,8 @@ pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuR
     };
     // Conformance warnings fail the report but do not stop the checks after them: the binary
     // loads and runs as in `simulate` and `cosim`.
-    let blocking = report
-        .checks
-        .iter()
-        .any(|c| !c.passed && !(c.name == "modelDescription" && only_warnings));
+    let tolerated = |c: &Check| c.passed || (c.name == "modelDescription" && only_warnings);
+    let blocking = !report.checks.iter().all(tolerated);
     if blocking {
         return report;
     }
