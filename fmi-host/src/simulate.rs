@@ -254,7 +254,10 @@ fn input_references(fmu: &Fmu, table: &InputTable) -> Result<Typed> {
                 .variable(name)
                 .with_context(|| format!("input CSV column {name:?}"))?;
             if variable.causality != Causality::Input {
-                bail!("input CSV column {name:?} is not an input of the FMU");
+                bail!(
+                    "input CSV column {name:?} is not an input of the FMU (causality {:?})",
+                    variable.causality
+                );
             }
             Ok(variable)
         })

@@ -152,7 +152,10 @@ fn unknown_input_names_are_refused() {
         "{:#}",
         simulate(&fmu, &settings, Some(&output_as_input)).unwrap_err()
     );
-    assert!(message.contains("is not a Real input"), "{message}");
+    assert!(
+        message.contains("is not an input of the FMU (causality Output)"),
+        "{message}"
+    );
     let bad_param = SimulationSettings {
         parameters: vec![("internal_actuation".into(), "maybe".into())],
         ..settings
