@@ -329,9 +329,8 @@ impl Typed {
             .iter()
             .map(|&s| {
                 let v = row[s];
+                // A whole number within the i32 range converts exactly.
                 let whole = v.fract() == 0.0 && v.abs() <= f64::from(i32::MAX);
-                // Checked above: a whole number within the i32 range.
-                #[allow(clippy::cast_possible_truncation)]
                 whole
                     .then_some(v as i32)
                     .ok_or_else(|| invalid!("{v} is no value for an Integer input"))
