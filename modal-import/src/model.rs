@@ -29,7 +29,7 @@
 //! actuators = [[[-200, -125], [200, -125], [200, 125], [-200, 125]]]
 //! sensors = [[[-200, -125], [200, -125], [200, 125], [-200, 125]]]
 //!
-//! [placement]                       # as in a stage spec (stage_fe::PlacementSettings)
+//! [placement]                       # as in a stage spec (stage_spec::PlacementSettings)
 //! [control]                         # target_bandwidth_hz, sample_time_s
 //! ```
 
@@ -39,8 +39,8 @@ use crate::polygon::Polygon;
 use crate::rigid::{fit_rigid_modes, MassProperties, RigidFit};
 use crate::surface::{GridChoice, Surface};
 use serde::{Deserialize, Serialize};
-use stage_fe::{ControlSpec, PlacementSettings};
 use stage_fe::{SurfaceMode, SurfaceModes};
+use stage_spec::{ControlSpec, PlacementSettings};
 use std::path::{Path, PathBuf};
 
 /// Length unit of a modes file.

@@ -8,10 +8,10 @@ use serde::Serialize;
 use stage_codesign::placement::rerank::{rerank, Rerank, RerankSettings, DEFAULT_CANDIDATES};
 use stage_codesign::placement::{gamma_sweep, place, Placement, PlacementSettings, Search};
 use stage_codesign::{ReducedModel, ReducedSettings};
-use stage_fe::spec::{Spec, ThetaP};
-use stage_fe::ControlSpec;
 use stage_fe::StageGeometry;
 use stage_fe::{ModalAnalysis, ModalAnalyzer, SurfaceModes};
+use stage_spec::ControlSpec;
+use stage_spec::{Spec, ThetaP};
 use std::path::{Path, PathBuf};
 
 /// Where the modal result comes from.

@@ -15,8 +15,8 @@ use crate::sweep::{self, plan::RangeOverride, SweepOptions};
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 use stage_codesign::Method;
-use stage_fe::spec::Spec;
 use stage_files::write_atomically;
+use stage_spec::Spec;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -323,7 +323,7 @@ fn run_chains(
     let chain = |role: &str,
                  spec: &Spec,
                  spec_path: &Path,
-                 start_theta: Option<stage_fe::spec::ThetaP>|
+                 start_theta: Option<stage_spec::ThetaP>|
      -> Result<ChainRun> {
         if request.progress {
             eprintln!("== {} {role}: {} ==", study.case, spec_path.display());
@@ -395,7 +395,7 @@ fn sweep_and_pick(
     out_dir: &Path,
     request: &StudyRequest,
     overrides: ChainOverrides,
-) -> Result<(Spec, Option<stage_fe::spec::ThetaP>, StudySelection)> {
+) -> Result<(Spec, Option<stage_spec::ThetaP>, StudySelection)> {
     let mut options = SweepOptions::new(out_dir.join(SWEEP_DIR));
     options.range = request.sweep_range;
     options.resume = true;
@@ -454,7 +454,7 @@ fn sweep_and_pick(
         point_spec.name = spec.name.clone();
         selection.omega_high_hz = pick.omega_high_hz;
         selection.picked_from_sweep = true;
-        let start = stage_fe::spec::ThetaP::from_array(pick.start_theta_mm);
+        let start = stage_spec::ThetaP::from_array(pick.start_theta_mm);
         return Ok((point_spec, Some(start), selection));
     }
     let own = spec
@@ -476,7 +476,7 @@ fn study_design(role: &str, spec: &Spec, spec_path: &Path, run: &ChainRun) -> Re
     result.fmu = Path::new(role).join(&result.fmu);
     let channels = &run.control.channels;
     let (flexible_coupling, limiting_mode) = stage_codesign::flexible_coupling(&run.model);
-    let theta = stage_fe::spec::ThetaP::from_array(result.theta_mm);
+    let theta = stage_spec::ThetaP::from_array(result.theta_mm);
     let magnet_mass_kg = stage_fe::StageGeometry::new(spec, &theta)?
         .magnets
         .iter()

@@ -23,7 +23,7 @@ pub use crate::chain::{AnalyzedStarts, ChainOptions, ChannelResult, DesignResult
 use anyhow::{bail, Context, Result};
 use plan::{point_dir, Chain, RangeOverride, Shard, SweepPlan, Unit};
 use serde::{Deserialize, Serialize};
-use stage_fe::spec::{Spec, ThetaP};
+use stage_spec::{Spec, ThetaP};
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};

@@ -12,8 +12,8 @@ use optimizer::{run_control, ControlRequest};
 use stage_codesign::control::ControlSettings;
 use stage_codesign::placement::place;
 use stage_codesign::ReducedSettings;
-use stage_fe::spec::Spec;
 use stage_fe::{ModalAnalysis, ModalAnalyzer};
+use stage_spec::Spec;
 use std::path::{Path, PathBuf};
 
 struct Scratch(PathBuf);

@@ -6,8 +6,8 @@ use common::assert_success;
 
 use stage_codesign::placement::{place, symmetric_search, PlacementSettings, Search};
 use stage_codesign::ShapeMatrix;
-use stage_fe::spec::Spec;
 use stage_fe::{ModalAnalyzer, SurfaceModes};
+use stage_spec::Spec;
 use std::sync::OnceLock;
 
 const SPEC: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/specs/case1-proposed.toml");

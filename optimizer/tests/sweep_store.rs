@@ -8,7 +8,7 @@ use optimizer::sweep::store::{read_records, SweepRecord, CSV_FILE, RESULTS_FILE}
 use optimizer::sweep::{
     merge, run_merge_cli, run_sweep_with, ChannelResult, DesignResult, SweepOptions, SweepPoint,
 };
-use stage_fe::spec::Spec;
+use stage_spec::Spec;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};

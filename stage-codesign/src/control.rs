@@ -95,7 +95,7 @@ impl Default for ControlSettings {
             bandwidth_max_hz: 1000.0,
             bandwidth_scan_per_decade: 40,
             bandwidth_rel_tol: 1e-4,
-            sample_time_s: stage_fe::DEFAULT_SAMPLE_TIME_S,
+            sample_time_s: stage_spec::DEFAULT_SAMPLE_TIME_S,
             computation_delay: false,
             sampled_robustness: false,
             stabilize_mimo: true,

@@ -57,7 +57,7 @@ mod tests {
     use super::*;
     use crate::control::{design_controllers, evaluate_design_point, ControlSettings};
     use crate::fixtures::synthetic_model;
-    use stage_fe::DEFAULT_SAMPLE_TIME_S;
+    use stage_spec::DEFAULT_SAMPLE_TIME_S;
 
     #[test]
     fn designed_point_validates_round_trips_and_re_evaluates_identically() {

@@ -16,11 +16,11 @@
 
 use anyhow::{anyhow, bail, Context, Result};
 use serde::Serialize;
-use stage_fe::spec::{Spec, ThetaP, THETA_NAMES};
 use stage_fe::StageGeometry;
 use stage_fe::{EigenStep, EigenStepFactory, ModalAnalysis, ModalAnalyzer};
 use stage_fe::{Mesh, MeshTopology};
-pub use stage_fe::{Method, OptimizationSpec};
+pub use stage_spec::{Method, OptimizationSpec};
+use stage_spec::{Spec, ThetaP, THETA_NAMES};
 use std::cell::RefCell;
 use std::sync::Arc;
 use std::time::Instant;
@@ -678,7 +678,7 @@ const COARSE_MIN_ELEMENTS_ACROSS: f64 = 20.0;
 /// The mesh of the coarse phase: elements twice the size, half the elements over the rib height
 /// (rounded up); None when that mesh would have fewer than `COARSE_MIN_ELEMENTS_ACROSS` (20)
 /// elements across the plate (too coarse to lead the way).
-pub fn coarse_mesh(spec: &Spec) -> Option<stage_fe::spec::MeshSpec> {
+pub fn coarse_mesh(spec: &Spec) -> Option<stage_spec::MeshSpec> {
     let mut mesh = spec.mesh.clone();
     mesh.element_size_mm *= 2.0;
     mesh.min_rib_height_elements = mesh.min_rib_height_elements.div_ceil(2);

@@ -20,8 +20,8 @@ use anyhow::{bail, ensure, Context, Result};
 use fmu_stage::design_point::Point;
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
-pub use stage_fe::{PlacementSettings, Rect, Search};
 use stage_fe::{SurfaceMode, SurfaceModes};
+pub use stage_spec::{PlacementSettings, Rect, Search};
 
 /// Controllability gramian of one flexible mode (paper eq. 5): ||phi_i(points)||^2 / (4 zeta omega).
 ///

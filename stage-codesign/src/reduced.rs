@@ -19,8 +19,8 @@ use crate::shapes::ShapeMatrix;
 use anyhow::{bail, ensure, Context};
 use fmu_stage::design_point::{Channel, Controller, DesignPoint, Mode, Point};
 use nalgebra::{Complex, DMatrix};
-use stage_fe::PlacementSettings;
 use stage_fe::{SurfaceMode, SurfaceModes};
+use stage_spec::PlacementSettings;
 
 /// How the reduced model is cut from a modal analysis.
 #[derive(Debug, Clone, PartialEq)]

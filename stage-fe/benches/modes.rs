@@ -7,8 +7,8 @@
 //! Run: `cargo bench -p stage-fe --bench modes` (or `bash scripts/bench-modes.sh`);
 //! `MODES_BENCH_REPS=5` for more repetitions.
 
-use stage_fe::spec::{ModelChoice, Spec, ThetaP};
 use stage_fe::{ModalAnalysis, ModalAnalyzer};
+use stage_spec::{ModelChoice, Spec, ThetaP};
 use std::process::Command;
 use std::time::Instant;
 

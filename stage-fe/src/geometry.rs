@@ -5,8 +5,8 @@
 //! The solid is a union of axis-aligned boxes; its mass properties are computed exactly as a signed sum
 //! of boxes (inclusion-exclusion: rib crossings once, magnets replace the rib volume they overlap).
 
-use crate::spec::{Material, Spec, ThetaP};
 use anyhow::Result;
+use stage_spec::{Material, Spec, ThetaP};
 
 /// Which way a rib's centre plane faces.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -1,5 +1,5 @@
 //! The finite-element model of a ribbed precision stage, from spec to free-free modes:
-//! spec (TOML; the whole schema, later stages' sections included) -> geometry (closed-form mass)
+//! spec (the `stage-spec` crate's [`Spec`](stage_spec::Spec)) -> geometry (closed-form mass)
 //! -> structured hexahedral mesh (8-node solids with incompatible modes) -> sparse K, M assembly -> shift-invert block Lanczos
 //! eigen-solver -> modes (frequencies, mass-normalized shapes, the top-surface modal data the
 //! later stages use) -> VTK output.
@@ -7,8 +7,8 @@
 //! No optimizer, plotting or FMU loading here: `cargo tree -p stage-fe` shows no clarabel,
 //! plotters or libloading.
 
-// The public surface, in pipeline order; the modules themselves are private. `spec` stays a
-// public namespace: it is the whole TOML schema, every section type of it.
+// The public surface, in pipeline order; the modules themselves are private. The spec they read
+// is the `stage-spec` crate's.
 pub use assembly::{AssemblyPattern, SystemMatrices, NODE_DOFS};
 pub use eigen::{
     EigenError, EigenPairs, EigenSettings, Shift, SolveStats, SolveWorkspace, SparseEigenSolver,
@@ -21,11 +21,7 @@ pub use modes::{
     ModalAnalyzer, ModeRef, ModelPart, ModesSummary, RayleighGradients, SolvedModel, SurfaceMode,
     SurfaceModes, Timings,
 };
-pub use settings::{
-    ControlSpec, Method, OptimizationSpec, PlacementSettings, Rect, Search, DEFAULT_SAMPLE_TIME_S,
-};
 pub use solid::SolidMaterial;
-pub use spec::{ModelChoice, Spec, SweepSpec, ThetaBounds, ThetaP, THETA_NAMES};
 pub use symmetry::SymmetryClass;
 pub use vtk::write_vtu;
 
@@ -39,8 +35,6 @@ mod geometry;
 mod memory;
 mod mesh;
 mod modes;
-mod settings;
 mod solid;
-pub mod spec;
 mod symmetry;
 mod vtk;

@@ -15,8 +15,8 @@
 
 use crate::geometry::{RibPlane, StageGeometry};
 use crate::solid::{SolidMaterial, NODE_XI};
-use crate::spec::{Material, MeshSpec};
 use anyhow::Result;
+use stage_spec::{Material, MeshSpec};
 
 /// Coordinates closer than this are the same feature line.
 const MERGE_TOL_M: f64 = 1e-9;

@@ -5,11 +5,11 @@ use crate::assembly::{AssemblyPattern, SystemMatrices};
 use crate::geometry::{MassProperties, StageGeometry};
 use crate::mesh::{Element, Mesh, MeshModel, MeshTopology};
 use crate::solid::NODE_XI;
-use crate::spec::{ModelChoice, Spec, ThetaP};
 use crate::symmetry::{image_count, mirrored_lines, mirrored_surface, SymmetryClass};
 use anyhow::{anyhow, bail, Context, Result};
 use faer::{ColRef, Mat, MatRef};
 use serde::{Deserialize, Serialize};
+use stage_spec::{ModelChoice, Spec, ThetaP};
 use std::sync::Arc;
 use std::time::Instant;
 

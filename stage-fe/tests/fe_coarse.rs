@@ -5,8 +5,8 @@
 //! Regression: a warm start from the previous design's modes once stalled at relative residuals
 //! 3e-2 after 60 block steps (COBYLA on case 1), while its Lanczos estimates read 1e-20.
 
-use stage_fe::spec::{Spec, ThetaP};
 use stage_fe::{ModalAnalysis, ModalAnalyzer};
+use stage_spec::{Spec, ThetaP};
 
 fn coarse_spec(name: &str) -> Spec {
     let mut s = Spec::load(format!(

@@ -1,10 +1,10 @@
 //! FE mass against the closed-form solid (geometry) and the closed form against hand computations.
 
 use faer::Mat;
-use stage_fe::spec::{Spec, ThetaP};
 use stage_fe::AssemblyPattern;
 use stage_fe::MeshTopology;
 use stage_fe::StageGeometry;
+use stage_spec::{Spec, ThetaP};
 
 fn spec(name: &str) -> Spec {
     Spec::load(format!(

@@ -4,8 +4,8 @@
 //! are identical, so the frequencies must agree to solver tolerance; with magnets, whose z lines
 //! move with t_b.
 
-use stage_fe::spec::{Spec, ThetaP};
 use stage_fe::ModalAnalyzer;
+use stage_spec::{Spec, ThetaP};
 
 fn coarse_case2_baseline() -> Spec {
     let text = std::fs::read_to_string(concat!(

@@ -5,11 +5,11 @@
 
 use faer::linalg::solvers::Solve;
 use faer::Mat;
-use stage_fe::spec::{ModelChoice, Spec, ThetaP};
 use stage_fe::MeshTopology;
 use stage_fe::StageGeometry;
 use stage_fe::SurfaceMode;
 use stage_fe::{ModalAnalysis, ModalAnalyzer, SolvedModel};
+use stage_spec::{ModelChoice, Spec, ThetaP};
 
 fn spec(name: &str, element_size_mm: f64, model: ModelChoice) -> Spec {
     let mut s = Spec::load(format!(

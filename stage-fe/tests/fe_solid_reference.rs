@@ -9,8 +9,8 @@
 //! solid model at every design, and the FE mass equal to the closed form.
 
 use serde_json::Value;
-use stage_fe::spec::{Spec, ThetaP};
 use stage_fe::ModalAnalyzer;
+use stage_spec::{Spec, ThetaP};
 
 const TOLERANCE: f64 = 0.02;
 const CHECKED_MODES: usize = 6;

@@ -4,8 +4,8 @@
 //! `optimizer modes` (>= 12 flexible modes, ascending). This caught a stalled eigen-solve of the
 //! case-2 baseline at 4 mm (the last wanted pair at 3e-6 > 1e-6 after 60 block steps).
 
-use stage_fe::spec::Spec;
 use stage_fe::ModalAnalyzer;
+use stage_spec::Spec;
 
 #[test]
 fn every_shipped_spec_analyzes_at_its_initial_design() {

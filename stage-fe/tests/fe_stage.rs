@@ -4,8 +4,8 @@
 mod fe_support;
 
 use faer::Mat;
-use stage_fe::spec::{Spec, ThetaP};
 use stage_fe::{ModalAnalysis, ModalAnalyzer};
+use stage_spec::{Spec, ThetaP};
 
 fn spec(name: &str) -> Spec {
     Spec::load(format!(

@@ -2,10 +2,10 @@
 
 use anyhow::Result;
 use optimizer::plot_flexible_modes;
-use stage_fe::spec::{ModelChoice, Spec, ThetaP};
 use stage_fe::{
     sparse_solver, EigenStep, EigenStepFactory, ModalAnalyzer, ModesSummary, SolvedModel,
 };
+use stage_spec::{ModelChoice, Spec, ThetaP};
 use std::time::Instant;
 
 // The arguments of `optimizer modes`.

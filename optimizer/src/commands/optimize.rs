@@ -3,7 +3,7 @@
 use anyhow::{anyhow, Result};
 use stage_codesign::{optimize_geometry, Method, OptimizationResult, OptimizeSettings};
 use stage_fe::sparse_solver;
-use stage_fe::spec::Spec;
+use stage_spec::Spec;
 
 // The arguments of `optimizer optimize`.
 #[derive(clap::Args)]

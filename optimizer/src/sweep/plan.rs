@@ -4,7 +4,7 @@
 
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
-use stage_fe::spec::{Spec, SweepSpec};
+use stage_spec::{Spec, SweepSpec};
 use std::ops::Range;
 use std::path::PathBuf;
 

@@ -7,7 +7,7 @@ use super::store::SweepRecord;
 use crate::chain::DesignResult;
 use crate::pictures::FONT;
 use anyhow::{anyhow, Context, Result};
-use stage_fe::spec::THETA_NAMES;
+use stage_spec::THETA_NAMES;
 use std::path::{Path, PathBuf};
 
 /// One line of a panel.

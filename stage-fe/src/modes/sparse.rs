@@ -10,9 +10,9 @@ use crate::eigen::{EigenError, EigenSettings, SolveWorkspace, SparseEigenSolver}
 const RETRY_BASIS_PER_MODE: usize = 8;
 /// Residual tolerance of the retry relative to the settings' tolerance.
 const RETRY_TOL_FACTOR: f64 = 10.0;
-use crate::spec::Spec;
 use anyhow::{Context, Result};
 use faer::MatRef;
+use stage_spec::Spec;
 
 impl EigenStep for SparseEigenSolver {
     type Workspace = SolveWorkspace;

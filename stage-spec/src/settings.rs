@@ -1,7 +1,7 @@
 //! The spec sections of the stages after the modal analysis: `[optimization]` (geometry
-//! optimization), `[placement]` and `[control]`. They are part of the one spec schema ([`crate::spec`]),
-//! so they live here, with the stage the spec is read by; the stages that use them
-//! (`stage-codesign`) read them from here.
+//! optimization), `[placement]` and `[control]`. They are part of the one spec schema (`spec`), so
+//! they live in the spec's crate; the stages that use them (`stage-codesign`, `modal-import`) read
+//! them from here.
 
 use anyhow::{bail, ensure, Result};
 use design_point::Point;
