@@ -9,8 +9,17 @@
 //! - `c`: n_sensors x n_modes (vertical displacement at the sensor per unit modal coordinate),
 //! - `t_u`: n_actuators x n_channels (channel command -> actuator forces),
 //! - `t_y`: n_channels x n_sensors (sensor readings -> channel coordinates).
+//!
+//! What the point means as a sampled-data loop is here too, so the co-design's analysis and the
+//! FMU simulate the same plant and the same controllers:
+//! - [`plant`]: exact ZOH discretization of the modal blocks,
+//! - [`controller`]: the channel controllers' realization, frequency response and Tustin
+//!   discretization.
 
 use serde::{Deserialize, Serialize};
+
+pub mod controller;
+pub mod plant;
 
 /// The value of [`DesignPoint::schema`] this version reads and writes.
 pub const SCHEMA: &str = "stage-design-point/1";

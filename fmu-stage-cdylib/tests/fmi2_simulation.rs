@@ -6,8 +6,8 @@
 mod common;
 
 use common::*;
-use fmu_stage::controller;
-use fmu_stage::design_point::DesignPoint;
+use design_point::controller;
+use design_point::DesignPoint;
 use fmu_stage::variables::variables;
 use fmu_stage::Model;
 use fmu_stage_binary::fmi2Status::{fmi2Error, fmi2OK};

@@ -11,10 +11,10 @@
 
 use fmi2_cs::{resource_directory, Phase};
 
-use crate::design_point::DesignPoint;
 use crate::model::Model as StageModel;
 use crate::model::{State, GRID_SNAP};
 use crate::variables::{guid, DESIGN_FILE};
+use design_point::DesignPoint;
 
 /// Reads and validates `design.json` from the resource directory and checks its GUID.
 fn load_design(resource_location: &str, expected_guid: &str) -> Result<DesignPoint, String> {

@@ -1,5 +1,5 @@
 //! The closed-loop simulation of one design point: the modal plant advanced exactly (ZOH blocks of
-//! [`crate::plant`]) and the digital channel controllers ([`crate::controller`], Tustin at
+//! [`design_point::plant`]) and the digital channel controllers ([`design_point::controller`], Tustin at
 //! `sample_time_s`) on their own sample grid.
 //!
 //! Timing. Controller tick k happens at t_k = start + k Ts (k an integer, so no drift). At t_k the
@@ -13,10 +13,10 @@
 //! instant whatever the step size. Communication points within [`GRID_SNAP`] * Ts of a grid
 //! instant count as on it (absorbs the rounding of masters that accumulate step sizes).
 
-use crate::controller::{self, SisoSs};
-use crate::design_point::DesignPoint;
-use crate::plant::{discretize_mode, ModeStep};
 use crate::variables::{guid, variables, Role, Variables};
+use design_point::controller::{self, SisoSs};
+use design_point::plant::{discretize_mode, ModeStep};
+use design_point::DesignPoint;
 
 /// The realizations of `controller::continuous` have order 2 or 3.
 const MAX_CONTROLLER_ORDER: usize = 4;

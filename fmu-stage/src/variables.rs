@@ -2,7 +2,7 @@
 //! names, value references, units and causalities: [`model_description`] (what the exporter writes)
 //! and the binary's `fmi2Get*/fmi2Set*` (what the value references mean) both read it.
 
-use crate::design_point::DesignPoint;
+use design_point::DesignPoint;
 use model_description as md;
 
 /// `CoSimulation/@modelIdentifier`: one generic binary serves every design point (the design is
@@ -302,7 +302,7 @@ fn scalar_real(v: &RealVariable, vr: u32) -> md::ScalarVariable {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::design_point::{Channel, Controller, Mode, Point, Provenance, SCHEMA};
+    use design_point::{Channel, Controller, Mode, Point, Provenance, SCHEMA};
 
     /// One rigid z mode and one flexible mode, two actuators/sensors; channels z and q1.
     fn small() -> DesignPoint {

@@ -9,7 +9,7 @@ use crate::pictures::placement::plot_gamma_sweep;
 use crate::place::{place_for_control, resolve_placement};
 use crate::validation::{validate_fmu, FmuReport, SteppingSettings};
 use anyhow::{anyhow, Context, Result};
-use fmu_stage::design_point::{DesignPoint, Provenance};
+use design_point::{DesignPoint, Provenance};
 use serde::{Deserialize, Serialize};
 use stage_codesign::control::ControlReport;
 use stage_codesign::placement::rerank::{Rerank, DEFAULT_CANDIDATES};

@@ -3,7 +3,7 @@
 //! directory (what `optimizer control` and the study write per design).
 
 use crate::pictures::control::plot_loop_gains;
-use fmu_stage::design_point::{DesignPoint, Point, Provenance};
+use design_point::{DesignPoint, Point, Provenance};
 use stage_codesign::control::{design_controllers, ControlReport, ControlSettings};
 use stage_codesign::{design_point, write_control_outputs};
 use stage_codesign::{ReducedModel, ReducedSettings};

@@ -9,8 +9,8 @@ pub mod example;
 pub mod reference;
 
 use anyhow::{anyhow, bail, Context, Result};
+use design_point::DesignPoint;
 use fmi_host::{CosimSettings, Scheme, System};
-use fmu_stage::design_point::DesignPoint;
 use stage_files::write_atomically;
 use std::path::PathBuf;
 

@@ -6,8 +6,8 @@
 //! from the copy embedded into the optimizer at build time (see `build.rs`).
 
 use anyhow::{anyhow, bail, Context, Result};
+use design_point::DesignPoint;
 use fmi_host::{binary_entry, write_zip_atomically, DESIGN_ENTRY, MODEL_DESCRIPTION};
-use fmu_stage::design_point::DesignPoint;
 use model_description::{ModelDescription, VariableKind};
 use std::borrow::Cow;
 use std::path::Path;
@@ -55,7 +55,7 @@ pub fn fmu_entries(point: &DesignPoint, binary: &[u8]) -> Result<Vec<(String, Ve
     point
         .validate()
         .map_err(|e| anyhow!("the design point cannot be exported: {e}"))?;
-    let missing: Vec<&str> = fmu_stage::design_point::RIGID_CHANNEL_NAMES
+    let missing: Vec<&str> = design_point::RIGID_CHANNEL_NAMES
         .iter()
         .copied()
         .filter(|name| !point.channels.iter().any(|c| c.name == *name))

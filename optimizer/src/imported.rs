@@ -16,7 +16,7 @@ use crate::pictures::mode_shapes::plot_flexible_modes;
 use crate::pictures::placement::plot_gamma_sweep_on;
 use crate::validation::{validate_fmu, FmuReport, SteppingSettings};
 use anyhow::{bail, ensure, Context, Result};
-use fmu_stage::design_point::{Point, Provenance};
+use design_point::{Point, Provenance};
 use modal_import::ImportedModel;
 use serde::Serialize;
 use stage_codesign::control::ControlSettings;

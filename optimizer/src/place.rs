@@ -3,7 +3,7 @@
 
 use crate::pictures::placement as figures;
 use anyhow::{ensure, Context, Result};
-use fmu_stage::design_point::Point;
+use design_point::Point;
 use serde::Serialize;
 use stage_codesign::placement::rerank::{rerank, Rerank, RerankSettings, DEFAULT_CANDIDATES};
 use stage_codesign::placement::{gamma_sweep, place, Placement, PlacementSettings, Search};

@@ -8,10 +8,10 @@
 //! agree to within the sample-and-hold effect, which shrinks linearly with the sample time.
 
 use anyhow::{bail, Context, Result};
+use design_point::controller;
+use design_point::DesignPoint;
 use fmi_host::Fmu;
 use fmi_host::{setpoint_step, SimulationResult};
-use fmu_stage::controller;
-use fmu_stage::design_point::DesignPoint;
 use nalgebra::{Complex, DMatrix, DVector};
 use serde::Serialize;
 
@@ -410,11 +410,11 @@ pub fn stepping_check(
 ) -> Result<SteppingReport> {
     // Bounded before any work: the modes (the closed loop is a dense matrix of ~2 n_modes
     // states), and the controller ticks per communication step and in total.
-    if point.n_modes() > fmu_stage::design_point::MAX_MODES {
+    if point.n_modes() > design_point::MAX_MODES {
         bail!(
             "stepping check: {} modes (limit MAX_MODES = {})",
             point.n_modes(),
-            fmu_stage::design_point::MAX_MODES
+            design_point::MAX_MODES
         );
     }
     let ticks_per_step = settings.communication_step_s / point.sample_time_s;

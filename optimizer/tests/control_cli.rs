@@ -4,7 +4,7 @@
 mod common;
 use common::{assert_success, spec_path};
 
-use fmu_stage::design_point::DesignPoint;
+use design_point::DesignPoint;
 use std::process::Command;
 
 #[test]

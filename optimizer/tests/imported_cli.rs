@@ -2,7 +2,7 @@
 //! the CalculiX ribbed-plate fixture through the command line, polygon placement domains, and
 //! clear errors for bad modal models.
 
-use fmu_stage::design_point::DesignPoint;
+use design_point::DesignPoint;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

@@ -186,9 +186,8 @@ fn fe_modes_through_the_neutral_format_give_the_identical_design_point() {
         .unwrap()
         .point;
     let flat = |m: &Vec<Vec<f64>>| m.iter().flatten().copied().collect::<Vec<f64>>();
-    let omega = |p: &fmu_stage::design_point::DesignPoint| {
-        p.modes.iter().map(|m| m.omega_rad_s).collect::<Vec<_>>()
-    };
+    let omega =
+        |p: &design_point::DesignPoint| p.modes.iter().map(|m| m.omega_rad_s).collect::<Vec<_>>();
     let mut worst: f64 = 0.0;
     for (what, d) in [
         ("omega", max_rel(&omega(&p_fe), &omega(&p_im))),

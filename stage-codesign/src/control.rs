@@ -3,7 +3,7 @@
 //! Per decoupled channel k one PID + lowpass
 //! C_k(s) = K_p (s + w_i)/s (s/w_d + 1) w_lp^2/(s^2 + 2 z_lp w_lp s + w_lp^2)
 //! with w_i = alpha^2 w_bw, w_d = alpha w_bw, w_lp = w_bw/alpha and K_p from |G_kk(j w_bw) C_k(j w_bw)| = 1.
-//! The realization, frequency response and Tustin discretization are `fmu_stage::controller`'s (the
+//! The realization, frequency response and Tustin discretization are `design_point::controller`'s (the
 //! same code the FMU runs).
 //!
 //! Robustness of a loop = a stable closed loop (eigenvalues of the closed-loop state matrix, never
@@ -35,9 +35,9 @@ pub use tuning::*;
 
 use crate::reduced::{ModalPlant, ReducedModel, StateSpace};
 use anyhow::{bail, ensure, Context};
-use fmu_stage::controller::{self as realization, SisoSs};
-use fmu_stage::design_point::{Controller, DesignPoint};
-use fmu_stage::plant::discretize_mode;
+use design_point::controller::{self as realization, SisoSs};
+use design_point::plant::discretize_mode;
+use design_point::{Controller, DesignPoint};
 use nalgebra::{Complex, DMatrix};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;

@@ -123,7 +123,7 @@ mod tests {
     use super::*;
     use crate::fixtures::{corner_points, plate_modes};
     use crate::reduced::ReducedSettings;
-    use fmu_stage::design_point::Point;
+    use design_point::Point;
 
     fn over_actuated(sensors: &[Point]) -> (SurfaceModes, ReducedModel) {
         let surface = plate_modes(21, 0.3, 1.0, 0.0);

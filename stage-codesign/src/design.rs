@@ -6,7 +6,7 @@
 use crate::control::ControlReport;
 use crate::reduced::{matrix_to_rows, ReducedModel};
 use anyhow::Context;
-use fmu_stage::design_point::{Controller, DesignPoint, Provenance, SCHEMA};
+use design_point::{Controller, DesignPoint, Provenance, SCHEMA};
 use stage_files::write_atomically;
 use std::path::Path;
 

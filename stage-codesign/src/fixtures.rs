@@ -3,7 +3,7 @@
 //! Not part of the API.
 
 use crate::reduced::{ReducedModel, ReducedSettings};
-use fmu_stage::design_point::Point;
+use design_point::Point;
 use stage_fe::{SurfaceMode, SurfaceModes};
 
 pub use crate::placement::synthetic::plate_modes;

@@ -17,7 +17,7 @@ pub(crate) mod synthetic;
 
 use crate::shapes::ShapeMatrix;
 use anyhow::{bail, ensure, Context, Result};
-use fmu_stage::design_point::Point;
+use design_point::Point;
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 use stage_fe::{SurfaceMode, SurfaceModes};

@@ -17,7 +17,7 @@
 
 use crate::shapes::ShapeMatrix;
 use anyhow::{bail, ensure, Context};
-use fmu_stage::design_point::{Channel, Controller, DesignPoint, Mode, Point};
+use design_point::{Channel, Controller, DesignPoint, Mode, Point};
 use nalgebra::{Complex, DMatrix};
 use stage_fe::{SurfaceMode, SurfaceModes};
 use stage_spec::PlacementSettings;

@@ -1,7 +1,7 @@
 //! Mode shapes at points: the modal input and output matrices of actuator and sensor points.
 //! A trait on the FE crate's [`SurfaceModes`], since B and C are the reduced model's.
 
-use fmu_stage::design_point::Point;
+use design_point::Point;
 use stage_fe::{SurfaceMode, SurfaceModes};
 
 /// The vertical displacement of mode shapes at surface points.

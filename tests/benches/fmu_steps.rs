@@ -5,9 +5,9 @@
 //!
 //! Run: `cargo bench -p stage-integration-tests --bench fmu_steps`.
 
+use design_point::DesignPoint;
 use fmi_host::Fmu;
 use fmi_host::{write_zip_atomically, TempDir};
-use fmu_stage::design_point::DesignPoint;
 use model_description::Causality;
 use optimizer::{fmu_binary, fmu_entries};
 use std::time::Instant;

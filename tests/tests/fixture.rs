@@ -7,8 +7,8 @@
 //! pairs at (+-0.1, +-0.1) m, and four channels (z, theta_x, theta_y, q1) tuned by the rule of
 //! DESIGN.md section 7 at w_bw = 2 pi 100 rad/s, controller sample time 50 us (20 kHz).
 
-use fmu_stage::controller;
-use fmu_stage::design_point::{Channel, Controller, DesignPoint, Mode, Point, Provenance, SCHEMA};
+use design_point::controller;
+use design_point::{Channel, Controller, DesignPoint, Mode, Point, Provenance, SCHEMA};
 use std::f64::consts::PI;
 use std::path::PathBuf;
 

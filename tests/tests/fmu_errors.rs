@@ -207,7 +207,7 @@ fn with_design_text(text: String) -> Vec<(String, Vec<u8>)> {
 #[test]
 fn design_points_past_the_resource_limits_fail_validation_quickly() {
     let scratch = Scratch::new();
-    let limit = fmu_stage::design_point::MAX_MODES;
+    let limit = design_point::MAX_MODES;
     let mut many: serde_json::Value = serde_json::from_str(&fixture().to_json()).unwrap();
     let last = many["modes"].as_array().unwrap().last().unwrap().clone();
     many["modes"] = serde_json::Value::Array(vec![last; limit + 1]);

@@ -55,7 +55,7 @@ fn calculix_ribbed_plate_goes_through_place_control_fmu_and_fmpy() {
     // The FMU validates by stepping against the continuous closed loop.
     assert!(study.fmu_validated);
     let point_text = std::fs::read_to_string(out.join("design-point.json")).unwrap();
-    let point = fmu_stage::design_point::DesignPoint::from_json(&point_text).unwrap();
+    let point = design_point::DesignPoint::from_json(&point_text).unwrap();
     assert!((point.provenance.mass_kg - 1.1356875).abs() < 1e-4);
     assert!((point.provenance.flexible_hz[0] - 92.39).abs() < 0.01);
     for file in [

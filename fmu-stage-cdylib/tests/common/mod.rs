@@ -3,8 +3,8 @@
 //! directory, a capturing logger and thin wrappers around the exported FMI functions.
 #![allow(dead_code)] // each test file uses a different subset
 
-use fmu_stage::controller;
-use fmu_stage::design_point::*;
+use design_point::controller;
+use design_point::*;
 use fmu_stage::variables::{guid, DESIGN_FILE};
 use fmu_stage_binary::*;
 use std::ffi::{c_char, c_void, CStr, CString};

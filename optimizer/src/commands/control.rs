@@ -1,7 +1,7 @@
 //! `optimizer control`: placement (the spec's gamma) and control design at one geometry.
 
 use anyhow::Context as _;
-use fmu_stage::design_point::{DesignPoint, Provenance};
+use design_point::{DesignPoint, Provenance};
 use optimizer::plot_loop_gains;
 use optimizer::{analyze_spec, place_for_control};
 use optimizer::{run_control, ControlOutcome, ControlRequest};

@@ -9,13 +9,13 @@
 
 use crate::export::{binary_or_override, fmu_binary, fmu_entries};
 use anyhow::{anyhow, bail, Context, Result};
+use design_point::DesignPoint;
 use fmi_host::ssp::{
     Component, Connection, Connector, Kind, Parameter, ParameterValue, SignalType, SystemStructure,
     SSD_ENTRY,
 };
 use fmi_host::{binary_entry, write_zip_atomically, MODEL_DESCRIPTION};
 use fmu_drive::DriveParameters;
-use fmu_stage::design_point::DesignPoint;
 use std::borrow::Cow;
 use std::path::{Path, PathBuf};
 

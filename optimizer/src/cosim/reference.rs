@@ -2,16 +2,16 @@
 //! linear system, integrated together (no communication step), to check co-simulations against.
 //!
 //! Written from the equations, not from the FMUs' code: modes `q_i'' + 2 zeta_i w_i q_i' +
-//! w_i^2 q_i = sum_j b_ij F_j`; the controllers (Tustin, `fmu_stage::controller`) tick every Ts
+//! w_i^2 q_i = sum_j b_ij F_j`; the controllers (Tustin, `design_point::controller`) tick every Ts
 //! on `e = r / to_physical - T_y C q` and hold `F_cmd = T_u u`; the drives are one of
 //! [`DriveModel`]. Between ticks the continuous part is integrated with classical RK4 at
 //! Ts / `substeps` (error O((w dt)^4), far below the co-simulation errors it is compared with).
 
 use anyhow::{bail, Result};
+use design_point::controller::{self, SisoSs};
+use design_point::DesignPoint;
 use fmi_host::SimulationResult;
 use fmu_drive::DriveParameters;
-use fmu_stage::controller::{self, SisoSs};
-use fmu_stage::design_point::DesignPoint;
 use fmu_stage::variables::is_rigid_channel;
 
 /// The drive of every actuator in the reference.

@@ -2,7 +2,7 @@
 
 use crate::pictures::{write_png, FONT};
 use anyhow::{ensure, Context};
-use fmu_stage::design_point::DesignPoint;
+use design_point::DesignPoint;
 use nalgebra::Complex;
 use stage_codesign::control::*;
 use stage_codesign::{ModalPlant, ReducedModel};

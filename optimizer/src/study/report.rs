@@ -279,7 +279,7 @@ fn extra_metrics(md: &mut String, report: &StudyReport, runs: &[ChainRun]) {
             d.optimization_seconds,
             d.result.optimization_status
         );
-        let points = |p: &[fmu_stage::design_point::Point]| {
+        let points = |p: &[design_point::Point]| {
             p.iter()
                 .map(|q| format!("({:+.1}, {:+.1})", q.x_m * 1e3, q.y_m * 1e3))
                 .collect::<Vec<_>>()

@@ -3,7 +3,7 @@
 use super::*;
 
 /// Exact zero-order-hold discretization of the modal plant, mode by mode with the FMU's own
-/// `fmu_stage::plant::discretize_mode` (the plant the FMU steps), transformed to the scaled states
+/// `design_point::plant::discretize_mode` (the plant the FMU steps), transformed to the scaled states
 /// (position_scale q, q') of [`ModalPlant::state_space`].
 pub fn zoh_plant(plant: &ModalPlant, dt_s: f64) -> StateSpace {
     let continuous = plant.state_space();

@@ -26,8 +26,8 @@ use crate::control::{
 use crate::coupling::flexible_coupling;
 use crate::reduced::{ReducedModel, ReducedSettings};
 use anyhow::{ensure, Result};
-use fmu_stage::design_point::Controller;
-use fmu_stage::design_point::Point;
+use design_point::Controller;
+use design_point::Point;
 use serde::{Deserialize, Serialize};
 use stage_fe::SurfaceModes;
 use std::collections::BTreeMap;

@@ -1,8 +1,8 @@
 //! Helpers shared by the FMU tests: the hand-made fixture and FMUs exported from it.
 #![allow(dead_code)]
 
+use design_point::DesignPoint;
 use fmi_host::{write_zip_atomically, TempDir};
-use fmu_stage::design_point::DesignPoint;
 use optimizer::{fmu_binary, fmu_entries};
 use std::path::PathBuf;
 

@@ -5,7 +5,7 @@
 //! One place for the realization, so the FMU, the sampled-data analysis and the continuous-time
 //! validation all simulate the same controller.
 
-use crate::design_point::Controller;
+use crate::Controller;
 
 /// A small SISO state-space system x' = A x + B e, u = C x + D e (or its discrete twin).
 /// `a` is row-major n x n; `b` and `c` have length n.
