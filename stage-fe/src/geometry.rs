@@ -6,7 +6,7 @@
 //! properties are computed exactly over the disjoint cells of the tensor grid of its faces.
 
 use crate::layout::Layout;
-use crate::spec::{Material, Spec, ThetaP};
+use stage_spec::{Material, Spec, ThetaP};
 use anyhow::Result;
 use serde::{Deserialize, Serialize};
 /// Which way a rib's centre plane faces.

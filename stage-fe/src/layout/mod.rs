@@ -12,7 +12,7 @@ mod affine;
 pub use affine::{Affine, ExprError};
 
 use crate::geometry::{Block, Rib, RibPlane, StageGeometry};
-use crate::spec::{Material, Spec, THETA_NAMES};
+use stage_spec::{Material, Spec, THETA_NAMES};
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
