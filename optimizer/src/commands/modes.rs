@@ -155,6 +155,7 @@ pub fn run_modes_with<S: EigenStep>(
 /// The human-readable report of `optimizer modes`.
 fn summary_table(
     s: &ModesSummary,
+    layout: bool,
     vtk: Option<&std::path::Path>,
     geometry: Option<&std::path::Path>,
     plots: &[std::path::PathBuf],
@@ -163,7 +164,7 @@ fn summary_table(
     let mut out = String::new();
     let t = s.theta_p_mm;
     let _ = writeln!(out, "spec {}", s.spec);
-    if s.variables_mm.is_empty() {
+    if !layout {
         let _ = writeln!(
             out,
             "theta_p [mm]: t_b {} w_e {} s {} w_i {} h_r {}",
