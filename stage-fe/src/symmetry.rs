@@ -177,8 +177,8 @@ impl Parity {
     /// [`SymmetryClass::fixed_components`]; only the planes that cut the model count).
     pub fn fixed_components(self, p: [f64; 3]) -> [bool; 3] {
         let mut fixed = [false; 3];
-        for a in 0..2 {
-            if let Some(odd) = self.odd[a] {
+        for (a, parity) in self.odd.iter().enumerate() {
+            if let Some(odd) = *parity {
                 if p[a] == 0.0 {
                     for (d, f) in fixed.iter_mut().enumerate() {
                         *f |= if odd { d != a } else { d == a };

@@ -146,6 +146,7 @@ pub fn run_modes_with<S: EigenStep>(
     }
     Ok(summary_table(
         &summary,
+        spec.geometry.family == "layout",
         opts.vtk.as_deref(),
         opts.geometry.as_deref(),
         &plots,
