@@ -1,0 +1,187 @@
+//! The problem in scaled variables with an FE evaluator that counts, caches and keeps the best design.
+
+use super::*;
+
+/// The problem in scaled variables, with an FE evaluator that counts and caches.
+pub(super) struct Evaluator<S: EigenStep> {
+    pub(super) spec: Spec,
+    pub(super) lower: [f64; 5],
+    pub(super) upper: [f64; 5],
+    pub(super) bounds: Vec<FrequencyBound>,
+    /// Its topology (`analyzer.topology()`) is the mesh topology of the last analysis, under
+    /// which the sensitivities' perturbed meshes are built.
+    pub(super) analyzer: ModalAnalyzer<S>,
+    pub(super) mass_ref_kg: f64,
+    pub(super) last: Option<(Vec<f64>, Arc<ModalAnalysis>, EvaluatedDesign)>,
+    /// The analysis of `best`, to hand back as the optimum's when its mesh is the optimum's own.
+    pub(super) best_analysis: Option<Arc<ModalAnalysis>>,
+    pub(super) evaluations: usize,
+    pub(super) assemblies: usize,
+    pub(super) max_evaluations: usize,
+    pub(super) best: Option<EvaluatedDesign>,
+    pub(super) feasibility_tol: f64,
+    pub(super) bar: indicatif::ProgressBar,
+    pub(super) error: Option<EvalError>,
+}
+
+impl<S: EigenStep> Evaluator<S> {
+    pub(super) fn theta(&self, x: &[f64]) -> ThetaP {
+        let mut v = [0.0; 5];
+        for k in 0..5 {
+            v[k] = self.lower[k] + x[k].clamp(0.0, 1.0) * (self.upper[k] - self.lower[k]);
+        }
+        ThetaP::from_array(v)
+    }
+
+    pub(super) fn scaled(&self, theta: &ThetaP) -> Vec<f64> {
+        let t = theta.to_array();
+        (0..5)
+            .map(|k| {
+                let span = self.upper[k] - self.lower[k];
+                if span > 0.0 {
+                    (t[k] - self.lower[k]) / span
+                } else {
+                    0.0
+                }
+            })
+            .collect()
+    }
+
+    /// Closed-form mass (cheap: no FE).
+    pub(super) fn mass_kg(&self, theta: &ThetaP) -> Result<f64> {
+        Ok(StageGeometry::new(&self.spec, theta)?
+            .mass_properties()
+            .mass_kg)
+    }
+
+    pub(super) fn objective_gradient(&self, x: &[f64]) -> Result<[f64; 5]> {
+        // Central differences of the closed form: the mass is a low-order polynomial in each
+        // variable, so the difference is exact up to rounding.
+        let h = 1e-4;
+        let mut g = [0.0; 5];
+        for k in 0..5 {
+            let (mut xp, mut xm) = (x.to_vec(), x.to_vec());
+            xp[k] = (x[k] + h).min(1.0);
+            xm[k] = (x[k] - h).max(0.0);
+            let dm = self.mass_kg(&self.theta(&xp))? - self.mass_kg(&self.theta(&xm))?;
+            g[k] = dm / (xp[k] - xm[k]) / self.mass_ref_kg;
+        }
+        Ok(g)
+    }
+
+    /// FE analysis of scaled design `x` (cached: the last design is not re-analyzed).
+    pub(super) fn evaluate(&mut self, x: &[f64]) -> Result<EvaluatedDesign, EvalError> {
+        let x: Vec<f64> = x.iter().map(|v| v.clamp(0.0, 1.0)).collect();
+        if let Some((lx, _, d)) = &self.last {
+            if *lx == x {
+                return Ok(d.clone());
+            }
+        }
+        if self.evaluations >= self.max_evaluations {
+            return Err(EvalError::BudgetExhausted(self.max_evaluations));
+        }
+        let theta = self.theta(&x);
+        let warm = self.last.take().map(|(_, a, _)| a);
+        // A warm start that fails to converge is retried cold: the previous design's modes are
+        // only a starting subspace, never needed for the answer.
+        let analysis = match self.analyzer.analyze(&theta, warm.as_deref()) {
+            Ok(a) => Ok(a),
+            Err(_) if warm.is_some() => self.analyzer.analyze(&theta, None),
+            Err(e) => Err(e),
+        }
+        .with_context(|| format!("FE analysis at theta_p = {:?} mm", theta.to_array()))?;
+        self.evaluations += 1;
+        Ok(self.keep(x, Arc::new(analysis)))
+    }
+
+    /// Makes `analysis` (of scaled design `x`) the last design, and the best if it is.
+    pub(super) fn keep(&mut self, x: Vec<f64>, analysis: Arc<ModalAnalysis>) -> EvaluatedDesign {
+        let design = self.design_of(&analysis);
+        if self.record(&design) {
+            self.best_analysis = Some(analysis.clone());
+        }
+        self.last = Some((x, analysis, design.clone()));
+        design
+    }
+
+    pub(super) fn design_of(&self, analysis: &ModalAnalysis) -> EvaluatedDesign {
+        design_of(&self.bounds, analysis)
+    }
+
+    /// Keeps the best design: the lightest feasible one, else the least infeasible one.
+    /// Keeps `d` as the best design if it is; returns whether it was.
+    pub(super) fn record(&mut self, d: &EvaluatedDesign) -> bool {
+        let tol = self.feasibility_tol;
+        let better = match &self.best {
+            None => true,
+            Some(b) => {
+                let (fb, fd) = (b.is_feasible(tol), d.is_feasible(tol));
+                match (fb, fd) {
+                    (true, true) => d.mass_kg < b.mass_kg,
+                    (false, true) => true,
+                    (true, false) => false,
+                    (false, false) => d.violation() < b.violation(),
+                }
+            }
+        };
+        if better {
+            self.best = Some(d.clone());
+        }
+        let best = self.best.as_ref().expect("set above");
+        self.bar.set_message(format!(
+            "eval {} | mass {:.4} kg | f {} | best {:.4} kg",
+            self.evaluations,
+            d.mass_kg,
+            self.bounds
+                .iter()
+                .map(|b| format!("{:.1}", d.flexible_hz[b.mode]))
+                .collect::<Vec<_>>()
+                .join("/"),
+            best.mass_kg
+        ));
+        self.bar.tick();
+        better
+    }
+
+    /// Gradients of the margins in scaled variables at the last evaluated design.
+    pub(super) fn margin_gradients(&mut self, step: f64) -> Result<Vec<[f64; 5]>> {
+        let (_, analysis, _) = self.last.as_ref().ok_or_else(|| anyhow!("no design"))?;
+        let topology = self
+            .analyzer
+            .topology()
+            .ok_or_else(|| anyhow!("no topology"))?;
+        let modes: Vec<usize> = self.bounds.iter().map(|b| b.mode).collect();
+        let step_mm: Vec<f64> = (0..5)
+            .map(|k| step * (self.upper[k] - self.lower[k]))
+            .collect();
+        let d_lambda =
+            eigenvalue_sensitivities_with(&self.spec, topology, analysis, &modes, &step_mm)?;
+        self.assemblies += 10;
+        Ok(self
+            .bounds
+            .iter()
+            .zip(&d_lambda)
+            .map(|(b, dl)| {
+                let f = analysis.flexible_hz[b.mode];
+                let two_pi = 2.0 * std::f64::consts::PI;
+                // f = sqrt(lambda) / 2 pi  ->  df = d lambda / (8 pi^2 f)
+                let mut g = [0.0; 5];
+                for k in 0..5 {
+                    let df_dmm = dl[k] / (2.0 * two_pi * two_pi * f);
+                    g[k] = b.margin_slope() * df_dmm * (self.upper[k] - self.lower[k]);
+                }
+                g
+            })
+            .collect())
+    }
+}
+
+/// Why the evaluator returned no design.
+#[derive(Debug, thiserror::Error)]
+pub(super) enum EvalError {
+    /// The FE budget is used up: the methods stop and report their best design.
+    #[error("the budget of {0} FE evaluations is used up")]
+    BudgetExhausted(usize),
+    #[error(transparent)]
+    Analysis(#[from] anyhow::Error),
+}
