@@ -146,6 +146,7 @@ pub fn run_modes_with<S: EigenStep>(
     }
     Ok(summary_table(
         &summary,
+        spec.geometry.family == "layout",
         opts.vtk.as_deref(),
         opts.geometry.as_deref(),
         &plots,
@@ -155,6 +156,7 @@ pub fn run_modes_with<S: EigenStep>(
 /// The human-readable report of `optimizer modes`.
 fn summary_table(
     s: &ModesSummary,
+    layout: bool,
     vtk: Option<&std::path::Path>,
     geometry: Option<&std::path::Path>,
     plots: &[std::path::PathBuf],
@@ -163,7 +165,7 @@ fn summary_table(
     let mut out = String::new();
     let t = s.theta_p_mm;
     let _ = writeln!(out, "spec {}", s.spec);
-    if s.variables_mm.is_empty() {
+    if !layout {
         let _ = writeln!(
             out,
             "theta_p [mm]: t_b {} w_e {} s {} w_i {} h_r {}",
