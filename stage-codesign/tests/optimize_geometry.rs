@@ -3,10 +3,10 @@
 
 use stage_codesign::{eigenvalue_sensitivities_with, optimize_geometry, Method, OptimizeSettings};
 use stage_codesign::{optimize_geometry_from, OptimizationResult, OptimizeError};
-use stage_spec::{Spec, ThetaP};
 use stage_fe::MeshTopology;
 use stage_fe::StageGeometry;
 use stage_fe::{sparse_solver, ModalAnalyzer};
+use stage_spec::{Spec, ThetaP};
 use stage_spec::{Spec, ThetaP};
 
 /// A case spec on a coarse mesh (seconds per analysis in the dev profile).

@@ -5,29 +5,11 @@
 //! The solid is a union of axis-aligned boxes (blocks win where they overlap a rib); its mass
 //! properties are computed exactly over the disjoint cells of the tensor grid of its faces.
 
-use crate::layout::Layout;
-use stage_spec::{Material, Spec, ThetaP};
+use crate::layout::{Layout, LayoutInstance};
 use anyhow::Result;
 use serde::{Deserialize, Serialize};
-/// Which way a rib's centre plane faces.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum RibPlane {
-    /// Centre plane x = centre: a wall running along y.
-    X,
-    /// Centre plane y = centre: a wall running along x.
-    Y,
-}
-
-impl RibPlane {
-    /// The axis across the rib (0 = x, 1 = y).
-    pub fn across_axis(self) -> usize {
-        match self {
-            RibPlane::X => 0,
-            RibPlane::Y => 1,
-        }
-    }
-}
-
+pub use stage_spec::layout::RibPlane;
+use stage_spec::{Material, Spec, ThetaP};
 /// One straight rib under the plate.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Rib {

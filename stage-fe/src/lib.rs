@@ -14,7 +14,7 @@ pub use eigen::{
     EigenError, EigenPairs, EigenSettings, Shift, SolveStats, SolveWorkspace, SparseEigenSolver,
 };
 pub use geometry::{Block, MassProperties, Occupant, Rib, RibPlane, SolidBox, StageGeometry};
-pub use layout::{Affine, Layout};
+pub use layout::{Affine, Layout, LayoutInstance};
 pub use memory::HugePageAllocator;
 pub use mesh::{Element, Mesh, MeshModel, MeshTopology, SurfaceGrid};
 pub use modes::{

@@ -3,10 +3,9 @@
 
 use crate::assembly::{AssemblyPattern, SystemMatrices};
 use crate::geometry::{MassProperties, StageGeometry};
-use crate::layout::Layout;
+use crate::layout::{Layout, LayoutInstance};
 use crate::mesh::{Element, Mesh, MeshModel, MeshTopology};
 use crate::solid::NODE_XI;
-use stage_spec::{ModelChoice, Spec, ThetaP};
 use crate::symmetry::{image_count, mirrored_lines, mirrored_surface, Parity, SymmetryClass};
 use anyhow::{anyhow, bail, Context, Result};
 use faer::{ColRef, Mat, MatRef};

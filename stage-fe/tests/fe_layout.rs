@@ -2,8 +2,8 @@
 //! grid family's modes; symmetry is read from the instantiated solid per mirror plane, and a half
 //! model gives the whole model's modes.
 
+use stage_fe::{Layout, LayoutInstance, ModalAnalyzer, SolvedModel};
 use stage_spec::{ModelChoice, Spec};
-use stage_fe::{Layout, ModalAnalyzer, SolvedModel};
 
 fn fixture(name: &str) -> Spec {
     Spec::load(format!(

@@ -42,5 +42,7 @@
 pub use settings::*;
 pub use spec::*;
 
+mod affine;
+pub mod layout;
 mod settings;
 mod spec;

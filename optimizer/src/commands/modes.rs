@@ -5,7 +5,7 @@ use optimizer::plot_flexible_modes;
 use stage_fe::{
     sparse_solver, EigenStep, EigenStepFactory, ModalAnalyzer, ModesSummary, SolvedModel,
 };
-use stage_fe::{Layout, StageGeometry};
+use stage_fe::{Layout, LayoutInstance, StageGeometry};
 use stage_spec::{ModelChoice, Spec, ThetaP};
 use std::time::Instant;
 

@@ -16,11 +16,11 @@
 
 use anyhow::{anyhow, bail, Context, Result};
 use serde::Serialize;
-use stage_spec::{Spec, ThetaP, THETA_NAMES};
 use stage_fe::StageGeometry;
 use stage_fe::{EigenStep, EigenStepFactory, ModalAnalysis, ModalAnalyzer};
 use stage_fe::{Mesh, MeshTopology};
 pub use stage_spec::{Method, OptimizationSpec};
+use stage_spec::{Spec, ThetaP, THETA_NAMES};
 use std::cell::RefCell;
 use std::sync::Arc;
 use std::time::Instant;

@@ -1,4 +1,6 @@
 use super::*;
+use stage_spec::layout::LayoutSpec;
+use stage_spec::Material;
 
 fn structure() -> Material {
     Material {
