@@ -3,13 +3,16 @@
 .dat parser and rigid-mode split that produce reference.json, against closed-form results.
 
 1. every stage design of run_reference.py: mesh volume x density == closed-form mass (magnets
-   replacing rib volume, h_r < 6 and > 6), and no element straddles a material boundary;
+   replacing rib volume, h_r < 6 and > 6), and no element straddles a material boundary; the
+   general (issue 28) designs: mesh mass == inclusion-exclusion over plate, ribs and blocks,
+   their stage-geometry-boxes/1 export read back gives the same mesh, bad boxes are refused;
 2. free-free solid beam (L/h = 125): flexible modes vs Euler-Bernoulli beta L = 4.730041, 7.853205;
 3. free square thin plate (a/h = 300, nu = 0.30, built by the Stage class with no ribs):
    Omega = omega a^2 sqrt(rho h / D) vs Kirchhoff 13.468, 19.596, 24.270, 34.801 (x2);
    ccx's total effective mass vs the exact mass; exactly six rigid modes each time.
 Exit status 0 when all pass.
 """
+import json
 import math
 import os
 import sys
@@ -52,6 +55,47 @@ def check_masses_and_regions():
                                 bad += p != c
         check(bad == 0, "regions %-22s every element inside one material region (%d cells)" % (
             name, (len(xs) - 1) * (len(ys) - 1) * (len(zs) - 1)))
+
+
+def check_general_designs():
+    for g in rr.general_designs():
+        solid = g.solid()
+        m = solid.mesh(15.0)
+        cf = g.closed_form_mass_kg()
+        check(abs(m.mass_kg() - cf) <= 1e-9 * cf and abs(solid.mass_kg() - cf) <= 1e-9 * cf,
+              "mass %-22s mesh %.9f kg, boxes %.9f kg, inclusion-exclusion %.9f kg" % (
+                  g.name, m.mass_kg(), solid.mass_kg(), cf))
+        bad = sum(solid.classify(*p) != g.classify(*p) for p in cell_probes(m))
+        check(bad == 0, "regions %-22s boxes and layout agree near every cell corner (%d cells)" % (g.name, m.n_elem))
+        back = ss.BoxSolid.from_json(json.loads(json.dumps(solid.to_json(ss.MATERIAL_LABELS))))
+        m2 = back.mesh(15.0)
+        # material names change (labels -> ccx names), properties only by rounding
+        props = [[m.materials[k][1:] for k in m.elements], [m2.materials[k][1:] for k in m2.elements]]
+        same = (m2.xs, m2.ys, m2.zs, m2.coords) == (m.xs, m.ys, m.zs, m.coords) and \
+            list(m2.elements.values()) == list(m.elements.values()) and \
+            all(abs(a / b - 1) < 1e-12 for p, q in zip(*props) for a, b in zip(p, q))
+        check(same, "boxes %-22s JSON export read back gives the same mesh (%d boxes)" % (g.name, len(solid.boxes)))
+    lo, hi = (0.0, 0.0, 0.0), (1.0, 1.0, 1.0)
+    for bad_boxes, why in (([(lo, hi, ss.AL6061), ((0.5, 0.0, 0.0), (2.0, 1.0, 1.0), ss.AL6061)], "overlap"),
+                           ([(hi, lo, ss.AL6061)], "not below")):
+        try:
+            ss.BoxSolid(bad_boxes)
+            check(False, "bad boxes (%s) refused" % why)
+        except ValueError as e:
+            check(why in str(e), "bad boxes refused: %s" % e)
+
+
+def cell_probes(mesh):
+    """Points just inside every corner of every cell of the tensor grid of `mesh`."""
+    xs, ys, zs = mesh.xs, mesh.ys, mesh.zs
+    for k in range(len(zs) - 1):
+        for j in range(len(ys) - 1):
+            for i in range(len(xs) - 1):
+                for fx in (1e-6, 1 - 1e-6):
+                    for fy in (1e-6, 1 - 1e-6):
+                        for fz in (1e-6, 1 - 1e-6):
+                            yield (xs[i] + fx * (xs[i + 1] - xs[i]), ys[j] + fy * (ys[j + 1] - ys[j]),
+                                   zs[k] + fz * (zs[k + 1] - zs[k]))
 
 
 def check_beam():
@@ -99,6 +143,7 @@ def check_plate():
 def main():
     t0 = time.time()
     check_masses_and_regions()
+    check_general_designs()
     check_beam()
     check_plate()
     print("selfcheck: %d failure(s), %.1f s" % (len(failures), time.time() - t0))

@@ -26,6 +26,7 @@ frequency on the *FREQUENCY data line only filters the printed/stored modes; it 
 shift.  We therefore request 6 + n flexible + spare modes with no lower bound, and identify the rigid
 modes ourselves: exactly six must lie below RIGID_HZ_MAX, and the seventh must be far above.
 """
+import bisect
 import math
 import os
 import re
@@ -42,6 +43,9 @@ MAG_IN = L / 2 - MAG_SIZE   # 90: inner edge of the magnet footprint, mm
 # materials: name -> (E [MPa], nu, rho [t/mm^3])
 AL6061 = ("AL6061", 68900.0, 0.33, 2.7e-9)
 NDFEB = ("NDFEB", 160000.0, 0.24, 7.5e-9)
+STEEL = ("STEEL", 210000.0, 0.30, 7.85e-9)
+# the labels written into a stage-geometry-boxes/1 file
+MATERIAL_LABELS = {"AL6061": "6061-T6 aluminium", "NDFEB": "NdFeB", "STEEL": "steel"}
 
 GRADE = 64         # magnet designs: smallest element h/GRADE at the magnets' inner edges
 RIGID_HZ_MAX = 1.0   # a mode below this (Hz) is rigid; the first flexible mode of any design is > 10 Hz
@@ -184,6 +188,191 @@ class Mesh:
 
 
 # ----------------------------------------------------------------------------------------------
+# a solid given as disjoint boxes (the stage-geometry-boxes/1 format of `optimizer modes --geometry`)
+# ----------------------------------------------------------------------------------------------
+BOXES_FORMAT = "stage-geometry-boxes/1"
+
+
+def merge_cells(xs, ys, zs, classify):
+    """Disjoint boxes [(min, max, material)] covering the cells of the tensor grid xs x ys x zs that
+    `classify` (at the cell centre) assigns to a material: greedy runs along x, then y, then z of
+    cells of one material, so every box face lies on a grid line."""
+    nx, ny, nz = len(xs) - 1, len(ys) - 1, len(zs) - 1
+    mat = {}
+    for k in range(nz):
+        for j in range(ny):
+            for i in range(nx):
+                m = classify(0.5 * (xs[i] + xs[i + 1]), 0.5 * (ys[j] + ys[j + 1]), 0.5 * (zs[k] + zs[k + 1]))
+                if m is not None:
+                    mat[i, j, k] = m
+    boxes = []
+    for k in range(nz):
+        for j in range(ny):
+            for i in range(nx):
+                m = mat.get((i, j, k))
+                if m is None:
+                    continue
+                i1 = i + 1
+                while mat.get((i1, j, k)) == m:
+                    i1 += 1
+                j1 = j + 1
+                while all(mat.get((a, j1, k)) == m for a in range(i, i1)):
+                    j1 += 1
+                k1 = k + 1
+                while all(mat.get((a, b, k1)) == m for a in range(i, i1) for b in range(j, j1)):
+                    k1 += 1
+                for c in range(k, k1):
+                    for b in range(j, j1):
+                        for a in range(i, i1):
+                            del mat[a, b, c]
+                boxes.append(((xs[i], ys[j], zs[k]), (xs[i1], ys[j1], zs[k1]), m))
+    return boxes
+
+
+def box_volume(lo, hi):
+    return (hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2])
+
+
+def box_intersection(a, b):
+    """The intersection (lo, hi) of two boxes (lo, hi), or None when it has no volume."""
+    lo = tuple(max(p, q) for p, q in zip(a[0], b[0]))
+    hi = tuple(min(p, q) for p, q in zip(a[1], b[1]))
+    return (lo, hi) if all(h > l for l, h in zip(lo, hi)) else None
+
+
+def union_volume(boxes):
+    """Volume of a union of (lo, hi) boxes by inclusion-exclusion over the intersecting subsets
+    (independent of the grid: the closed form the mesh volume is checked against)."""
+    def grow(inter, start, sign):
+        total = 0.0
+        for n in range(start, len(boxes)):
+            b = box_intersection(inter, boxes[n])
+            if b is not None:
+                total += sign * box_volume(*b) + grow(b, n + 1, -sign)
+        return total
+    everything = ((-math.inf,) * 3, (math.inf,) * 3)
+    return grow(everything, 0, 1.0)
+
+
+def ccx_material_name(label):
+    """A CalculiX material / element-set name from a material label ("6061-T6 aluminium" -> AL6061...)."""
+    name = re.sub(r"[^A-Za-z0-9]", "", label).upper()[:60]
+    if not name:
+        raise ValueError("material label %r has no letters or digits" % label)
+    return name
+
+
+class BoxSolid:
+    """A union of disjoint axis-aligned boxes, each of one material (name, E MPa, nu, rho t/mm^3).
+    Meshed on the tensor grid of all box faces, so the mesh volume is the boxes' volume exactly."""
+
+    def __init__(self, boxes, name="solid"):
+        self.name = name
+        self.boxes = [(tuple(float(v) for v in lo), tuple(float(v) for v in hi), tuple(m)) for lo, hi, m in boxes]
+        if not self.boxes:
+            raise ValueError("%s: no boxes" % name)
+        by_name = {}
+        for n, (lo, hi, m) in enumerate(self.boxes):
+            if not all(h > l for l, h in zip(lo, hi)):
+                raise ValueError("%s: box %d has min %s not below max %s" % (name, n, lo, hi))
+            if by_name.setdefault(m[0], m) != m:
+                raise ValueError("%s: material %s with two sets of properties" % (name, m[0]))
+        for a in range(len(self.boxes)):
+            for b in range(a + 1, len(self.boxes)):
+                if box_intersection(self.boxes[a][:2], self.boxes[b][:2]) is not None:
+                    raise ValueError("%s: boxes %d and %d overlap" % (name, a, b))
+        self.lines = [dedupe([c[0][d] for c in self.boxes] + [c[1][d] for c in self.boxes]) for d in range(3)]
+        self._cell_material = {}
+        for lo, hi, m in self.boxes:
+            rng = [range(self.lines[d].index(lo[d]), self.lines[d].index(hi[d])) for d in range(3)]
+            for i in rng[0]:
+                for j in rng[1]:
+                    for k in rng[2]:
+                        self._cell_material[i, j, k] = m
+
+    @classmethod
+    def from_json(cls, data):
+        """From a stage-geometry-boxes/1 document (dict); SI material data -> deck units."""
+        if data.get("format") != BOXES_FORMAT:
+            raise ValueError("geometry format %r, expected %r" % (data.get("format"), BOXES_FORMAT))
+        if data.get("units", "mm") != "mm":
+            raise ValueError("geometry units %r, expected mm" % data.get("units"))
+        boxes = []
+        for b in data["boxes"]:
+            mat = (ccx_material_name(b["material"]), b["e_pa"] / 1e6, b["nu"], b["rho_kg_m3"] * 1e-12)
+            boxes.append((b["min_mm"], b["max_mm"], mat))
+        return cls(boxes, data.get("name", "solid"))
+
+    def to_json(self, labels=None):
+        """The stage-geometry-boxes/1 document; `labels` maps ccx material names to their labels."""
+        labels = labels or {}
+        out = []
+        for lo, hi, (name, e_mpa, nu, rho) in self.boxes:
+            out.append({"min_mm": [round(v, 9) for v in lo], "max_mm": [round(v, 9) for v in hi],
+                        "material": labels.get(name, name), "rho_kg_m3": round(rho * 1e12, 9),
+                        "e_pa": round(e_mpa * 1e6, 3), "nu": nu})
+        return {"format": BOXES_FORMAT, "name": self.name, "units": "mm", "top_z_mm": self.lines[2][-1],
+                "boxes": out}
+
+    def classify(self, x, y, z):
+        idx = []
+        for d, v in enumerate((x, y, z)):
+            ln = self.lines[d]
+            i = bisect.bisect_right(ln, v) - 1
+            if i < 0 or i >= len(ln) - 1:
+                return None
+            idx.append(i)
+        return self._cell_material.get(tuple(idx))
+
+    def mass_kg(self):
+        """Sum of box volume x density (the boxes are disjoint)."""
+        return sum(box_volume(lo, hi) * m[3] for lo, hi, m in self.boxes) * 1000.0
+
+    def plate_material(self):
+        """The material of the largest box face on the top surface: the plate's."""
+        top = self.lines[2][-1]
+        lo, hi, m = max((b for b in self.boxes if b[1][2] == top),
+                        key=lambda b: (b[1][0] - b[0][0]) * (b[1][1] - b[0][1]))
+        return m
+
+    def graded_lines(self, axis):
+        """The block edges to grade towards (axis 0: x, 1: y): faces of boxes of a material other
+        than the plate's, strictly inside the solid's extent, with another material across the face
+        centre (faces between two boxes of one block are not edges).  There the thin plate is bonded
+        to a stiff block along a re-entrant corner (a bending singularity)."""
+        plate = self.plate_material()
+        ln = self.lines[axis]
+        eps = 1e-6
+        out = []
+        for lo, hi, m in self.boxes:
+            if m == plate:
+                continue
+            centre = [0.5 * (a + b) for a, b in zip(lo, hi)]
+            for c, outward in ((lo[axis], -1.0), (hi[axis], 1.0)):
+                if not ln[0] < c < ln[-1]:
+                    continue
+                p = list(centre)
+                p[axis] = c + outward * eps
+                if self.classify(*p) != m:
+                    out.append(c)
+        return dedupe(out)
+
+    def mesh(self, h, hz=None, grade=None):
+        """Structured mesh, target size h in plan and hz (default h) vertically.  With blocks of
+        another material than the plate and grade > 0, elements are graded (smallest h/grade)
+        towards the blocks' edges inside the plate (`graded_lines`), where the thin plate is
+        effectively clamped along a re-entrant corner (a bending singularity that otherwise limits
+        the convergence of a uniform mesh to about O(h))."""
+        hz = h if hz is None else hz
+        grade = GRADE if grade is None else grade
+        plan = []
+        for axis in (0, 1):
+            graded = self.graded_lines(axis) if grade else ()
+            plan.append(subdivide(self.lines[axis], h, graded, h / grade if graded else None))
+        return Mesh(plan[0], plan[1], subdivide(self.lines[2], hz), self.classify)
+
+
+# ----------------------------------------------------------------------------------------------
 # the stage
 # ----------------------------------------------------------------------------------------------
 class Stage:
@@ -236,19 +425,19 @@ class Stage:
             v.append(-self.t_b - MAG_T)
         return dedupe(v)
 
+    def boxes(self):
+        """The solid as disjoint boxes (the stage-geometry-boxes/1 list): the cells of the grid of
+        every face, classified by `classify` and merged."""
+        pl = self.plan_lines()
+        return merge_cells(pl, pl, self.z_lines(), self.classify)
+
+    def solid(self):
+        return BoxSolid(self.boxes())
+
     def mesh(self, h, hz=None, grade=None):
-        """Structured mesh, target size h in plan and hz (default h) vertically.  With magnets and
-        grade > 0, elements are graded (smallest h/grade) towards the magnets' inner edges, where the
-        thin plate is effectively clamped along a re-entrant corner (a bending singularity that
-        otherwise limits the convergence of a uniform mesh to about O(h))."""
-        hz = h if hz is None else hz
-        grade = GRADE if grade is None else grade
-        graded, h_min = (), None
-        if self.magnets and grade:
-            graded, h_min = (-(self.L / 2 - MAG_SIZE), self.L / 2 - MAG_SIZE), h / grade
-        pl = subdivide(self.plan_lines(), h, graded, h_min)
-        zl = subdivide(self.z_lines(), hz)
-        return Mesh(pl, pl, zl, self.classify)
+        """Structured mesh of `boxes()`, target size h in plan and hz (default h) vertically; with
+        magnets, graded towards their inner edges (BoxSolid.mesh)."""
+        return self.solid().mesh(h, hz, grade)
 
     def closed_form_mass_kg(self):
         """Exact solid mass: plate + rib union (crossings once) + magnets, magnets replacing the rib
@@ -269,6 +458,84 @@ class Stage:
             v_al -= 4 * fp_rib * min(MAG_T, h_r)
             m += 4 * MAG_SIZE * MAG_SIZE * MAG_T * rho_m
         return (m + v_al * rho_al) * 1000.0
+
+
+# ----------------------------------------------------------------------------------------------
+# a general stage (issue 28): rectangular plate, straight ribs anywhere, blocks anywhere
+# ----------------------------------------------------------------------------------------------
+class Layout:
+    """Plate lx x ly x t_plate centred on the origin, top face z = 0; straight ribs under it, each
+    {"axis": "x" or "y" (the direction it runs), "centre": mm across, "width", "height", optional
+    "extent": (from, to) mm along it, default edge to edge}; blocks under it, each {"centre": (x, y),
+    "size": (sx, sy, sz), "material"}.  Where members overlap: plate, then blocks, then ribs (a block
+    replaces the rib volume it overlaps, a rib deeper than the block continues below it), crossings
+    once.  `solid()` gives the disjoint boxes; `closed_form_mass_kg` is inclusion-exclusion over the
+    members, independent of the grid."""
+
+    def __init__(self, name, lx, ly, t_plate, ribs=(), blocks=(), material=AL6061):
+        self.name, self.lx, self.ly, self.t_plate = name, float(lx), float(ly), float(t_plate)
+        self.ribs, self.blocks, self.material = list(ribs), list(blocks), material
+        if min(self.lx, self.ly, self.t_plate) <= 0:
+            raise ValueError("%s: plate %s x %s x %s mm" % (name, lx, ly, t_plate))
+        self._members = self._build_members()
+
+    def describe(self):
+        """Plain data of the layout (stored next to its boxes in reference.json)."""
+        return {"plate_mm": [self.lx, self.ly, self.t_plate], "plate_material": self.material[0],
+                "ribs": [dict(r, extent=list(r.get("extent") or self._full(r))) for r in self.ribs],
+                "blocks": [{"centre_mm": list(b["centre"]), "size_mm": list(b["size"]),
+                            "material": b["material"][0]} for b in self.blocks]}
+
+    def _full(self, rib):
+        half = (self.lx if rib["axis"] == "x" else self.ly) / 2
+        return (-half, half)
+
+    def members(self):
+        """[(lo, hi, material)] in priority order: plate, blocks, ribs."""
+        return self._members
+
+    def _build_members(self):
+        t = self.t_plate
+        out = [((-self.lx / 2, -self.ly / 2, -t), (self.lx / 2, self.ly / 2, 0.0), self.material)]
+        for b in self.blocks:
+            (cx, cy), (sx, sy, sz) = b["centre"], b["size"]
+            out.append(((cx - sx / 2, cy - sy / 2, -t - sz), (cx + sx / 2, cy + sy / 2, -t), b["material"]))
+        for r in self.ribs:
+            a, b = r.get("extent") or self._full(r)
+            c, w, h = r["centre"], r["width"], r["height"]
+            if r["axis"] == "x":
+                lo, hi = (a, c - w / 2, -t - h), (b, c + w / 2, -t)
+            elif r["axis"] == "y":
+                lo, hi = (c - w / 2, a, -t - h), (c + w / 2, b, -t)
+            else:
+                raise ValueError("%s: rib axis %r, expected x or y" % (self.name, r["axis"]))
+            out.append((lo, hi, self.material))
+        for lo, hi, _ in out:
+            if not (all(h > l for l, h in zip(lo, hi)) and -self.lx / 2 <= lo[0] and hi[0] <= self.lx / 2
+                    and -self.ly / 2 <= lo[1] and hi[1] <= self.ly / 2):
+                raise ValueError("%s: member %s..%s empty or outside the plate" % (self.name, lo, hi))
+        return out
+
+    def classify(self, x, y, z):
+        for lo, hi, m in self.members():
+            if all(l < v < h for l, v, h in zip(lo, (x, y, z), hi)):
+                return m
+        return None
+
+    def solid(self):
+        ms = self.members()
+        lines = [dedupe([m[0][d] for m in ms] + [m[1][d] for m in ms]) for d in range(3)]
+        return BoxSolid(merge_cells(lines[0], lines[1], lines[2], self.classify), self.name)
+
+    def closed_form_mass_kg(self):
+        """Each member's volume minus its overlap with the members before it (inclusion-exclusion)."""
+        ms = self.members()
+        total = 0.0
+        for n, (lo, hi, m) in enumerate(ms):
+            over = [box_intersection((lo, hi), p[:2]) for p in ms[:n]]
+            v = box_volume(lo, hi) - union_volume([b for b in over if b is not None])
+            total += v * m[3]
+        return total * 1000.0
 
 
 def measure_union(ivs):
