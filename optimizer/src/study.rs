@@ -1,15 +1,13 @@
 //! `optimizer study`: the paper's two case studies end to end (DESIGN.md section 9, paper Tables
 //! 3-4). A study is a pair of specs, a baseline and a proposed design; each runs through the
-//! sequential chain ([`chain`]), then the pair is compared: weight reduction, bandwidths,
+//! sequential chain ([`crate::chain`]), then the pair is compared: weight reduction, bandwidths,
 //! robustness, the paper's claims checked on our FE, and a Markdown report next to the paper's
 //! table.
 
-pub mod chain;
 mod report;
 
-pub use chain::{
-    design_chain, run_design_chain, AnalyzedStarts, ChainOptions, ChainOverrides, ChainRun,
-    ChannelResult, DesignResult,
+use crate::chain::{
+    design_chain, AnalyzedStarts, ChainOptions, ChainOverrides, ChainRun, DesignResult,
 };
 
 use crate::pictures::control::plot_loop_gains;
@@ -480,9 +478,9 @@ fn study_design(role: &str, spec: &Spec, spec_path: &Path, run: &ChainRun) -> Re
     let (flexible_coupling, limiting_mode) = stage_codesign::flexible_coupling(&run.model);
     let theta = stage_fe::spec::ThetaP::from_array(result.theta_mm);
     let magnet_mass_kg = stage_fe::StageGeometry::new(spec, &theta)?
-        .magnets
+        .blocks
         .iter()
-        .map(|m| m.size_m().iter().product::<f64>() * m.material.rho_kg_m3)
+        .map(|m| m.mass_kg())
         .sum();
     Ok(StudyDesign {
         result,
