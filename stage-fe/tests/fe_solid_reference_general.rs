@@ -10,9 +10,15 @@
 //! are committed in `tests/fixtures/solid-reference/reference.json`. The same designs written in the
 //! spec's general form (`[geometry] family = "layout"`) are `tests/fixtures/solid-reference/layouts/`.
 //!
-//! Requirement (issue 28, deliverable 7): mass exact, first 6 flexible modes within 2%.
+//! Requirement (issue 28, deliverable 7): mass exact, first 6 flexible modes within 2%. Run time:
+//! four FE analyses at the default 4 mm mesh (70k-130k DOFs, three of them whole models: no mirror
+//! symmetry), about 13 s of CPU.
 
 use serde_json::Value;
+use stage_fe::{Layout, ModalAnalyzer, SolidBox, Spec};
+
+const TOLERANCE: f64 = 0.02;
+const CHECKED_MODES: usize = 6;
 
 fn reference() -> Value {
     let path = concat!(
@@ -32,43 +38,73 @@ fn general_designs(reference: &Value) -> Vec<&Value> {
         .collect()
 }
 
-/// One box of a stage-geometry-boxes/1 document.
-struct SolidBox {
-    min_mm: [f64; 3],
-    max_mm: [f64; 3],
-    rho_kg_m3: f64,
-}
-
-impl SolidBox {
-    fn volume_m3(&self) -> f64 {
-        (0..3)
-            .map(|k| (self.max_mm[k] - self.min_mm[k]) * 1e-3)
-            .product()
-    }
-}
-
-fn corner(v: &Value) -> [f64; 3] {
-    let a: Vec<f64> = v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
-    a.try_into().unwrap()
-}
-
 fn boxes(geometry: &Value) -> Vec<SolidBox> {
     assert_eq!(geometry["format"], "stage-geometry-boxes/1");
     assert_eq!(geometry["units"], "mm");
-    geometry["boxes"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|b| SolidBox {
-            min_mm: corner(&b["min_mm"]),
-            max_mm: corner(&b["max_mm"]),
-            rho_kg_m3: b["rho_kg_m3"].as_f64().unwrap(),
-        })
-        .collect()
+    serde_json::from_value(geometry["boxes"].clone()).unwrap()
+}
+
+fn volume_m3(b: &SolidBox) -> f64 {
+    (0..3).map(|k| (b.max_mm[k] - b.min_mm[k]) * 1e-3).product()
 }
 
 fn overlap(a: &SolidBox, b: &SolidBox) -> bool {
     (0..3).all(|k| a.min_mm[k].max(b.min_mm[k]) < a.max_mm[k].min(b.max_mm[k]))
+}
+
+fn layout_spec(name: &str) -> Spec {
+    Spec::load(format!(
+        "{}/tests/fixtures/solid-reference/layouts/{name}.toml",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap_or_else(|e| panic!("{name}: {e:#}"))
+}
+
+/// Density, E and nu of what fills the point `p` (mm), or None outside the solid.
+fn occupant(bs: &[SolidBox], p: [f64; 3]) -> Option<[f64; 3]> {
+    bs.iter()
+        .find(|b| (0..3).all(|k| b.min_mm[k] < p[k] && p[k] < b.max_mm[k]))
+        .map(|b| [b.rho_kg_m3, b.e_pa, b.nu])
+}
+
+/// The faces of both box sets along axis `k`.
+fn lines(a: &[SolidBox], b: &[SolidBox], k: usize) -> Vec<f64> {
+    let mut v: Vec<f64> = a
+        .iter()
+        .chain(b)
+        .flat_map(|x| [x.min_mm[k], x.max_mm[k]])
+        .collect();
+    v.sort_by(f64::total_cmp);
+    v.dedup_by(|x, y| (*x - *y).abs() < 1e-9);
+    v
+}
+
+/// Both box sets fill the same space with the same materials: compared at the centre of every
+/// cell of the grid of both sets' faces (so a difference anywhere shows in some cell).
+fn assert_same_solid(name: &str, ours: &[SolidBox], solid: &[SolidBox]) {
+    let [xs, ys, zs] = [0, 1, 2].map(|k| lines(ours, solid, k));
+    let mid = |v: &[f64], i: usize| 0.5 * (v[i] + v[i + 1]);
+    for i in 0..xs.len() - 1 {
+        for j in 0..ys.len() - 1 {
+            for k in 0..zs.len() - 1 {
+                let p = [mid(&xs, i), mid(&ys, j), mid(&zs, k)];
+                let (a, b) = (occupant(ours, p), occupant(solid, p));
+                let same = match (a, b) {
+                    (None, None) => true,
+                    (Some(a), Some(b)) => (0..3).all(|n| (a[n] - b[n]).abs() <= 1e-9 * b[n].abs()),
+                    _ => false,
+                };
+                assert!(
+                    same,
+                    "{name}: at {p:?} mm the spec has {a:?}, the reference {b:?} (rho, E, nu)"
+                );
+            }
+        }
+    }
+}
+
+fn closed_form_kg(d: &Value) -> f64 {
+    d["mass_kg"]["closed_form"].as_f64().unwrap()
 }
 
 /// The committed solids are what the generator meshed: disjoint boxes whose mass is the closed
@@ -86,8 +122,8 @@ fn the_committed_boxes_carry_the_reference_mass() {
                 assert!(!overlap(a, b), "{name}: boxes {i} and {j} overlap");
             }
         }
-        let mass_kg: f64 = bs.iter().map(|b| b.rho_kg_m3 * b.volume_m3()).sum();
-        let closed = d["mass_kg"]["closed_form"].as_f64().unwrap();
+        let mass_kg: f64 = bs.iter().map(|b| b.rho_kg_m3 * volume_m3(b)).sum();
+        let closed = closed_form_kg(d);
         let mesh = d["mass_kg"]["mesh"].as_f64().unwrap();
         assert!(
             (mass_kg - closed).abs() < 1e-9 * closed && (mesh - closed).abs() < 1e-9 * closed,
@@ -101,4 +137,69 @@ fn the_committed_boxes_carry_the_reference_mass() {
             assert!((ccx / closed - 1.0).abs() < 1e-5, "{name}: ccx {ccx} kg");
         }
     }
+}
+
+/// Each design written in the spec's general form (named variables, ribs with their own heights
+/// and extents, blocks of their own material) instantiates to exactly the reference's solid.
+#[test]
+fn the_layout_specs_build_the_reference_solids() {
+    let reference = reference();
+    for d in general_designs(&reference) {
+        let name = d["name"].as_str().unwrap();
+        let layout = Layout::of_spec(&layout_spec(name)).unwrap();
+        let geometry = layout.instantiate(&layout.initial_mm).unwrap();
+        assert_same_solid(name, &geometry.solid_boxes(), &boxes(&d["boxes"]));
+        let mass_kg = geometry.mass_properties().mass_kg;
+        let closed = closed_form_kg(d);
+        assert!(
+            (mass_kg - closed).abs() < 1e-9 * closed,
+            "{name}: spec's closed-form mass {mass_kg} kg vs the reference's {closed} kg"
+        );
+    }
+}
+
+/// Our FE at the spec's default mesh against CalculiX: FE mass = closed form (1e-9), first 6
+/// flexible modes within 2%.
+#[test]
+fn general_stages_match_the_calculix_solid_within_2_percent() {
+    let reference = reference();
+    let mut failures = Vec::new();
+    let mut worst: f64 = 0.0;
+    for d in general_designs(&reference) {
+        let name = d["name"].as_str().unwrap();
+        let spec = layout_spec(name);
+        let initial = Layout::of_spec(&spec).unwrap().initial_mm;
+        let a = ModalAnalyzer::new(&spec)
+            .analyze_design(&initial, None)
+            .unwrap();
+        let closed = closed_form_kg(d);
+        assert!(
+            (a.fe_mass_kg - closed).abs() < 1e-9 * closed,
+            "{name}: FE mass {} kg vs closed form {closed} kg",
+            a.fe_mass_kg
+        );
+        let solid: Vec<f64> = serde_json::from_value(d["flexible_hz"].clone()).unwrap();
+        let errors: Vec<f64> = (0..CHECKED_MODES)
+            .map(|i| a.flexible_hz[i] / solid[i] - 1.0)
+            .collect();
+        let round = |v: &[f64], scale: f64| -> Vec<f64> {
+            v.iter().map(|f| (f * scale).round() / scale).collect()
+        };
+        println!(
+            "{name:<22} {:?} model, {} DOFs  ours {:?}  solid {:?}  error % {:?}",
+            a.model,
+            a.dofs,
+            round(&a.flexible_hz[..CHECKED_MODES], 10.0),
+            round(&solid[..CHECKED_MODES], 10.0),
+            round(&errors.iter().map(|e| 100.0 * e).collect::<Vec<_>>(), 100.0)
+        );
+        for (i, e) in errors.iter().enumerate() {
+            worst = worst.max(e.abs());
+            if e.abs() > TOLERANCE {
+                failures.push(format!("{name} mode {}: {:+.2}%", i + 1, 100.0 * e));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "beyond 2%: {failures:?}");
+    println!("worst error {:.2}%", 100.0 * worst);
 }
