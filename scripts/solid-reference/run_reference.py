@@ -296,12 +296,14 @@ def write_json(done, out):
 
 
 def geometry_design(path, name=None):
-    """A design read from a stage-geometry-boxes/1 file (`optimizer modes --geometry FILE.json`)."""
+    """A design read from a geometry file (`optimizer modes --geometry FILE.json`): (name, solid,
+    closed-form mass = the file's `mass_kg`, the exporter's own closed form, else the boxes')."""
     with open(path) as f:
-        solid = ss.BoxSolid.from_json(json.load(f))
+        data = json.load(f)
+    solid = ss.BoxSolid.from_json(data)
     name = name or solid.name
     solid.name = name
-    return name, solid
+    return name, solid, data.get("mass_kg", solid.mass_kg())
 
 
 def main():
@@ -322,9 +324,9 @@ def main():
                                                    not args.no_cache, layout=g.describe())))
     for spec in args.geometry:
         name, _, path = spec.rpartition("=")
-        name, solid = geometry_design(path, name or None)
-        jobs.append((name, lambda n=name, s=solid, p=path: solve_solid(
-            n, s, s.mass_kg(), args.h, log, not args.no_cache, source=os.path.relpath(p, ROOT))))
+        name, solid, cf = geometry_design(path, name or None)
+        jobs.append((name, lambda n=name, s=solid, c=cf, p=path: solve_solid(
+            n, s, c, args.h, log, not args.no_cache, source=os.path.relpath(os.path.abspath(p), ROOT))))
     if args.only:
         want = args.only.split(",")
         unknown = set(want) - {j[0] for j in jobs}

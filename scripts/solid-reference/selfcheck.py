@@ -75,6 +75,15 @@ def check_general_designs():
             list(m2.elements.values()) == list(m.elements.values()) and \
             all(abs(a / b - 1) < 1e-12 for p, q in zip(*props) for a, b in zip(p, q))
         check(same, "boxes %-22s JSON export read back gives the same mesh (%d boxes)" % (g.name, len(solid.boxes)))
+    # a file as `optimizer modes --geometry` writes it (no "format" key, faces with rounding noise)
+    path = os.path.join(rr.ROOT, "stage-fe", "tests", "fixtures", "solid-reference", "layouts", "ref-uneven.boxes.json")
+    with open(path) as f:
+        data = json.load(f)
+    solid = ss.BoxSolid.from_json(data)
+    m = solid.mesh(15.0)
+    check(abs(m.mass_kg() - data["mass_kg"]) <= 1e-9 * data["mass_kg"],
+          "geometry file %s: mesh %.9f kg, the exporter's closed form %.9f kg" % (
+              os.path.basename(path), m.mass_kg(), data["mass_kg"]))
     lo, hi = (0.0, 0.0, 0.0), (1.0, 1.0, 1.0)
     for bad_boxes, why in (([(lo, hi, ss.AL6061), ((0.5, 0.0, 0.0), (2.0, 1.0, 1.0), ss.AL6061)], "overlap"),
                            ([(hi, lo, ss.AL6061)], "not below")):

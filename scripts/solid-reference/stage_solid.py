@@ -284,24 +284,36 @@ class BoxSolid:
         self.lines = [dedupe([c[0][d] for c in self.boxes] + [c[1][d] for c in self.boxes]) for d in range(3)]
         self._cell_material = {}
         for lo, hi, m in self.boxes:
-            rng = [range(self.lines[d].index(lo[d]), self.lines[d].index(hi[d])) for d in range(3)]
+            rng = [range(self._line_index(d, lo[d]), self._line_index(d, hi[d])) for d in range(3)]
             for i in rng[0]:
                 for j in rng[1]:
                     for k in rng[2]:
                         self._cell_material[i, j, k] = m
 
+    def _line_index(self, d, v, tol=1e-9):
+        """Index of the grid line at v along axis d (faces written with rounding noise, e.g.
+        -13.000000000000002 next to -13.0, are one line: `dedupe` merged them)."""
+        i = bisect.bisect_left(self.lines[d], v - tol)
+        if i == len(self.lines[d]) or abs(self.lines[d][i] - v) > tol:
+            raise ValueError("%s: no grid line at %r" % (self.name, v))
+        return i
+
     @classmethod
     def from_json(cls, data):
-        """From a stage-geometry-boxes/1 document (dict); SI material data -> deck units."""
-        if data.get("format") != BOXES_FORMAT:
+        """From a geometry document (dict) as `optimizer modes --geometry` writes it: "boxes"
+        (min_mm, max_mm, material, rho_kg_m3, e_pa, nu), "units" mm, optionally "format"
+        (stage-geometry-boxes/1), "name" or "spec", "mass_kg"; SI material data -> deck units."""
+        if data.get("format", BOXES_FORMAT) != BOXES_FORMAT:
             raise ValueError("geometry format %r, expected %r" % (data.get("format"), BOXES_FORMAT))
-        if data.get("units", "mm") != "mm":
-            raise ValueError("geometry units %r, expected mm" % data.get("units"))
+        if data.get("units") != "mm":
+            raise ValueError("geometry units %r, expected \"mm\"" % data.get("units"))
+        if not isinstance(data.get("boxes"), list):
+            raise ValueError("geometry has no \"boxes\" list")
         boxes = []
         for b in data["boxes"]:
             mat = (ccx_material_name(b["material"]), b["e_pa"] / 1e6, b["nu"], b["rho_kg_m3"] * 1e-12)
             boxes.append((b["min_mm"], b["max_mm"], mat))
-        return cls(boxes, data.get("name", "solid"))
+        return cls(boxes, data.get("name") or data.get("spec") or "solid")
 
     def to_json(self, labels=None):
         """The stage-geometry-boxes/1 document; `labels` maps ccx material names to their labels."""
@@ -312,7 +324,7 @@ class BoxSolid:
                         "material": labels.get(name, name), "rho_kg_m3": round(rho * 1e12, 9),
                         "e_pa": round(e_mpa * 1e6, 3), "nu": nu})
         return {"format": BOXES_FORMAT, "name": self.name, "units": "mm", "top_z_mm": self.lines[2][-1],
-                "boxes": out}
+                "mass_kg": round(self.mass_kg(), 12), "boxes": out}
 
     def classify(self, x, y, z):
         idx = []
