@@ -32,6 +32,7 @@ H_REF = 7.7          # reference mesh target element size (mm), in-plane and ver
 REFINE = 1.3         # the check mesh is REFINE x coarser in every direction (h = 10 mm)
 TOL = 0.003          # target max |relative change| on the first 6 flexible modes
 H_MIN = 3.0          # never refine below this (run time)
+H_MIN_MM = [H_MIN]   # the limit in force (--h-min)
 
 NAMED = [
     ("case2_baseline_opt", [3.216, 2.722, 91.264, 2.722, 29.857], True),
@@ -194,7 +195,7 @@ def converge(name, solid, key, cf, h_ref, log, use_cache=True):
         log("  %-22s h=%.3g: %d el, %d dof, %.0fs%s, f1..6 %s, max|change| first 6 = %.3f%%" % (
             name, h, ref["elements"], ref["dof"], ref["run_seconds"], " (cached)" if ref.get("cached") else "",
             ref["flexible_hz"][:6], 100 * worst6))
-        if worst6 <= TOL or h / REFINE < H_MIN:
+        if worst6 <= TOL or h / REFINE < H_MIN_MM[0]:
             break
         history.append({"h_mm": coarse["h_mm"], "flexible_hz": coarse["flexible_hz"]})
         coarse, h = ref, h / REFINE
@@ -315,7 +316,11 @@ def main():
     ap.add_argument("--no-cache", action="store_true", help="do not reuse per-mesh results from out/")
     ap.add_argument("--geometry", action="append", default=[], metavar="NAME=FILE.json",
                     help="also solve the solid of a stage-geometry-boxes/1 file under NAME (repeatable)")
+    ap.add_argument("--h-min", type=float, default=H_MIN,
+                    help="never refine below this mesh size (mm); a design stopped by it is recorded "
+                         "with converged = false")
     args = ap.parse_args()
+    H_MIN_MM[0] = args.h_min
     # (name, thunk returning the entry)
     jobs = [(name, lambda n=name, t=theta, m=magnets: solve_design(n, t, m, args.h, log, not args.no_cache))
             for name, theta, magnets in all_designs()]

@@ -52,9 +52,18 @@ fn overlap(a: &SolidBox, b: &SolidBox) -> bool {
     (0..3).all(|k| a.min_mm[k].max(b.min_mm[k]) < a.max_mm[k].min(b.max_mm[k]))
 }
 
-fn layout_spec(name: &str) -> Spec {
+/// The design's spec in the general form: the generator's own layouts are
+/// `solid-reference/layouts/<name>.toml`; a design read from a geometry file (`source`, what
+/// `optimizer modes --geometry` wrote) comes from the spec `layout/<name>.toml` it was exported from.
+fn layout_spec(d: &Value) -> Spec {
+    let name = d["name"].as_str().unwrap();
+    let dir = if d.get("source").is_some() {
+        "layout"
+    } else {
+        "solid-reference/layouts"
+    };
     Spec::load(format!(
-        "{}/tests/fixtures/solid-reference/layouts/{name}.toml",
+        "{}/tests/fixtures/{dir}/{name}.toml",
         env!("CARGO_MANIFEST_DIR")
     ))
     .unwrap_or_else(|e| panic!("{name}: {e:#}"))
@@ -146,7 +155,7 @@ fn the_layout_specs_build_the_reference_solids() {
     let reference = reference();
     for d in general_designs(&reference) {
         let name = d["name"].as_str().unwrap();
-        let layout = Layout::of_spec(&layout_spec(name)).unwrap();
+        let layout = Layout::of_spec(&layout_spec(d)).unwrap();
         let geometry = layout.instantiate(&layout.initial_mm).unwrap();
         assert_same_solid(name, &geometry.solid_boxes(), &boxes(&d["boxes"]));
         let mass_kg = geometry.mass_properties().mass_kg;
@@ -167,7 +176,7 @@ fn general_stages_match_the_calculix_solid_within_2_percent() {
     let mut worst: f64 = 0.0;
     for d in general_designs(&reference) {
         let name = d["name"].as_str().unwrap();
-        let spec = layout_spec(name);
+        let spec = layout_spec(d);
         let initial = Layout::of_spec(&spec).unwrap().initial_mm;
         let a = ModalAnalyzer::new(&spec)
             .analyze_design(&initial, None)
