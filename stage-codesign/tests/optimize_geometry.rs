@@ -168,7 +168,7 @@ fn a_budget_stop_names_every_violated_constraint() {
     let opt = s.optimization.as_mut().unwrap();
     opt.f_low_hz = Some(5.0);
     opt.f_high_hz = 20000.0;
-    opt.max_evaluations = 1;
+    opt.max_evaluations = 2;
     let err = optimize_geometry(&s, sparse_solver, &settings(&s, Method::Slp)).unwrap_err();
     let OptimizeError::BudgetExhausted {
         used,
@@ -179,14 +179,14 @@ fn a_budget_stop_names_every_violated_constraint() {
     else {
         panic!("expected a budget stop: {err}");
     };
-    assert_eq!((*used, *budget), (1, 1));
-    assert_eq!(violations.len(), 2);
+    assert_eq!((*used, *budget), (2, 2));
+    // f_1 <= 5 Hz, f_2 and f_3 >= 20000 Hz: all three missed, all three named.
+    assert_eq!(violations.len(), 3);
     let text = err.to_string();
-    assert!(text.starts_with("1 of 1 FE evaluations used"), "{text}");
-    assert!(
-        text.contains("f_1 <= 5 Hz by") && text.contains("f_2 >= 20000 Hz by"),
-        "{text}"
-    );
+    assert!(text.starts_with("2 of 2 FE evaluations used"), "{text}");
+    for c in ["f_1 <= 5 Hz by", "f_2 >= 20000 Hz by", "f_3 >= 20000 Hz by"] {
+        assert!(text.contains(c), "{c}: {text}");
+    }
     assert!(
         text.contains("raise --max-evaluations") && !text.contains("infeasible"),
         "{text}"
