@@ -15,7 +15,8 @@
 //! symmetry), about 13 s of CPU.
 
 use serde_json::Value;
-use stage_fe::{Layout, ModalAnalyzer, SolidBox, Spec};
+use stage_fe::{Layout, LayoutInstance, ModalAnalyzer, SolidBox};
+use stage_spec::Spec;
 
 const TOLERANCE: f64 = 0.02;
 const CHECKED_MODES: usize = 6;
