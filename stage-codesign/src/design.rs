@@ -6,7 +6,7 @@
 use crate::control::ControlReport;
 use crate::reduced::{matrix_to_rows, ReducedModel};
 use anyhow::Context;
-use fmu_stage::design_point::{Controller, DesignPoint, Provenance, SCHEMA};
+use design_point::{Controller, DesignPoint, Provenance, SCHEMA};
 use stage_files::write_atomically;
 use std::path::Path;
 
@@ -57,7 +57,7 @@ mod tests {
     use super::*;
     use crate::control::{design_controllers, evaluate_design_point, ControlSettings};
     use crate::fixtures::synthetic_model;
-    use stage_fe::DEFAULT_SAMPLE_TIME_S;
+    use stage_spec::DEFAULT_SAMPLE_TIME_S;
 
     #[test]
     fn designed_point_validates_round_trips_and_re_evaluates_identically() {

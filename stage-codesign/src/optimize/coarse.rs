@@ -21,7 +21,7 @@ pub(super) const COARSE_MIN_ELEMENTS_ACROSS: f64 = 20.0;
 /// The mesh of the coarse phase: elements twice the size, half the elements over the rib height
 /// (rounded up); None when that mesh would have fewer than `COARSE_MIN_ELEMENTS_ACROSS` (20)
 /// elements across the plate (too coarse to lead the way).
-pub fn coarse_mesh(spec: &Spec) -> Option<stage_fe::spec::MeshSpec> {
+pub fn coarse_mesh(spec: &Spec) -> Option<stage_spec::MeshSpec> {
     let mut mesh = spec.mesh.clone();
     mesh.element_size_mm *= 2.0;
     mesh.min_rib_height_elements = mesh.min_rib_height_elements.div_ceil(2);
