@@ -30,6 +30,9 @@ mod conic;
 pub mod control;
 mod coupling;
 mod design;
+/// Synthetic modal data for tests, behind the `fixtures` feature (downstream crates enable it in
+/// their dev-dependencies); not part of the API.
+#[cfg(any(test, feature = "fixtures"))]
 #[doc(hidden)]
 pub mod fixtures;
 mod optimize;

@@ -13,6 +13,7 @@
 
 mod relaxation;
 pub mod rerank;
+#[cfg(any(test, feature = "fixtures"))]
 pub(crate) mod synthetic;
 
 use crate::shapes::ShapeMatrix;
