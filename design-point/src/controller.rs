@@ -76,7 +76,7 @@ pub fn response(ctrl: &Controller, s: (f64, f64)) -> (f64, f64) {
 
 /// Tustin (bilinear) discretization with sample time `dt_s`:
 /// Ad = (I - A dt/2)^-1 (I + A dt/2), Bd = (I - A dt/2)^-1 B dt, Cd = C (I - A dt/2)^-1,
-/// Dd = D + C (I - A dt/2)^-1 B dt/2. The discrete system maps e[k] -> u[k] (direct feedthrough Dd).
+/// Dd = D + C (I - A dt/2)^-1 B dt/2. The discrete system maps `e[k] -> u[k]` (direct feedthrough Dd).
 pub fn tustin(ss: &SisoSs, dt_s: f64) -> SisoSs {
     let n = ss.order();
     let h = 0.5 * dt_s;

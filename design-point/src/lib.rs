@@ -38,7 +38,7 @@ pub const MAX_SAMPLE_TIME_S: f64 = 1.0;
 pub const MAX_OMEGA_RAD_S: f64 = 2.0 * std::f64::consts::PI * 1e7;
 /// Largest modal damping ratio (structural modes have a few percent; 10 is heavily overdamped).
 pub const MAX_ZETA: f64 = 10.0;
-/// The channels of the rigid-body modes, by name (the FMU's setpoint.<name> / position.<name>).
+/// The channels of the rigid-body modes, by name (the FMU's `setpoint.<name>` / `position.<name>`).
 pub const RIGID_CHANNEL_NAMES: [&str; 3] = ["z", "theta_x", "theta_y"];
 
 /// One stage design in closed loop.

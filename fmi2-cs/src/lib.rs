@@ -3,12 +3,12 @@
 //! unmangled `extern "C"` functions; each forwards to the generic function of the same name here
 //! (callable directly from Rust tests as `fmi2DoStep::<MyModel>(...)`).
 //!
-//! Files: the C ABI is `fmi2-abi`'s (re-exported); [`state`] the state machine and the masks of
-//! allowed states; [`instance`] the instance data, logging, argument checks and `guarded`;
-//! [`resource`] the resource URI; this file the 34 entry points in the standard's order.
+//! Files: the C ABI is `fmi2-abi`'s (re-exported); `state` the state machine and the masks of
+//! allowed states; `instance` the instance data, logging, argument checks and `guarded`;
+//! `resource` the resource URI; this file the 34 entry points in the standard's order.
 //!
 //! Structure (after the Reference-FMUs' `fmi2Functions.c`): every instance function goes through
-//! [`guarded`], which rejects a NULL instance, checks the FMI state machine against the function's
+//! `guarded`, which rejects a NULL instance, checks the FMI state machine against the function's
 //! mask of allowed states (an illegal call logs "illegal call sequence" and returns fmi2Error),
 //! catches panics (a panic becomes fmi2Fatal with a log line, never an unwind into C) and turns
 //! errors into a log line + fmi2Error + the error state. All log output goes through

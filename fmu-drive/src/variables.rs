@@ -1,6 +1,6 @@
 //! The drive FMU's variables: the single source of names, value references (= position in
 //! [`variables`]), units and causalities, read by the model's get/set and by
-//! [`model_description`].
+//! [`model_description()`].
 
 use crate::parameters::DriveParameters;
 use model_description as md;

@@ -1,5 +1,5 @@
 //! The FMU's variable table, built from a design point. It is the single source of the variable
-//! names, value references, units and causalities: [`model_description`] (what the exporter writes)
+//! names, value references, units and causalities: [`model_description()`] (what the exporter writes)
 //! and the binary's `fmi2Get*/fmi2Set*` (what the value references mean) both read it.
 
 use design_point::DesignPoint;
@@ -36,7 +36,7 @@ pub enum Role {
     ForceCmd(usize),
     /// setpoint - position of channel i (physical unit), output.
     Error(usize),
-    /// Vertical velocity at actuator i, sum_k b[k][i] q_k' (m/s), output: the back-EMF input of
+    /// Vertical velocity at actuator i, `sum_k b[k][i] q_k'` (m/s), output: the back-EMF input of
     /// a motor model driving the stage through `force_ext`.
     Velocity(usize),
 }

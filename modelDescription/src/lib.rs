@@ -1,4 +1,4 @@
-//! FMI 2.0 `modelDescription.xml` as plain Rust types: [`write`] produces the XML (elements in
+//! FMI 2.0 `modelDescription.xml` as plain Rust types: [`write()`] produces the XML (elements in
 //! XSD order), [`read`] parses it back, [`ModelDescription::validate`] runs the semantic checks of
 //! the FMI 2.0 standard (section 2.2) that a schema cannot express.
 //!

@@ -3,7 +3,7 @@
 //! - [`fmi_host::ssp`]: `SystemStructure.ssd` as plain data (read and written),
 //! - [`fmi_host::System`]: the fixed-step Jacobi / Gauss-Seidel master over the libloading importer,
 //! - [`example`]: the ready stage + one-drive-per-actuator system of `optimizer cosim --example`,
-//! - [`reference`]: the monolithic linear reference the co-simulation converges to.
+//! - [`reference`](mod@reference): the monolithic linear reference the co-simulation converges to.
 
 pub mod example;
 pub mod reference;

@@ -10,7 +10,7 @@
 //! parallel threads (`jobs`) and split over Slurm array tasks ([`plan::Shard`]); one chain can
 //! also be cut into contiguous omega_high segments (`segments`), each warm-started along itself
 //! from a cold start at its first point, so one chain spreads over tasks too; [`merge`] combines
-//! the task directories and reports what is missing ([`report`]).
+//! the task directories and reports what is missing (`report`).
 
 pub mod plan;
 pub(crate) mod plots;
@@ -160,7 +160,7 @@ pub struct SweepSummary {
     pub computed: usize,
     pub seconds: f64,
     pub pictures: Vec<PathBuf>,
-    /// The design the tool picks from the sweep ([`select`]), also in `DIR/selection.json`.
+    /// The design the tool picks from the sweep (`select`), also in `DIR/selection.json`.
     pub selection: select::SweepSelection,
 }
 
