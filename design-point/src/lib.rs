@@ -15,6 +15,15 @@
 //! - [`plant`]: exact ZOH discretization of the modal blocks,
 //! - [`controller`]: the channel controllers' realization, frequency response and Tustin
 //!   discretization.
+//!
+//! ```
+//! use design_point::plant::discretize_mode;
+//! // A rigid mode (omega = 0) is the double integrator: from rest, a unit modal force held over
+//! // dt moves it dt^2/2 and leaves it at speed dt.
+//! let dt_s = 1e-3;
+//! let [q, q_dot] = discretize_mode(0.0, 0.0, dt_s).apply([0.0, 0.0], 1.0);
+//! assert!((q - 0.5 * dt_s * dt_s).abs() < 1e-18 && (q_dot - dt_s).abs() < 1e-15);
+//! ```
 
 use serde::{Deserialize, Serialize};
 
