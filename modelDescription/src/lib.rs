@@ -1,6 +1,8 @@
 //! FMI 2.0 `modelDescription.xml` as plain Rust types: [`write()`] produces the XML (elements in
 //! XSD order), [`read`] parses it back, [`ModelDescription::validate`] runs the semantic checks of
-//! the FMI 2.0 standard (section 2.2) that a schema cannot express.
+//! the FMI 2.0 standard (section 2.2) that a schema cannot express. Every finding names its
+//! [`Rule`]; a rule's [`Severity`] says whether it makes a run unsafe (error) or is a conformance
+//! gap a master runs through (warning, see [`ModelDescription::validate_for_run`]).
 //!
 //! ```
 //! use model_description::*;
@@ -13,7 +15,7 @@ mod check;
 mod naming;
 mod types;
 
-pub use check::{Problem, ValidationError};
+pub use check::{Problem, Rule, Severity, ValidationError};
 pub use naming::is_structured_name;
 pub use types::*;
 
