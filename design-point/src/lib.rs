@@ -15,6 +15,15 @@
 //! - [`plant`]: exact ZOH discretization of the modal blocks,
 //! - [`controller`]: the channel controllers' realization, frequency response and Tustin
 //!   discretization.
+//!
+//! ```
+//! use design_point::plant::discretize_mode;
+//! // A rigid mode (omega = 0) is the double integrator: from rest, a unit modal force held over
+//! // dt moves it dt^2/2 and leaves it at speed dt.
+//! let dt_s = 1e-3;
+//! let [q, q_dot] = discretize_mode(0.0, 0.0, dt_s).apply([0.0, 0.0], 1.0);
+//! assert!((q - 0.5 * dt_s * dt_s).abs() < 1e-18 && (q_dot - dt_s).abs() < 1e-15);
+//! ```
 
 use serde::{Deserialize, Serialize};
 
@@ -38,7 +47,7 @@ pub const MAX_SAMPLE_TIME_S: f64 = 1.0;
 pub const MAX_OMEGA_RAD_S: f64 = 2.0 * std::f64::consts::PI * 1e7;
 /// Largest modal damping ratio (structural modes have a few percent; 10 is heavily overdamped).
 pub const MAX_ZETA: f64 = 10.0;
-/// The channels of the rigid-body modes, by name (the FMU's setpoint.<name> / position.<name>).
+/// The channels of the rigid-body modes, by name (the FMU's `setpoint.<name>` / `position.<name>`).
 pub const RIGID_CHANNEL_NAMES: [&str; 3] = ["z", "theta_x", "theta_y"];
 
 /// One stage design in closed loop.
