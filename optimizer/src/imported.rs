@@ -221,7 +221,13 @@ pub fn run_chain(
         step("FMU export and validation by stepping");
         let path = out_dir.join(format!("{}.fmu", model.name));
         write_fmu(&control.point, &path)?;
-        let report = validate_fmu(&path, &SteppingSettings::default());
+        let report = validate_fmu(
+            &path,
+            &SteppingSettings {
+                mimo_max_sensitivity: model.control.mimo_max_sensitivity,
+                ..SteppingSettings::default()
+            },
+        );
         write_atomically(
             &out_dir.join("validation.json"),
             serde_json::to_string_pretty(&report)?.as_bytes(),
@@ -250,10 +256,7 @@ pub fn control_request<'a>(
         sensors: placement.sensors.selection.points.clone(),
         target_bandwidth_hz: model.control.target_bandwidth_hz,
         reduced: ReducedSettings::for_placement(&model.placement),
-        control: ControlSettings {
-            sample_time_s: model.control.sample_time_s,
-            ..ControlSettings::default()
-        },
+        control: ControlSettings::from_spec(&model.control),
         provenance: Provenance {
             spec: model.provenance(),
             theta_mm: Vec::new(),

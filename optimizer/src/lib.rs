@@ -24,7 +24,7 @@ pub use study::{
     ChainOptions, ChainOverrides, ChainRun, ChannelResult, DesignResult, StudyReport, StudyRequest,
 };
 pub use validation::{
-    run_cli as run_validate_fmu, stepping_check, validate_fmu, ClosedLoop, FmuReport,
+    discrete_loop_check, stepping_check, validate_fmu, ClosedLoop, DiscreteLoopReport, FmuReport,
     SteppingSettings,
 };
 

@@ -11,8 +11,13 @@
 //! The bandwidth search scans w_bw on a log grid and bisects the upper boundary of the highest
 //! feasible grid point (the feasible set need not be an interval: resonances open and close it).
 //! Evaluation beyond the paper: all channels closed at once on the coupled plant (MIMO), and the
-//! sampled-data loop (Tustin controller, ZOH plant, optional one-sample delay).
+//! sampled-data loop (Tustin controller, ZOH plant, optional one-sample delay). What is delivered
+//! must meet the coupled criterion on the sampled loop the FMU runs ([`coupled`], [`backoff`]).
 
+mod backoff;
+mod coupled;
+#[cfg(test)]
+mod coupled_tests;
 mod evaluation;
 mod grid;
 #[cfg(test)]
@@ -25,6 +30,8 @@ mod search;
 mod tests;
 mod tuning;
 
+pub use backoff::*;
+pub use coupled::*;
 pub use evaluation::*;
 pub use grid::*;
 pub use poles::*;
@@ -60,8 +67,11 @@ pub struct ControlSettings {
     pub alpha: f64,
     pub zlp: f64,
     pub rule: TuningRule,
-    /// Robustness limit on ||S||_inf.
+    /// Robustness limit on ||S||_inf of each decoupled channel (the paper's 2).
     pub max_sensitivity: f64,
+    /// Limit on the peak of sigma_max(S(e^{jwT})) of the coupled sampled loop the FMU runs
+    /// (`[control] mimo_max_sensitivity`).
+    pub mimo_max_sensitivity: f64,
     /// Density of the frequency grid of every frequency response.
     pub grid_points_per_decade: usize,
     /// Range and density of the w_bw scan of the bandwidth search.
@@ -77,11 +87,15 @@ pub struct ControlSettings {
     /// Also require the sampled loop (what the FMU runs) to be stable with ||S||_inf <= the limit
     /// during the bandwidth search (the paper's criterion is the continuous loop only).
     pub sampled_robustness: bool,
-    /// When the SISO designs give an unstable MIMO loop (cross-coupling through the uncontrolled
-    /// modes, which each channel's own plant does not see), scale every channel's bandwidth down
-    /// by one common factor until the MIMO loop is stable.
+    /// When the SISO designs' coupled sampled loop misses the criterion (cross-coupling through
+    /// the uncontrolled modes, which each channel's own plant does not see, or the sampling),
+    /// back the bandwidths off until it holds ([`mimo_backoff`]); a design that cannot be made
+    /// to meet it fails.
     pub stabilize_mimo: bool,
 }
+
+/// The default bound on the coupled sampled loop's peak sigma_max(S): the paper's per-channel 2.
+pub const DEFAULT_MIMO_MAX_SENSITIVITY: f64 = 2.0;
 
 impl Default for ControlSettings {
     fn default() -> Self {
@@ -90,6 +104,7 @@ impl Default for ControlSettings {
             zlp: 0.7,
             rule: TuningRule::Design,
             max_sensitivity: 2.0,
+            mimo_max_sensitivity: DEFAULT_MIMO_MAX_SENSITIVITY,
             grid_points_per_decade: 200,
             bandwidth_min_hz: 1.0,
             bandwidth_max_hz: 1000.0,
@@ -104,6 +119,14 @@ impl Default for ControlSettings {
 }
 
 impl ControlSettings {
+    /// The defaults with the spec's `[control]` sample time and MIMO bound.
+    pub fn from_spec(spec: &stage_fe::ControlSpec) -> Self {
+        Self {
+            sample_time_s: spec.sample_time_s,
+            mimo_max_sensitivity: spec.mimo_max_sensitivity,
+            ..Self::default()
+        }
+    }
     pub fn with_alpha(mut self, alpha: f64) -> Self {
         self.alpha = alpha;
         self
@@ -118,6 +141,10 @@ impl ControlSettings {
     }
     pub fn with_max_sensitivity(mut self, limit: f64) -> Self {
         self.max_sensitivity = limit;
+        self
+    }
+    pub fn with_mimo_max_sensitivity(mut self, limit: f64) -> Self {
+        self.mimo_max_sensitivity = limit;
         self
     }
     pub fn with_grid_points_per_decade(mut self, n: usize) -> Self {
@@ -157,6 +184,11 @@ impl ControlSettings {
             self.max_sensitivity > 1.0,
             "max_sensitivity must exceed 1, got {}",
             self.max_sensitivity
+        );
+        ensure!(
+            self.mimo_max_sensitivity > 1.0,
+            "mimo_max_sensitivity must exceed 1, got {}",
+            self.mimo_max_sensitivity
         );
         ensure!(
             self.grid_points_per_decade >= 10,

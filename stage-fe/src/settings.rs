@@ -249,6 +249,9 @@ pub struct ControlSpec {
     pub target_bandwidth_hz: f64,
     /// Controller sample time of the FMU and of the sampled-data evaluation.
     pub sample_time_s: f64,
+    /// Bound on the peak of sigma_max(S(e^{jwT})) of the coupled sampled loop the FMU runs
+    /// (the paper's per-channel ||S||_inf <= 2 carried over to the coupled loop).
+    pub mimo_max_sensitivity: f64,
 }
 
 impl Default for ControlSpec {
@@ -256,6 +259,7 @@ impl Default for ControlSpec {
         Self {
             target_bandwidth_hz: 100.0,
             sample_time_s: DEFAULT_SAMPLE_TIME_S,
+            mimo_max_sensitivity: 2.0,
         }
     }
 }
@@ -275,6 +279,11 @@ impl ControlSpec {
             "control.sample_time_s must be positive and well below 1/target_bandwidth_hz \
              (at least 10 samples per bandwidth period), got {}",
             self.sample_time_s
+        );
+        ensure!(
+            self.mimo_max_sensitivity.is_finite() && self.mimo_max_sensitivity > 1.0,
+            "control.mimo_max_sensitivity must be a number above 1 (a peak sensitivity), got {}",
+            self.mimo_max_sensitivity
         );
         Ok(())
     }

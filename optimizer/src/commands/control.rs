@@ -88,10 +88,7 @@ pub fn run_control_command(
         command.rerank.unwrap_or(DEFAULT_CANDIDATES),
     )?;
     let placement = &found.chosen;
-    let control = ControlSettings {
-        sample_time_s: analyzed.spec.control.sample_time_s,
-        ..ControlSettings::default()
-    };
+    let control = ControlSettings::from_spec(&analyzed.spec.control);
     let name = command
         .spec
         .file_stem()

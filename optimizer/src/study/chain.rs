@@ -206,10 +206,7 @@ pub fn design_chain(
         sensors: placement.sensors.selection.points.clone(),
         target_bandwidth_hz: spec.control.target_bandwidth_hz,
         reduced: ReducedSettings::for_placement(&settings),
-        control: stage_codesign::control::ControlSettings {
-            sample_time_s: spec.control.sample_time_s,
-            ..Default::default()
-        },
+        control: stage_codesign::control::ControlSettings::from_spec(&spec.control),
         provenance: Provenance {
             spec: spec_path.display().to_string(),
             theta_mm: theta.to_array().to_vec(),
@@ -222,7 +219,13 @@ pub fn design_chain(
     step("FMU export and validation by stepping");
     let fmu_name = PathBuf::from(format!("{}.fmu", spec.name));
     write_fmu(&control.point, &out_dir.join(&fmu_name))?;
-    let validation = validate_fmu(&out_dir.join(&fmu_name), &SteppingSettings::default());
+    let validation = validate_fmu(
+        &out_dir.join(&fmu_name),
+        &SteppingSettings {
+            mimo_max_sensitivity: spec.control.mimo_max_sensitivity,
+            ..SteppingSettings::default()
+        },
+    );
     write_atomically(
         &out_dir.join("validation.json"),
         serde_json::to_string_pretty(&validation)?.as_bytes(),

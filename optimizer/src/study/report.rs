@@ -292,24 +292,27 @@ fn extra_metrics(md: &mut String, report: &StudyReport, runs: &[ChainRun]) {
             points(&run.placement.sensors.selection.points),
             d.result.placement_objective
         );
-        let _ =
-            writeln!(
+        let c = &run.control;
+        let _ = writeln!(
             md,
-            "- MIMO loop: {}, peak sigma_max(S) = {:.3} at {:.0} Hz; sampled-data loop (Tustin, \
-             {} s): {}",
-            if d.result.mimo_stable { "stable" } else { "UNSTABLE" },
-            d.result.mimo_max_sensitivity,
-            run.control.mimo_max_sensitivity_hz,
-            run.control.sample_time_s,
-            if d.sampled_mimo_stable { "stable" } else { "UNSTABLE" },
+            "- delivered MIMO loop, continuous: {}, peak sigma_max(S) = {:.3} at {:.1} Hz",
+            if c.mimo_stable { "stable" } else { "UNSTABLE" },
+            c.mimo_max_sensitivity,
+            c.mimo_max_sensitivity_hz,
         );
-        if run.control.mimo_backoff < 1.0 {
+        if let Some(sampled) = &c.sampled_mimo {
             let _ = writeln!(
                 md,
-                "- the SISO designs (each channel's own plant) destabilized the coupled MIMO loop; \
-                 every channel was backed off to {:.3} x its SISO bandwidth",
-                run.control.mimo_backoff
+                "- delivered MIMO loop, sampled (what the FMU runs: ZOH plant, Tustin at {} s): {}; \
+                 bound {}: {}",
+                c.sample_time_s,
+                sampled.describe(),
+                c.mimo_max_sensitivity_bound,
+                if c.mimo_criterion_met { "met" } else { "**NOT met**" }
             );
+        }
+        if let Some(b) = &c.backoff {
+            let _ = writeln!(md, "- {}", b.summary().trim_end().replace('\n', "\n- "));
         }
         for m in &run.control.flexible_modes {
             let _ = writeln!(
@@ -328,15 +331,16 @@ fn extra_metrics(md: &mut String, report: &StudyReport, runs: &[ChainRun]) {
         md.push('\n');
         let _ = writeln!(
             md,
-            "| channel | bandwidth [Hz] | uncapped [Hz] | PM [deg] | GM [dB] | ||S|| | sampled ||S|| | sampled PM [deg] |\n|---|---|---|---|---|---|---|---|"
+            "| channel | bandwidth [Hz] | other 0 dB [Hz] | uncapped [Hz] | PM [deg] | GM [dB] | ||S|| | sampled ||S|| | sampled PM [deg] |\n|---|---|---|---|---|---|---|---|---|"
         );
         let opt = |v: Option<f64>, digits: usize| v.map_or("-".into(), |x| format!("{x:.digits$}"));
         for (name, ch) in &run.control.channels {
             let _ = writeln!(
                 md,
-                "| {name} | {:.1} | {} | {} | {} | {:.3} | {:.3} | {} |",
+                "| {name} | {:.1} | {} | {} | {} | {} | {:.3} | {:.3} | {} |",
                 ch.bandwidth_hz,
-                opt(ch.uncapped_bandwidth_hz, 1),
+                ch.other_crossovers_text(),
+                ch.uncapped_text(),
                 opt(ch.phase_margin_deg, 1),
                 opt(ch.gain_margin_db, 1),
                 ch.max_sensitivity,

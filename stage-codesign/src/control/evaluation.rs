@@ -7,6 +7,8 @@ use super::*;
 pub struct LoopAnalysis {
     pub stable: bool,
     pub margins: LoopMargins,
+    /// Every 0 dB crossing of |L(j w)|, ascending.
+    pub crossovers_rad_s: Vec<f64>,
     pub poles: Vec<Complex<f64>>,
 }
 
@@ -31,6 +33,7 @@ pub fn analyze_channel(
     Ok(LoopAnalysis {
         stable,
         margins: loop_margins(&loop_gain, &grid),
+        crossovers_rad_s: crossovers(&loop_gain, &grid),
         poles,
     })
 }

@@ -226,6 +226,16 @@ pub fn loop_margins(loop_gain: &dyn Fn(f64) -> Complex<f64>, grid: &[f64]) -> Lo
     }
 }
 
+/// Every 0 dB crossing of |L| on the grid (either direction), each bisected, ascending.
+pub fn crossovers(loop_gain: &dyn Fn(f64) -> Complex<f64>, grid: &[f64]) -> Vec<f64> {
+    let above: Vec<bool> = grid.iter().map(|&w| loop_gain(w).norm() > 1.0).collect();
+    let magnitude_minus_one = |w: f64| loop_gain(w).norm() - 1.0;
+    (0..grid.len().saturating_sub(1))
+        .filter(|&i| above[i] != above[i + 1])
+        .map(|i| bisect_root(&magnitude_minus_one, grid[i], grid[i + 1]))
+        .collect()
+}
+
 /// An angular frequency in rad/s as Hz.
 pub fn hz(w_rad_s: f64) -> f64 {
     w_rad_s / (2.0 * PI)

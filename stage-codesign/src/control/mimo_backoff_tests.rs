@@ -46,7 +46,7 @@ fn reference_stable(ctrl: &Controller, settings: &ControlSettings) -> bool {
 }
 
 #[test]
-fn backoff_finds_the_largest_stable_common_factor() {
+fn backoff_meets_the_sampled_mimo_bound_and_not_more() {
     let settings = ControlSettings::default();
     let plant = cross_coupled_plant();
     let target_rad_s = TWO_PI * 100.0;
@@ -65,22 +65,47 @@ fn backoff_finds_the_largest_stable_common_factor() {
     assert!(!mimo_loop_stable(&plant, &controllers).unwrap());
     assert!(!reference_stable(&controllers[0], &settings));
 
-    let factor = mimo_backoff(&plant, &mut controllers, &settings).unwrap();
-    println!("back-off factor {factor}");
-    assert!(factor > MIN_BACKOFF && factor < 1.0, "factor {factor}");
-    assert!(mimo_loop_stable(&plant, &controllers).unwrap());
+    let backoff = mimo_backoff(&plant, &mut controllers, &[true, true], &settings).unwrap();
+    assert!(backoff.met);
+    assert!(!backoff.before.stable, "{:?}", backoff.before);
+    // The cross-coupling mode (300 Hz) forced it: the unstable closed-loop pole it turns into
+    // (236 Hz) is nearest to it.
+    let labels = ["rigid1", "rigid2", "cross1", "cross2"];
+    let (label, f) = nearest_mode(&plant, &labels, backoff.critical_hz).unwrap();
+    assert!(label.starts_with("cross") && f == FLEX_HZ, "{label} {f}");
+    assert!((backoff.critical_hz / FLEX_HZ - 1.0).abs() < 0.25);
+    let after = analyze_sampled_mimo(&plant, &controllers, &settings).unwrap();
+    assert!(
+        after.holds(settings.mimo_max_sensitivity),
+        "{}",
+        after.describe()
+    );
+    // A symmetric plant: the symmetric answer, within the bisection's 1 %.
+    let (f0, f1) = (backoff.factors[0], backoff.factors[1]);
+    assert!(f0 > MIN_BACKOFF && f0 < 1.0 && (f0 / f1 - 1.0).abs() < 0.02, "{f0} {f1}");
     for ctrl in &controllers {
-        let w = tuned_bandwidth_rad_s(ctrl);
-        assert!((w / (factor * target_rad_s) - 1.0).abs() < 1e-9, "{w}");
         assert!(reference_stable(ctrl, &settings));
     }
-    // Largest within the search's 1%: 2% more bandwidth is unstable by the reference.
-    let above = tune_channel(&plant.channel(0), 1.02 * factor * target_rad_s, &settings).unwrap();
-    assert!(!reference_stable(&above, &settings));
+    // Not more than needed: 2 % more bandwidth on both channels misses the bound (the
+    // bisection stops within 1 % of its failing end).
+    let above: Vec<Controller> = (0..2)
+        .map(|k| {
+            tune_channel(
+                &plant.channel(k),
+                1.02 * backoff.factors[k] * target_rad_s,
+                &settings,
+            )
+            .unwrap()
+        })
+        .collect();
+    let missed = analyze_sampled_mimo(&plant, &above, &settings).unwrap();
+    assert!(!missed.holds(settings.mimo_max_sensitivity), "{}", missed.describe());
+    // Never on the stability boundary: the delivered loop keeps the damping margin.
+    assert!(after.min_damping >= damping_margin(&plant));
 }
 
 #[test]
-fn stable_siso_designs_are_left_alone() {
+fn designs_that_meet_the_bound_are_left_alone() {
     let settings = ControlSettings::default();
     let mut plant = cross_coupled_plant();
     plant.input[(2, 0)] = 0.05;
@@ -89,9 +114,22 @@ fn stable_siso_designs_are_left_alone() {
         .map(|k| tune_channel(&plant.channel(k), TWO_PI * 100.0, &settings).unwrap())
         .collect();
     let before = controllers.clone();
-    assert_eq!(
-        mimo_backoff(&plant, &mut controllers, &settings).unwrap(),
-        1.0
-    );
+    let backoff = mimo_backoff(&plant, &mut controllers, &[true, true], &settings).unwrap();
+    assert!(backoff.met);
+    assert_eq!(backoff.factors, vec![1.0, 1.0]);
+    assert_eq!(controllers, before);
+}
+
+#[test]
+fn a_loop_that_cannot_meet_the_bound_fails_with_the_mode_named() {
+    // An impossible bound below 1.2 on a loop whose rigid channels alone peak at 1.63.
+    let settings = ControlSettings::default().with_mimo_max_sensitivity(1.2);
+    let plant = cross_coupled_plant();
+    let mut controllers: Vec<Controller> = (0..2)
+        .map(|k| tune_channel(&plant.channel(k), TWO_PI * 100.0, &settings).unwrap())
+        .collect();
+    let before = controllers.clone();
+    let backoff = mimo_backoff(&plant, &mut controllers, &[true, true], &settings).unwrap();
+    assert!(!backoff.met);
     assert_eq!(controllers, before);
 }

@@ -16,8 +16,16 @@ pub struct SampledChannelReport {
 /// Everything about one channel (control.json `channels.<name>`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ChannelReport {
-    /// The bandwidth the controller is tuned for: |L(j w_bw)| = 1.
+    /// The bandwidth as measured: the lowest 0 dB crossing of |L(j w)| from above (where
+    /// disturbance rejection ends) of the continuous loop; the tuned w_bw when |L| never crosses.
     pub bandwidth_hz: f64,
+    /// The w_bw the controller is tuned for: |L(j w_bw)| = 1.
+    #[serde(default)]
+    pub tuned_bandwidth_hz: f64,
+    /// Every 0 dB crossing of |L(j w)| of the continuous loop, ascending (more than one: the
+    /// loop gain comes back above 1, e.g. at a resonance).
+    #[serde(default)]
+    pub crossovers_hz: Vec<f64>,
     /// The spec's target (the cap of the search) and the uncapped robust maximum, when designed.
     pub target_bandwidth_hz: Option<f64>,
     pub uncapped_bandwidth_hz: Option<f64>,
@@ -44,10 +52,30 @@ pub struct ClosedLoopMode {
     pub damping: f64,
 }
 
-/// control.json.
+/// What the MIMO back-off changed (control.json `backoff`; absent when the SISO designs met
+/// the coupled criterion).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BackoffReport {
+    /// Per channel: delivered bandwidth / SISO bandwidth.
+    pub factors: BTreeMap<String, f64>,
+    /// The best common factor (the floor the per-channel factors had to beat; None: no common
+    /// factor meets the criterion).
+    pub common_factor: Option<f64>,
+    /// Before the back-off: the SISO designs' tuned bandwidths and their coupled sampled loop.
+    pub before_bandwidth_hz: BTreeMap<String, f64>,
+    pub before: SampledMimoReport,
+    /// Where the SISO designs' coupled loop failed first, and the flexible mode nearest to it
+    /// (the mode that forced the back-off).
+    pub critical_hz: f64,
+    pub limiting_mode: Option<String>,
+    pub limiting_mode_hz: Option<f64>,
+}
+
+/// control.json: the delivered loop (after any back-off).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ControlReport {
     pub channels: BTreeMap<String, ChannelReport>,
+    /// The continuous MIMO loop: stability (poles), peak sigma_max(S(j w)).
     pub mimo_stable: bool,
     pub mimo_max_sensitivity: f64,
     pub mimo_max_sensitivity_hz: f64,
@@ -57,14 +85,22 @@ pub struct ControlReport {
     pub sample_time_s: f64,
     pub computation_delay: bool,
     pub sampled_mimo_stable: bool,
-    /// The common factor applied to every channel's bandwidth to stabilize the MIMO loop (1: the
-    /// SISO designs were kept).
-    #[serde(default = "unit_backoff")]
-    pub mimo_backoff: f64,
+    /// The coupled sampled loop (what the FMU runs) of the delivered controllers.
+    #[serde(default)]
+    pub sampled_mimo: Option<SampledMimoReport>,
+    /// The bound on its peak sigma_max(S) (`[control] mimo_max_sensitivity`).
+    #[serde(default = "default_mimo_bound")]
+    pub mimo_max_sensitivity_bound: f64,
+    /// Whether the delivered loop meets the coupled criterion (stable with the damping margin,
+    /// peak <= bound).
+    #[serde(default)]
+    pub mimo_criterion_met: bool,
+    #[serde(default)]
+    pub backoff: Option<BackoffReport>,
 }
 
-pub(crate) fn unit_backoff() -> f64 {
-    1.0
+fn default_mimo_bound() -> f64 {
+    DEFAULT_MIMO_MAX_SENSITIVITY
 }
 
 impl ControlReport {
@@ -72,36 +108,45 @@ impl ControlReport {
         serde_json::to_string_pretty(self).expect("a control report always serializes")
     }
 
-    /// A readable table of the per-channel and MIMO results.
+    /// A readable table of the delivered loop per channel and MIMO (continuous and sampled),
+    /// then what the back-off changed ("before").
     pub fn summary(&self) -> String {
         let mut out = String::from(
-            "channel    bandwidth [Hz]  uncapped [Hz]  ||S||   stable  PM [deg]  sampled ||S||\n",
+            "channel    bandwidth [Hz]  uncapped [Hz]  ||S||   stable  PM [deg]  sampled ||S||  \
+             other 0 dB [Hz]\n",
         );
         for (name, ch) in &self.channels {
-            let uncapped = ch
-                .uncapped_bandwidth_hz
-                .map_or("-".to_string(), |b| format!("{b:.1}"));
+            let uncapped = ch.uncapped_text();
             let pm = ch
                 .phase_margin_deg
                 .map_or("-".to_string(), |p| format!("{p:.1}"));
             out += &format!(
-                "{name:<10} {:>14.1}  {uncapped:>13}  {:>5.3}   {:<6}  {pm:>8}  {:>13.3}\n",
-                ch.bandwidth_hz, ch.max_sensitivity, ch.stable, ch.sampled.max_sensitivity
+                "{name:<10} {:>14.1}  {uncapped:>13}  {:>5.3}   {:<6}  {pm:>8}  {:>13.3}  {}\n",
+                ch.bandwidth_hz,
+                ch.max_sensitivity,
+                ch.stable,
+                ch.sampled.max_sensitivity,
+                ch.other_crossovers_text()
             );
         }
         out += &format!(
-            "MIMO: stable {}, peak sigma_max(S) {:.3} at {:.0} Hz, sampled loop stable {}\n",
-            self.mimo_stable,
+            "MIMO continuous: {}, peak sigma_max(S) {:.3} at {:.1} Hz\n",
+            if self.mimo_stable { "stable" } else { "UNSTABLE" },
             self.mimo_max_sensitivity,
             self.mimo_max_sensitivity_hz,
-            self.sampled_mimo_stable
         );
-        if self.mimo_backoff < 1.0 {
+        if let Some(sampled) = &self.sampled_mimo {
             out += &format!(
-                "MIMO back-off: every channel at {:.3} x its SISO bandwidth (the SISO designs \
-                 destabilized the coupled loop)\n",
-                self.mimo_backoff
+                "MIMO sampled (what the FMU runs, Ts = {} s{}): {}; bound {} {}\n",
+                self.sample_time_s,
+                if self.computation_delay { ", one-sample delay" } else { "" },
+                sampled.describe(),
+                self.mimo_max_sensitivity_bound,
+                if self.mimo_criterion_met { "met" } else { "NOT met" }
             );
+        }
+        if let Some(backoff) = &self.backoff {
+            out += &backoff.summary();
         }
         for m in &self.flexible_modes {
             out += &format!(
@@ -110,6 +155,60 @@ impl ControlReport {
             );
         }
         out
+    }
+}
+
+impl ChannelReport {
+    /// The 0 dB crossings besides the bandwidth, "f1, f2" in Hz ("-" when none).
+    pub fn other_crossovers_text(&self) -> String {
+        let others: Vec<String> = self
+            .crossovers_hz
+            .iter()
+            .filter(|&&f| (f / self.bandwidth_hz - 1.0).abs() > 1e-6)
+            .map(|f| format!("{f:.1}"))
+            .collect();
+        if others.is_empty() {
+            "-".to_string()
+        } else {
+            others.join(", ")
+        }
+    }
+
+    /// The uncapped bandwidth in Hz; ">= top" when it is the top of the search's scan (the true
+    /// maximum may be higher), "-" when none.
+    pub fn uncapped_text(&self) -> String {
+        match self.uncapped_bandwidth_hz {
+            None => "-".to_string(),
+            Some(b) if self.uncapped_at_scan_limit => format!(">= {b:.0}"),
+            Some(b) => format!("{b:.1}"),
+        }
+    }
+}
+
+impl BackoffReport {
+    /// The "before" lines of the summary.
+    pub fn summary(&self) -> String {
+        let join = |m: &BTreeMap<String, f64>, digits: usize| {
+            m.iter()
+                .map(|(k, v)| format!("{k} {v:.digits$}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let forced = match (&self.limiting_mode, self.limiting_mode_hz) {
+            (Some(label), Some(f)) => format!("mode {label} ({f:.1} Hz)"),
+            _ => "no flexible mode".to_string(),
+        };
+        let common = self
+            .common_factor
+            .map_or("none meets it".to_string(), |f| format!("{f:.3}"));
+        format!(
+            "before the MIMO back-off: SISO bandwidths [Hz] {}; sampled loop {}\n\
+             back-off forced at {:.1} Hz, nearest {forced}; factors {} (best common factor {common})\n",
+            join(&self.before_bandwidth_hz, 1),
+            self.before.describe(),
+            self.critical_hz,
+            join(&self.factors, 3),
+        )
     }
 }
 
@@ -128,9 +227,12 @@ pub(crate) struct LoopLayout<'a> {
     mode_labels: Vec<&'a str>,
 }
 
-/// Designs every channel for the highest robust bandwidth up to its target and evaluates the
-/// result (SISO, MIMO, sampled). A channel with no robust bandwidth in the scan range keeps the
-/// lowest scanned bandwidth and is reported with `robust: false`.
+/// Designs every channel for the highest robust bandwidth up to its target, backs the designs
+/// off until the coupled sampled loop meets the criterion ([`mimo_backoff`]; an error when
+/// nothing does) and evaluates the result (SISO, MIMO, sampled). A channel with no robust
+/// bandwidth whose crossover is its tuned w_bw gets the robust w_bw of the highest measured
+/// bandwidth; one with no robust bandwidth at all keeps the lowest scanned bandwidth and is
+/// reported with `robust: false`.
 pub fn design_controllers(
     model: &ReducedModel,
     target_bandwidth_hz: &[f64],
@@ -150,24 +252,64 @@ pub fn design_controllers(
         let channel = plant.channel(k);
         let search = max_bandwidth(&channel, 2.0 * PI * target_hz, settings)
             .with_context(|| format!("bandwidth search of channel {}", model.channels[k].name))?;
-        let w_bw = search
-            .capped_rad_s
-            .unwrap_or(2.0 * PI * settings.bandwidth_min_hz);
+        // Nothing robust with its crossover at w_bw: the robust w_bw with the highest measured
+        // bandwidth, else the lowest scanned one (reported `robust: false`).
+        let w_bw = match search.capped_rad_s {
+            Some(w) => w,
+            None => best_measured_bandwidth(&channel, 2.0 * PI * target_hz, settings)?
+                .map_or(2.0 * PI * settings.bandwidth_min_hz, |(w, _)| w),
+        };
         controllers.push(tune_channel(&channel, w_bw, settings)?);
         searches.push((target_hz, search));
     }
-    let backoff = if settings.stabilize_mimo {
-        mimo_backoff(&plant, &mut controllers, settings)?
-    } else {
-        1.0
-    };
     let layout = LoopLayout {
         channel_names: model.channels.iter().map(|c| c.name.as_str()).collect(),
         channel_modes: model.channels.iter().map(|c| c.mode).collect(),
         mode_labels: model.modes.iter().map(|m| m.label.as_str()).collect(),
     };
+    let before_bandwidth_hz: BTreeMap<String, f64> = layout
+        .channel_names
+        .iter()
+        .zip(&controllers)
+        .map(|(name, c)| (name.to_string(), hz(tuned_bandwidth_rad_s(c))))
+        .collect();
+    let backoff = if settings.stabilize_mimo {
+        let siso_required: Vec<bool> = searches.iter().map(|(_, s)| s.capped_rad_s.is_some()).collect();
+        let backoff = mimo_backoff(&plant, &mut controllers, &siso_required, settings)?;
+        ensure!(
+            backoff.met,
+            "no controllers meet the coupled criterion: the sampled MIMO loop (ZOH plant, Tustin \
+             controllers at Ts = {} s, every mode) must be stable with closed-loop damping >= {:.1e} \
+             and peak sigma_max(S) <= {} (control.mimo_max_sensitivity); the SISO designs give {}; \
+             no common factor down to {MIN_BACKOFF} nor per-channel back-off meets it{}",
+            settings.sample_time_s,
+            backoff.before.damping_margin,
+            settings.mimo_max_sensitivity,
+            backoff.before.describe(),
+            limiting_mode_text(&plant, &layout, backoff.critical_hz)
+        );
+        Some(backoff)
+    } else {
+        None
+    };
     let mut report = evaluate_loops(&plant, &layout, &controllers, settings)?;
-    report.mimo_backoff = backoff;
+    if let Some(b) = backoff.filter(|b| b.factors.iter().any(|&f| f < 1.0)) {
+        let limiting = nearest_mode(&plant, &layout.mode_labels, b.critical_hz);
+        report.backoff = Some(BackoffReport {
+            factors: layout
+                .channel_names
+                .iter()
+                .zip(&b.factors)
+                .map(|(name, &f)| (name.to_string(), f))
+                .collect(),
+            common_factor: b.common_factor,
+            before_bandwidth_hz,
+            before: b.before,
+            critical_hz: b.critical_hz,
+            limiting_mode_hz: limiting.as_ref().map(|l| l.1),
+            limiting_mode: limiting.map(|l| l.0),
+        });
+    }
     for (k, (target_hz, search)) in searches.into_iter().enumerate() {
         let entry = report
             .channels
@@ -181,66 +323,6 @@ pub fn design_controllers(
         controllers,
         report,
     })
-}
-
-/// Whether the MIMO loop of `plant` with `controllers` is stable (closed-loop poles).
-pub(crate) fn mimo_loop_stable(
-    plant: &ModalPlant,
-    controllers: &[Controller],
-) -> anyhow::Result<bool> {
-    let realizations: Vec<SisoSs> = controllers.iter().map(realization::continuous).collect();
-    let a = closed_loop_matrix(&plant.state_space(), &realizations);
-    Ok(continuous_stable(&eigenvalues(&a)?))
-}
-
-/// Smallest back-off tried: below it the design keeps its SISO controllers and reports the MIMO
-/// loop unstable.
-pub(crate) const MIN_BACKOFF: f64 = 0.02;
-
-/// Retunes every channel at `factor` x its bandwidth, the largest factor (within 1%) at which the
-/// MIMO loop is stable; returns the factor (1 when the SISO designs are already stable).
-pub(crate) fn mimo_backoff(
-    plant: &ModalPlant,
-    controllers: &mut Vec<Controller>,
-    settings: &ControlSettings,
-) -> anyhow::Result<f64> {
-    if mimo_loop_stable(plant, controllers)? {
-        return Ok(1.0);
-    }
-    let bandwidths: Vec<f64> = controllers.iter().map(tuned_bandwidth_rad_s).collect();
-    let retuned = |factor: f64| -> anyhow::Result<Vec<Controller>> {
-        bandwidths
-            .iter()
-            .enumerate()
-            .map(|(k, &w)| tune_channel(&plant.channel(k), factor * w, settings))
-            .collect()
-    };
-    // Geometric scan down to the first stable factor, then bisection towards the unstable one.
-    let (mut unstable, mut stable) = (1.0, None);
-    let mut factor = 0.9;
-    while factor >= MIN_BACKOFF {
-        let trial = retuned(factor)?;
-        if mimo_loop_stable(plant, &trial)? {
-            stable = Some((factor, trial));
-            break;
-        }
-        unstable = factor;
-        factor *= 0.9;
-    }
-    let Some((mut lo, mut best)) = stable else {
-        return Ok(1.0);
-    };
-    while unstable / lo > 1.01 {
-        let mid = (lo * unstable).sqrt();
-        let trial = retuned(mid)?;
-        if mimo_loop_stable(plant, &trial)? {
-            (lo, best) = (mid, trial);
-        } else {
-            unstable = mid;
-        }
-    }
-    *controllers = best;
-    Ok(lo)
 }
 
 /// Evaluates the controllers of a design point on its own plant (SISO, MIMO, sampled at its
@@ -261,6 +343,13 @@ pub fn evaluate_design_point(
     evaluate_loops(&plant, &layout, &controllers, &settings)
 }
 
+/// ", nearest flexible mode <label> (<f> Hz)" for an error message ("" without flexible modes).
+fn limiting_mode_text(plant: &ModalPlant, layout: &LoopLayout, f_hz: f64) -> String {
+    nearest_mode(plant, &layout.mode_labels, f_hz).map_or(String::new(), |(label, f)| {
+        format!("; it fails first at {f_hz:.1} Hz, nearest flexible mode {label} ({f:.1} Hz)")
+    })
+}
+
 pub(crate) fn evaluate_loops(
     plant: &ModalPlant,
     layout: &LoopLayout,
@@ -279,7 +368,9 @@ pub(crate) fn evaluate_loops(
         channels.insert(
             layout.channel_names[k].to_string(),
             ChannelReport {
-                bandwidth_hz: hz(tuned_bandwidth_rad_s(ctrl)),
+                bandwidth_hz: m.crossover_hz.unwrap_or(hz(tuned_bandwidth_rad_s(ctrl))),
+                tuned_bandwidth_hz: hz(tuned_bandwidth_rad_s(ctrl)),
+                crossovers_hz: continuous.crossovers_rad_s.iter().copied().map(hz).collect(),
                 target_bandwidth_hz: None,
                 uncapped_bandwidth_hz: None,
                 uncapped_at_scan_limit: false,
@@ -307,6 +398,7 @@ pub(crate) fn evaluate_loops(
         );
     }
     let mimo = analyze_mimo(plant, controllers, settings)?;
+    let sampled = analyze_sampled_mimo(plant, controllers, settings)?;
     let plant_ss = plant.state_space();
     let mut flexible_modes = Vec::new();
     for &mode in &layout.channel_modes {
@@ -334,7 +426,10 @@ pub(crate) fn evaluate_loops(
         flexible_modes,
         sample_time_s: settings.sample_time_s,
         computation_delay: settings.computation_delay,
-        sampled_mimo_stable: sampled_mimo_stable(plant, controllers, settings)?,
-        mimo_backoff: 1.0,
+        sampled_mimo_stable: sampled.stable,
+        mimo_criterion_met: sampled.holds(settings.mimo_max_sensitivity),
+        sampled_mimo: Some(sampled),
+        mimo_max_sensitivity_bound: settings.mimo_max_sensitivity,
+        backoff: None,
     })
 }

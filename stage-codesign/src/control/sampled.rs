@@ -123,21 +123,7 @@ pub fn analyze_sampled_channel(
     Ok(LoopAnalysis {
         stable: discrete_stable(&poles),
         margins: loop_margins(&loop_gain, &grid),
+        crossovers_rad_s: crossovers(&loop_gain, &grid),
         poles,
     })
-}
-
-/// Stability of the sampled MIMO loop (all channels, coupled ZOH plant).
-pub fn sampled_mimo_stable(
-    plant: &ModalPlant,
-    controllers: &[Controller],
-    settings: &ControlSettings,
-) -> anyhow::Result<bool> {
-    let dt = settings.sample_time_s;
-    let realizations: Vec<SisoSs> = controllers
-        .iter()
-        .map(|c| discrete_controller(c, dt, settings.computation_delay))
-        .collect();
-    let a = closed_loop_matrix(&zoh_plant(plant, dt), &realizations);
-    Ok(discrete_stable(&eigenvalues(&a)?))
 }

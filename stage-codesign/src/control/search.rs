@@ -37,37 +37,90 @@ fn robust(
     settings: &ControlSettings,
     shortcuts: Shortcuts,
 ) -> anyhow::Result<bool> {
+    Ok(robust_loop(plant, w_bw_rad_s, settings, shortcuts)?
+        .is_some_and(|b| b >= w_bw_rad_s * (1.0 - CLEAN_CROSSOVER_REL_TOL)))
+}
+
+/// How far below w_bw the lowest crossing from above may lie and still count as w_bw itself
+/// (the bisection of the crossing, not a second crossing).
+const CLEAN_CROSSOVER_REL_TOL: f64 = 1e-6;
+
+/// The measured bandwidth of the loop tuned for `w_bw` when it is robust (stable, ||S||_inf <=
+/// the limit, the sampled loop too with `sampled_robustness`), None when not. The measured
+/// bandwidth is what the report calls the bandwidth: the lowest 0 dB crossing of |L| from above
+/// on the analysis grid (w_bw itself when |L| > 1 at every grid point below it), so the search
+/// counts a loop whose gain dips below 1 before w_bw (a flexible channel tuned just above its
+/// mode) at the bandwidth it has, not the one it is tuned for.
+fn robust_loop(
+    plant: &ModalPlant,
+    w_bw_rad_s: f64,
+    settings: &ControlSettings,
+    shortcuts: Shortcuts,
+) -> anyhow::Result<Option<f64>> {
     plant.ensure_siso("is_robust")?;
     // No finite non-zero plant gain at w_bw (an exact antiresonance): no loop can be tuned there.
     let Ok(ctrl) = tune_channel(plant, w_bw_rad_s, settings) else {
-        return Ok(false);
+        return Ok(None);
     };
     let a = closed_loop_matrix(&plant.state_space(), &[realization::continuous(&ctrl)]);
     if !continuous_stable(&eigenvalues(&a)?) {
-        return Ok(false);
+        return Ok(None);
     }
     let grid = frequency_grid(plant, w_bw_rad_s, None, settings.grid_points_per_decade);
-    let sensitivity = |w: f64| {
+    let loop_gain = |w: f64| {
         let s = Complex::new(0.0, w);
         let g = match shortcuts {
             Shortcuts::On => channel_response(plant, s),
             Shortcuts::Off => plant.response(s)[(0, 0)],
         };
-        1.0 / (g * controller_response(&ctrl, w) + 1.0).norm()
+        g * controller_response(&ctrl, w)
     };
+    let sensitivity = |w: f64| 1.0 / (loop_gain(w) + 1.0).norm();
     let limit = settings.max_sensitivity;
     let exceeds = match shortcuts {
         Shortcuts::On => refined_peak_exceeds(&sensitivity, &grid, limit),
         Shortcuts::Off => refined_peak(&sensitivity, &grid).1 > limit,
     };
     if exceeds {
-        return Ok(false);
+        return Ok(None);
     }
     if settings.sampled_robustness {
         let sampled = analyze_sampled_channel(plant, &ctrl, settings)?;
-        return Ok(sampled.stable && sampled.margins.max_sensitivity <= limit);
+        if !(sampled.stable && sampled.margins.max_sensitivity <= limit) {
+            return Ok(None);
+        }
     }
-    Ok(true)
+    let early = grid
+        .iter()
+        .take_while(|&&w| w < w_bw_rad_s * (1.0 - CLEAN_CROSSOVER_REL_TOL))
+        .position(|&w| loop_gain(w).norm() <= 1.0);
+    Ok(Some(match early {
+        None => w_bw_rad_s,
+        Some(0) => grid[0],
+        Some(i) => bisect_root(&|w| loop_gain(w).norm() - 1.0, grid[i - 1], grid[i]),
+    }))
+}
+
+/// For a channel where no tuned w_bw up to the target is robust with its lowest crossover at
+/// w_bw ([`max_bandwidth`] finds nothing), the robust w_bw of the scan grid up to the target
+/// whose measured bandwidth (lowest crossover from above) is highest: (w_bw, measured), None when
+/// no grid point is robust.
+pub fn best_measured_bandwidth(
+    plant: &ModalPlant,
+    target_rad_s: f64,
+    settings: &ControlSettings,
+) -> anyhow::Result<Option<(f64, f64)>> {
+    let lo = 2.0 * PI * settings.bandwidth_min_hz;
+    let hi = target_rad_s.min(2.0 * PI * settings.bandwidth_max_hz);
+    let mut best: Option<(f64, f64)> = None;
+    for w in log_grid(lo, hi.max(lo), settings.bandwidth_scan_per_decade) {
+        if let Some(b) = robust_loop(plant, w, settings, Shortcuts::On)? {
+            if best.is_none_or(|(_, top)| b > top) {
+                best = Some((w, b));
+            }
+        }
+    }
+    Ok(best)
 }
 
 /// G(s) of a SISO plant: `plant.response(s)[(0, 0)]`, the same sum in the same order (so the same

@@ -522,10 +522,13 @@ fn achieved_bandwidths_bounded(
         .into_iter()
         .map(|c| c.expect("every channel tuned"))
         .collect();
-    if control.stabilize_mimo {
-        mimo_backoff(&plant, &mut controllers, control)?;
-    }
-    let stable = mimo_loop_stable(&plant, &controllers)?;
+    // A candidate whose coupled sampled loop cannot be made to meet the criterion scores 0.
+    let met = if control.stabilize_mimo {
+        mimo_backoff(&plant, &mut controllers, &vec![true; n], control)?.met
+    } else {
+        true
+    };
+    let stable = met && mimo_loop_stable(&plant, &controllers)?;
     let bandwidths = model
         .channels
         .iter()

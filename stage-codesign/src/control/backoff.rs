@@ -1,0 +1,267 @@
+//! The MIMO back-off: from the SISO designs to controllers whose coupled sampled loop meets the
+//! criterion (DESIGN.md section 7) with the least bandwidth given up.
+//!
+//! Criterion: the coupled sampled loop (see [`super::coupled`]) is stable, every closed-loop
+//! pole keeps the damping margin, and the peak of sigma_max(S(e^{jwT})) <= `mimo_max_sensitivity`;
+//! every channel that was robust on its own (the paper's ||S_k||_inf <= 2, [`is_robust`]) stays so.
+//!
+//! Search, bandwidths only ever lowered (each channel retuned at factor_k x its SISO bandwidth):
+//! 1. common: one factor for all channels, scanned down by 0.9 to the first that meets the
+//!    criterion, then bisected against the failing one above it to 1 %;
+//! 2. per channel: greedy from the SISO designs, each step lowering by 0.9 the one channel whose
+//!    step brings the loop closest to the criterion (an unstable loop is farther than an
+//!    under-damped one, that farther than a too-high peak);
+//! 3. each candidate's factors are then raised again one by one (bisection to 1 % towards 1).
+//!
+//! The candidate with the smaller bandwidth loss (sum of -ln factor_k) is delivered, so the
+//! common factor is the floor and per-channel factors are taken where they win. A bisection never
+//! returns its failing end, so the result meets the criterion by its own test, not by a tolerance
+//! off the stability boundary.
+
+use super::*;
+
+/// Smallest factor tried: below it the design fails.
+pub(crate) const MIN_BACKOFF: f64 = 0.02;
+/// Step of the scans, and relative width at which a bisection stops.
+const SCAN_STEP: f64 = 0.9;
+const BISECTION_REL_TOL: f64 = 0.01;
+
+/// What the back-off did (control.json `backoff`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MimoBackoff {
+    /// Per channel: the delivered bandwidth / the SISO bandwidth (all 1: nothing changed).
+    pub factors: Vec<f64>,
+    /// The best common factor (None: none meets the criterion; 1: the SISO designs did).
+    pub common_factor: Option<f64>,
+    /// Whether the delivered controllers meet the criterion.
+    pub met: bool,
+    /// The coupled sampled loop of the SISO designs.
+    pub before: SampledMimoReport,
+    /// The frequency at which the SISO designs' coupled loop fails first (`critical_hz`).
+    pub critical_hz: f64,
+}
+
+/// One evaluation of the criterion.
+struct Trial {
+    controllers: Vec<Controller>,
+    loop_report: SampledMimoReport,
+    siso_ok: bool,
+}
+
+impl Trial {
+    fn holds(&self, bound: f64) -> bool {
+        self.siso_ok && self.loop_report.holds(bound)
+    }
+
+    /// Distance from the criterion (lower is closer; <= bound when it holds).
+    fn badness(&self, bound: f64) -> f64 {
+        let r = &self.loop_report;
+        if !r.stable {
+            1e12 * r.spectral_radius
+        } else if r.min_damping < r.damping_margin {
+            1e9 * (1.0 + r.damping_margin - r.min_damping)
+        } else if !self.siso_ok {
+            1e6 + r.max_sensitivity
+        } else if r.max_sensitivity > bound {
+            r.max_sensitivity
+        } else {
+            0.0
+        }
+    }
+}
+
+/// The back-off search of one design (the plant, the SISO bandwidths, which channels must stay
+/// SISO-robust).
+struct Search<'a> {
+    plant: &'a ModalPlant,
+    bandwidths_rad_s: Vec<f64>,
+    siso_required: Vec<bool>,
+    settings: &'a ControlSettings,
+}
+
+impl Search<'_> {
+    fn bound(&self) -> f64 {
+        self.settings.mimo_max_sensitivity
+    }
+
+    fn trial(&self, factors: &[f64]) -> anyhow::Result<Trial> {
+        let mut controllers = Vec::with_capacity(factors.len());
+        let mut siso_ok = true;
+        for (k, (&f, &w)) in factors.iter().zip(&self.bandwidths_rad_s).enumerate() {
+            let channel = self.plant.channel(k);
+            if f < 1.0 && self.siso_required[k] && !is_robust(&channel, f * w, self.settings)? {
+                siso_ok = false;
+            }
+            controllers.push(tune_channel(&channel, f * w, self.settings)?);
+        }
+        let loop_report = analyze_sampled_mimo(self.plant, &controllers, self.settings)?;
+        Ok(Trial {
+            controllers,
+            loop_report,
+            siso_ok,
+        })
+    }
+
+    fn holds(&self, factors: &[f64]) -> anyhow::Result<bool> {
+        Ok(self.trial(factors)?.holds(self.bound()))
+    }
+
+    /// Step 1: the largest common factor meeting the criterion (within 1 %).
+    fn common(&self) -> anyhow::Result<Option<f64>> {
+        let n = self.bandwidths_rad_s.len();
+        let (mut failing, mut factor) = (1.0, SCAN_STEP);
+        while factor >= MIN_BACKOFF {
+            if self.holds(&vec![factor; n])? {
+                let mut good = factor;
+                while failing / good > 1.0 + BISECTION_REL_TOL {
+                    let mid = (good * failing).sqrt();
+                    if self.holds(&vec![mid; n])? {
+                        good = mid;
+                    } else {
+                        failing = mid;
+                    }
+                }
+                return Ok(Some(good));
+            }
+            failing = factor;
+            factor *= SCAN_STEP;
+        }
+        Ok(None)
+    }
+
+    /// Step 2: greedy per-channel descent from the SISO designs.
+    fn greedy(&self) -> anyhow::Result<Option<Vec<f64>>> {
+        let n = self.bandwidths_rad_s.len();
+        let mut factors = vec![1.0; n];
+        loop {
+            let mut best: Option<(f64, Vec<f64>)> = None;
+            for k in 0..n {
+                if factors[k] * SCAN_STEP < MIN_BACKOFF {
+                    continue;
+                }
+                let mut candidate = factors.clone();
+                candidate[k] *= SCAN_STEP;
+                let trial = self.trial(&candidate)?;
+                if trial.holds(self.bound()) {
+                    return Ok(Some(candidate));
+                }
+                let badness = trial.badness(self.bound());
+                if best.as_ref().is_none_or(|(b, _)| badness < *b) {
+                    best = Some((badness, candidate));
+                }
+            }
+            let Some((_, next)) = best else {
+                return Ok(None);
+            };
+            factors = next;
+        }
+    }
+
+    /// Step 3: raises each factor of a solution as far as the criterion allows.
+    fn raise(&self, mut factors: Vec<f64>) -> anyhow::Result<Vec<f64>> {
+        for k in 0..factors.len() {
+            if factors[k] >= 1.0 {
+                continue;
+            }
+            let (mut good, mut failing) = (factors[k], 1.0);
+            let mut trial = factors.clone();
+            trial[k] = 1.0;
+            if self.holds(&trial)? {
+                factors[k] = 1.0;
+                continue;
+            }
+            while failing / good > 1.0 + BISECTION_REL_TOL {
+                let mid = (good * failing).sqrt();
+                trial[k] = mid;
+                if self.holds(&trial)? {
+                    good = mid;
+                } else {
+                    failing = mid;
+                }
+            }
+            factors[k] = good;
+        }
+        Ok(factors)
+    }
+}
+
+/// Bandwidth given up by a set of factors (sum of -ln f_k).
+fn loss(factors: &[f64]) -> f64 {
+    factors.iter().map(|f| -f.ln()).sum()
+}
+
+/// Backs the SISO `controllers` off until the coupled sampled loop meets the criterion (module
+/// doc). On success `controllers` are replaced by the delivered ones; when nothing meets it they
+/// are left as they were and `met` is false. `siso_required[k]`: channel k was SISO-robust and
+/// must stay so.
+pub fn mimo_backoff(
+    plant: &ModalPlant,
+    controllers: &mut Vec<Controller>,
+    siso_required: &[bool],
+    settings: &ControlSettings,
+) -> anyhow::Result<MimoBackoff> {
+    let search = Search {
+        plant,
+        bandwidths_rad_s: controllers.iter().map(tuned_bandwidth_rad_s).collect(),
+        siso_required: siso_required.to_vec(),
+        settings,
+    };
+    let n = controllers.len();
+    let before = analyze_sampled_mimo(plant, controllers, settings)?;
+    let critical_hz = before.critical_hz();
+    let mut result = MimoBackoff {
+        factors: vec![1.0; n],
+        common_factor: Some(1.0),
+        met: true,
+        before: before.clone(),
+        critical_hz,
+    };
+    if before.holds(search.bound()) {
+        return Ok(result);
+    }
+    let common = search.common()?;
+    let mut candidates = Vec::new();
+    if let Some(f) = common {
+        candidates.push(search.raise(vec![f; n])?);
+    }
+    if n > 1 {
+        if let Some(factors) = search.greedy()? {
+            candidates.push(search.raise(factors)?);
+        }
+    }
+    result.common_factor = common;
+    let best = candidates
+        .into_iter()
+        .min_by(|a, b| loss(a).total_cmp(&loss(b)));
+    match best {
+        Some(factors) => {
+            *controllers = search.trial(&factors)?.controllers;
+            result.factors = factors;
+        }
+        None => result.met = false,
+    }
+    Ok(result)
+}
+
+/// Whether the continuous MIMO loop of `plant` with `controllers` is stable (closed-loop poles).
+pub(crate) fn mimo_loop_stable(
+    plant: &ModalPlant,
+    controllers: &[Controller],
+) -> anyhow::Result<bool> {
+    let realizations: Vec<SisoSs> = controllers.iter().map(realization::continuous).collect();
+    let a = closed_loop_matrix(&plant.state_space(), &realizations);
+    Ok(continuous_stable(&eigenvalues(&a)?))
+}
+
+/// The label of the flexible mode nearest (in log frequency) to `f_hz`, with its frequency.
+pub fn nearest_mode(plant: &ModalPlant, labels: &[&str], f_hz: f64) -> Option<(String, f64)> {
+    plant
+        .omega_rad_s
+        .iter()
+        .enumerate()
+        .filter(|(_, &w)| w > 0.0)
+        .min_by(|(_, &a), (_, &b)| {
+            (hz(a) / f_hz).ln().abs().total_cmp(&(hz(b) / f_hz).ln().abs())
+        })
+        .map(|(i, &w)| (labels[i].to_string(), hz(w)))
+}
