@@ -275,4 +275,3 @@ pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuR
     }
     report
 }
-

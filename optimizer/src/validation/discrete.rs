@@ -61,7 +61,11 @@ impl DiscreteLoopReport {
                 r.max_sensitivity, r.max_sensitivity_hz, self.mimo_max_sensitivity_bound
             )
         } else {
-            format!("{}, within the bound {}", r.describe(), self.mimo_max_sensitivity_bound)
+            format!(
+                "{}, within the bound {}",
+                r.describe(),
+                self.mimo_max_sensitivity_bound
+            )
         }
     }
 }
@@ -112,7 +116,8 @@ mod tests {
     /// The case-1 baseline design point as the study wrote it before issue 25 (controllers
     /// backed off to the edge of the *continuous* MIMO loop's stability): its FMU ran a loop
     /// growing at 0.35 1/s at 251 Hz (python-control: spectral radius 1.0000177).
-    const OLD_BASELINE: &str = include_str!("../../../tests/fixtures/case1-baseline-old-design-point.json");
+    const OLD_BASELINE: &str =
+        include_str!("../../../tests/fixtures/case1-baseline-old-design-point.json");
 
     #[test]
     fn the_old_case1_baseline_fails_naming_its_mode_and_frequency() {
@@ -127,7 +132,9 @@ mod tests {
         );
         let detail = check.detail();
         assert!(
-            detail.starts_with("unstable") && detail.contains("251.0 Hz") && detail.contains("flex1"),
+            detail.starts_with("unstable")
+                && detail.contains("251.0 Hz")
+                && detail.contains("flex1"),
             "{detail}"
         );
     }

@@ -165,7 +165,9 @@ pub fn stepping_check(
     let h = settings.communication_step_s;
     let n_steps = (duration_s / h).round() as usize;
     if n_steps == 0 {
-        bail!("stepping check: duration {duration_s} s is shorter than one communication step {h} s");
+        bail!(
+            "stepping check: duration {duration_s} s is shorter than one communication step {h} s"
+        );
     }
     let mut channels = Vec::new();
     for (k, ch) in point.channels.iter().enumerate() {
@@ -206,7 +208,10 @@ fn stepping_duration(discrete: &DiscreteLoopReport, settings: &SteppingSettings)
     if !(rate > 0.0) {
         return settings.duration_s;
     }
-    (100f64.ln() / rate).clamp(settings.duration_s, settings.max_duration_s.max(settings.duration_s))
+    (100f64.ln() / rate).clamp(
+        settings.duration_s,
+        settings.max_duration_s.max(settings.duration_s),
+    )
 }
 
 fn compare_channel(
@@ -256,4 +261,3 @@ fn compare_channel(
         passed: max_abs_error.is_finite() && max_abs_error <= allowed_abs_error,
     })
 }
-

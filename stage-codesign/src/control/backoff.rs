@@ -8,9 +8,10 @@
 //! Search, bandwidths only ever lowered (each channel retuned at factor_k x its SISO bandwidth):
 //! 1. common: one factor for all channels, scanned down by 0.9 to the first that meets the
 //!    criterion, then bisected against the failing one above it to 1 %;
-//! 2. per channel: greedy from the SISO designs, each step lowering by 0.9 the one channel whose
-//!    step brings the loop closest to the criterion (an unstable loop is farther than an
-//!    under-damped one, that farther than a too-high peak);
+//! 2. per channel, when no common factor meets it: greedy from the SISO designs, each step
+//!    lowering by 0.9 the one channel whose step brings the loop closest to the criterion (a
+//!    channel that loses its own robustness is farthest, then an unstable loop, then an
+//!    under-damped one, then a too-high peak);
 //! 3. each candidate's factors are then raised again one by one (bisection to 1 % towards 1).
 //!
 //! The candidate with the smaller bandwidth loss (sum of -ln factor_k) is delivered, so the
@@ -35,10 +36,9 @@ pub struct MimoBackoff {
     pub common_factor: Option<f64>,
     /// Whether the delivered controllers meet the criterion.
     pub met: bool,
-    /// The coupled sampled loop of the SISO designs.
-    pub before: SampledMimoReport,
-    /// The frequency at which the SISO designs' coupled loop fails first (`critical_hz`).
-    pub critical_hz: f64,
+    /// The coupled sampled loop of the SISO designs when it misses the criterion (None: it
+    /// meets it and nothing was changed); its `critical_hz` is where it fails first.
+    pub before: Option<SampledMimoReport>,
 }
 
 /// One evaluation of the criterion.
@@ -53,15 +53,17 @@ impl Trial {
         self.siso_ok && self.loop_report.holds(bound)
     }
 
-    /// Distance from the criterion (lower is closer; <= bound when it holds).
+    /// Distance from the criterion (lower is closer; 0 when it holds): a channel that lost its
+    /// own robustness is farthest, then an unstable loop (by its spectral radius), then an
+    /// under-damped pole, then a too-high peak.
     fn badness(&self, bound: f64) -> f64 {
         let r = &self.loop_report;
-        if !r.stable {
+        if !self.siso_ok {
+            1e15 + r.spectral_radius
+        } else if !r.stable {
             1e12 * r.spectral_radius
         } else if r.min_damping < r.damping_margin {
             1e9 * (1.0 + r.damping_margin - r.min_damping)
-        } else if !self.siso_ok {
-            1e6 + r.max_sensitivity
         } else if r.max_sensitivity > bound {
             r.max_sensitivity
         } else {
@@ -84,7 +86,8 @@ impl Search<'_> {
         self.settings.mimo_max_sensitivity
     }
 
-    fn trial(&self, factors: &[f64]) -> anyhow::Result<Trial> {
+    /// The controllers at `factors` and whether every SISO-required channel stays robust.
+    fn retuned(&self, factors: &[f64]) -> anyhow::Result<(Vec<Controller>, bool)> {
         let mut controllers = Vec::with_capacity(factors.len());
         let mut siso_ok = true;
         for (k, (&f, &w)) in factors.iter().zip(&self.bandwidths_rad_s).enumerate() {
@@ -94,6 +97,11 @@ impl Search<'_> {
             }
             controllers.push(tune_channel(&channel, f * w, self.settings)?);
         }
+        Ok((controllers, siso_ok))
+    }
+
+    fn trial(&self, factors: &[f64]) -> anyhow::Result<Trial> {
+        let (controllers, siso_ok) = self.retuned(factors)?;
         let loop_report = analyze_sampled_mimo(self.plant, &controllers, self.settings)?;
         Ok(Trial {
             controllers,
@@ -102,8 +110,11 @@ impl Search<'_> {
         })
     }
 
+    /// Whether the criterion holds at `factors` (as `trial(..).holds(..)`, with the shortcuts
+    /// of [`sampled_mimo_holds`]).
     fn holds(&self, factors: &[f64]) -> anyhow::Result<bool> {
-        Ok(self.trial(factors)?.holds(self.bound()))
+        let (controllers, siso_ok) = self.retuned(factors)?;
+        Ok(siso_ok && sampled_mimo_holds(self.plant, &controllers, self.settings)?)
     }
 
     /// Step 1: the largest common factor meeting the criterion (within 1 %).
@@ -207,24 +218,26 @@ pub fn mimo_backoff(
         settings,
     };
     let n = controllers.len();
-    let before = analyze_sampled_mimo(plant, controllers, settings)?;
-    let critical_hz = before.critical_hz();
     let mut result = MimoBackoff {
         factors: vec![1.0; n],
         common_factor: Some(1.0),
         met: true,
-        before: before.clone(),
-        critical_hz,
+        before: None,
     };
-    if before.holds(search.bound()) {
+    if sampled_mimo_holds(plant, controllers, settings)? {
         return Ok(result);
     }
+    // The full numbers of the SISO designs' loop only when they are reported (a back-off).
+    result.before = Some(analyze_sampled_mimo(plant, controllers, settings)?);
     let common = search.common()?;
     let mut candidates = Vec::new();
     if let Some(f) = common {
         candidates.push(search.raise(vec![f; n])?);
     }
-    if n > 1 {
+    // The greedy descent costs n trials a step: only where no common factor meets the
+    // criterion (otherwise raising the common solution channel by channel is the per-channel
+    // improvement).
+    if n > 1 && common.is_none() {
         if let Some(factors) = search.greedy()? {
             candidates.push(search.raise(factors)?);
         }
@@ -261,7 +274,10 @@ pub fn nearest_mode(plant: &ModalPlant, labels: &[&str], f_hz: f64) -> Option<(S
         .enumerate()
         .filter(|(_, &w)| w > 0.0)
         .min_by(|(_, &a), (_, &b)| {
-            (hz(a) / f_hz).ln().abs().total_cmp(&(hz(b) / f_hz).ln().abs())
+            (hz(a) / f_hz)
+                .ln()
+                .abs()
+                .total_cmp(&(hz(b) / f_hz).ln().abs())
         })
         .map(|(i, &w)| (labels[i].to_string(), hz(w)))
 }

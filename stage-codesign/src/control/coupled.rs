@@ -122,53 +122,182 @@ pub(crate) fn modal_discrete_matrix(plant: &StateSpace, z: Complex<f64>) -> DMat
     g
 }
 
+/// The coupled sampled loop assembled: discrete plant and controllers, closed-loop poles.
+struct SampledLoop {
+    plant_d: StateSpace,
+    controllers: Vec<Controller>,
+    computation_delay: bool,
+    poles: Vec<Complex<f64>>,
+    dt_s: f64,
+}
+
+impl SampledLoop {
+    fn new(
+        plant: &ModalPlant,
+        controllers: &[Controller],
+        settings: &ControlSettings,
+    ) -> anyhow::Result<Self> {
+        ensure!(
+            controllers.len() == plant.n_inputs() && plant.n_inputs() == plant.n_outputs(),
+            "{} controllers for a {}x{} plant",
+            controllers.len(),
+            plant.n_outputs(),
+            plant.n_inputs()
+        );
+        let dt_s = settings.sample_time_s;
+        let plant_d = zoh_plant(plant, dt_s);
+        let ctrl_d = discrete_controllers(controllers, settings);
+        let poles = eigenvalues(&closed_loop_matrix(&plant_d, &ctrl_d))?;
+        Ok(Self {
+            plant_d,
+            controllers: controllers.to_vec(),
+            computation_delay: settings.computation_delay,
+            poles,
+            dt_s,
+        })
+    }
+
+    /// (stable, spectral radius, min damping, its pole's frequency in Hz).
+    fn pole_summary(&self) -> (bool, f64, f64, f64) {
+        let spectral_radius = self.poles.iter().map(|p| p.norm()).fold(0.0, f64::max);
+        let (min_damping, min_damping_hz) = self
+            .poles
+            .iter()
+            .map(|&z| discrete_pole_damping(z, self.dt_s))
+            .fold(
+                (f64::INFINITY, 0.0),
+                |best, d| if d.0 < best.0 { d } else { best },
+            );
+        (
+            discrete_stable(&self.poles),
+            spectral_radius,
+            min_damping,
+            min_damping_hz,
+        )
+    }
+
+    /// I + G(z) K(z) at z = e^{j w Ts}. The Tustin controller's response is the continuous one
+    /// at s = (2/Ts)(z - 1)/(z + 1), exactly (times 1/z with the delay): no linear solve per
+    /// frequency.
+    fn return_difference(&self, w: f64) -> DMatrix<Complex<f64>> {
+        let n = self.controllers.len();
+        let z = Complex::new(0.0, w * self.dt_s).exp();
+        let one = Complex::new(1.0, 0.0);
+        let s = (z - one) / (z + one) * (2.0 / self.dt_s);
+        let delay = if self.computation_delay { z.inv() } else { one };
+        let g = modal_discrete_matrix(&self.plant_d, z);
+        let k: Vec<Complex<f64>> = self
+            .controllers
+            .iter()
+            .map(|c| {
+                let (re, im) = realization::response(c, (s.re, s.im));
+                Complex::new(re, im) * delay
+            })
+            .collect();
+        DMatrix::from_fn(n, n, |i, j| g[(i, j)] * k[j]) + DMatrix::<Complex<f64>>::identity(n, n)
+    }
+
+    /// sigma_max(S(e^{j w Ts})), S = (I + G K)^-1.
+    fn sigma_max_s(&self, w: f64) -> f64 {
+        1.0 / self.return_difference(w).singular_values().min()
+    }
+
+    /// sigma_max(S) where it exceeds `floor`, else a value in [sigma_max(S), floor]: the bound
+    /// sigma_max(S) <= sqrt(||S||_1 ||S||_inf) of the inverse return difference (one LU) spares
+    /// the SVD wherever the loop is far from the bound.
+    fn sigma_max_s_above(&self, w: f64, floor: f64) -> f64 {
+        let n = self.controllers.len();
+        let return_difference = self.return_difference(w);
+        if let Some(sens) = return_difference.clone().lu().try_inverse() {
+            let col = (0..n)
+                .map(|j| (0..n).map(|i| sens[(i, j)].norm()).sum::<f64>())
+                .fold(0.0, f64::max);
+            let row = (0..n)
+                .map(|i| (0..n).map(|j| sens[(i, j)].norm()).sum::<f64>())
+                .fold(0.0, f64::max);
+            let bound = (col * row).sqrt();
+            if bound <= floor {
+                return bound;
+            }
+        }
+        1.0 / return_difference.singular_values().min()
+    }
+}
+
 /// The coupled sampled loop of `plant` with `controllers` (ZOH plant, Tustin controllers,
 /// `settings.computation_delay`, sample time `settings.sample_time_s`): poles, margin, peak
-/// sigma_max(S). The peak is taken on the union of the channels' analysis grids up to Nyquist
-/// plus points around every lightly damped closed-loop pole (where the peaks of S are), each
-/// local maximum refined by golden section.
+/// sigma_max(S). The peak is taken on a log grid from 1e-3 x the lowest bandwidth to Nyquist
+/// plus points around every plant resonance and every lightly damped closed-loop pole (where
+/// the peaks of S are), each local maximum refined by golden section.
 pub fn analyze_sampled_mimo(
     plant: &ModalPlant,
     controllers: &[Controller],
     settings: &ControlSettings,
 ) -> anyhow::Result<SampledMimoReport> {
-    ensure!(
-        controllers.len() == plant.n_inputs() && plant.n_inputs() == plant.n_outputs(),
-        "{} controllers for a {}x{} plant",
-        controllers.len(),
-        plant.n_outputs(),
-        plant.n_inputs()
-    );
-    let dt = settings.sample_time_s;
-    let plant_d = zoh_plant(plant, dt);
-    let ctrl_d = discrete_controllers(controllers, settings);
-    let poles = eigenvalues(&closed_loop_matrix(&plant_d, &ctrl_d))?;
-    let spectral_radius = poles.iter().map(|p| p.norm()).fold(0.0, f64::max);
-    let (min_damping, min_damping_hz) = poles
-        .iter()
-        .map(|&z| discrete_pole_damping(z, dt))
-        .fold((f64::INFINITY, 0.0), |best, d| if d.0 < best.0 { d } else { best });
-    let nyquist = PI / dt;
-    let grid = sampled_mimo_grid(plant, controllers, &poles, settings);
-    let n = plant.n_inputs();
-    let sigma_max_s = |w: f64| {
-        let z = Complex::new(0.0, w * dt).exp();
-        let g = modal_discrete_matrix(&plant_d, z);
-        let k: Vec<Complex<f64>> = ctrl_d.iter().map(|c| siso_response(c, z)).collect();
-        let return_difference = DMatrix::from_fn(n, n, |i, j| g[(i, j)] * k[j])
-            + DMatrix::<Complex<f64>>::identity(n, n);
-        1.0 / return_difference.singular_values().min()
-    };
-    let (w_peak, s_peak) = refined_peak(&sigma_max_s, &grid);
-    debug_assert!(w_peak < nyquist);
+    let sampled = SampledLoop::new(plant, controllers, settings)?;
+    let (stable, spectral_radius, min_damping, min_damping_hz) = sampled.pole_summary();
+    let grid = sampled_mimo_grid(plant, controllers, &sampled.poles, settings);
+    let (w_peak, s_peak) = refined_peak(&|w| sampled.sigma_max_s(w), &grid);
     Ok(SampledMimoReport {
-        stable: discrete_stable(&poles),
+        stable,
         spectral_radius,
         min_damping,
         min_damping_hz,
         damping_margin: damping_margin(plant),
         max_sensitivity: s_peak,
         max_sensitivity_hz: hz(w_peak),
+    })
+}
+
+/// `analyze_sampled_mimo(..)?.holds(settings.mimo_max_sensitivity)` (the back-off's test),
+/// without the frequency sweep when the poles already fail, stopping at the first grid value
+/// above the bound and refining only the local maxima that come near it
+/// ([`UNREFINED_FRACTION`]). A NaN on the grid (a pole on the unit circle) counts as failing.
+pub fn sampled_mimo_holds(
+    plant: &ModalPlant,
+    controllers: &[Controller],
+    settings: &ControlSettings,
+) -> anyhow::Result<bool> {
+    let sampled = SampledLoop::new(plant, controllers, settings)?;
+    let (stable, _, min_damping, _) = sampled.pole_summary();
+    if !stable || min_damping < damping_margin(plant) {
+        return Ok(false);
+    }
+    let grid = sampled_mimo_grid(plant, controllers, &sampled.poles, settings);
+    let floor = UNREFINED_FRACTION * settings.mimo_max_sensitivity;
+    Ok(!bracketed_peak_exceeds(
+        &|w| sampled.sigma_max_s_above(w, floor),
+        &grid,
+        settings.mimo_max_sensitivity,
+    ))
+}
+
+/// Below this fraction of the bound a local grid maximum is not refined: the grid brackets
+/// every resonance and lightly damped closed-loop pole at w (1 + k zeta), so a grid point lies
+/// within zeta w / 2 of each peak, where a resonance peak has fallen to no less than
+/// 1/sqrt(1 + 1/4) = 0.89 of its height.
+const UNREFINED_FRACTION: f64 = 0.8;
+
+/// Whether max f exceeds `limit`: any grid value above it decides; local grid maxima above
+/// `UNREFINED_FRACTION` x limit are refined by golden section. `f` needs to be exact only above
+/// `UNREFINED_FRACTION` x limit (below it an upper bound staying below that level does).
+fn bracketed_peak_exceeds(f: &dyn Fn(f64) -> f64, grid: &[f64], limit: f64) -> bool {
+    let values: Vec<f64> = grid.iter().map(|&w| f(w)).collect();
+    if values.iter().any(|&v| v > limit || v.is_nan()) {
+        return true;
+    }
+    (0..grid.len()).any(|i| {
+        let left = if i > 0 {
+            values[i - 1]
+        } else {
+            f64::NEG_INFINITY
+        };
+        let right = values.get(i + 1).copied().unwrap_or(f64::NEG_INFINITY);
+        let local_max = values[i] >= left && values[i] >= right;
+        local_max && values[i] > UNREFINED_FRACTION * limit && {
+            let (a, b) = (grid[i.saturating_sub(1)], grid[(i + 1).min(grid.len() - 1)]);
+            golden_section_max(f, a, b).1 > limit
+        }
     })
 }
 
@@ -186,12 +315,13 @@ pub fn sampled_mimo_poles(
     controllers: &[Controller],
     settings: &ControlSettings,
 ) -> anyhow::Result<Vec<Complex<f64>>> {
-    let plant_d = zoh_plant(plant, settings.sample_time_s);
-    eigenvalues(&closed_loop_matrix(&plant_d, &discrete_controllers(controllers, settings)))
+    Ok(SampledLoop::new(plant, controllers, settings)?.poles)
 }
 
-/// The frequency grid of the sampled MIMO peak: every channel's analysis grid (below Nyquist)
-/// and w_d (1 + k zeta), k = -4..4, around every closed-loop pole of damping below 0.3.
+/// The frequency grid of the sampled MIMO peak: a log grid (`grid_points_per_decade` / 4) from
+/// 1e-3 x the lowest tuned bandwidth to just below Nyquist, w_i (1 + k zeta_i), k = -4..4,
+/// around every plant resonance, and w_d (1 + k zeta) around every closed-loop pole of damping
+/// below 0.3.
 fn sampled_mimo_grid(
     plant: &ModalPlant,
     controllers: &[Controller],
@@ -199,26 +329,34 @@ fn sampled_mimo_grid(
     settings: &ControlSettings,
 ) -> Vec<f64> {
     let dt = settings.sample_time_s;
-    let nyquist = PI / dt;
-    let mut grid = Vec::new();
-    for ctrl in controllers {
-        grid.extend(frequency_grid(
-            plant,
-            tuned_bandwidth_rad_s(ctrl),
-            Some(nyquist),
-            settings.grid_points_per_decade,
-        ));
+    let top = PI / dt * (1.0 - 1e-9);
+    let lo_bw = controllers
+        .iter()
+        .map(tuned_bandwidth_rad_s)
+        .fold(f64::INFINITY, f64::min);
+    let lo = 1e-3 * lo_bw;
+    // A quarter of the channels' density: the peaks of S are at the resonances and the lightly
+    // damped closed-loop poles, which the points below bracket; the log grid covers the broad
+    // rigid-body peak (refined by golden section).
+    let mut grid = log_grid(lo, top, (settings.grid_points_per_decade / 4).max(10));
+    let mut around = |w: f64, zeta: f64| {
+        let width = zeta.abs().max(1e-5);
+        grid.extend(
+            (-4..=4)
+                .map(|k| w * (1.0 + k as f64 * width))
+                .filter(|&p| p > lo && p < top),
+        );
+    };
+    for (&w, &zeta) in plant.omega_rad_s.iter().zip(&plant.zeta) {
+        if w > 0.0 {
+            around(w, zeta);
+        }
     }
     for &z in poles {
         let (zeta, _) = discrete_pole_damping(z, dt);
         let w_d = z.arg().abs() / dt;
         if zeta < 0.3 && w_d > 0.0 {
-            let width = zeta.abs().max(1e-5);
-            grid.extend(
-                (-4..=4)
-                    .map(|k| w_d * (1.0 + k as f64 * width))
-                    .filter(|&w| w > 0.0 && w < nyquist * (1.0 - 1e-9)),
-            );
+            around(w_d, zeta);
         }
     }
     grid.sort_by(f64::total_cmp);

@@ -63,8 +63,8 @@ fn the_analyzed_sampled_loop_is_the_loop_the_fmu_steps() {
     // closed_loop_matrix) iterated from rest under a setpoint step must give the positions the
     // FMU model (fmu_stage::Model, which the exported FMU runs) reports at the ticks, to
     // rounding: the analysis sees the sample grid, the hold and the feedthrough as the FMU has them.
-    let point = DesignPoint::from_json(include_str!("../../../tests/fixtures/design-point.json"))
-        .unwrap();
+    let point =
+        DesignPoint::from_json(include_str!("../../../tests/fixtures/design-point.json")).unwrap();
     let plant = ModalPlant::from_design_point(&point).unwrap();
     let dt = point.sample_time_s;
     let plant_d = zoh_plant(&plant, dt);
@@ -115,7 +115,10 @@ fn damping_of_discrete_poles_maps_through_the_logarithm() {
     let (zeta, w) = (0.02, TWO_PI * 250.0);
     let s = Complex::new(-zeta * w, w * (1.0 - zeta * zeta).sqrt());
     let (d, f) = discrete_pole_damping((s * dt).exp(), dt);
-    assert!((d - zeta).abs() < 1e-12 && (f - 250.0).abs() < 1e-9, "{d} {f}");
+    assert!(
+        (d - zeta).abs() < 1e-12 && (f - 250.0).abs() < 1e-9,
+        "{d} {f}"
+    );
     // An unstable pole has negative damping; the origin counts as fully damped.
     assert!(discrete_pole_damping(Complex::new(1.0001, 0.01), dt).0 < 0.0);
     assert_eq!(discrete_pole_damping(Complex::new(0.0, 0.0), dt).0, 1.0);

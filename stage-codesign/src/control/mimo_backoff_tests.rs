@@ -67,13 +67,14 @@ fn backoff_meets_the_sampled_mimo_bound_and_not_more() {
 
     let backoff = mimo_backoff(&plant, &mut controllers, &[true, true], &settings).unwrap();
     assert!(backoff.met);
-    assert!(!backoff.before.stable, "{:?}", backoff.before);
+    let before = backoff.before.clone().unwrap();
+    assert!(!before.stable, "{before:?}");
     // The cross-coupling mode (300 Hz) forced it: the unstable closed-loop pole it turns into
     // (236 Hz) is nearest to it.
     let labels = ["rigid1", "rigid2", "cross1", "cross2"];
-    let (label, f) = nearest_mode(&plant, &labels, backoff.critical_hz).unwrap();
+    let (label, f) = nearest_mode(&plant, &labels, before.critical_hz()).unwrap();
     assert!(label.starts_with("cross") && f == FLEX_HZ, "{label} {f}");
-    assert!((backoff.critical_hz / FLEX_HZ - 1.0).abs() < 0.25);
+    assert!((before.critical_hz() / FLEX_HZ - 1.0).abs() < 0.25);
     let after = analyze_sampled_mimo(&plant, &controllers, &settings).unwrap();
     assert!(
         after.holds(settings.mimo_max_sensitivity),
@@ -82,7 +83,10 @@ fn backoff_meets_the_sampled_mimo_bound_and_not_more() {
     );
     // A symmetric plant: the symmetric answer, within the bisection's 1 %.
     let (f0, f1) = (backoff.factors[0], backoff.factors[1]);
-    assert!(f0 > MIN_BACKOFF && f0 < 1.0 && (f0 / f1 - 1.0).abs() < 0.02, "{f0} {f1}");
+    assert!(
+        f0 > MIN_BACKOFF && f0 < 1.0 && (f0 / f1 - 1.0).abs() < 0.02,
+        "{f0} {f1}"
+    );
     for ctrl in &controllers {
         assert!(reference_stable(ctrl, &settings));
     }
@@ -99,7 +103,11 @@ fn backoff_meets_the_sampled_mimo_bound_and_not_more() {
         })
         .collect();
     let missed = analyze_sampled_mimo(&plant, &above, &settings).unwrap();
-    assert!(!missed.holds(settings.mimo_max_sensitivity), "{}", missed.describe());
+    assert!(
+        !missed.holds(settings.mimo_max_sensitivity),
+        "{}",
+        missed.describe()
+    );
     // Never on the stability boundary: the delivered loop keeps the damping margin.
     assert!(after.min_damping >= damping_margin(&plant));
 }
@@ -117,6 +125,7 @@ fn designs_that_meet_the_bound_are_left_alone() {
     let backoff = mimo_backoff(&plant, &mut controllers, &[true, true], &settings).unwrap();
     assert!(backoff.met);
     assert_eq!(backoff.factors, vec![1.0, 1.0]);
+    assert!(backoff.before.is_none());
     assert_eq!(controllers, before);
 }
 
@@ -132,4 +141,55 @@ fn a_loop_that_cannot_meet_the_bound_fails_with_the_mode_named() {
     let backoff = mimo_backoff(&plant, &mut controllers, &[true, true], &settings).unwrap();
     assert!(!backoff.met);
     assert_eq!(controllers, before);
+}
+
+#[test]
+fn per_channel_factors_reach_the_bound_where_no_common_factor_does() {
+    // Channel 2 is the collocated plant of `robust_bandwidths_need_not_form_an_interval`
+    // (rigid body + a 200 Hz mode of residue 10, here 5 % damped): robust up to ~9 Hz and again
+    // only from about 2 kHz on, so at its 2 kHz design every common factor down to MIN_BACKOFF
+    // (40 Hz) puts it in the hole. Channel 1, a rigid body at 100 Hz, couples to it through the two 300 Hz cross
+    // modes; with channel 2's high gain the coupled loop of channel 1 sees G11 - G12 G21 / G22,
+    // whose 300 Hz resonance only a lower channel-1 bandwidth can live with (cross residue 0.3).
+    // So no common factor meets the criterion, and backing off channel 1 alone does.
+    let settings = ControlSettings::default()
+        .with_sample_time_s(1e-6)
+        .with_bandwidth_range_hz(1.0, 10_000.0);
+    let w = TWO_PI * FLEX_HZ;
+    let w2 = TWO_PI * 200.0;
+    let plant = ModalPlant {
+        omega_rad_s: vec![0.0, 0.0, w, w, w2],
+        zeta: vec![0.0, 0.0, FLEX_ZETA, FLEX_ZETA, 0.05],
+        input: DMatrix::from_row_slice(5, 2, &[1.0, 0.0, 0.0, 1.0, 0.3, 0.0, 0.0, 0.3, 0.0, 10.0]),
+        output: DMatrix::from_row_slice(2, 5, &[1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0, 0.0, 1.0]),
+    };
+    let targets_rad_s = [TWO_PI * 100.0, TWO_PI * 2000.0];
+    for (k, &target) in targets_rad_s.iter().enumerate() {
+        assert!(
+            is_robust(&plant.channel(k), target, &settings).unwrap(),
+            "channel {k}"
+        );
+    }
+    assert!(!is_robust(&plant.channel(1), MIN_BACKOFF * targets_rad_s[1], &settings).unwrap());
+    let mut controllers: Vec<Controller> = (0..2)
+        .map(|k| tune_channel(&plant.channel(k), targets_rad_s[k], &settings).unwrap())
+        .collect();
+    let backoff = mimo_backoff(&plant, &mut controllers, &[true, true], &settings).unwrap();
+    assert!(!backoff.before.unwrap().holds(settings.mimo_max_sensitivity));
+    assert_eq!(backoff.common_factor, None);
+    assert!(backoff.met);
+    assert_eq!(backoff.factors[1], 1.0);
+    assert!(backoff.factors[0] < 1.0);
+    let after = analyze_sampled_mimo(&plant, &controllers, &settings).unwrap();
+    assert!(
+        after.holds(settings.mimo_max_sensitivity),
+        "{}",
+        after.describe()
+    );
+    assert!(is_robust(
+        &plant.channel(0),
+        tuned_bandwidth_rad_s(&controllers[0]),
+        &settings
+    )
+    .unwrap());
 }

@@ -35,7 +35,11 @@ pub fn closed_loop_matrix(plant: &StateSpace, controllers: &[SisoSs]) -> DMatrix
 /// forms of the controllers need for accurate eigenvalues).
 pub fn eigenvalues(a: &DMatrix<f64>) -> anyhow::Result<Vec<Complex<f64>>> {
     let balanced = balance(a.clone());
-    let schur = nalgebra::linalg::Schur::try_new(balanced, f64::EPSILON, 100_000)
+    // The QR iteration to machine precision can stall on clustered eigenvalues (a discrete
+    // loop's poles crowd near z = 1); a threshold of 1e-14 x the matrix norm still places every
+    // eigenvalue to ~1e-14 relative, far below the margins the checks use.
+    let schur = nalgebra::linalg::Schur::try_new(balanced.clone(), f64::EPSILON, 100_000)
+        .or_else(|| nalgebra::linalg::Schur::try_new(balanced, 1e-14 * a.norm().max(1.0), 100_000))
         .context("the closed-loop eigenvalue iteration did not converge")?;
     Ok(schur.complex_eigenvalues().iter().copied().collect())
 }

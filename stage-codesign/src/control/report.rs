@@ -131,7 +131,11 @@ impl ControlReport {
         }
         out += &format!(
             "MIMO continuous: {}, peak sigma_max(S) {:.3} at {:.1} Hz\n",
-            if self.mimo_stable { "stable" } else { "UNSTABLE" },
+            if self.mimo_stable {
+                "stable"
+            } else {
+                "UNSTABLE"
+            },
             self.mimo_max_sensitivity,
             self.mimo_max_sensitivity_hz,
         );
@@ -139,10 +143,18 @@ impl ControlReport {
             out += &format!(
                 "MIMO sampled (what the FMU runs, Ts = {} s{}): {}; bound {} {}\n",
                 self.sample_time_s,
-                if self.computation_delay { ", one-sample delay" } else { "" },
+                if self.computation_delay {
+                    ", one-sample delay"
+                } else {
+                    ""
+                },
                 sampled.describe(),
                 self.mimo_max_sensitivity_bound,
-                if self.mimo_criterion_met { "met" } else { "NOT met" }
+                if self.mimo_criterion_met {
+                    "met"
+                } else {
+                    "NOT met"
+                }
             );
         }
         if let Some(backoff) = &self.backoff {
@@ -274,27 +286,37 @@ pub fn design_controllers(
         .map(|(name, c)| (name.to_string(), hz(tuned_bandwidth_rad_s(c))))
         .collect();
     let backoff = if settings.stabilize_mimo {
-        let siso_required: Vec<bool> = searches.iter().map(|(_, s)| s.capped_rad_s.is_some()).collect();
+        let siso_required: Vec<bool> = searches
+            .iter()
+            .map(|(_, s)| s.capped_rad_s.is_some())
+            .collect();
         let backoff = mimo_backoff(&plant, &mut controllers, &siso_required, settings)?;
-        ensure!(
-            backoff.met,
-            "no controllers meet the coupled criterion: the sampled MIMO loop (ZOH plant, Tustin \
-             controllers at Ts = {} s, every mode) must be stable with closed-loop damping >= {:.1e} \
-             and peak sigma_max(S) <= {} (control.mimo_max_sensitivity); the SISO designs give {}; \
-             no common factor down to {MIN_BACKOFF} nor per-channel back-off meets it{}",
-            settings.sample_time_s,
-            backoff.before.damping_margin,
-            settings.mimo_max_sensitivity,
-            backoff.before.describe(),
-            limiting_mode_text(&plant, &layout, backoff.critical_hz)
-        );
+        if !backoff.met {
+            let before = backoff
+                .before
+                .as_ref()
+                .expect("a failed back-off started from a miss");
+            bail!(
+                "no controllers meet the coupled criterion: the sampled MIMO loop (ZOH plant, \
+                 Tustin controllers at Ts = {} s, every mode) must be stable with closed-loop \
+                 damping >= {:.1e} and peak sigma_max(S) <= {} (control.mimo_max_sensitivity); \
+                 the SISO designs give {}; no common factor down to {MIN_BACKOFF} nor per-channel \
+                 back-off meets it{}",
+                settings.sample_time_s,
+                before.damping_margin,
+                settings.mimo_max_sensitivity,
+                before.describe(),
+                limiting_mode_text(&plant, &layout, before.critical_hz())
+            );
+        }
         Some(backoff)
     } else {
         None
     };
     let mut report = evaluate_loops(&plant, &layout, &controllers, settings)?;
-    if let Some(b) = backoff.filter(|b| b.factors.iter().any(|&f| f < 1.0)) {
-        let limiting = nearest_mode(&plant, &layout.mode_labels, b.critical_hz);
+    if let Some((b, before)) = backoff.and_then(|b| b.before.clone().map(|before| (b, before))) {
+        let critical_hz = before.critical_hz();
+        let limiting = nearest_mode(&plant, &layout.mode_labels, critical_hz);
         report.backoff = Some(BackoffReport {
             factors: layout
                 .channel_names
@@ -304,8 +326,8 @@ pub fn design_controllers(
                 .collect(),
             common_factor: b.common_factor,
             before_bandwidth_hz,
-            before: b.before,
-            critical_hz: b.critical_hz,
+            before,
+            critical_hz,
             limiting_mode_hz: limiting.as_ref().map(|l| l.1),
             limiting_mode: limiting.map(|l| l.0),
         });
@@ -370,7 +392,12 @@ pub(crate) fn evaluate_loops(
             ChannelReport {
                 bandwidth_hz: m.crossover_hz.unwrap_or(hz(tuned_bandwidth_rad_s(ctrl))),
                 tuned_bandwidth_hz: hz(tuned_bandwidth_rad_s(ctrl)),
-                crossovers_hz: continuous.crossovers_rad_s.iter().copied().map(hz).collect(),
+                crossovers_hz: continuous
+                    .crossovers_rad_s
+                    .iter()
+                    .copied()
+                    .map(hz)
+                    .collect(),
                 target_bandwidth_hz: None,
                 uncapped_bandwidth_hz: None,
                 uncapped_at_scan_limit: false,

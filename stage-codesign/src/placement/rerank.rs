@@ -20,8 +20,8 @@
 
 use super::{symmetric_ranking, Placement, PlacementSettings, Search, Selection, Side};
 use crate::control::{
-    capped_bandwidth, max_bandwidth_reference, mimo_backoff, mimo_loop_stable, tune_channel,
-    tuned_bandwidth_rad_s, ControlSettings,
+    analyze_channel, best_measured_bandwidth, capped_bandwidth, max_bandwidth_reference,
+    mimo_backoff, mimo_loop_stable, tune_channel, tuned_bandwidth_rad_s, ControlSettings,
 };
 use crate::coupling::flexible_coupling;
 use crate::reduced::{ReducedModel, ReducedSettings};
@@ -507,7 +507,12 @@ fn achieved_bandwidths_bounded(
             }
             Evaluation::Pruned => capped_bandwidth(&channel, target_rad_s, control)?,
         };
-        let w = capped.unwrap_or(2.0 * PI * control.bandwidth_min_hz);
+        // As `design_controllers` chooses.
+        let w = match capped {
+            Some(w) => w,
+            None => best_measured_bandwidth(&channel, target_rad_s, control)?
+                .map_or(2.0 * PI * control.bandwidth_min_hz, |(w, _)| w),
+        };
         let controller = tune_channel(&channel, w, control)?;
         if let Some(bound) = bound {
             let b = tuned_bandwidth_rad_s(&controller) / (2.0 * PI);
@@ -529,12 +534,15 @@ fn achieved_bandwidths_bounded(
         true
     };
     let stable = met && mimo_loop_stable(&plant, &controllers)?;
-    let bandwidths = model
-        .channels
-        .iter()
-        .zip(&controllers)
-        .map(|(ch, c)| (ch.name.clone(), tuned_bandwidth_rad_s(c) / (2.0 * PI)))
-        .collect();
+    // The bandwidth as the control report measures it (the lowest 0 dB crossing from above).
+    let mut bandwidths = BTreeMap::new();
+    for (k, (ch, c)) in model.channels.iter().zip(&controllers).enumerate() {
+        let measured = analyze_channel(&plant.channel(k), c, control)?
+            .margins
+            .crossover_hz
+            .unwrap_or(tuned_bandwidth_rad_s(c) / (2.0 * PI));
+        bandwidths.insert(ch.name.clone(), measured);
+    }
     Ok(Ok((bandwidths, stable)))
 }
 
