@@ -140,6 +140,19 @@ mod tests {
     }
 
     #[test]
+    fn the_re_run_case1_baseline_passes() {
+        // The same stage and layout designed with the coupled sampled criterion (issue 25):
+        // every channel backed off to 0.669 x its SISO bandwidth.
+        let point = DesignPoint::from_json(include_str!(
+            "../../../tests/fixtures/case1-baseline-design-point.json"
+        ))
+        .unwrap();
+        let check = discrete_loop_check(&point, 2.0).unwrap();
+        assert!(check.passed(), "{}", check.detail());
+        assert!(check.report.max_sensitivity <= 2.0 && check.report.spectral_radius < 1.0);
+    }
+
+    #[test]
     fn the_fixture_loop_passes_with_its_margin() {
         let point =
             DesignPoint::from_json(include_str!("../../../tests/fixtures/design-point.json"))

@@ -130,7 +130,7 @@ fn designs_that_meet_the_bound_are_left_alone() {
 }
 
 #[test]
-fn a_loop_that_cannot_meet_the_bound_fails_with_the_mode_named() {
+fn an_impossible_bound_is_reported_unmet_and_changes_nothing() {
     // An impossible bound below 1.2 on a loop whose rigid channels alone peak at 1.63.
     let settings = ControlSettings::default().with_mimo_max_sensitivity(1.2);
     let plant = cross_coupled_plant();
