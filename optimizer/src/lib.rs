@@ -26,7 +26,7 @@ pub use place::{
 };
 pub use study::{run_study, summary as study_summary, StudyReport, StudyRequest};
 pub use validation::{
-    run_cli as run_validate_fmu, stepping_check, validate_fmu, ClosedLoop, FmuReport,
+    discrete_loop_check, stepping_check, validate_fmu, ClosedLoop, DiscreteLoopReport, FmuReport,
     SteppingSettings,
 };
 
