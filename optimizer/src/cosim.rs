@@ -8,10 +8,9 @@
 pub mod example;
 pub mod reference;
 
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{anyhow, bail, Result};
 use fmi_host::{CosimSettings, Scheme, System};
 use fmu_stage::design_point::DesignPoint;
-use stage_files::write_atomically;
 use std::path::PathBuf;
 
 /// Arguments of `optimizer cosim`.
@@ -42,13 +41,13 @@ pub struct CliArgs {
 }
 
 fn read_design(path: &std::path::Path) -> Result<DesignPoint> {
-    let text = std::fs::read_to_string(path).with_context(|| {
-        format!(
-            "reading design point {} (write one with `optimizer control --spec ...` or pass --design)",
+    if !path.exists() {
+        bail!(
+            "no design point at {} (write one with `optimizer control --spec ...` or pass --design)",
             path.display()
-        )
-    })?;
-    DesignPoint::from_json(&text).with_context(|| format!("{}", path.display()))
+        );
+    }
+    crate::read_design_point(path)
 }
 
 /// `optimizer cosim`: writes the example system, or runs an `.ssp` and writes the results CSV.
@@ -98,6 +97,7 @@ pub fn run_cli(args: &CliArgs) -> Result<()> {
     if system.structure.start_time_s.is_some_and(|t| t != 0.0) {
         bail!("the co-simulation starts at t = 0 (DefaultExperiment startTime must be 0)");
     }
+    check_step(step_s, stop_time_s, system.default_step_s())?;
     let mut settings = CosimSettings::new(stop_time_s, step_s)
         .scheme(args.scheme)
         .initial_exchange(!args.no_initial_exchange);
@@ -107,26 +107,137 @@ pub fn run_cli(args: &CliArgs) -> Result<()> {
         .map(|o| o.split(',').map(|s| s.trim().to_string()).collect());
     settings.record.clone_from(&args.record);
     settings.progress = true;
-    let result = system.simulate(&settings)?;
-    let csv = result.to_csv();
-    match &args.output {
-        Some(out) => {
-            write_atomically(out, csv.as_bytes())?;
-            eprintln!(
-                "{} signals x {} points ({:?}, step {step_s} s) -> {}",
-                result.names.len(),
-                result.time_s.len(),
-                args.scheme,
-                out.display()
-            );
-            Ok(())
+    let example = example::read_back(path, &system.structure)?;
+    // The example's positions are not exchanged signals: record them for the reference check.
+    let checked: Vec<String> = example
+        .as_ref()
+        .map(|(_, options)| {
+            options
+                .setpoints
+                .iter()
+                .map(|(channel, _)| format!("stage.position.{channel}"))
+                .filter(|name| !settings.record.contains(name))
+                .collect()
+        })
+        .unwrap_or_default();
+    settings.record.extend(checked.iter().cloned());
+    let mut result = system.simulate(&settings)?;
+    if let Some((point, options)) = &example {
+        let advice = system.default_step_s().unwrap_or(point.sample_time_s);
+        for warning in reference_warnings(point, options, &result, step_s, advice)? {
+            eprintln!("warning: {warning}");
         }
-        None => {
-            use std::io::Write;
-            std::io::stdout()
-                .lock()
-                .write_all(csv.as_bytes())
-                .context("writing the CSV to standard output")
+    }
+    drop_columns(&mut result, &checked);
+    crate::results::write_csv(&result, args.output.as_deref())?;
+    if let Some(out) = &args.output {
+        eprintln!(
+            "wrote {} ({} signals x {} points, {:?}, step {step_s} s)",
+            out.display(),
+            result.names.len(),
+            result.time_s.len(),
+            args.scheme,
+        );
+    }
+    Ok(())
+}
+
+/// Refuses a communication step the run cannot use and warns about one above the FMUs' own.
+fn check_step(step_s: f64, stop_time_s: f64, default_step_s: Option<f64>) -> Result<()> {
+    if !(step_s.is_finite() && step_s > 0.0) {
+        bail!("--step {step_s}: the communication step must be a positive number of seconds");
+    }
+    if !(stop_time_s.is_finite() && stop_time_s > 0.0) {
+        bail!("--stop-time {stop_time_s}: the stop time must be a positive number of seconds");
+    }
+    if step_s > stop_time_s {
+        bail!(
+            "--step {step_s} s is longer than the stop time {stop_time_s} s: the co-simulation \
+             would exchange no signal before it ends (use a step of at most {stop_time_s} s)"
+        );
+    }
+    if let Some(default) = default_step_s.filter(|d| step_s > d * (1.0 + 1e-9)) {
+        eprintln!(
+            "warning: --step {step_s} s is above the FMUs' default step {default} s (their \
+             DefaultExperiment stepSize): the coupling delay may change the result; omit --step \
+             to use the default"
+        );
+    }
+    Ok(())
+}
+
+/// How far the co-simulated positions may stray from the monolithic reference, relative to the
+/// reference's largest excursion, before the step is reported: the zero-order-hold coupling is
+/// first order in the step (a few percent at the FMUs' default step, see tests/cosim_system.rs),
+/// so a larger difference is a coupled loop that the step itself destabilizes or detunes.
+pub const REFERENCE_TOLERANCE: f64 = 0.1;
+
+/// Compares the example system's positions with the monolithic reference (plant, controllers
+/// and drives integrated as one linear system, [`reference::monolithic_response`]); one warning
+/// per channel that differs by more than [`REFERENCE_TOLERANCE`].
+fn reference_warnings(
+    point: &DesignPoint,
+    options: &example::ExampleOptions,
+    result: &fmi_host::SimulationResult,
+    step_s: f64,
+    advised_step_s: f64,
+) -> Result<Vec<String>> {
+    let stop_time_s = result.time_s.last().copied().unwrap_or(0.0);
+    let drive = if options.ideal_drives {
+        reference::DriveModel::Ideal
+    } else {
+        reference::DriveModel::Coil(options.drive)
+    };
+    let monolithic =
+        reference::monolithic_response(point, &drive, &options.setpoints, stop_time_s, 20)?;
+    let mut warnings = Vec::new();
+    for (channel, _) in &options.setpoints {
+        let expected = monolithic.column(&format!("position.{channel}"))?;
+        let name = format!("stage.position.{channel}");
+        let got = result.column(&name)?;
+        let peak = expected.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        let difference = result
+            .time_s
+            .iter()
+            .zip(&got)
+            .map(|(t, v)| (v - interpolate(&monolithic.time_s, &expected, *t)).abs())
+            .fold(0.0_f64, f64::max);
+        if peak > 0.0 && difference > REFERENCE_TOLERANCE * peak {
+            let (end, end_expected) = (got[got.len() - 1], expected[expected.len() - 1]);
+            warnings.push(format!(
+                "with a communication step of {step_s} s the co-simulation ends at {name} = \
+                 {end:.3e}, the monolithic reference (the same stage, controllers and drives as \
+                 one system, no communication step) at {end_expected:.3e}: they differ by up to \
+                 {:.0}% of the reference's peak {peak:.3e}. The step is too coarse for this loop: \
+                 use --step {advised_step_s} (the FMUs' default) or smaller",
+                100.0 * difference / peak,
+            ));
         }
+    }
+    Ok(warnings)
+}
+
+/// `values` (at ascending `times`) linearly interpolated at `t`, held beyond the ends.
+fn interpolate(times: &[f64], values: &[f64], t: f64) -> f64 {
+    let k = times.partition_point(|&s| s <= t);
+    match k {
+        0 => values[0],
+        k if k >= times.len() => values[times.len() - 1],
+        k => {
+            let (t0, t1) = (times[k - 1], times[k]);
+            let w = (t - t0) / (t1 - t0);
+            values[k - 1] + w * (values[k] - values[k - 1])
+        }
+    }
+}
+
+/// Removes the columns `names` (recorded only for a check) from `result`.
+fn drop_columns(result: &mut fmi_host::SimulationResult, names: &[String]) {
+    let keep: Vec<usize> = (0..result.names.len())
+        .filter(|&i| !names.contains(&result.names[i]))
+        .collect();
+    result.names = keep.iter().map(|&i| result.names[i].clone()).collect();
+    for row in &mut result.rows {
+        *row = keep.iter().map(|&i| row[i]).collect();
     }
 }

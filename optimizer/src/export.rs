@@ -90,13 +90,89 @@ pub fn fmu_entries(point: &DesignPoint, binary: &[u8]) -> Result<Vec<(String, Ve
     ])
 }
 
-/// Reads the design point at `design_path` and writes its FMU to `out_path` (atomically).
-pub fn export_fmu(design_path: &Path, out_path: &Path) -> Result<()> {
-    let text = std::fs::read_to_string(design_path)
-        .with_context(|| format!("reading design point {}", design_path.display()))?;
-    let point =
-        DesignPoint::from_json(&text).with_context(|| format!("{}", design_path.display()))?;
-    write_fmu(&point, out_path)
+/// Reads the design point at `design_path` and writes its FMU to `out_path` (atomically);
+/// returns the line that reports it ([`written_message`]).
+pub fn export_fmu(design_path: &Path, out_path: &Path) -> Result<String> {
+    let point = read_design_point(design_path)?;
+    write_fmu(&point, out_path)?;
+    Ok(written_message(&point, out_path))
+}
+
+/// `wrote X.fmu (stage "name": N modes, M channels, A actuators, S sensors)`.
+pub fn written_message(point: &DesignPoint, out_path: &Path) -> String {
+    format!(
+        "wrote {} (stage {:?}: {} modes, {} channels, {} actuators, {} sensors)",
+        out_path.display(),
+        point.name,
+        point.n_modes(),
+        point.n_channels(),
+        point.n_actuators(),
+        point.n_sensors()
+    )
+}
+
+/// Reads a design point file. A file of another kind the tool writes (an FMU, a control or
+/// placement report, a study or sweep file) is named as such, with the file to pass instead.
+pub fn read_design_point(path: &Path) -> Result<DesignPoint> {
+    let bytes =
+        std::fs::read(path).with_context(|| format!("reading design point {}", path.display()))?;
+    let instead = || {
+        let next_to_it = path.with_file_name("design-point.json");
+        if next_to_it.is_file() && next_to_it != path {
+            format!("pass {}", next_to_it.display())
+        } else {
+            "pass a design-point.json (written by `optimizer control`)".to_string()
+        }
+    };
+    if bytes.starts_with(b"PK\x03\x04") {
+        bail!(
+            "{} is a zip archive (an FMU or an SSP), not a design point; {}",
+            path.display(),
+            instead()
+        );
+    }
+    let text = String::from_utf8(bytes).map_err(|_| {
+        anyhow!(
+            "{} is not a text file, so not a design point (JSON); {}",
+            path.display(),
+            instead()
+        )
+    })?;
+    match DesignPoint::from_json(&text) {
+        Ok(point) => Ok(point),
+        Err(e) => match other_report(&text) {
+            Some(kind) => bail!(
+                "{} is {kind}, not a design point; {}",
+                path.display(),
+                instead()
+            ),
+            None => Err(anyhow::Error::new(e).context(format!(
+                "{} is not a valid design point ({})",
+                path.display(),
+                instead()
+            ))),
+        },
+    }
+}
+
+/// What a JSON file the tool writes is, when it is not a design point.
+fn other_report(text: &str) -> Option<&'static str> {
+    let value: serde_json::Value = serde_json::from_str(text).ok()?;
+    let object = value.as_object()?;
+    let has = |keys: &[&str]| keys.iter().all(|k| object.contains_key(*k));
+    if object.get("schema").and_then(|s| s.as_str()) == Some(fmu_stage::design_point::SCHEMA) {
+        None
+    } else if has(&["channels", "mimo_stable"]) {
+        Some("a control report (control.json)")
+    } else if has(&["gramian", "chosen"]) {
+        Some("a placement report (placement.json)")
+    } else if has(&["spec", "plan", "chains"]) {
+        Some("a sweep manifest (sweep.json)")
+    } else if has(&["case", "designs", "claims"]) {
+        Some("a study report (study.json)")
+    } else {
+        None
+    }
 }
 
 /// Writes the FMU of `point` to `out_path` (atomically; the name must end in `.fmu`).
@@ -104,6 +180,7 @@ pub fn write_fmu(point: &DesignPoint, out_path: &Path) -> Result<()> {
     if out_path.extension().and_then(|e| e.to_str()) != Some("fmu") {
         bail!("the output {} must end in .fmu", out_path.display());
     }
+    stage_files::check_folder(out_path)?;
     let binary = fmu_binary()?;
     let entries = fmu_entries(point, &binary)?;
     Ok(write_zip_atomically(out_path, &entries)?)

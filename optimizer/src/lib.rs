@@ -13,12 +13,16 @@
 // stay namespaces, each the whole API of its command (`sweep::plan`, `sweep::store`,
 // `cosim::example`, ...). Three command entry points are renamed so that they read at the root.
 pub use control_step::{run_control, ControlOutcome, ControlRequest};
-pub use export::{export_fmu, fmu_binary, fmu_entries, write_fmu};
+pub use export::{
+    export_fmu, fmu_binary, fmu_entries, read_design_point, write_fmu,
+    written_message as fmu_written_message,
+};
 pub use pictures::{control::plot_loop_gains, mode_shapes::plot_flexible_modes};
 pub use place::{
     analyze_spec, parse_gammas, place_for_control, print_rerank, resolve_placement,
     run as run_place, ModesSource, PlaceRequest,
 };
+pub use results::{tidy_time, write_csv as write_simulation_csv};
 pub use study::{
     design_chain, run_design_chain, run_study, summary as study_summary, AnalyzedStarts,
     ChainOptions, ChainOverrides, ChainRun, ChannelResult, DesignResult, StudyReport, StudyRequest,
@@ -32,8 +36,10 @@ mod control_step;
 pub mod cosim;
 mod export;
 pub mod imported;
+mod interrupt;
 mod pictures;
 mod place;
+mod results;
 mod study;
 pub mod sweep;
 mod validation;

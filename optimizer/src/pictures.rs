@@ -37,6 +37,7 @@ pub fn write_png(
     draw: impl FnOnce(&Canvas) -> Result<()>,
 ) -> Result<()> {
     register_font();
+    stage_files::check_folder(path)?;
     let temporary = stage_files::sibling_temporary(path).with_extension("png");
     let failed = |e: &dyn std::fmt::Display| anyhow!("drawing {}: {e}", path.display());
     let drawn = (|| -> Result<()> {

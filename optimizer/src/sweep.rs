@@ -227,6 +227,14 @@ where
     let total = selected.iter().map(|u| u.points.len()).sum();
     let bar = progress_bar(options.progress, total, records.len());
     let done_before = records.len();
+    if options.progress && !stage_files::stderr_is_terminal() {
+        eprintln!(
+            "sweep: {} of {total} point(s) to compute ({} already stored) into {}",
+            total - done_before,
+            done_before,
+            out.display()
+        );
+    }
     let state = Mutex::new(SharedState {
         store: results,
         records,
@@ -240,6 +248,7 @@ where
         options,
         state: &state,
         bar: &bar,
+        log_lines: options.progress && !stage_files::stderr_is_terminal(),
         stop: AtomicBool::new(false),
     };
     let next = AtomicUsize::new(0);
@@ -407,6 +416,9 @@ struct ChainContext<'a> {
     options: &'a SweepOptions,
     state: &'a Mutex<SharedState>,
     bar: &'a indicatif::ProgressBar,
+    /// One line per finished point on standard error (it is a log, not a terminal: the bar is
+    /// hidden there).
+    log_lines: bool,
     /// Set when a worker fails on storage, so the others stop after their current point.
     stop: AtomicBool,
 }
@@ -445,12 +457,16 @@ impl ChainContext<'_> {
             if let Some(d) = &record.design {
                 previous = Some(ThetaP::from_array(d.theta_mm));
             }
-            self.bar.set_message(point_message(&record));
+            let message = point_message(&record);
+            self.bar.set_message(message.clone());
             self.state
                 .lock()
                 .unwrap_or_else(|p| p.into_inner())
                 .finish(record)?;
             self.bar.inc(1);
+            if self.log_lines {
+                eprintln!("{}", progress_line(self.bar, &message));
+            }
         }
         Ok(())
     }
@@ -512,9 +528,26 @@ fn point_message(record: &SweepRecord) -> String {
     }
 }
 
+/// The log line of a finished point: `sweep [elapsed] done/total points, ETA ..: <point>`.
+fn progress_line(bar: &indicatif::ProgressBar, point: &str) -> String {
+    let eta = if bar.length().is_some_and(|len| bar.position() >= len) {
+        "done".to_string()
+    } else {
+        format!("ETA {}", indicatif::HumanDuration(bar.eta()))
+    };
+    format!(
+        "sweep [{}] {}/{} points, {eta}: {point}",
+        indicatif::HumanDuration(bar.elapsed()),
+        bar.position(),
+        bar.length().unwrap_or(0)
+    )
+}
+
+/// The sweep's bar: drawn on a terminal; in a log it is hidden and each finished point writes a
+/// [`progress_line`] instead (a point is the unit a log reader counts).
 fn progress_bar(show: bool, total: usize, done: usize) -> indicatif::ProgressBar {
     let bar = stage_files::progress_bar(
-        show,
+        show && stage_files::stderr_is_terminal(),
         total,
         "sweep [{elapsed_precise}] {bar:30} {pos}/{len} points, ETA {eta} {msg}",
     );
@@ -798,8 +831,13 @@ pub struct SweepCommand {
     pub options: SweepOptions,
 }
 
-/// Runs `optimizer sweep`; returns the report for stdout.
+/// Runs `optimizer sweep`; returns the report for stdout. Ctrl-C or SIGTERM stop it with a
+/// line naming what is stored and the command that continues it ([`interrupted_message`]).
 pub fn run_cli(command: &SweepCommand) -> Result<String> {
+    let out_dir = command.options.out_dir.clone();
+    let resume = resume_command(command);
+    crate::interrupt::on_interrupt(move || interrupted_message(&out_dir, &resume))
+        .context("installing the Ctrl-C handler")?;
     let summary = run_sweep(&command.spec, &command.options)?;
     let mut text = summary_table(&summary);
     text += &format!(
@@ -809,6 +847,110 @@ pub fn run_cli(command: &SweepCommand) -> Result<String> {
         CSV_FILE
     );
     Ok(text)
+}
+
+/// The command line that continues `command`'s sweep: the same spec, directory and every flag a
+/// resume checks against the stored manifest, plus `--resume`.
+pub fn resume_command(command: &SweepCommand) -> String {
+    let o = &command.options;
+    let program = std::env::args_os()
+        .next()
+        .map_or_else(|| "optimizer".into(), |p| p.to_string_lossy().into_owned());
+    let mut words = vec![
+        program,
+        "sweep".into(),
+        "--spec".into(),
+        command.spec.display().to_string(),
+        "--out".into(),
+        o.out_dir.display().to_string(),
+    ];
+    let range = [
+        ("--from", o.range.from_hz),
+        ("--to", o.range.to_hz),
+        ("--step", o.range.step_hz),
+    ];
+    for (flag, value) in range {
+        if let Some(v) = value {
+            words.extend([flag.to_string(), v.to_string()]);
+        }
+    }
+    if o.shard.count != 1 {
+        words.extend([
+            "--task-index".into(),
+            o.shard.index.to_string(),
+            "--tasks".into(),
+            o.shard.count.to_string(),
+        ]);
+    }
+    if o.segments != 1 {
+        words.extend(["--segments".into(), o.segments.to_string()]);
+    }
+    if o.jobs != 1 {
+        words.extend(["--jobs".into(), o.jobs.to_string()]);
+    }
+    if !o.warm_start {
+        words.push("--no-warm-start".into());
+    }
+    words.push("--resume".into());
+    words
+        .iter()
+        .map(|w| shell_word(w))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// `word` as a POSIX shell reads it back: as it is when it holds only safe characters, else in
+/// single quotes.
+fn shell_word(word: &str) -> String {
+    let safe = |c: char| c.is_ascii_alphanumeric() || "-_./=:,+@%".contains(c);
+    if !word.is_empty() && word.chars().all(safe) {
+        word.to_string()
+    } else {
+        format!("'{}'", word.replace('\'', r"'\''"))
+    }
+}
+
+/// What an interrupted sweep reports: the points stored in `out_dir` (read back from the results
+/// file, so it is what a resume will find) and the command that continues the sweep.
+pub fn interrupted_message(out_dir: &Path, resume: &str) -> String {
+    let results = out_dir.join(RESULTS_FILE);
+    let Ok(records) = store::read_records(&results) else {
+        return format!(
+            "interrupted before the first point was stored in {}; start again with:\n  {resume}",
+            out_dir.display()
+        );
+    };
+    let failed = records.iter().filter(|r| r.error.is_some()).count();
+    let of_total = Manifest::load(out_dir)
+        .ok()
+        .flatten()
+        .and_then(|m| task_points(&m))
+        .map_or_else(String::new, |n| format!(" of {n}"));
+    format!(
+        "interrupted: {}{of_total} point(s) stored in {}{}; the point(s) being computed are \
+         lost. Continue with:\n  {resume}",
+        records.len(),
+        results.display(),
+        if failed > 0 {
+            format!(" ({failed} failed; add --retry-failed to compute them again)")
+        } else {
+            String::new()
+        },
+    )
+}
+
+/// The number of points the task of `manifest` computes.
+fn task_points(manifest: &Manifest) -> Option<usize> {
+    let units = manifest
+        .shard
+        .unwrap_or_default()
+        .select_units(
+            &manifest.plan.chains,
+            manifest.plan.omegas_hz.len(),
+            manifest.segments,
+        )
+        .ok()?;
+    Some(units.iter().map(|u| u.points.len()).sum())
 }
 
 /// Runs `optimizer merge`; returns the report for stdout. With `require_complete` a sweep with

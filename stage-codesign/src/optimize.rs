@@ -711,13 +711,8 @@ fn run_phase<S: EigenStep>(
         .as_ref()
         .expect("validated by optimize_geometry");
     let bounds = spec.geometry.bounds;
-    let bar = if settings.progress {
-        let bar = indicatif::ProgressBar::new_spinner();
-        bar.set_prefix(format!("{:?}", settings.method).to_lowercase());
-        bar
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
+    let method = format!("{:?}", settings.method).to_lowercase();
+    let bar = stage_files::progress_spinner(settings.progress, &method);
     let start_adopted = adopted.is_some();
     let (analyzer, start_analysis) = match adopted {
         Some(AnalyzedStart { analyzer, analysis }) => (analyzer, Some(analysis)),

@@ -16,13 +16,13 @@ pub struct CosimArgs {
     #[arg(long)]
     ideal_drives: bool,
     /// Example: current-loop bandwidth of the drives, Hz (default 2000).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     bandwidth: Option<f64>,
     /// Stop time, s (default: the SSD's DefaultExperiment stopTime).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     stop_time: Option<f64>,
     /// Communication step, s (default: the smallest default step of the FMUs).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     step: Option<f64>,
     #[arg(long, value_enum, default_value = "jacobi")]
     scheme: SchemeArg,

@@ -71,6 +71,17 @@ pub fn run_modes_with<S: EigenStep>(
     opts: &ModesOptions,
     factory: EigenStepFactory<S>,
 ) -> Result<String> {
+    // Checked before the FE work, so a wrong path costs no solve.
+    if let Some(dir) = opts.plot.as_deref().filter(|d| d.exists() && !d.is_dir()) {
+        anyhow::bail!(
+            "--plot {}: that is a file; --plot names a folder for the mode pictures \
+             (flex01.png, flex02.png, ...), created when missing",
+            dir.display()
+        );
+    }
+    if let Some(vtk) = &opts.vtk {
+        stage_files::check_folder(vtk)?;
+    }
     let mut spec = Spec::load(&opts.spec)?;
     if opts.full {
         spec.modes.model = ModelChoice::Full;

@@ -2,11 +2,13 @@
 
 use optimizer::{parse_gammas, ModesSource, PlaceRequest};
 
-// The arguments of `optimizer place`.
+// The arguments of `optimizer place`: one source of modes, --spec or --modes (the group makes
+// clap name both when neither is given).
 #[derive(clap::Args)]
+#[command(group(clap::ArgGroup::new("source").required(true).args(["spec", "modes"])))]
 pub struct PlaceArgs {
     /// Stage spec (TOML); its [placement] section gives the settings.
-    #[arg(long, required_unless_present = "modes", conflicts_with = "modes")]
+    #[arg(long)]
     spec: Option<std::path::PathBuf>,
     /// Design t_b,w_e,s,w_i,h_r in mm (default: the spec's geometry.theta_p).
     #[arg(long, requires = "spec")]
@@ -16,7 +18,7 @@ pub struct PlaceArgs {
     #[arg(long)]
     modes: Option<std::path::PathBuf>,
     /// Weight of the uncontrolled modes (default: the settings' gamma, 50).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     gamma: Option<f64>,
     /// General k-of-N search with the clarabel bound instead of the symmetric search.
     #[arg(long)]

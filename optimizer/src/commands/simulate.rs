@@ -3,7 +3,6 @@
 use anyhow::{anyhow, Context, Result};
 use fmi_host::Fmu;
 use fmi_host::{simulate, InputTable, SimulationSettings};
-use stage_files::write_atomically;
 use std::path::PathBuf;
 
 // The arguments of `optimizer simulate`.
@@ -11,10 +10,10 @@ use std::path::PathBuf;
 pub struct SimulateArgs {
     fmu: std::path::PathBuf,
     /// Stop time, seconds (the simulation starts at 0).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     stop_time: f64,
     /// Communication step, seconds.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     step: f64,
     /// Input table: header `time,<input names>`, piecewise constant; a repeated time is a step.
     #[arg(long)]
@@ -53,6 +52,18 @@ pub struct CliArgs {
 
 /// `optimizer simulate`: runs the FMU and writes the output CSV (to stdout without `--output`).
 pub fn run_cli(args: &CliArgs) -> Result<()> {
+    if !(args.step_s.is_finite() && args.step_s > 0.0) {
+        anyhow::bail!(
+            "--step {}: the communication step must be a positive number of seconds",
+            args.step_s
+        );
+    }
+    if !(args.stop_time_s.is_finite() && args.stop_time_s > 0.0) {
+        anyhow::bail!(
+            "--stop-time {}: the stop time must be a positive number of seconds",
+            args.stop_time_s
+        );
+    }
     let parameters = args
         .params
         .iter()
@@ -77,15 +88,5 @@ pub fn run_cli(args: &CliArgs) -> Result<()> {
         parameters,
     };
     let result = simulate(&fmu, &settings, input.as_ref())?;
-    let csv = result.to_csv();
-    match &args.output {
-        Some(path) => Ok(write_atomically(path, csv.as_bytes())?),
-        None => {
-            use std::io::Write;
-            std::io::stdout()
-                .lock()
-                .write_all(csv.as_bytes())
-                .context("writing the CSV to standard output")
-        }
-    }
+    optimizer::write_simulation_csv(&result, args.output.as_deref())
 }

@@ -26,13 +26,13 @@ pub struct StudyArgs {
     json: bool,
     /// Studies that pick the proposed design from an omega_high sweep (case2): first (highest)
     /// omega_high, Hz (default: the proposed spec's sweep.from_hz).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     sweep_from: Option<f64>,
     /// Last (lowest) omega_high of the sweep, Hz (default: sweep.to_hz).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     sweep_to: Option<f64>,
     /// Decrement of omega_high, Hz (default: sweep.step_hz).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     sweep_step: Option<f64>,
     /// Re-rank this many of the best symmetric placement candidates by the bandwidth the control
     /// design reaches (default 200; 0: the gramian placement as it is).

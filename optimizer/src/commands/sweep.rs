@@ -8,13 +8,13 @@ pub struct SweepArgs {
     #[arg(long)]
     spec: std::path::PathBuf,
     /// First (highest) omega_high, Hz (default: sweep.from_hz).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     from: Option<f64>,
     /// Last (lowest) omega_high, Hz (default: sweep.to_hz).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     to: Option<f64>,
     /// Decrement of omega_high, Hz (default: sweep.step_hz).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     step: Option<f64>,
     /// Output directory.
     #[arg(long, default_value = "out/sweep")]

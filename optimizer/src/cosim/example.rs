@@ -234,3 +234,64 @@ pub fn write_example(dir: &Path, point: &DesignPoint, options: &ExampleOptions) 
     write_zip_atomically(&path, &example_entries(point, options)?)?;
     Ok(path)
 }
+
+/// The design point and options of an example system, read back from its `.ssp` at `path`
+/// (whose SSD is `structure`), so a run can be checked against the monolithic reference; `None`
+/// for any other system: the example is recognized only when rebuilding it from what was read
+/// gives this very structure (components, wiring and every parameter).
+pub fn read_back(
+    path: &Path,
+    structure: &SystemStructure,
+) -> Result<Option<(DesignPoint, ExampleOptions)>> {
+    let is_stage = |c: &Component| c.name == "stage" && c.source == STAGE_SOURCE;
+    if !structure.components.iter().any(is_stage) {
+        return Ok(None);
+    }
+    let mut archive = fmi_host::Archive::open(path)?;
+    let Ok(point) = design_point_in(&archive.read(STAGE_SOURCE)?) else {
+        return Ok(None);
+    };
+    let mut options = ExampleOptions {
+        setpoints: Vec::new(),
+        stop_time_s: structure
+            .stop_time_s
+            .unwrap_or(ExampleOptions::default().stop_time_s),
+        ..ExampleOptions::default()
+    };
+    let names = options.drive.named().map(|(name, _)| name);
+    for p in &structure.parameters {
+        match (p.component.as_str(), &p.value) {
+            ("stage", ParameterValue::Real(v)) => {
+                if let Some(channel) = p.variable.strip_prefix("setpoint.") {
+                    options.setpoints.push((channel.to_string(), *v));
+                }
+            }
+            ("drive1", ParameterValue::Real(v)) => {
+                let slot = names.iter().position(|n| *n == p.variable);
+                if let Some(value) = slot.and_then(|i| options.drive.slot_mut(i)) {
+                    *value = *v;
+                }
+            }
+            ("drive1", ParameterValue::Boolean(b)) if p.variable == "ideal" => {
+                options.ideal_drives = *b;
+            }
+            _ => {}
+        }
+    }
+    let same = example_system(&point, &options).is_ok_and(|rebuilt| {
+        rebuilt.components == structure.components
+            && rebuilt.connections == structure.connections
+            && rebuilt.parameters == structure.parameters
+    });
+    Ok(same.then_some((point, options)))
+}
+
+/// The design point inside the bytes of a stage FMU.
+fn design_point_in(fmu: &[u8]) -> Result<DesignPoint> {
+    use std::io::Read;
+    let mut zip = zip::ZipArchive::new(std::io::Cursor::new(fmu))?;
+    let mut text = String::new();
+    zip.by_name(fmi_host::DESIGN_ENTRY)?
+        .read_to_string(&mut text)?;
+    Ok(DesignPoint::from_json(&text)?)
+}

@@ -13,6 +13,12 @@ pub fn plot_flexible_modes(
     dir: &Path,
     count: usize,
 ) -> Result<Vec<PathBuf>> {
+    if dir.exists() && !dir.is_dir() {
+        anyhow::bail!(
+            "cannot write the mode pictures into {}: it is a file, not a folder",
+            dir.display()
+        );
+    }
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let mut paths = Vec::new();
     for (i, mode) in surface.flexible.iter().take(count).enumerate() {
