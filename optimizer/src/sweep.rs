@@ -546,11 +546,19 @@ fn progress_line(bar: &indicatif::ProgressBar, point: &str) -> String {
 /// The sweep's bar: drawn on a terminal; in a log it is hidden and each finished point writes a
 /// [`progress_line`] instead (a point is the unit a log reader counts).
 fn progress_bar(show: bool, total: usize, done: usize) -> indicatif::ProgressBar {
-    let bar = stage_files::progress_bar(
-        show && stage_files::stderr_is_terminal(),
-        total,
-        "sweep [{elapsed_precise}] {bar:30} {pos}/{len} points, ETA {eta} {msg}",
-    );
+    let bar = if show && stage_files::stderr_is_terminal() {
+        stage_files::progress_bar(
+            true,
+            total,
+            "sweep [{elapsed_precise}] {bar:30} {pos}/{len} points, ETA {eta} {msg}",
+        )
+    } else {
+        // Hidden, but counting: the log lines read its position, length and ETA.
+        indicatif::ProgressBar::with_draw_target(
+            Some(total as u64),
+            indicatif::ProgressDrawTarget::hidden(),
+        )
+    };
     bar.set_position(done as u64);
     // The ETA must come from this run's pace, not count the points a killed run finished.
     bar.reset_eta();
