@@ -23,7 +23,7 @@ pub use export::{
 };
 pub use pictures::{control::plot_loop_gains, mode_shapes::plot_flexible_modes};
 pub use place::{
-    analyze_spec, parse_gammas, place_for_control, print_rerank, resolve_placement,
+    analyze_spec, load_spec, parse_gammas, place_for_control, print_rerank, resolve_placement,
     run as run_place, ModesSource, PlaceRequest,
 };
 pub use results::{tidy_time, write_csv as write_simulation_csv};

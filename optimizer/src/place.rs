@@ -192,10 +192,22 @@ pub struct AnalyzedSpec {
     pub placement: PlacementSettings,
 }
 
-/// Loads `path`, analyzes it at `theta` ("t_b,w_e,s,w_i,h_r" mm; the spec's theta_p when absent)
+/// Loads the spec at `path`; a spec without a `name` is named after its file ("my.toml": "my"),
+/// so every report, design point, FMU and legend carries the same name.
+pub fn load_spec(path: &Path) -> Result<Spec> {
+    let mut spec = Spec::load(path)?;
+    if spec.name.trim().is_empty() {
+        spec.name = path
+            .file_stem()
+            .map_or_else(|| "stage".into(), |s| s.to_string_lossy().into_owned());
+    }
+    Ok(spec)
+}
+
+/// Loads `path` ([`load_spec`]), analyzes it at `theta` ("t_b,w_e,s,w_i,h_r" mm; the spec's theta_p when absent)
 /// and resolves the placement settings against the stage geometry.
 pub fn analyze_spec(path: &Path, theta: Option<&str>) -> Result<AnalyzedSpec> {
-    let spec = Spec::load(path)?;
+    let spec = load_spec(path)?;
     let theta = match theta {
         Some(text) => ThetaP::parse_csv(text)?,
         None => spec.geometry.theta_p,

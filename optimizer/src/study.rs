@@ -134,8 +134,8 @@ impl Study {
         let dir = path.parent().unwrap_or(Path::new("."));
         let spec = |relative: &Path| -> Result<(Spec, PathBuf)> {
             let spec_path = dir.join(relative);
-            let spec =
-                Spec::load(&spec_path).with_context(|| format!("study {}", path.display()))?;
+            let spec = crate::load_spec(&spec_path)
+                .with_context(|| format!("study {}", path.display()))?;
             Ok((spec, spec_path))
         };
         Ok(Study {

@@ -166,7 +166,7 @@ pub struct SweepSummary {
 
 /// Runs `optimizer sweep` with the real design chain.
 pub fn run_sweep(spec_path: &Path, options: &SweepOptions) -> Result<SweepSummary> {
-    let spec = Spec::load(spec_path)?;
+    let spec = crate::load_spec(spec_path)?;
     let analyzed_starts = Arc::new(AnalyzedStarts::new(options.jobs.max(1)));
     run_sweep_with(&spec, spec_path, options, |point| {
         crate::chain::run_design_chain(

@@ -219,3 +219,50 @@ fn cosim_refuses_a_step_beyond_the_stop_time_and_warns_when_the_step_detunes_the
     let header = std::fs::read_to_string(dir.join("c.csv")).unwrap();
     assert!(!header.lines().next().unwrap().contains("stage.position.z"));
 }
+
+/// case1-proposed under another name in `dir/file`: `name = "..."`, or no name at all.
+fn renamed_spec(dir: &Path, file: &str, name: Option<&str>) -> PathBuf {
+    let spec = format!("{}/specs/case1-proposed.toml", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(spec).unwrap();
+    let line = match name {
+        Some(n) => format!("name = \"{n}\""),
+        None => String::new(),
+    };
+    let text = text.replace("name = \"case1-proposed\"", &line);
+    assert!(
+        !text.contains("case1-proposed\""),
+        "the spec's name line moved"
+    );
+    let path = dir.join(file);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn the_spec_name_names_the_design_point_the_fmu_and_the_reports() {
+    let dir = scratch("names");
+    let spec = renamed_spec(&dir, "my.toml", Some("my-steel-250"));
+    let out_dir = dir.join("control");
+    let out = optimizer(&["control", "--spec", s(&spec), "--out", s(&out_dir)]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let design = out_dir.join("design-point.json");
+    let point: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&design).unwrap()).unwrap();
+    assert_eq!(point["name"], "my-steel-250");
+    let fmu = dir.join("my.fmu");
+    let out = optimizer(&["export-fmu", s(&design), "-o", s(&fmu)]);
+    assert!(
+        stdout(&out).starts_with(&format!(
+            "wrote {} (stage \"my-steel-250\": ",
+            fmu.display()
+        )),
+        "{}",
+        stdout(&out)
+    );
+    // Without a name the file's stem names the design.
+    let unnamed = renamed_spec(&dir, "plain-steel.toml", None);
+    let out = optimizer(&["modes", "--spec", s(&unnamed), "--json"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(summary["spec"], "plain-steel");
+}

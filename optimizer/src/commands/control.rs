@@ -92,11 +92,7 @@ pub fn run_control_command(
         sample_time_s: analyzed.spec.control.sample_time_s,
         ..ControlSettings::default()
     };
-    let name = command
-        .spec
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "stage".into());
+    let name = analyzed.spec.name.clone();
     let request = ControlRequest {
         name,
         modes: surface,

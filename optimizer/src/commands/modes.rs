@@ -2,7 +2,7 @@
 
 use anyhow::Result;
 use optimizer::plot_flexible_modes;
-use stage_fe::spec::{ModelChoice, Spec, ThetaP};
+use stage_fe::spec::{ModelChoice, ThetaP};
 use stage_fe::{
     sparse_solver, EigenStep, EigenStepFactory, ModalAnalyzer, ModesSummary, SolvedModel,
 };
@@ -82,7 +82,7 @@ pub fn run_modes_with<S: EigenStep>(
     if let Some(vtk) = &opts.vtk {
         stage_files::check_folder(vtk)?;
     }
-    let mut spec = Spec::load(&opts.spec)?;
+    let mut spec = optimizer::load_spec(&opts.spec)?;
     if opts.full {
         spec.modes.model = ModelChoice::Full;
     }
@@ -111,12 +111,7 @@ pub fn run_modes_with<S: EigenStep>(
         Some(dir) => plot_flexible_modes(&analysis.surface, dir, PLOTTED_MODES)?,
         None => Vec::new(),
     };
-    let name = if spec.name.is_empty() {
-        opts.spec.display().to_string()
-    } else {
-        spec.name.clone()
-    };
-    let summary = analysis.summary(&name);
+    let summary = analysis.summary(&spec.name);
     if opts.json {
         return Ok(serde_json::to_string(&summary)? + "\n");
     }

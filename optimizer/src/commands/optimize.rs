@@ -3,7 +3,6 @@
 use anyhow::{anyhow, Result};
 use stage_codesign::{optimize_geometry, Method, OptimizationResult, OptimizeSettings};
 use stage_fe::sparse_solver;
-use stage_fe::spec::Spec;
 
 // The arguments of `optimizer optimize`.
 #[derive(clap::Args)]
@@ -52,7 +51,7 @@ pub struct OptimizeOptions {
 
 /// Runs `optimizer optimize`; returns what goes to stdout (progress goes to stderr).
 pub fn run_optimize(opts: &OptimizeOptions) -> Result<String> {
-    let spec = Spec::load(&opts.spec)?;
+    let spec = optimizer::load_spec(&opts.spec)?;
     for warning in spec.warnings() {
         eprintln!("warning: {warning}");
     }

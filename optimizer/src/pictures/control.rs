@@ -35,20 +35,37 @@ const SERIES_COLORS: [plotters::style::RGBColor; 6] = [
     plotters::style::RGBColor(23, 190, 207),
 ];
 
+/// The legend labels of `labels`: a label that several designs share (two specs of one name)
+/// gets its position, "my (1)", "my (2)", so the curves stay apart in the legend.
+fn distinct_labels(labels: &[&str]) -> Vec<String> {
+    labels
+        .iter()
+        .enumerate()
+        .map(|(i, label)| {
+            if labels.iter().filter(|l| *l == label).count() > 1 {
+                format!("{label} ({})", i + 1)
+            } else {
+                label.to_string()
+            }
+        })
+        .collect()
+}
+
 /// Loop-gain pictures like the paper's "loop gains" figures: per channel (rows) |L|, phase of L
 /// and |S| of the continuous diagonal loop G_kk C_k, one colour per design point (overlay mode:
 /// pass proposed and baseline together). Channels are matched by name; a design without a
 /// channel simply has no curve in that row.
 pub fn plot_loop_gains(designs: &[(&str, &DesignPoint)], path: &Path) -> anyhow::Result<()> {
     ensure!(!designs.is_empty(), "no design points to plot");
+    let labels = distinct_labels(&designs.iter().map(|(l, _)| *l).collect::<Vec<_>>());
     let mut loops = Vec::new();
-    for (series, (label, point)) in designs.iter().enumerate() {
+    for (series, ((_, point), label)) in designs.iter().zip(&labels).enumerate() {
         let plant = ModalPlant::from_design_point(point)
             .with_context(|| format!("design point {label:?}"))?;
         for (k, channel) in point.channels.iter().enumerate() {
             loops.push((
                 series,
-                *label,
+                label.as_str(),
                 channel.name.clone(),
                 plant.channel(k),
                 channel.controller,
@@ -335,6 +352,15 @@ fn draw_panel<DB: plotters::prelude::DrawingBackend>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn shared_labels_are_told_apart() {
+        assert_eq!(
+            distinct_labels(&["my", "baseline", "my"]),
+            ["my (1)", "baseline", "my (3)"]
+        );
+        assert_eq!(distinct_labels(&["a", "b"]), ["a", "b"]);
+    }
 
     #[test]
     fn pictures_overlay_proposed_and_baseline() {
