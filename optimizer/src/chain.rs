@@ -4,7 +4,7 @@
 
 use crate::control_step::{run_control, ControlRequest};
 use crate::export::write_fmu;
-use crate::pictures::mode_shapes::plot_flexible_modes;
+use crate::pictures::mode_shapes::{plot_flexible_modes, rib_outline};
 use crate::pictures::placement::plot_gamma_sweep;
 use crate::place::{place_for_control, resolve_placement};
 use crate::validation::{validate_fmu, FmuReport, SteppingSettings};
@@ -197,7 +197,8 @@ pub fn design_chain(
         std::slice::from_ref(&placement),
         &out_dir.join("placement.png"),
     )?;
-    plot_flexible_modes(surface, &out_dir.join("modes"), MODE_PICTURES)?;
+    let ribs = rib_outline(&stage_fe::StageGeometry::new(spec, &theta)?);
+    plot_flexible_modes(surface, &ribs, &out_dir.join("modes"), MODE_PICTURES)?;
     step("control design (eqs. 6-7)");
     let request = ControlRequest {
         name: spec.name.clone(),

@@ -212,6 +212,7 @@ pub fn run_chain(
     )?;
     plot_flexible_modes(
         &model.surface,
+        &[],
         &out_dir.join("modes"),
         4.min(model.surface.flexible.len()),
     )?;

@@ -21,7 +21,10 @@ pub use export::{
     export_fmu, fmu_binary, fmu_entries, read_design_point, write_fmu,
     written_message as fmu_written_message,
 };
-pub use pictures::{control::plot_loop_gains, mode_shapes::plot_flexible_modes};
+pub use pictures::{
+    control::plot_loop_gains,
+    mode_shapes::{plot_flexible_modes, rib_outline},
+};
 pub use place::{
     analyze_spec, load_spec, parse_gammas, place_for_control, print_rerank, resolve_placement,
     run as run_place, ModesSource, PlaceRequest,

@@ -1,7 +1,7 @@
 //! `optimizer modes`: FE free-free modes of one design, with the VTK file and mode pictures.
 
 use anyhow::Result;
-use optimizer::plot_flexible_modes;
+use optimizer::{plot_flexible_modes, rib_outline};
 use stage_fe::spec::{ModelChoice, ThetaP};
 use stage_fe::{
     sparse_solver, EigenStep, EigenStepFactory, ModalAnalyzer, ModesSummary, SolvedModel,
@@ -108,7 +108,10 @@ pub fn run_modes_with<S: EigenStep>(
         stage_fe::write_vtu(path, &analysis)?;
     }
     let plots = match &opts.plot {
-        Some(dir) => plot_flexible_modes(&analysis.surface, dir, PLOTTED_MODES)?,
+        Some(dir) => {
+            let ribs = rib_outline(&stage_fe::StageGeometry::new(&spec, &theta)?);
+            plot_flexible_modes(&analysis.surface, &ribs, dir, PLOTTED_MODES)?
+        }
         None => Vec::new(),
     };
     let summary = analysis.summary(&spec.name);

@@ -94,8 +94,8 @@ pub fn plot_gamma_sweep_on(
     let rows = placements.len().div_ceil(cols).max(1);
     let span = |l: &[f64]| (l[l.len() - 1] - l[0]).abs().max(f64::MIN_POSITIVE);
     let ratio = (span(&modes.y_m) / span(&modes.x_m)).clamp(0.25, 4.0);
-    let height = (310.0 * ratio).round() as u32 + 40;
-    write_png(path, (cols as u32 * 330, rows as u32 * height), |root| {
+    let height = (560.0 * ratio).round() as u32 + 60;
+    write_png(path, (cols as u32 * 600, rows as u32 * height), |root| {
         for (panel, p) in root.split_evenly((rows, cols)).iter().zip(placements) {
             let s = PlacementSettings {
                 gamma: p.gamma,
@@ -121,17 +121,21 @@ fn draw_panel(
     let (x0, x1) = (modes.x_m[0], modes.x_m[modes.nx() - 1]);
     let (y0, y1) = (modes.y_m[0], modes.y_m[modes.ny() - 1]);
     let mut chart = ChartBuilder::on(area)
-        .caption(format!("gamma = {}", p.gamma), (FONT, 16))
-        .margin(8)
-        .x_label_area_size(28)
-        .y_label_area_size(40)
+        .caption(
+            format!("placement score field and choice, gamma = {}", p.gamma),
+            (FONT, 18),
+        )
+        .margin(10)
+        .margin_right(24)
+        .x_label_area_size(36)
+        .y_label_area_size(52)
         .build_cartesian_2d(x0..x1, y0..y1)?;
     chart
         .configure_mesh()
         .disable_mesh()
         .x_desc("x (m)")
         .y_desc("y (m)")
-        .label_style((FONT, 11))
+        .label_style((FONT, 13))
         .draw()?;
 
     // Score field: one rectangle per node, reaching halfway to its neighbours.
@@ -164,13 +168,18 @@ fn draw_panel(
         };
         Rectangle::new([(xa, ya), (xb, yb)], colour.filled())
     }))?;
-    for mode in modes.flexible.iter().skip(1).take(3) {
-        let blue = RGBColor(20, 60, 220).stroke_width(2);
-        chart.draw_series(
+    let blue = RGBColor(20, 60, 220).stroke_width(2);
+    for (k, mode) in modes.flexible.iter().skip(1).take(3).enumerate() {
+        let drawn = chart.draw_series(
             nodal_lines(modes, mode)
                 .into_iter()
                 .map(|s| PathElement::new(s.to_vec(), blue)),
         )?;
+        if k == 0 {
+            drawn
+                .label("nodal lines of flexible modes 2-4")
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], blue));
+        }
     }
     let pts = |side: &stage_codesign::placement::Side| {
         side.selection
@@ -179,16 +188,39 @@ fn draw_panel(
             .map(|q| (q.x_m, q.y_m))
             .collect::<Vec<_>>()
     };
-    chart.draw_series(
-        pts(&p.sensors)
-            .into_iter()
-            .map(|c| Circle::new(c, 7, BLACK.stroke_width(2))),
-    )?;
-    chart.draw_series(
-        pts(&p.actuators)
-            .into_iter()
-            .map(|c| Cross::new(c, 6, RED.stroke_width(3))),
-    )?;
+    chart
+        .draw_series(
+            pts(&p.sensors)
+                .into_iter()
+                .map(|c| Circle::new(c, 7, BLACK.stroke_width(2))),
+        )?
+        .label("sensors")
+        .legend(|(x, y)| Circle::new((x + 8, y), 5, BLACK.stroke_width(2)));
+    chart
+        .draw_series(
+            pts(&p.actuators)
+                .into_iter()
+                .map(|c| Cross::new(c, 6, RED.stroke_width(3))),
+        )?
+        .label("actuators")
+        .legend(|(x, y)| Cross::new((x + 8, y), 5, RED.stroke_width(3)));
+    // The score field's colours: what a point is worth (sqrt-compressed, sign kept).
+    for (label, colour) in [
+        ("score > 0 (red)", diverging(0.8)),
+        ("score < 0 (blue)", diverging(-0.8)),
+    ] {
+        chart
+            .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())?
+            .label(label)
+            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 16, y + 5)], colour.filled()));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .label_font((FONT, 12))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()?;
     Ok(())
 }
 
@@ -235,6 +267,10 @@ mod tests {
         let path = dir.join("gamma.png");
         plot_gamma_sweep(&modes, &s, &placements, &path).unwrap();
         assert!(std::fs::metadata(&path).unwrap().len() > 1000);
+        // Two panels of 600 px (room for the legend) of a square plate.
+        let bytes = std::fs::read(&path).unwrap();
+        let be = |k: usize| u32::from_be_bytes(bytes[k..k + 4].try_into().unwrap());
+        assert_eq!((be(16), be(20)), (1200, 620));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -25,6 +25,8 @@ struct Panel {
     series: Vec<Series>,
     /// A point to mark (the selected design) and its label.
     mark: Option<((f64, f64), String)>,
+    /// Dashed horizontal lines (y, label, colour slot): the chains' control targets.
+    levels: Vec<(f64, String, usize)>,
 }
 
 /// The design the sweep's selection picked, to mark in the pictures.
@@ -63,6 +65,7 @@ pub fn draw_all(
         x_label: omega_axis,
         y_label: "mass [kg]".into(),
         series: per_chain(&|w, d| (w, d.mass_kg)),
+        levels: Vec::new(),
         mark: pick.map(|p| {
             let label = format!("pick: {} Hz, {:.3} kg", p.omega_high_hz, p.mass_kg);
             ((p.omega_high_hz, p.mass_kg), label)
@@ -74,6 +77,7 @@ pub fn draw_all(
         y_label: "J_p + J_o".into(),
         series: per_chain(&|w, d| (w, d.placement_objective)),
         mark: None,
+        levels: Vec::new(),
     };
     let theta: Vec<Panel> = THETA_NAMES
         .iter()
@@ -84,43 +88,10 @@ pub fn draw_all(
             y_label: format!("{name} [mm]"),
             series: per_chain(&|w, d| (w, d.theta_mm[k])),
             mark: None,
+            levels: Vec::new(),
         })
         .collect();
-    let bandwidth = Panel {
-        title: "Achieved bandwidth (lowest channel) vs mass".into(),
-        x_label: "mass [kg]",
-        y_label: "bandwidth [Hz]".into(),
-        series: {
-            // The achieved bandwidth, and (where the placement was re-ranked) what the gramian
-            // placement alone reaches: the paper's trade-off.
-            let mut series = per_chain(&|_, d| (d.mass_kg, lowest_bandwidth_hz(d)));
-            for c in &chains {
-                let gramian: Vec<(f64, f64)> = c
-                    .points
-                    .iter()
-                    .filter_map(|(_, d)| {
-                        let rr = d.placement_rerank.as_ref()?;
-                        Some((d.mass_kg, rr.gramian.lowest_bandwidth_hz))
-                    })
-                    .collect();
-                if !gramian.is_empty() {
-                    series.push(Series {
-                        label: format!("{} (gramian placement)", c.id),
-                        slot: c.slot + 40,
-                        points: gramian,
-                    });
-                }
-            }
-            series
-        },
-        mark: pick.map(|p| {
-            let label = format!(
-                "pick: {} Hz, {:.3} kg, {:.0} Hz",
-                p.omega_high_hz, p.mass_kg, p.lowest_bandwidth_hz
-            );
-            ((p.mass_kg, p.lowest_bandwidth_hz), label)
-        }),
-    };
+    let bandwidth = bandwidth_panel(&chains, pick);
     let files = [
         ("mass-vs-omega.png", "Mass vs omega_high", vec![mass], 1),
         (
@@ -147,6 +118,63 @@ pub fn draw_all(
     Ok(written)
 }
 
+/// Achieved bandwidth against mass, per chain, with each chain's control target as a dashed line:
+/// the control design stops at the target, so a design that reaches it sits on that line, and
+/// the legend says so (a flat line there is the target met, not a limit of the stage). Where the
+/// placement was re-ranked, what the gramian placement alone reaches: the paper's trade-off.
+fn bandwidth_panel(chains: &[ChainDesigns], pick: Option<Marked>) -> Panel {
+    let mut series = Vec::new();
+    let mut levels = Vec::new();
+    for c in chains {
+        series.push(Series {
+            label: format!(
+                "{}: achieved (the design stops at the {} Hz target)",
+                c.id, c.target_bandwidth_hz
+            ),
+            slot: c.slot,
+            points: c
+                .points
+                .iter()
+                .map(|(_, d)| (d.mass_kg, lowest_bandwidth_hz(d)))
+                .collect(),
+        });
+        levels.push((
+            c.target_bandwidth_hz,
+            format!("{}: control target {} Hz", c.id, c.target_bandwidth_hz),
+            c.slot,
+        ));
+        let gramian: Vec<(f64, f64)> = c
+            .points
+            .iter()
+            .filter_map(|(_, d)| {
+                let rr = d.placement_rerank.as_ref()?;
+                Some((d.mass_kg, rr.gramian.lowest_bandwidth_hz))
+            })
+            .collect();
+        if !gramian.is_empty() {
+            series.push(Series {
+                label: format!("{}: gramian placement before re-ranking", c.id),
+                slot: c.slot + 40,
+                points: gramian,
+            });
+        }
+    }
+    Panel {
+        title: "Achieved bandwidth (lowest channel) vs mass".into(),
+        x_label: "mass [kg]",
+        y_label: "bandwidth [Hz]".into(),
+        series,
+        mark: pick.map(|p| {
+            let label = format!(
+                "pick: {} Hz, {:.3} kg, {:.0} Hz",
+                p.omega_high_hz, p.mass_kg, p.lowest_bandwidth_hz
+            );
+            ((p.mass_kg, p.lowest_bandwidth_hz), label)
+        }),
+        levels,
+    }
+}
+
 /// The lowest channel bandwidth of a design (what limits it).
 pub fn lowest_bandwidth_hz(design: &DesignResult) -> f64 {
     design
@@ -161,6 +189,8 @@ struct ChainDesigns<'a> {
     /// Colour slot (the chain's position in the grid).
     slot: usize,
     id: String,
+    /// The chain's control target (the bandwidth its control design stops at).
+    target_bandwidth_hz: f64,
     /// (omega_high, design).
     points: Vec<(f64, &'a DesignResult)>,
 }
@@ -179,6 +209,7 @@ fn designs_by_chain<'a>(plan: &SweepPlan, records: &'a [SweepRecord]) -> Vec<Cha
             ChainDesigns {
                 slot,
                 id: chain.id.clone(),
+                target_bandwidth_hz: chain.target_bandwidth_hz,
                 points: points.into_iter().map(|(_, w, d)| (w, d)).collect(),
             }
         })
@@ -209,7 +240,11 @@ fn draw_panel<DB: plotters::prelude::DrawingBackend>(
     use plotters::prelude::*;
     let points = || panel.series.iter().flat_map(|s| s.points.iter());
     let (x_lo, x_hi) = padded_range(points().map(|p| p.0));
-    let (y_lo, y_hi) = padded_range(points().map(|p| p.1));
+    let (y_lo, y_hi) = padded_range(
+        points()
+            .map(|p| p.1)
+            .chain(panel.levels.iter().map(|l| l.0)),
+    );
     let mut chart = ChartBuilder::on(area)
         .caption(&panel.title, (FONT, 18))
         .margin(10)
@@ -242,6 +277,21 @@ fn draw_panel<DB: plotters::prelude::DrawingBackend>(
         chart
             .draw_series(finite.iter().map(|&p| Circle::new(p, 3, color.filled())))
             .map_err(plot_error)?;
+    }
+    for (y, label, slot) in &panel.levels {
+        let color = Palette99::pick(*slot).to_rgba();
+        let dashes =
+            DashedLineSeries::new(vec![(x_lo, *y), (x_hi, *y)], 8, 6, color.stroke_width(1));
+        chart
+            .draw_series(dashes)
+            .map_err(plot_error)?
+            .label(label.clone())
+            .legend(move |(x, y)| {
+                PathElement::new(
+                    vec![(x, y), (x + 6, y), (x + 10, y), (x + 16, y)],
+                    color.stroke_width(1),
+                )
+            });
     }
     if let Some((point, label)) = &panel.mark {
         let red = RED.stroke_width(3);
@@ -288,4 +338,62 @@ fn padded_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
 
 fn plot_error<E: std::fmt::Debug>(e: E) -> anyhow::Error {
     anyhow!("plotting: {e:?}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::chain::ChannelResult;
+
+    fn design(mass_kg: f64, bandwidth_hz: f64) -> DesignResult {
+        let channel = ChannelResult {
+            bandwidth_hz,
+            max_sensitivity: 1.5,
+        };
+        DesignResult {
+            theta_mm: [1.0; 5],
+            mass_kg,
+            flexible_hz: vec![50.0],
+            placement_objective: 0.0,
+            channels: [("z".to_string(), channel)].into_iter().collect(),
+            mimo_stable: true,
+            mimo_max_sensitivity: 1.5,
+            design_point: "d.json".into(),
+            fmu: "x.fmu".into(),
+            fmu_validated: true,
+            fe_evaluations: 1,
+            seconds: 1.0,
+            optimization_status: "converged".into(),
+            placement_rerank: None,
+        }
+    }
+
+    /// Every design meets the 120 Hz target: the line is flat at 120, and the picture says that
+    /// this is the target (a dashed line of its own, named in the legend), not a limit.
+    #[test]
+    fn the_bandwidth_picture_names_the_target_the_flat_line_sits_on() {
+        let (a, b) = (design(1.0, 120.0), design(0.9, 120.0));
+        let chains = [ChainDesigns {
+            slot: 0,
+            id: "g50-bw120".into(),
+            target_bandwidth_hz: 120.0,
+            points: vec![(500.0, &a), (400.0, &b)],
+        }];
+        let panel = bandwidth_panel(&chains, None);
+        assert_eq!(
+            panel.series[0].label,
+            "g50-bw120: achieved (the design stops at the 120 Hz target)"
+        );
+        assert_eq!(panel.series[0].points, [(1.0, 120.0), (0.9, 120.0)]);
+        assert_eq!(
+            panel.levels,
+            [(120.0, "g50-bw120: control target 120 Hz".to_string(), 0)]
+        );
+        let dir = std::env::temp_dir().join(format!("bandwidth-plot-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("bandwidth-vs-mass.png");
+        draw_figure(&path, "Bandwidth vs mass", &[panel], 1).unwrap();
+        assert!(std::fs::metadata(&path).unwrap().len() > 1000);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
