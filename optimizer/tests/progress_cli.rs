@@ -22,8 +22,12 @@ fn scratch(name: &str) -> PathBuf {
 fn optimize_with_stderr_in_a_file_logs_its_evaluations() {
     let dir = scratch("optimize");
     let log = dir.join("optimize.log");
+    // A copy: a budget stop writes the best design next to the spec.
+    let spec = dir.join("case1.toml");
+    std::fs::copy(common::spec_path("case1-proposed"), &spec).unwrap();
     let status = Command::new(env!("CARGO_BIN_EXE_optimizer"))
-        .args(["optimize", "--spec", &common::spec_path("case1-proposed")])
+        .args(["optimize", "--spec"])
+        .arg(&spec)
         .args(["--max-evaluations", "3", "--no-coarse-start"])
         .stdout(Stdio::null())
         .stderr(std::fs::File::create(&log).unwrap())

@@ -14,15 +14,21 @@ pub type Outline = [(f64, f64); 2];
 
 /// The footprints of `geometry`'s ribs on the top surface (they lie under the plate).
 pub fn rib_outline(geometry: &StageGeometry) -> Vec<Outline> {
-    let h = geometry.half_side_m();
+    let [hx, hy] = geometry.half_m;
     geometry
         .ribs
         .iter()
         .map(|rib| {
             let [a, b] = rib.across_m();
             match rib.plane {
-                RibPlane::X => [(a, -h), (b, h)],
-                RibPlane::Y => [(-h, a), (h, b)],
+                RibPlane::X => {
+                    let [start, end] = rib.extent_m.unwrap_or([-hy, hy]);
+                    [(a, start), (b, end)]
+                }
+                RibPlane::Y => {
+                    let [start, end] = rib.extent_m.unwrap_or([-hx, hx]);
+                    [(start, a), (end, b)]
+                }
             }
         })
         .collect()
@@ -198,31 +204,28 @@ mod tests {
 
     #[test]
     fn ribs_are_outlined_where_they_stand_and_the_picture_has_room_for_its_colour_bar() {
-        let mut geometry = StageGeometry {
-            side_m: 0.3,
+        let rib = |plane, centre_m, extent_m| Rib {
+            plane,
+            centre_m,
+            width_m: 0.004,
+            height_m: 0.02,
+            extent_m,
+        };
+        let geometry = StageGeometry {
+            half_m: [0.15, 0.15],
             t_b_m: 0.002,
-            h_r_m: 0.02,
             material: stage_fe::spec::Material {
                 name: String::new(),
                 e_pa: 70e9,
                 nu: 0.33,
                 rho_kg_m3: 2700.0,
             },
-            ribs: Vec::new(),
-            magnets: Vec::new(),
+            ribs: vec![
+                rib(RibPlane::X, 0.05, None),
+                rib(RibPlane::Y, -0.148, Some([-0.1, 0.05])),
+            ],
+            blocks: Vec::new(),
         };
-        geometry.ribs = vec![
-            Rib {
-                plane: RibPlane::X,
-                centre_m: 0.05,
-                width_m: 0.004,
-            },
-            Rib {
-                plane: RibPlane::Y,
-                centre_m: -0.148,
-                width_m: 0.004,
-            },
-        ];
         let outline = rib_outline(&geometry);
         let close = |a: Outline, b: Outline| {
             a.iter()
@@ -234,7 +237,7 @@ mod tests {
             "{outline:?}"
         );
         assert!(
-            close(outline[1], [(-0.15, -0.15), (0.15, -0.146)]),
+            close(outline[1], [(-0.1, -0.15), (0.05, -0.146)]),
             "{outline:?}"
         );
         let modes = stage_codesign::fixtures::plate_modes(15, 0.3, 0.3, 0.0);
