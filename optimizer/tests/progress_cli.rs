@@ -22,9 +22,9 @@ fn scratch(name: &str) -> PathBuf {
 fn optimize_with_stderr_in_a_file_logs_its_evaluations() {
     let dir = scratch("optimize");
     let log = dir.join("optimize.log");
-    // A copy: a budget stop writes the best design next to the spec.
-    let spec = dir.join("case1.toml");
-    std::fs::copy(common::spec_path("case1-proposed"), &spec).unwrap();
+    // case 2 on a coarse mesh, in the scratch folder (a budget stop writes the best design next
+    // to the spec).
+    let spec = common::coarse_case2_spec(&dir, 500.0, 400.0, 100.0);
     let status = Command::new(env!("CARGO_BIN_EXE_optimizer"))
         .args(["optimize", "--spec"])
         .arg(&spec)
