@@ -24,6 +24,8 @@ pub struct CosimArgs {
     /// Communication step, s (default: the smallest default step of the FMUs).
     #[arg(long, allow_hyphen_values = true)]
     step: Option<f64>,
+    /// Coupling: jacobi (every FMU steps on the previous exchange) or gauss-seidel (one after
+    /// the other in --order, each on the latest outputs).
     #[arg(long, value_enum, default_value = "jacobi")]
     scheme: SchemeArg,
     /// Start every signal at 0 and exchange only after the first step (fmpy's simulate_ssp).

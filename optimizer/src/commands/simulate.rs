@@ -8,6 +8,7 @@ use std::path::PathBuf;
 // The arguments of `optimizer simulate`.
 #[derive(clap::Args)]
 pub struct SimulateArgs {
+    /// The FMU to run (FMI 2.0 Co-Simulation, e.g. from `optimizer export-fmu`).
     fmu: std::path::PathBuf,
     /// Stop time, seconds (the simulation starts at 0).
     #[arg(long, allow_hyphen_values = true)]
