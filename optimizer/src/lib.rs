@@ -21,6 +21,7 @@ pub use export::{
     export_fmu, fmu_binary, fmu_entries, read_design_point, write_fmu,
     written_message as fmu_written_message,
 };
+pub use fmu_kind::FmuKind;
 pub use pictures::{
     control::plot_loop_gains,
     mode_shapes::{plot_flexible_modes, rib_outline},
@@ -40,6 +41,7 @@ mod chain;
 mod control_step;
 pub mod cosim;
 mod export;
+mod fmu_kind;
 pub mod imported;
 mod interrupt;
 mod pictures;
