@@ -266,3 +266,32 @@ fn the_spec_name_names_the_design_point_the_fmu_and_the_reports() {
     let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(summary["spec"], "plain-steel");
 }
+
+#[test]
+fn a_modulus_in_gpa_is_named_as_the_unit_slip_before_any_fe_work() {
+    let dir = scratch("material");
+    let spec = format!("{}/specs/case1-proposed.toml", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(spec).unwrap();
+    for (written, slip, write) in [
+        (
+            "e_pa = 210",
+            "it looks like GPa",
+            "write material.e_pa = 2.1e11",
+        ),
+        (
+            "e_pa = 210e6",
+            "an exponent slip (e6 for e9)",
+            "write material.e_pa = 2.1e11",
+        ),
+    ] {
+        let path = dir.join("slip.toml");
+        std::fs::write(&path, text.replace("e_pa = 68.9e9", written)).unwrap();
+        let out = optimizer(&["modes", "--spec", s(&path)]);
+        assert!(!out.status.success());
+        let err = stderr(&out);
+        assert!(
+            err.contains("material.e_pa = ") && err.contains(slip) && err.contains(write),
+            "{written}: {err}"
+        );
+    }
+}

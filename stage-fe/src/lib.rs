@@ -38,6 +38,7 @@ mod assembly;
 mod eigen;
 mod geometry;
 pub mod layout;
+mod material_check;
 mod memory;
 mod mesh;
 mod modes;

@@ -246,6 +246,7 @@ impl Material {
     pub(crate) fn validate(&self, key: &str) -> Result<()> {
         positive(&format!("{key}.e_pa"), self.e_pa)?;
         positive(&format!("{key}.rho_kg_m3"), self.rho_kg_m3)?;
+        crate::material_check::check(key, self.e_pa, self.rho_kg_m3, self.nu)?;
         if !(self.nu > -1.0 && self.nu < 0.5) {
             bail!("{key}.nu = {} must lie in (-1, 0.5)", self.nu);
         }
