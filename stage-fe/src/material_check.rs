@@ -54,7 +54,7 @@ const DENSITY: Quantity = Quantity {
 pub fn check(key: &str, e_pa: f64, rho_kg_m3: f64, nu: f64) -> Result<()> {
     check_quantity(key, &YOUNGS_MODULUS, e_pa)?;
     check_quantity(key, &DENSITY, rho_kg_m3)?;
-    if nu >= 1.0 && nu < 50.0 {
+    if (1.0..50.0).contains(&nu) {
         bail!(
             "{key}.nu = {nu} must lie in (-1, 0.5); it looks like a percentage: write {key}.nu = {}",
             nu / 100.0
