@@ -17,13 +17,20 @@ pub use chain::{
     ChannelResult, DesignResult,
 };
 pub use control_step::{run_control, ControlOutcome, ControlRequest};
-pub use export::{export_fmu, fmu_binary, fmu_entries, write_fmu};
+pub use export::{
+    export_fmu, fmu_binary, fmu_entries, read_design_point, write_fmu,
+    written_message as fmu_written_message,
+};
 pub use fmu_kind::FmuKind;
-pub use pictures::{control::plot_loop_gains, mode_shapes::plot_flexible_modes};
+pub use pictures::{
+    control::plot_loop_gains,
+    mode_shapes::{plot_flexible_modes, rib_outline},
+};
 pub use place::{
-    analyze_spec, parse_gammas, place_for_control, print_rerank, resolve_placement,
+    analyze_spec, load_spec, parse_gammas, place_for_control, print_rerank, resolve_placement,
     run as run_place, ModesSource, PlaceRequest,
 };
+pub use results::{tidy_time, write_csv as write_simulation_csv};
 pub use study::{run_study, summary as study_summary, StudyReport, StudyRequest};
 pub use validation::{
     discrete_loop_check, stepping_check, validate_fmu, ClosedLoop, DiscreteLoopReport, FmuReport,
@@ -36,8 +43,10 @@ pub mod cosim;
 mod export;
 mod fmu_kind;
 pub mod imported;
+mod interrupt;
 mod pictures;
 mod place;
+mod results;
 mod study;
 pub mod sweep;
 mod validation;

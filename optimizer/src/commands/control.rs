@@ -89,11 +89,7 @@ pub fn run_control_command(
     )?;
     let placement = &found.chosen;
     let control = ControlSettings::from_spec(&analyzed.spec.control);
-    let name = command
-        .spec
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "stage".into());
+    let name = analyzed.spec.name.clone();
     let request = ControlRequest {
         name,
         modes: surface,

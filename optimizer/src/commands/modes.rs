@@ -1,7 +1,7 @@
 //! `optimizer modes`: FE free-free modes of one design, with the VTK file and mode pictures.
 
 use anyhow::{bail, Result};
-use optimizer::plot_flexible_modes;
+use optimizer::{plot_flexible_modes, rib_outline};
 use stage_fe::{
     sparse_solver, EigenStep, EigenStepFactory, ModalAnalyzer, ModesSummary, SolvedModel,
 };
@@ -78,7 +78,18 @@ pub fn run_modes_with<S: EigenStep>(
     opts: &ModesOptions,
     factory: EigenStepFactory<S>,
 ) -> Result<String> {
-    let mut spec = Spec::load(&opts.spec)?;
+    // Checked before the FE work, so a wrong path costs no solve.
+    if let Some(dir) = opts.plot.as_deref().filter(|d| d.exists() && !d.is_dir()) {
+        anyhow::bail!(
+            "--plot {}: that is a file; --plot names a folder for the mode pictures \
+             (flex01.png, flex02.png, ...), created when missing",
+            dir.display()
+        );
+    }
+    if let Some(vtk) = &opts.vtk {
+        stage_files::check_folder(vtk)?;
+    }
+    let mut spec = optimizer::load_spec(&opts.spec)?;
     if opts.full {
         spec.modes.model = ModelChoice::Full;
     }
@@ -124,15 +135,15 @@ pub fn run_modes_with<S: EigenStep>(
         stage_fe::write_vtu(path, &analysis)?;
     }
     let plots = match &opts.plot {
-        Some(dir) => plot_flexible_modes(&analysis.surface, dir, PLOTTED_MODES)?,
+        Some(dir) => plot_flexible_modes(
+            &analysis.surface,
+            &rib_outline(&geometry),
+            dir,
+            PLOTTED_MODES,
+        )?,
         None => Vec::new(),
     };
-    let name = if spec.name.is_empty() {
-        opts.spec.display().to_string()
-    } else {
-        spec.name.clone()
-    };
-    let mut summary = analysis.summary(&name);
+    let mut summary = analysis.summary(&spec.name);
     if spec.geometry.family == "layout" {
         summary.variables_mm = layout
             .names

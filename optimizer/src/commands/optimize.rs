@@ -54,7 +54,7 @@ pub struct OptimizeOptions {
 
 /// Runs `optimizer optimize`; returns what goes to stdout (progress goes to stderr).
 pub fn run_optimize(opts: &OptimizeOptions) -> Result<String> {
-    let spec = Spec::load(&opts.spec)?;
+    let spec = optimizer::load_spec(&opts.spec)?;
     for warning in spec.warnings() {
         eprintln!("warning: {warning}");
     }

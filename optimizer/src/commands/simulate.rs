@@ -3,18 +3,18 @@
 use anyhow::{anyhow, Context, Result};
 use fmi_host::{simulate, InputTable, SimulationSettings};
 use fmi_host::{warnings_text, Fmu};
-use stage_files::write_atomically;
 use std::path::PathBuf;
 
 // The arguments of `optimizer simulate`.
 #[derive(clap::Args)]
 pub struct SimulateArgs {
+    /// The FMU to run (FMI 2.0 Co-Simulation, e.g. from `optimizer export-fmu`).
     fmu: std::path::PathBuf,
     /// Stop time, seconds (the simulation starts at 0).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     stop_time: f64,
     /// Communication step, seconds.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     step: f64,
     /// Input table: header `time,<input names>`, piecewise constant; a repeated time is a step.
     #[arg(long)]
@@ -60,6 +60,18 @@ pub struct CliArgs {
 
 /// `optimizer simulate`: runs the FMU and writes the output CSV (to stdout without `--output`).
 pub fn run_cli(args: &CliArgs) -> Result<()> {
+    if !(args.step_s.is_finite() && args.step_s > 0.0) {
+        anyhow::bail!(
+            "--step {}: the communication step must be a positive number of seconds",
+            args.step_s
+        );
+    }
+    if !(args.stop_time_s.is_finite() && args.stop_time_s > 0.0) {
+        anyhow::bail!(
+            "--stop-time {}: the stop time must be a positive number of seconds",
+            args.stop_time_s
+        );
+    }
     let parameters = args
         .params
         .iter()
@@ -87,15 +99,5 @@ pub fn run_cli(args: &CliArgs) -> Result<()> {
         parameters,
     };
     let result = simulate(&fmu, &settings, input.as_ref())?;
-    let csv = result.to_csv();
-    match &args.output {
-        Some(path) => Ok(write_atomically(path, csv.as_bytes())?),
-        None => {
-            use std::io::Write;
-            std::io::stdout()
-                .lock()
-                .write_all(csv.as_bytes())
-                .context("writing the CSV to standard output")
-        }
-    }
+    optimizer::write_simulation_csv(&result, args.output.as_deref())
 }
