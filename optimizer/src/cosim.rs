@@ -8,10 +8,9 @@
 pub mod example;
 pub mod reference;
 
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{anyhow, bail, Result};
 use design_point::DesignPoint;
 use fmi_host::{CosimSettings, Scheme, System};
-use stage_files::write_atomically;
 use std::path::PathBuf;
 
 /// Arguments of `optimizer cosim`.

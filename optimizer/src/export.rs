@@ -160,7 +160,7 @@ fn other_report(text: &str) -> Option<&'static str> {
     let value: serde_json::Value = serde_json::from_str(text).ok()?;
     let object = value.as_object()?;
     let has = |keys: &[&str]| keys.iter().all(|k| object.contains_key(*k));
-    if object.get("schema").and_then(|s| s.as_str()) == Some(fmu_stage::design_point::SCHEMA) {
+    if object.get("schema").and_then(|s| s.as_str()) == Some(design_point::SCHEMA) {
         None
     } else if has(&["channels", "mimo_stable"]) {
         Some("a control report (control.json)")

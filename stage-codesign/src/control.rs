@@ -120,7 +120,7 @@ impl Default for ControlSettings {
 
 impl ControlSettings {
     /// The defaults with the spec's `[control]` sample time and MIMO bound.
-    pub fn from_spec(spec: &stage_fe::ControlSpec) -> Self {
+    pub fn from_spec(spec: &stage_spec::ControlSpec) -> Self {
         Self {
             sample_time_s: spec.sample_time_s,
             mimo_max_sensitivity: spec.mimo_max_sensitivity,

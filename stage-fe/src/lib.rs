@@ -34,7 +34,6 @@ mod assembly;
 mod eigen;
 mod geometry;
 pub mod layout;
-mod material_check;
 mod memory;
 mod mesh;
 mod modes;

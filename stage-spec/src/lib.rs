@@ -44,5 +44,6 @@ pub use spec::*;
 
 mod affine;
 pub mod layout;
+mod material_check;
 mod settings;
 mod spec;

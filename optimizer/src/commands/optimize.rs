@@ -5,7 +5,6 @@ use stage_codesign::{
     optimize_geometry, Method, OptimizationResult, OptimizeError, OptimizeSettings,
 };
 use stage_fe::sparse_solver;
-use stage_spec::Spec;
 
 // The arguments of `optimizer optimize`.
 #[derive(clap::Args)]

@@ -214,7 +214,7 @@ mod tests {
         let geometry = StageGeometry {
             half_m: [0.15, 0.15],
             t_b_m: 0.002,
-            material: stage_fe::spec::Material {
+            material: stage_spec::Material {
                 name: String::new(),
                 e_pa: 70e9,
                 nu: 0.33,
