@@ -205,7 +205,7 @@ pub fn stepping_check(
 /// undamped loop, which the loop check fails anyway, is stepped for `duration_s`).
 fn stepping_duration(discrete: &DiscreteLoopReport, settings: &SteppingSettings) -> f64 {
     let rate = discrete.slowest_decay_rate_per_s;
-    if !(rate > 0.0) {
+    if rate.is_nan() || rate <= 0.0 {
         return settings.duration_s;
     }
     (100f64.ln() / rate).clamp(
