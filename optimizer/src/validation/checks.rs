@@ -265,7 +265,7 @@ pub fn validate_fmu(path: &std::path::Path, settings: &SteppingSettings) -> FmuR
                 .map(|c| c.channel.as_str())
                 .collect();
             report.checks.push(check("stepping", if failed.is_empty() {
-                Ok(format!("{} setpoint steps of {} s agree with the continuous reference within the sample-and-hold bound", stepping.channels.len(), stepping.duration_s))
+                Ok(format!("{} setpoint steps of {:.3} s agree with the continuous reference within the sample-and-hold bound", stepping.channels.len(), stepping.duration_s))
             } else {
                 Err(anyhow::anyhow!("channels {} deviate from the continuous reference beyond the sample-and-hold bound", failed.join(", ")))
             }));
