@@ -171,15 +171,16 @@ fn export_and_validate_cli_report_failures() {
     std::fs::write(&design, fixture().to_json()).unwrap();
     let out = scratch.dir.path().join("stage.fmu");
     optimizer::export_fmu(&design, &out).unwrap();
-    // validate-fmu: success returns Ok (exit 0), a broken FMU an error (exit 1).
-    optimizer::run_validate_fmu(&out, true).unwrap();
+    // validate-fmu: a good FMU passes every check, a broken one fails naming the archive (the
+    // command turns a failed report into exit 1, `optimizer/src/commands/validate_fmu.rs`).
+    let settings = optimizer::SteppingSettings::default();
+    let report = optimizer::validate_fmu(&out, &settings);
+    assert!(report.passed(), "{}", report.to_text());
     let junk = scratch.dir.path().join("junk.fmu");
     std::fs::write(&junk, b"junk").unwrap();
-    let message = format!(
-        "{:#}",
-        optimizer::run_validate_fmu(&junk, false).unwrap_err()
-    );
-    assert!(message.contains("failed validation"), "{message}");
+    let report = optimizer::validate_fmu(&junk, &settings);
+    let text = report.to_text();
+    assert!(!report.passed() && text.contains("[FAIL] archive"), "{text}");
     // export-fmu: the output must be a .fmu; a broken design point is named.
     let message = format!(
         "{:#}",
