@@ -7,7 +7,6 @@ use stage_fe::MeshTopology;
 use stage_fe::StageGeometry;
 use stage_fe::{sparse_solver, ModalAnalyzer};
 use stage_spec::{Spec, ThetaP};
-use stage_spec::{Spec, ThetaP};
 
 /// A case spec on a coarse mesh (seconds per analysis in the dev profile).
 fn coarse_spec(name: &str) -> Spec {
