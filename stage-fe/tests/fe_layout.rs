@@ -43,7 +43,7 @@ fn the_grid_written_as_a_layout_gives_the_grid_family_modes() {
     let values: Vec<f64> = compiled
         .names
         .iter()
-        .map(|n| theta[stage_fe::THETA_NAMES.iter().position(|t| t == n).unwrap()])
+        .map(|n| theta[stage_spec::THETA_NAMES.iter().position(|t| t == n).unwrap()])
         .collect();
     let a = ModalAnalyzer::new(&grid)
         .analyze_design(&theta, None)
@@ -108,7 +108,7 @@ fn an_asymmetric_instance_runs_the_whole_model() {
     let mut spec = fixture("half-symmetric");
     // Move one side rib: the instance loses its x = 0 symmetry as well.
     let l = spec.geometry.layout.as_mut().unwrap();
-    l.ribs[1].centre_mm = stage_fe::layout::Dim::Expr("a - 7".into());
+    l.ribs[1].centre_mm = stage_spec::layout::Dim::Expr("a - 7".into());
     let layout = Layout::of_spec(&spec).unwrap();
     let a = ModalAnalyzer::new(&spec)
         .analyze_design(&layout.initial_mm, None)
@@ -118,7 +118,7 @@ fn an_asymmetric_instance_runs_the_whole_model() {
     // feature line stays where its image is.
     let mut spec = fixture("half-symmetric");
     let l = spec.geometry.layout.as_mut().unwrap();
-    l.ribs[1].height_mm = stage_fe::layout::Dim::Expr("h_side + 1".into());
+    l.ribs[1].height_mm = stage_spec::layout::Dim::Expr("h_side + 1".into());
     let layout = Layout::of_spec(&spec).unwrap();
     let g = layout.instantiate(&layout.initial_mm).unwrap();
     assert!(!g.is_mirror_symmetric(0));

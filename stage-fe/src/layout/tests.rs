@@ -1,5 +1,5 @@
 use super::*;
-use stage_spec::layout::LayoutSpec;
+use stage_spec::layout::{LayoutSpec, RibPlane};
 use stage_spec::Material;
 
 fn structure() -> Material {
