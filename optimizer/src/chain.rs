@@ -103,6 +103,11 @@ pub struct DesignResult {
     pub channels: BTreeMap<String, ChannelResult>,
     pub mimo_stable: bool,
     pub mimo_max_sensitivity: f64,
+    /// Whether the coupled sampled loop the FMU runs meets the criterion (stable with the damping
+    /// margin, peak sigma_max(S) <= `[control] mimo_max_sensitivity`); false in results written
+    /// before it was recorded.
+    #[serde(default)]
+    pub sampled_mimo_criterion_met: bool,
     /// Relative to the chain's out dir.
     pub design_point: PathBuf,
     /// Relative to the chain's out dir.
@@ -239,6 +244,7 @@ pub fn design_chain(
         channels: channel_results(&control.report),
         mimo_stable: control.report.mimo_stable,
         mimo_max_sensitivity: control.report.mimo_max_sensitivity,
+        sampled_mimo_criterion_met: control.report.mimo_criterion_met,
         design_point: PathBuf::from("design-point.json"),
         fmu: fmu_name,
         fmu_validated: validation.passed(),

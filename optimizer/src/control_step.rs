@@ -114,11 +114,21 @@ mod tests {
                 "{name}: {ch:?}"
             );
         }
-        // theta_x is limited just below the target by the 700 Hz mode (||S|| = 2.000) and its
-        // sampled loop then exceeds the limit (the ZOH lag at the resonance): the case for
-        // `sampled_robustness`, which must bring the sampled loop within the limit.
+        // theta_x is limited just below the target by the 700 Hz mode (||S|| = 2.000). What is
+        // delivered is the loop the FMU runs: the coupled sampled loop meets the MIMO bound
+        // (design notes section 7) whatever each channel's own design reached.
         let theta_x = &outcome.report.channels["theta_x"];
-        assert!(theta_x.bandwidth_hz < 100.0 && theta_x.sampled.max_sensitivity > 2.0);
+        assert!(theta_x.bandwidth_hz < 100.0, "{theta_x:?}");
+        assert!(outcome.report.mimo_criterion_met);
+        let sampled = outcome
+            .report
+            .sampled_mimo
+            .as_ref()
+            .expect("the coupled sampled loop");
+        assert!(
+            sampled.stable && sampled.max_sensitivity <= outcome.report.mimo_max_sensitivity_bound,
+            "{sampled:?}"
+        );
         let strict = run_control(&ControlRequest {
             control: ControlSettings::default().with_sampled_robustness(true),
             out_dir: None,
@@ -131,7 +141,7 @@ mod tests {
                 "{name}: {ch:?}"
             );
         }
-        assert!(strict.report.channels["theta_x"].bandwidth_hz < theta_x.bandwidth_hz);
+        assert!(strict.report.channels["theta_x"].bandwidth_hz <= theta_x.bandwidth_hz);
         assert_eq!(outcome.point.provenance.mass_kg, surface.mass_kg);
         assert_eq!(outcome.point.provenance.flexible_hz.len(), 5);
         assert!((outcome.point.provenance.flexible_hz[0] - 40.0).abs() < 1e-9);

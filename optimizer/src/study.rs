@@ -575,13 +575,14 @@ fn proposed_reaches_target(d: &StudyDesign) -> Claim {
             "the proposed design reaches the {} Hz target on every channel with ||S||_inf <= {MAX_SENSITIVITY} and a stable MIMO loop",
             d.target_bandwidth_hz
         ),
-        holds: short.is_empty() && d.result.mimo_stable,
+        holds: short.is_empty() && d.result.mimo_stable && d.result.sampled_mimo_criterion_met,
         detail: if short.is_empty() {
             format!(
-                "{} channels at target, max ||S|| {worst_s:.3}, MIMO {} (peak sigma_max(S) {:.3})",
+                "{} channels at target, max ||S|| {worst_s:.3}, MIMO {} (peak sigma_max(S) {:.3}), coupled sampled loop {}",
                 d.result.channels.len(),
                 if d.result.mimo_stable { "stable" } else { "UNSTABLE" },
-                d.result.mimo_max_sensitivity
+                d.result.mimo_max_sensitivity,
+                if d.result.sampled_mimo_criterion_met { "meets the MIMO criterion" } else { "MISSES the MIMO criterion" }
             )
         } else {
             format!("below target or too sensitive: {}", short.join("; "))

@@ -71,6 +71,7 @@ fn model(point: &SweepPoint) -> Result<DesignResult> {
         channels,
         mimo_stable: true,
         mimo_max_sensitivity: 1.95,
+        sampled_mimo_criterion_met: true,
         design_point: "design-point.json".into(),
         fmu: "stage.fmu".into(),
         fmu_validated: true,

@@ -180,7 +180,10 @@ fn export_and_validate_cli_report_failures() {
     std::fs::write(&junk, b"junk").unwrap();
     let report = optimizer::validate_fmu(&junk, &settings);
     let text = report.to_text();
-    assert!(!report.passed() && text.contains("[FAIL] archive"), "{text}");
+    assert!(
+        !report.passed() && text.contains("[FAIL] archive"),
+        "{text}"
+    );
     // export-fmu: the output must be a .fmu; a broken design point is named.
     let message = format!(
         "{:#}",

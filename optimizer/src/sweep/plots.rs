@@ -358,6 +358,7 @@ mod tests {
             channels: [("z".to_string(), channel)].into_iter().collect(),
             mimo_stable: true,
             mimo_max_sensitivity: 1.5,
+            sampled_mimo_criterion_met: true,
             design_point: "d.json".into(),
             fmu: "x.fmu".into(),
             fmu_validated: true,

@@ -90,6 +90,9 @@ pub fn judge(record: &SweepRecord) -> (bool, String) {
     if !d.mimo_stable {
         short.push("MIMO loop unstable".into());
     }
+    if !d.sampled_mimo_criterion_met {
+        short.push("the coupled sampled loop misses the MIMO criterion".into());
+    }
     if short.is_empty() {
         (true, String::new())
     } else {
@@ -272,6 +275,7 @@ mod tests {
                 channels,
                 mimo_stable: mimo,
                 mimo_max_sensitivity: s,
+                sampled_mimo_criterion_met: mimo,
                 design_point: format!("g50-bw120/{omega}hz/design-point.json").into(),
                 fmu: "x.fmu".into(),
                 fmu_validated: true,

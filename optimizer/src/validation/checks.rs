@@ -259,7 +259,12 @@ fn design_point_checks(
 
 /// The variables, the discrete closed loop and the stepping check against the design point
 /// (stage FMUs).
-fn stage_checks(fmu: &Fmu, point: &DesignPoint, settings: &SteppingSettings, report: &mut FmuReport) {
+fn stage_checks(
+    fmu: &Fmu,
+    point: &DesignPoint,
+    settings: &SteppingSettings,
+    report: &mut FmuReport,
+) {
     let missing: Vec<&str> = STEPPING_VARIABLES
         .iter()
         .copied()

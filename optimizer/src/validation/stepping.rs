@@ -4,8 +4,8 @@
 use super::discrete::{discrete_loop_check, DiscreteLoopReport};
 use super::reference::{step_metrics, ClosedLoop, StepMetrics, StepResponse};
 use anyhow::{bail, Context, Result};
-use fmi_host::{setpoint_step, Fmu, SimulationResult};
 use design_point::DesignPoint;
+use fmi_host::{setpoint_step, Fmu, SimulationResult};
 use nalgebra::Complex;
 use serde::Serialize;
 
