@@ -6,7 +6,8 @@
 # - calculix-ccx: the external solid reference (scripts/solid-reference, its self-check in scripts/test.sh);
 # - a Python venv at .venv with fmpy (the external checks of exported FMUs) and pythonfmu (builds
 #   the third-party FMU corpus of tests/tests/third_party.rs; its wheel ships the prebuilt FMU
-#   binaries, so no C toolchain is needed);
+#   binaries, so no C toolchain is needed) and python-control (the independent reference of the
+#   coupled sampled loop, tests/tests/python_control.rs);
 # - munge, slurmctld, slurmd, slurm-client: the single-node Slurm of the sweep's cluster test
 #   (scripts/slurm-local.sh; SKIP_SLURM=1 skips them and that test).
 set -euo pipefail
@@ -50,10 +51,10 @@ if [ ${#need_apt[@]} -gt 0 ]; then
 fi
 
 if [ "$build_only" = "0" ] && [ "${SKIP_PYTHON:-0}" != "1" ]; then
-  if [ ! -x "$root/.venv/bin/python" ] || ! "$root/.venv/bin/python" -c "import fmpy, pythonfmu" 2>/dev/null; then
-    echo "== creating Python venv .venv with fmpy and pythonfmu"
+  if [ ! -x "$root/.venv/bin/python" ] || ! "$root/.venv/bin/python" -c "import fmpy, pythonfmu, control" 2>/dev/null; then
+    echo "== creating Python venv .venv with fmpy, pythonfmu and python-control"
     [ -x "$root/.venv/bin/python" ] || python3 -m venv "$root/.venv"
     # pythonfmu pinned: the corpus tests expect 0.7's FMUs (their InitialUnknowns gap, their binary).
-    "$root/.venv/bin/pip" install -q --disable-pip-version-check fmpy pythonfmu==0.7.0
+    "$root/.venv/bin/pip" install -q --disable-pip-version-check fmpy pythonfmu==0.7.0 control
   fi
 fi

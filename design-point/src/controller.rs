@@ -1,4 +1,4 @@
-//! State-space realizations of the channel controller (DESIGN.md section 7):
+//! State-space realizations of the channel controller (docs/design-notes.md section 7):
 //!
 //! C(s) = kp (s + wi)/s * (s/wd + 1) * wlp^2 / (s^2 + 2 zlp wlp s + wlp^2)
 //!

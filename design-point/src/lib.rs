@@ -105,7 +105,7 @@ pub struct Channel {
     pub controller: Controller,
 }
 
-/// C(s) = kp (s + wi)/s * (s/wd + 1) * wlp^2 / (s^2 + 2 zlp wlp s + wlp^2)  (DESIGN.md section 7).
+/// C(s) = kp (s + wi)/s * (s/wd + 1) * wlp^2 / (s^2 + 2 zlp wlp s + wlp^2)  (docs/design-notes.md section 7).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Controller {

@@ -561,7 +561,7 @@ fn integral_action_removes_the_steady_state_error() {
     // the slow integrator zero at alpha^2 w_bw leaves a tail, hence 0.6 s.
     assert!(v[1].abs() < 1e-3 * setpoint, "error.z = {}", v[1]);
     assert_eq!(v[0] + v[1], setpoint);
-    // Phase margin ~43 deg (DESIGN.md section 7): overshoot of a few tens of percent, bounded.
+    // Phase margin ~43 deg (docs/design-notes.md section 7): overshoot of a few tens of percent, bounded.
     assert!(
         peak > 1.1 * setpoint && peak < 1.6 * setpoint,
         "peak {peak}"

@@ -141,7 +141,9 @@ mod tests {
                 "{name}: {ch:?}"
             );
         }
-        assert!(strict.report.channels["theta_x"].bandwidth_hz <= theta_x.bandwidth_hz);
+        // Either way the coupled sampled loop is the one that must hold (the MIMO back-off may
+        // lower a channel further than its own sampled robustness does).
+        assert!(strict.report.mimo_criterion_met);
         assert_eq!(outcome.point.provenance.mass_kg, surface.mass_kg);
         assert_eq!(outcome.point.provenance.flexible_hz.len(), 5);
         assert!((outcome.point.provenance.flexible_hz[0] - 40.0).abs() < 1e-9);

@@ -1,4 +1,4 @@
-//! `optimizer study`: the paper's two case studies end to end (DESIGN.md section 9, paper Tables
+//! `optimizer study`: the paper's two case studies end to end (docs/design-notes.md section 9, paper Tables
 //! 3-4). A study is a pair of specs, a baseline and a proposed design; each runs through the
 //! sequential chain ([`crate::chain`]), then the pair is compared: weight reduction, bandwidths,
 //! robustness, the paper's claims checked on our FE, and a Markdown report next to the paper's
@@ -508,7 +508,7 @@ fn study_design(role: &str, spec: &Spec, spec_path: &Path, run: &ChainRun) -> Re
 
 pub use stage_codesign::LimitingMode;
 
-/// The paper's claims (DESIGN.md section 9), checked on our designs.
+/// The paper's claims (docs/design-notes.md section 9), checked on our designs.
 fn claims(weight_reduction: f64, designs: &BTreeMap<String, StudyDesign>) -> Vec<Claim> {
     let (baseline, proposed) = (&designs["baseline"], &designs["proposed"]);
     vec![

@@ -1,4 +1,4 @@
-//! The omega_high sweep (paper Fig. "case_2_mass_gram", DESIGN.md section 9): for each
+//! The omega_high sweep (paper Fig. "case_2_mass_gram", docs/design-notes.md section 9): for each
 //! omega_high from high to low, the whole design chain (geometry optimization warm-started from
 //! the previous optimum, placement, control, design point, FMU, validation), once per chain of a
 //! grid of placement weights gamma and control target bandwidths.

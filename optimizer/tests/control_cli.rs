@@ -26,7 +26,7 @@ fn control_writes_a_valid_design_point_and_the_report_contract() {
     let text = std::fs::read_to_string(out_dir.join("design-point.json")).unwrap();
     let point = DesignPoint::from_json(&text).expect("the written design point validates");
     // Case 1 proposed: 4 collocated actuator/sensor pairs for z, theta_x, theta_y and q1
-    // (DESIGN.md section 9), 3 rigid + 10 flexible retained modes (section 5).
+    // (docs/design-notes.md section 9), 3 rigid + 10 flexible retained modes (section 5).
     assert_eq!(point.n_actuators(), 4);
     assert_eq!(point.actuators, point.sensors, "paper Remark 2: collocated");
     assert_eq!(point.n_modes(), 13);

@@ -1,5 +1,5 @@
 //! Placement on the paper's case-1 stage: spec `specs/case1-proposed.toml`, whose theta_p is the
-//! paper's optimum [1, 1, 65.87, 1, 12.74] mm (DESIGN.md section 3), analyzed once by the FE model.
+//! paper's optimum [1, 1, 65.87, 1, 12.74] mm (docs/design-notes.md section 3), analyzed once by the FE model.
 
 mod common;
 use common::assert_success;

@@ -1,5 +1,5 @@
 //! `optimizer study` (issue #6): the whole sequential chain for a baseline and a proposed design,
-//! the study.json contract, and the paper's claims (DESIGN.md section 9; paper Tables 3-4 and the
+//! the study.json contract, and the paper's claims (docs/design-notes.md section 9; paper Tables 3-4 and the
 //! abstract: ">55% weight reduction", target bandwidth on every channel with ||S||_inf <= 2, the
 //! baseline's bandwidth limited by its flexible modes, every FMU validates).
 //!
@@ -149,7 +149,7 @@ fn case1_study_reproduces_the_papers_claims() {
     }
     let reduction = study["weight_reduction"].as_f64().unwrap();
     assert!(reduction > 0.35, "weight reduction {reduction}");
-    // Paper Table 3 (proposed): 0.34 kg; ours is the exact volume of the DESIGN.md geometry at the
+    // Paper Table 3 (proposed): 0.34 kg; ours is the exact volume of the docs/design-notes.md geometry at the
     // optimum, within 5% on this coarse mesh.
     let proposed_kg = study["designs"]["proposed"]["mass_kg"].as_f64().unwrap();
     assert!((proposed_kg / 0.34 - 1.0).abs() < 0.05, "{proposed_kg} kg");
@@ -230,7 +230,7 @@ fn case2_study_reproduces_the_papers_claims() {
     }
     assert!(out_dir.join("sweep/selection.json").is_file());
     assert!(out_dir.join("sweep/bandwidth-vs-mass.png").is_file());
-    // Case 2's actuators sit at the four magnet centres on both stages (DESIGN.md section 9):
+    // Case 2's actuators sit at the four magnet centres on both stages (docs/design-notes.md section 9):
     // the proposed design decouples 4 channels, the baseline 3 rigid ones with 4 actuators and
     // 4 sensors (over-actuated, pseudo-inverses), the sensors a symmetric 4-point set.
     for (role, channels) in [("proposed", 4), ("baseline", 3)] {

@@ -219,7 +219,7 @@ def converge(name, solid, key, cf, h_ref, log, use_cache=True):
 
 
 def solve_design(name, theta, magnets, h_ref, log, use_cache=True):
-    """A five-parameter stage of DESIGN.md section 3."""
+    """A five-parameter stage of docs/design-notes.md section 3."""
     stage = ss.Stage(theta, magnets)
     r = converge(name, stage.solid(), stage_key(stage), stage.closed_form_mass_kg(), h_ref, log, use_cache)
     d = {"name": name, "magnets": magnets, "theta_p_mm": theta}
@@ -263,7 +263,7 @@ def write_json(done, out):
         d.setdefault("ccx_version", version)
     order = [d[0] for d in all_designs()] + [g.name for g in general_designs()]
     data = {
-        "description": "Free-free modes of the stage (DESIGN.md sec. 3) from an independent CalculiX solid "
+        "description": "Free-free modes of the stage (docs/design-notes.md sec. 3) from an independent CalculiX solid "
                        "model: structured 20-node hexahedra conforming to every face, magnets (case 2) as "
                        "elastic NdFeB blocks bonded under the plate, ribs continuing below them. flexible_hz: "
                        "first %d flexible modes at the reference mesh (h_mm in-plane and vertical target size, "

@@ -2,7 +2,7 @@
 """Independent solid (3-D elasticity) reference for the stage: CalculiX input generator, runner, parser.
 
 Python standard library only.  Nothing here shares code or assumptions with the Rust FE model:
-the stage (DESIGN.md sections 3-4) is a union of axis-aligned boxes, meshed by a structured grid of
+the stage (docs/design-notes.md sections 3-4) is a union of axis-aligned boxes, meshed by a structured grid of
 20-node hexahedra whose grid lines sit on every face of every box, so the meshed volume is the exact
 solid and every element lies in exactly one material region.
 

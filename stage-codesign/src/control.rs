@@ -1,4 +1,4 @@
-//! Control design and evaluation (DESIGN.md section 7, paper eqs. 6-7).
+//! Control design and evaluation (docs/design-notes.md section 7, paper eqs. 6-7).
 //!
 //! Per decoupled channel k one PID + lowpass
 //! C_k(s) = K_p (s + w_i)/s (s/w_d + 1) w_lp^2/(s^2 + 2 z_lp w_lp s + w_lp^2)
@@ -53,7 +53,7 @@ use std::f64::consts::PI;
 /// How w_i, w_d and w_lp follow from w_bw.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum TuningRule {
-    /// DESIGN.md section 7: w_i = alpha^2 w_bw, w_d = alpha w_bw, w_lp = w_bw/alpha (phase lead
+    /// docs/design-notes.md section 7: w_i = alpha^2 w_bw, w_d = alpha w_bw, w_lp = w_bw/alpha (phase lead
     /// peaks at w_bw).
     Design,
     /// The paper's table taken literally: w_i = w_bw/alpha^2, w_d = w_bw/alpha, w_lp = alpha w_bw
@@ -61,7 +61,7 @@ pub enum TuningRule {
     PaperLiteral,
 }
 
-/// Settings of the control design and evaluation (defaults = DESIGN.md section 7).
+/// Settings of the control design and evaluation (defaults = docs/design-notes.md section 7).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControlSettings {
     pub alpha: f64,

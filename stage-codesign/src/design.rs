@@ -1,5 +1,5 @@
 //! Design-point assembly: the reduced model's modal part + the channel controllers + the sample
-//! time + provenance -> a validated [`DesignPoint`] (DESIGN.md section 8), the document the FMU
+//! time + provenance -> a validated [`DesignPoint`] (docs/design-notes.md section 8), the document the FMU
 //! runs. Kept apart from `control` so control design stays a pure computation and this module is
 //! the one place that knows the design-point layout.
 

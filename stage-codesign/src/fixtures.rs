@@ -8,7 +8,7 @@ use stage_fe::{SurfaceMode, SurfaceModes};
 
 pub use crate::placement::synthetic::plate_modes;
 
-/// Free-free beam function on [-L/2, L/2] for beta L = 4.730041 (DESIGN.md section 4), with
+/// Free-free beam function on [-L/2, L/2] for beta L = 4.730041 (docs/design-notes.md section 4), with
 /// the rigid functions 1 and x for the first two indices.
 fn beam_function(index: usize, x: f64, length: f64) -> f64 {
     let xi = x / length + 0.5; // 0..1

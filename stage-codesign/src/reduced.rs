@@ -1,4 +1,4 @@
-//! The reduced modal model (the plant, DESIGN.md section 5): retained modes, B and C at the
+//! The reduced modal model (the plant, docs/design-notes.md section 5): retained modes, B and C at the
 //! actuator/sensor points, the decoupling T_u = B_c^+ and T_y = C_c^+, and the decoupled plant
 //! G(s) = T_y C H(s) B T_u with H = diag(1 / (s^2 + 2 zeta_i omega_i s + omega_i^2)).
 //!
@@ -569,7 +569,7 @@ mod tests {
             let s = Complex::new(0.0, 2.0 * std::f64::consts::PI * f_hz);
             let g_c = model.controlled_plant(s);
             for (k, ch) in model.channels.iter().enumerate() {
-                // Reference: T_y C_c H_c B_c T_u = H_c (DESIGN.md section 5), so the diagonal is
+                // Reference: T_y C_c H_c B_c T_u = H_c (docs/design-notes.md section 5), so the diagonal is
                 // the controlled mode's own 1/(s^2 + 2 zeta w s + w^2).
                 let m = &model.modes[ch.mode];
                 let h = modal_response(m.omega_rad_s, m.zeta, s);

@@ -1,4 +1,4 @@
-//! Geometry optimization (paper eq. 2, DESIGN.md section 9) on a coarse mesh with the
+//! Geometry optimization (paper eq. 2, docs/design-notes.md section 9) on a coarse mesh with the
 //! production sparse eigen-solver (the sensitivities are checked against its full re-analyses).
 
 use stage_codesign::{eigenvalue_sensitivities_with, optimize_geometry, Method, OptimizeSettings};

@@ -80,7 +80,7 @@ pub struct EigenSettings {
     /// Most block steps (multi-right-hand-side solves) before [`EigenError::NoConvergence`].
     pub max_iterations: usize,
     /// Threads for the factorization, solves and block products. Sequential by default: on the
-    /// 2-core test machine `Par::rayon(2)` was slower (see README, "Eigen-solver").
+    /// 2-core test machine `Par::rayon(2)` was slower (see docs/02-modal-analysis.md, "Eigen-solver").
     pub par: Par,
     /// Threads the triangular solves split a block's columns over, each solving its share with
     /// the whole factor (1.4x faster solves on 2 cores, where faer's parallel solve was slower);

@@ -1,5 +1,5 @@
 //! Free-free plates and strips meshed with the stage's hexahedron (Wilson's incompatible modes,
-//! `stage_fe::solid`) against classical references (DESIGN.md section 4), solved with the
+//! `stage_fe::solid`) against classical references (docs/design-notes.md section 4), solved with the
 //! independent reference eigen-solver of `fe_support` (the element is under test here).
 
 mod fe_support;
@@ -64,7 +64,7 @@ fn assert_within(label: &str, fe: &[f64], reference: &[f64], tol: f64) {
 
 #[test]
 fn thin_free_square_plate_matches_kirchhoff_nu_030() {
-    // DESIGN.md section 4: converged Kirchhoff values for nu = 0.30 (they reproduce NAFEMS FV12),
+    // docs/design-notes.md section 4: converged Kirchhoff values for nu = 0.30 (they reproduce NAFEMS FV12),
     // first 8 flexible modes within 0.5%; h/a = 1/200, 40 x 40 elements, one through the thickness.
     let (s, om) = square_plate(1.0 / 200.0, 0.30, 40, 1);
     let reference = [
@@ -99,7 +99,7 @@ fn thin_free_square_plate_matches_kirchhoff_nu_030() {
 
 #[test]
 fn thin_free_square_plate_matches_kirchhoff_nu_033() {
-    // DESIGN.md section 4: converged Kirchhoff values for nu = 0.33, within 0.5%.
+    // docs/design-notes.md section 4: converged Kirchhoff values for nu = 0.33, within 0.5%.
     let (_, om) = square_plate(1.0 / 200.0, 0.33, 40, 1);
     let reference = [
         13.196, 19.258, 24.410, 34.286, 34.286, 60.948, 60.948, 62.844,
@@ -111,7 +111,7 @@ fn thin_free_square_plate_matches_kirchhoff_nu_033() {
 
 #[test]
 fn nafems_fv12_free_thin_square_plate() {
-    // NAFEMS FV12 (DESIGN.md section 4): 10 m x 10 m x 0.05 m steel plate (E 200 GPa, nu 0.3,
+    // NAFEMS FV12 (docs/design-notes.md section 4): 10 m x 10 m x 0.05 m steel plate (E 200 GPa, nu 0.3,
     // rho 8000), free: 1.622, 2.360, 2.922, 4.190, 4.190, 7.356, 7.356, 7.668 Hz; within 0.5%.
     let steel = SolidMaterial {
         e_pa: 200e9,
@@ -133,7 +133,7 @@ fn nafems_fv12_free_thin_square_plate() {
 
 #[test]
 fn thick_free_square_plate_matches_mindlin() {
-    // DESIGN.md section 4: Mindlin values at h/a = 1/30, nu = 0.33, kappa = 5/6 (distinct
+    // docs/design-notes.md section 4: Mindlin values at h/a = 1/30, nu = 0.33, kappa = 5/6 (distinct
     // frequencies; the 4th and 5th are double modes); 48 x 48 x 2 elements (two through the
     // thickness, so the transverse shear is not constant across it). Within 1%: a 3-D solid is
     // not a Mindlin plate (no shear correction factor, thickness normal stress), and the two

@@ -1,5 +1,5 @@
 //! The ribbed stage with the production sparse eigen-solver: the paper's case-1 point
-//! (DESIGN.md section 3), rigid modes, orthonormality, magnets, warm starts, mesh refinement.
+//! (docs/design-notes.md section 3), rigid modes, orthonormality, magnets, warm starts, mesh refinement.
 
 mod fe_support;
 
@@ -57,8 +57,8 @@ fn case1_point_matches_the_paper() {
         "case-1 point: mass {:.4} kg (FE {:.4}), f1 {:.2} Hz, f2 {:.2} Hz, {} DOFs",
         a.mass_kg, a.fe_mass_kg, a.flexible_hz[0], a.flexible_hz[1], a.dofs
     );
-    // Paper Table "case study #1": 0.34 kg, 38 Hz, 500 Hz (DESIGN.md section 3: within 3% for
-    // the frequencies). The mass of the DESIGN.md geometry is exactly 0.34533 kg (hand computation
+    // Paper Table "case study #1": 0.34 kg, 38 Hz, 500 Hz (docs/design-notes.md section 3: within 3% for
+    // the frequencies). The mass of the docs/design-notes.md geometry is exactly 0.34533 kg (hand computation
     // in fe_mass.rs), 1.6% above the paper's two-digit 0.34: the paper's value reads as truncated,
     // and no reading of the geometry that keeps both frequencies within 3% gives 0.340 (see the
     // report). Asserted within 2%.
@@ -155,7 +155,7 @@ fn warm_start_and_reused_pattern_give_the_same_modes() {
 
 #[test]
 fn mesh_refinement_study_default_mesh_within_half_percent() {
-    // DESIGN.md section 4 asks for <= 0.5% discretization error on the first 10 flexible modes at
+    // docs/design-notes.md section 4 asks for <= 0.5% discretization error on the first 10 flexible modes at
     // the default mesh (4 mm, 6 rows through the rib); here against a mesh refined 1.6x in every
     // direction (2.5 mm, 10 rows). The hexahedral model converges from above, but only about
     // linearly where the stress is singular (the re-entrant rib-plate corners), so the higher

@@ -244,7 +244,7 @@ pub const DEFAULT_SAMPLE_TIME_S: f64 = 5e-5;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControlSpec {
-    /// The case's target bandwidth: the cap of every channel's bandwidth search (DESIGN.md section 9:
+    /// The case's target bandwidth: the cap of every channel's bandwidth search (docs/design-notes.md section 9:
     /// 100 Hz in case 1, 120 Hz in case 2; baselines use their proposed counterpart's cap).
     pub target_bandwidth_hz: f64,
     /// Controller sample time of the FMU and of the sampled-data evaluation.

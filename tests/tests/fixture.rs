@@ -5,7 +5,7 @@
 //! The stage: a rigid 3-DOF body (mass 1 kg, Ixx = Iyy = 0.01 kg m^2) with one flexible mode
 //! (40 Hz, zeta 0.01, saddle shape +,-,+,- at the corners), four collocated actuator/sensor
 //! pairs at (+-0.1, +-0.1) m, and four channels (z, theta_x, theta_y, q1) tuned by the rule of
-//! DESIGN.md section 7 at w_bw = 2 pi 100 rad/s, controller sample time 50 us (20 kHz).
+//! docs/design-notes.md section 7 at w_bw = 2 pi 100 rad/s, controller sample time 50 us (20 kHz).
 
 use design_point::controller;
 use design_point::{Channel, Controller, DesignPoint, Mode, Point, Provenance, SCHEMA};
@@ -22,7 +22,7 @@ const FLEX_CORNER: f64 = 2.0;
 const HALF_SPAN_M: f64 = 0.1;
 const BANDWIDTH_HZ: f64 = 100.0;
 const SAMPLE_TIME_S: f64 = 5e-5;
-/// DESIGN.md section 7: alpha = 0.3, z_lp = 0.7.
+/// docs/design-notes.md section 7: alpha = 0.3, z_lp = 0.7.
 const ALPHA: f64 = 0.3;
 const ZLP: f64 = 0.7;
 
@@ -53,7 +53,7 @@ fn mode_shapes_at(p: &Point) -> [f64; 4] {
     ]
 }
 
-/// DESIGN.md section 7 tuning: w_i = alpha^2 w_bw, w_d = alpha w_bw, w_lp = w_bw / alpha, and
+/// docs/design-notes.md section 7 tuning: w_i = alpha^2 w_bw, w_d = alpha w_bw, w_lp = w_bw / alpha, and
 /// kp such that |G_kk(j w_bw) C_k(j w_bw)| = 1 with G_kk = 1/(s^2 + 2 zeta w s + w^2).
 fn tune(omega_rad_s: f64, zeta: f64) -> Controller {
     let w_bw = 2.0 * PI * BANDWIDTH_HZ;
@@ -190,7 +190,7 @@ fn committed_fixture_matches_its_derivation() {
 
 #[test]
 fn rigid_channel_gain_matches_design_md_reference() {
-    // DESIGN.md section 7: pure 1 kg rigid body at w_bw = 2 pi 100 -> K_p ~ 0.2868 m w_bw^2.
+    // docs/design-notes.md section 7: pure 1 kg rigid body at w_bw = 2 pi 100 -> K_p ~ 0.2868 m w_bw^2.
     let w_bw = 2.0 * PI * BANDWIDTH_HZ;
     let kp = tune(0.0, 0.0).kp;
     assert!(

@@ -40,16 +40,20 @@ fn calculix_ribbed_plate_goes_through_place_control_fmu_and_fmpy() {
         );
         assert!(model.contains(p.x_m, p.y_m));
     }
-    // Control: every channel robust (stable, ||S|| <= 2) up to the 100 Hz target, the first
-    // flexible mode (92 Hz twist) in its own channel, the MIMO loop stable.
+    // Control: every channel robust (stable, ||S|| <= 2), the rigid ones up to the 100 Hz target,
+    // the first flexible mode (92 Hz twist) in its own channel, the MIMO loop stable. The q1 loop
+    // gain dips below 1 well below its mode (the mode sits next to the target), and the bandwidth
+    // is the lowest 0 dB crossing from above, where rejection ends (issue 25), so q1's is low.
     assert_eq!(study.channels.len(), 4);
     for (name, c) in &study.channels {
         assert!(c.stable && c.max_sensitivity <= 2.0 + 1e-6, "{name}: {c:?}");
+        let lowest_hz = if name == "q1" { 0.0 } else { 50.0 };
         assert!(
-            c.bandwidth_hz > 50.0 && c.bandwidth_hz <= 100.0 + 1e-9,
+            c.bandwidth_hz > lowest_hz && c.bandwidth_hz <= 100.0 + 1e-9,
             "{name}: {c:?}"
         );
     }
+    assert!(study.channels["q1"].bandwidth_hz < 92.0);
     assert!(study.channels.contains_key("q1"));
     assert!(study.mimo_stable);
     // The FMU validates by stepping against the continuous closed loop.

@@ -19,7 +19,7 @@ pub const FLEX_HZ: f64 = 300.0;
 pub const RIGID_BW_HZ: f64 = 50.0;
 pub const FLEX_BW_HZ: f64 = 450.0;
 
-/// DESIGN.md section 7 controller at bandwidth `w_bw`, with K_p making |G C| = 1 at w_bw for the
+/// docs/design-notes.md section 7 controller at bandwidth `w_bw`, with K_p making |G C| = 1 at w_bw for the
 /// channel plant `g_mag` = |G(j w_bw)|.
 pub fn tuned(w_bw: f64, g_mag: f64) -> Controller {
     let alpha = 0.3;

@@ -385,7 +385,7 @@ fn differences(md: &mut String, report: &StudyReport) {
                 }
                 _ => {
                     "the paper's exact rib geometry, mesh and optimizer tolerances are unknown; our \
-                     mass is the exact solid volume of the DESIGN.md reading of the geometry"
+                     mass is the exact solid volume of our reading of the geometry (docs/design-notes.md section 3)"
                 }
             };
             let _ = writeln!(

@@ -1,5 +1,5 @@
 //! The MIMO back-off: from the SISO designs to controllers whose coupled sampled loop meets the
-//! criterion (DESIGN.md section 7) with the least bandwidth given up.
+//! criterion (docs/design-notes.md section 7) with the least bandwidth given up.
 //!
 //! Criterion: the coupled sampled loop (see [`super::coupled`]) is stable, every closed-loop
 //! pole keeps the damping margin, and the peak of sigma_max(S(e^{jwT})) <= `mimo_max_sensitivity`;

@@ -1,6 +1,6 @@
 //! The coupled, sampled loop: every channel closed at once on the full ZOH plant with the
 //! controllers as the FMU runs them (Tustin, optional computation delay), and the criterion the
-//! delivered design must meet on it (DESIGN.md section 7).
+//! delivered design must meet on it (docs/design-notes.md section 7).
 //!
 //! The loop is exactly `fmu_stage::model`'s: at tick k the FMU samples y[k] = C x[k], computes
 //! u[k] = Cd xc[k] + Dd e[k] (the Tustin direct feedthrough acts in the same tick) and holds

@@ -18,7 +18,7 @@ fn rigid_body(mass_kg: f64) -> ModalPlant {
 
 #[test]
 fn rigid_body_reference_numbers() {
-    // DESIGN.md section 7, and by hand: at w = w_bw with alpha = 0.3 the controller factors are
+    // docs/design-notes.md section 7, and by hand: at w = w_bw with alpha = 0.3 the controller factors are
     // |PI| = sqrt(1 + 0.09^2) = 1.00404 (phase -5.14 deg), |lead| = sqrt(1 + (1/0.3)^2) = 3.4801
     // (+73.30 deg), |lowpass| = 11.111/|10.111 + 4.667j| = 0.99778 (-24.77 deg), so
     // K_p = m w_bw^2 / 3.4864 = 0.28683 m w_bw^2 and the phase is -180 - 5.14 + 73.30 - 24.77
@@ -47,7 +47,7 @@ fn rigid_body_reference_numbers() {
 
 #[test]
 fn paper_literal_table_is_unstable_despite_a_small_grid_sensitivity() {
-    // DESIGN.md section 7: with w_i = w_bw/alpha^2, w_d = w_bw/alpha, w_lp = alpha w_bw the
+    // docs/design-notes.md section 7: with w_i = w_bw/alpha^2, w_d = w_bw/alpha, w_lp = alpha w_bw the
     // phase at crossover is about -400 deg, so the loop is unstable for every gain; a
     // frequency grid alone does not show it.
     let plant = rigid_body(1.0);

@@ -1,7 +1,7 @@
 //! Synthetic plate-like modal results for the placement tests: a uniform square plate of side
 //! `side_m` and mass `mass_kg` lumped on an `n x n` node grid, exact rigid modes, and flexible shapes
 //! built as products X_a(x) X_b(y) of free-free beam functions (X_0 = 1, X_1 = linear, X_2, X_3 = the
-//! first two elastic free-free beam modes, beta L = 4.730041, 7.853205; DESIGN.md section 4),
+//! first two elastic free-free beam modes, beta L = 4.730041, 7.853205; docs/design-notes.md section 4),
 //! mass-normalized on the lumped grid. The frequencies are prescribed (case-1-like: 38 Hz, then
 //! >= 500 Hz); only the shapes' symmetries matter to the tests.
 

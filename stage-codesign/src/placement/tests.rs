@@ -272,7 +272,7 @@ fn larger_gamma_moves_points_toward_nodal_lines_of_modes_2_to_4() {
     assert!(a[2] < 0.05 * a[0], "gamma 50 sits near nodal lines: {a:?}");
 }
 
-/// Case 2: actuators fixed at the magnet centres (DESIGN.md section 3), only sensors searched.
+/// Case 2: actuators fixed at the magnet centres (docs/design-notes.md section 3), only sensors searched.
 #[test]
 fn fixed_actuators_are_kept_and_sensors_searched() {
     let modes = plate_modes(21, 0.3, 0.34, 0.0);

@@ -125,7 +125,7 @@ fn random_banded_pencil_matches_dense_generalized_solution() {
 
 #[test]
 fn vectors_are_m_orthonormal_with_small_residuals() {
-    // Reference: the definition of a mass-normalized modal basis, Phi^T M Phi = I (DESIGN.md sec. 4).
+    // Reference: the definition of a mass-normalized modal basis, Phi^T M Phi = I (docs/design-notes.md sec. 4).
     let p = q1_vector_laplacian(14, 11, 0.3, 0.25, 6);
     let settings = EigenSettings::default().n_modes(22).tol(1e-9);
     let pairs = solve_cold(&p.k, &p.m, settings);
