@@ -3,10 +3,25 @@
 //! binary (`main.rs`, one module per command in `commands/`).
 //!
 //! The pipeline, one crate per layer, each importing only from the layers before it:
-//! `stage-fe` (spec -> geometry -> mesh -> modes) -> `stage-codesign` (reduced model -> placement
-//! -> control -> design point; geometry optimization) -> `fmu-stage` (the design point's FMU
-//! model) -> this crate (FMU export, validation, study, sweep), with `fmi-host` (FMU import,
-//! simulation, co-simulation) beside it.
+//! `stage-spec` (the spec) -> `stage-fe` (geometry -> mesh -> modes) -> `stage-codesign` (reduced
+//! model -> placement -> control -> design point; geometry optimization) -> `fmu-stage` (the
+//! design point's FMU model) -> this crate (FMU export, validation, study, sweep), with `fmi-host`
+//! (FMU import, simulation, co-simulation) beside it.
+//!
+//! A design point to a validated FMU (the fixture design point of the tests):
+//!
+//! ```
+//! let dir = std::env::temp_dir().join(format!("optimizer-doc-{}", std::process::id()));
+//! std::fs::create_dir_all(&dir)?;
+//! let design = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/fixtures/design-point.json");
+//! let fmu = dir.join("stage.fmu");
+//! let message = optimizer::export_fmu(std::path::Path::new(design), &fmu)?;
+//! assert!(message.starts_with("wrote"), "{message}");
+//! let report = optimizer::validate_fmu(&fmu, &optimizer::SteppingSettings::default());
+//! assert!(report.passed(), "{}", report.to_text());
+//! std::fs::remove_dir_all(&dir)?;
+//! # Ok::<(), anyhow::Error>(())
+//! ```
 
 // The public surface, for the binary (`main.rs`, `commands/`) and the integration tests: the
 // stages' entry points are re-exported here from private modules; `cosim`, `imported` and `sweep`

@@ -160,6 +160,17 @@ fn place_without_a_source_names_both_flags() {
 }
 
 #[test]
+fn control_without_a_source_names_both_flags() {
+    let out = optimizer(&["control"]);
+    assert!(!out.status.success());
+    assert!(
+        stderr(&out).contains("<--spec <SPEC>|--modes <MODES>>"),
+        "{}",
+        stderr(&out)
+    );
+}
+
+#[test]
 fn modes_plot_at_a_file_says_it_names_a_folder() {
     let dir = scratch("plot");
     let file = dir.join("pictures");

@@ -9,6 +9,27 @@
 //! - `coupling`: how the uncontrolled modes enter the channels, and a mode's symmetry class,
 //! - `design`: the design point (the FMU's input) of a reduced model and its controllers,
 //! - `optimize`: geometry optimization (paper eq. 2) by SLP or COBYLA.
+//!
+//! A channel controller tuned for a 1 kg rigid body at 100 Hz, against the reference numbers of
+//! the design notes (section 7):
+//!
+//! ```
+//! use stage_codesign::control::{analyze_channel, tune_channel, ControlSettings};
+//! use stage_codesign::ModalPlant;
+//! let plant = ModalPlant {
+//!     omega_rad_s: vec![0.0], // one rigid mode: 1 / (m s^2)
+//!     zeta: vec![0.0],
+//!     input: nalgebra::DMatrix::from_element(1, 1, 1.0),
+//!     output: nalgebra::DMatrix::from_element(1, 1, 1.0),
+//! };
+//! let settings = ControlSettings::default();
+//! let w_bw = 2.0 * std::f64::consts::PI * 100.0;
+//! let ctrl = tune_channel(&plant, w_bw, &settings)?;
+//! assert!((ctrl.kp / (w_bw * w_bw) / 0.2868 - 1.0).abs() < 1e-3); // K_p = 0.2868 m w_bw^2
+//! let channel = analyze_channel(&plant, &ctrl, &settings)?;
+//! assert!(channel.stable && (channel.margins.max_sensitivity - 1.631).abs() < 1e-3);
+//! # Ok::<(), anyhow::Error>(())
+//! ```
 
 // The public surface; the stage modules are private, except `control` and `placement`, the two
 // namespaces the tool uses with many items (each a facade over its own private sections).

@@ -2,6 +2,18 @@
 //! a reader (or a killed run) never sees half a file; every progress bar comes from
 //! [`progress_bar`] or [`progress_spinner`], which draw a bar on a terminal and plain log lines
 //! when standard error is a file or a pipe (Slurm, nohup), so a log shows the run's progress.
+//!
+//! ```
+//! let dir = std::env::temp_dir().join(format!("stage-files-doc-{}", std::process::id()));
+//! std::fs::create_dir_all(&dir)?;
+//! stage_files::write_atomically(&dir.join("a.json"), b"{}")?;
+//! assert_eq!(std::fs::read(dir.join("a.json"))?, b"{}");
+//! // A missing folder is named, and nothing is created.
+//! let err = stage_files::write_atomically(&dir.join("nodir/b.json"), b"{}").unwrap_err();
+//! assert!(err.to_string().contains("nodir"), "{err}");
+//! std::fs::remove_dir_all(&dir)?;
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 use std::io::IsTerminal as _;
 use std::path::{Path, PathBuf};

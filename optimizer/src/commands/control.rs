@@ -11,10 +11,12 @@ use stage_codesign::ReducedSettings;
 use std::path::PathBuf;
 
 // The arguments of `optimizer control`.
+// One source of modes, --spec or --modes (the group makes clap name both when neither is given).
 #[derive(clap::Args)]
+#[command(group(clap::ArgGroup::new("source").required(true).args(["spec", "modes"])))]
 pub struct ControlArgs {
     /// Stage spec, e.g. optimizer/specs/case1-proposed.toml.
-    #[arg(long, required_unless_present = "modes", conflicts_with = "modes")]
+    #[arg(long)]
     spec: Option<std::path::PathBuf>,
     /// Design vector t_b,w_e,s,w_i,h_r in mm (default: the spec's theta_p).
     #[arg(long, allow_hyphen_values = true, requires = "spec")]
