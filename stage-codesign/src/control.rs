@@ -12,7 +12,7 @@
 //! feasible grid point (the feasible set need not be an interval: resonances open and close it).
 //! Evaluation beyond the paper: all channels closed at once on the coupled plant (MIMO), and the
 //! sampled-data loop (Tustin controller, ZOH plant, optional one-sample delay). What is delivered
-//! must meet the coupled criterion on the sampled loop the FMU runs ([`coupled`], [`backoff`]).
+//! must meet the coupled criterion on the sampled loop the FMU runs (`coupled`, `backoff`).
 
 mod backoff;
 mod coupled;

@@ -252,7 +252,7 @@ pub fn analyze_sampled_mimo(
 /// `analyze_sampled_mimo(..)?.holds(settings.mimo_max_sensitivity)` (the back-off's test),
 /// without the frequency sweep when the poles already fail, stopping at the first grid value
 /// above the bound and refining only the local maxima that come near it
-/// ([`UNREFINED_FRACTION`]). A NaN on the grid (a pole on the unit circle) counts as failing.
+/// (`UNREFINED_FRACTION`). A NaN on the grid (a pole on the unit circle) counts as failing.
 pub fn sampled_mimo_holds(
     plant: &ModalPlant,
     controllers: &[Controller],
