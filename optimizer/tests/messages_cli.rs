@@ -149,25 +149,16 @@ fn a_negative_step_gets_a_range_error_and_times_print_as_decimals() {
 }
 
 #[test]
-fn place_without_a_source_names_both_flags() {
-    let out = optimizer(&["place"]);
-    assert!(!out.status.success());
-    assert!(
-        stderr(&out).contains("<--spec <SPEC>|--modes <MODES>>"),
-        "{}",
-        stderr(&out)
-    );
-}
-
-#[test]
-fn control_without_a_source_names_both_flags() {
-    let out = optimizer(&["control"]);
-    assert!(!out.status.success());
-    assert!(
-        stderr(&out).contains("<--spec <SPEC>|--modes <MODES>>"),
-        "{}",
-        stderr(&out)
-    );
+fn place_and_control_without_a_source_name_both_flags() {
+    for command in ["place", "control"] {
+        let out = optimizer(&[command]);
+        assert!(!out.status.success(), "{command}");
+        assert!(
+            stderr(&out).contains("<--spec <SPEC>|--modes <MODES>>"),
+            "{command}: {}",
+            stderr(&out)
+        );
+    }
 }
 
 #[test]
