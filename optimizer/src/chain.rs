@@ -17,9 +17,9 @@ use stage_codesign::placement::Placement;
 use stage_codesign::{optimize_geometry_from, AnalyzedStart, Method};
 use stage_codesign::{OptimizationResult, OptimizeSettings};
 use stage_codesign::{ReducedModel, ReducedSettings};
-use stage_fe::{sparse_solver, SparseEigenSolver, SurfaceModes};
+use stage_fe::{sparse_solver, Layout, LayoutInstance, SparseEigenSolver, SurfaceModes};
 use stage_files::write_atomically;
-use stage_spec::{Spec, ThetaP};
+use stage_spec::Spec;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
@@ -31,8 +31,9 @@ const MODE_PICTURES: usize = 4;
 /// Options of one chain run.
 #[derive(Debug, Clone, Default)]
 pub struct ChainOptions {
-    /// Start the geometry optimization here instead of the spec's theta_p (sweep warm start).
-    pub start_theta: Option<ThetaP>,
+    /// Start the geometry optimization at this design (the layout's variables, mm) instead of
+    /// the spec's own (sweep warm start).
+    pub start_mm: Option<Vec<f64>>,
     /// Let the spec's `[optimization] coarse_start` apply (a study's baseline and proposed
     /// chains); a sweep keeps every point on the spec's mesh, so that its shards and segments,
     /// which start cold mid-range, reproduce one chain's optima.
@@ -60,10 +61,11 @@ impl AnalyzedStarts {
         }
     }
 
-    /// Takes out the one that fits `spec` (its start design, its FE model), if any.
-    fn take(&self, spec: &Spec) -> Option<AnalyzedStart<SparseEigenSolver>> {
+    /// Takes out the one that fits `spec` starting at `start_mm` (its FE model, its design), if
+    /// any.
+    fn take(&self, spec: &Spec, start_mm: &[f64]) -> Option<AnalyzedStart<SparseEigenSolver>> {
         let mut kept = self.kept.lock().unwrap_or_else(|p| p.into_inner());
-        let found = kept.iter().position(|s| s.fits(spec))?;
+        let found = kept.iter().position(|s| s.fits(spec, start_mm))?;
         Some(kept.remove(found))
     }
 
@@ -95,7 +97,11 @@ pub struct ChannelResult {
 /// The headline numbers of one design (study.json `designs.<role>`, one sweep.jsonl line).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DesignResult {
-    pub theta_mm: [f64; 5],
+    /// The design variables, mm (theta_p for the grid family; a layout's in `variables`' order).
+    pub theta_mm: Vec<f64>,
+    /// A layout's variable names (empty for the grid family: theta_p's t_b, w_e, s, w_i, h_r).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub variables: Vec<String>,
     pub mass_kg: f64,
     pub flexible_hz: Vec<f64>,
     /// J_a + J_o of the chosen placement (paper eqs. 3-4).
@@ -185,10 +191,10 @@ pub fn design_chain(
     };
     step("geometry optimization (eq. 2)");
     let optimization = optimize(spec, options, overrides)?;
-    let theta = ThetaP::from_array(optimization.optimum.theta_mm);
+    let design_mm = optimization.optimum.theta_mm.clone();
     let surface = optimization.optimum_surface();
     step("actuator/sensor placement (eqs. 3-5)");
-    let settings = resolve_placement(spec, &theta)?;
+    let settings = resolve_placement(spec, &design_mm)?;
     let candidates = overrides.rerank_candidates.unwrap_or(DEFAULT_CANDIDATES);
     let found = place_for_control(surface, &settings, &spec.control, candidates)
         .with_context(|| format!("placement of {} at the optimum", spec.name))?;
@@ -202,7 +208,9 @@ pub fn design_chain(
         std::slice::from_ref(&placement),
         &out_dir.join("placement.png"),
     )?;
-    let ribs = rib_outline(&stage_fe::StageGeometry::new(spec, &theta)?);
+    let geometry = Layout::of_spec(spec)?.instantiate(&design_mm)?;
+    crate::geometry_file::write_geometry(&out_dir.join("geometry.json"), &spec.name, &geometry)?;
+    let ribs = rib_outline(&geometry);
     plot_flexible_modes(surface, &ribs, &out_dir.join("modes"), MODE_PICTURES)?;
     step("control design (eqs. 6-7)");
     let request = ControlRequest {
@@ -215,7 +223,7 @@ pub fn design_chain(
         control: stage_codesign::control::ControlSettings::from_spec(&spec.control),
         provenance: Provenance {
             spec: spec_path.display().to_string(),
-            theta_mm: theta.to_array().to_vec(),
+            theta_mm: design_mm.clone(),
             mass_kg: optimization.optimum.mass_kg,
             ..Provenance::default()
         },
@@ -237,7 +245,12 @@ pub fn design_chain(
         serde_json::to_string_pretty(&validation)?.as_bytes(),
     )?;
     let result = DesignResult {
-        theta_mm: theta.to_array(),
+        variables: if spec.geometry.family == "layout" {
+            optimization.variables.clone()
+        } else {
+            Vec::new()
+        },
+        theta_mm: design_mm,
         mass_kg: optimization.optimum.mass_kg,
         flexible_hz: optimization.optimum.flexible_hz.clone(),
         placement_objective: placement.objective,
@@ -269,7 +282,7 @@ pub fn design_chain(
     })
 }
 
-/// Geometry optimization of `spec` (from `options.start_theta` when given).
+/// Geometry optimization of `spec` (from `options.start_mm` when given).
 fn optimize(
     spec: &Spec,
     options: &ChainOptions,
@@ -281,21 +294,17 @@ fn optimize(
             spec.name
         )
     })?;
-    let mut spec = spec.clone();
-    if let Some(theta) = options.start_theta {
-        spec.geometry
-            .bounds
-            .check(&theta)
-            .context("the chain's start design")?;
-        spec.geometry.theta_p = theta;
-    }
+    let start_mm = match &options.start_mm {
+        Some(v) => v.clone(),
+        None => Layout::of_spec(spec)?.initial_mm,
+    };
     let mut settings =
         OptimizeSettings::from_spec(table).progress(options.progress && !overrides.no_spinner);
     if let Some(method) = overrides.method {
         settings = settings.method(method);
     }
     // A start next to the optimum (the previous sweep point's) gains nothing from a coarse phase.
-    if options.start_theta.is_some() || !options.coarse_start {
+    if options.start_mm.is_some() || !options.coarse_start {
         settings = settings.coarse_start(false);
     }
     // Sweep points converge by the move limit alone, so that a cold segment start and the warm
@@ -305,9 +314,10 @@ fn optimize(
         settings = settings.f_tol(0.0);
     }
     let starts = options.analyzed_starts.as_deref();
-    let start = starts.and_then(|s| s.take(&spec));
-    let (result, handover) = optimize_geometry_from(&spec, sparse_solver, &settings, start)
-        .with_context(|| format!("geometry optimization of {}", spec.name))?;
+    let start = starts.and_then(|s| s.take(spec, &start_mm));
+    let (result, handover) =
+        optimize_geometry_from(spec, sparse_solver, &settings, Some(&start_mm), start)
+            .with_context(|| format!("geometry optimization of {}", spec.name))?;
     if let (Some(starts), Some(handover)) = (starts, handover) {
         starts.put(handover);
     }

@@ -37,12 +37,14 @@ pub use export::{
     written_message as fmu_written_message,
 };
 pub use fmu_kind::FmuKind;
+pub use geometry_file::write_geometry;
 pub use pictures::{
     control::plot_loop_gains,
     mode_shapes::{plot_flexible_modes, rib_outline},
 };
 pub use place::{
-    analyze_spec, load_spec, parse_gammas, place_for_control, print_rerank, resolve_placement,
+    analyze_spec, load_spec, parse_design, parse_gammas, place_for_control, print_rerank,
+    resolve_placement,
     run as run_place, ModesSource, PlaceRequest,
 };
 pub use results::{tidy_time, write_csv as write_simulation_csv};
@@ -57,6 +59,7 @@ mod control_step;
 pub mod cosim;
 mod export;
 mod fmu_kind;
+mod geometry_file;
 pub mod imported;
 mod interrupt;
 mod pictures;

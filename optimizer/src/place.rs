@@ -8,7 +8,7 @@ use serde::Serialize;
 use stage_codesign::placement::rerank::{rerank, Rerank, RerankSettings, DEFAULT_CANDIDATES};
 use stage_codesign::placement::{gamma_sweep, place, Placement, PlacementSettings, Search};
 use stage_codesign::{ReducedModel, ReducedSettings};
-use stage_fe::StageGeometry;
+use stage_fe::{Layout, LayoutInstance};
 use stage_fe::{ModalAnalysis, ModalAnalyzer, SurfaceModes};
 use stage_spec::ControlSpec;
 use stage_spec::{Spec, ThetaP};
@@ -17,8 +17,8 @@ use std::path::{Path, PathBuf};
 /// Where the modal result comes from.
 #[derive(Debug, Clone)]
 pub enum ModesSource {
-    /// A stage spec (its `[placement]` section gives the settings) at design `theta`
-    /// ("t_b,w_e,s,w_i,h_r" mm; the spec's theta_p when absent), analyzed by the FE model.
+    /// A stage spec (its `[placement]` section gives the settings) at design `theta` (see
+    /// [`parse_design`]; the spec's own design when absent), analyzed by the FE model.
     Spec {
         path: PathBuf,
         theta: Option<String>,
@@ -186,7 +186,8 @@ fn resolve(source: &ModesSource) -> Result<Resolved> {
 /// A spec analyzed at one design: what `place` and the later pipeline steps start from.
 pub struct AnalyzedSpec {
     pub spec: Spec,
-    pub theta: ThetaP,
+    /// The design variables, mm (the layout's order; theta_p for the grid family).
+    pub design_mm: Vec<f64>,
     pub analysis: ModalAnalysis,
     /// The spec's `[placement]` settings with `actuators_at_magnets` resolved to the magnet centres.
     pub placement: PlacementSettings,
@@ -204,35 +205,71 @@ pub fn load_spec(path: &Path) -> Result<Spec> {
     Ok(spec)
 }
 
-/// Loads `path` ([`load_spec`]), analyzes it at `theta` ("t_b,w_e,s,w_i,h_r" mm; the spec's theta_p when absent)
-/// and resolves the placement settings against the stage geometry.
+/// The design `--theta` asks for, checked against the bounds and constraints: the grid family
+/// "t_b,w_e,s,w_i,h_r" (mm); a layout "name=value,..." (mm) over its variables' initial values.
+/// None: the spec's own design.
+pub fn parse_design(spec: &Spec, layout: &Layout, text: Option<&str>) -> Result<Vec<f64>> {
+    let design = match (text, spec.geometry.family.as_str()) {
+        (None, _) => layout.initial_mm.clone(),
+        (Some(text), "layout") => {
+            let mut design = layout.initial_mm.clone();
+            for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+                let (name, value) = part.split_once('=').with_context(|| {
+                    format!(
+                        "--theta for a layout is name=value,... over its variables ({}); \
+                         \"{part}\" has no '='",
+                        layout.names.join(", ")
+                    )
+                })?;
+                let k = layout
+                    .names
+                    .iter()
+                    .position(|n| n == name.trim())
+                    .with_context(|| {
+                        format!(
+                            "--theta names \"{}\", which is not a variable of the layout ({})",
+                            name.trim(),
+                            layout.names.join(", ")
+                        )
+                    })?;
+                design[k] = value.trim().parse().with_context(|| {
+                    format!("--theta: {name} = \"{}\" is not a number", value.trim())
+                })?;
+            }
+            design
+        }
+        (Some(text), _) => ThetaP::parse_csv(text)?.to_array().to_vec(),
+    };
+    layout.check(&design).context("--theta")?;
+    Ok(design)
+}
+
+/// Loads `path` ([`load_spec`]), analyzes it at `theta` ([`parse_design`]; the spec's own design
+/// when absent) and resolves the placement settings against the stage geometry.
 pub fn analyze_spec(path: &Path, theta: Option<&str>) -> Result<AnalyzedSpec> {
     let spec = load_spec(path)?;
-    let theta = match theta {
-        Some(text) => ThetaP::parse_csv(text)?,
-        None => spec.geometry.theta_p,
-    };
-    spec.geometry.bounds.check(&theta)?;
-    let placement = resolve_placement(&spec, &theta)?;
-    let analysis = ModalAnalyzer::new(&spec).analyze(&theta, None)?;
+    let layout = Layout::of_spec(&spec)?;
+    let design_mm = parse_design(&spec, &layout, theta)?;
+    let placement = resolve_placement(&spec, &design_mm)?;
+    let analysis = ModalAnalyzer::new(&spec).analyze_design(&design_mm, None)?;
     Ok(AnalyzedSpec {
         spec,
-        theta,
+        design_mm,
         analysis,
         placement,
     })
 }
 
-/// The spec's `[placement]` settings at design `theta`, with `actuators_at_magnets` resolved to
-/// the magnet centres of the stage geometry.
-pub fn resolve_placement(spec: &Spec, theta: &ThetaP) -> Result<PlacementSettings> {
+/// The spec's `[placement]` settings at design `design_mm`, with `actuators_at_magnets` resolved
+/// to the centres of the stage's actuator blocks (the grid family's magnets).
+pub fn resolve_placement(spec: &Spec, design_mm: &[f64]) -> Result<PlacementSettings> {
     let mut placement = spec.placement.clone();
     if placement.actuators_at_magnets {
-        let geometry = StageGeometry::new(spec, theta)?;
+        let geometry = Layout::of_spec(spec)?.instantiate(design_mm)?;
         ensure!(
             geometry.actuator_blocks().next().is_some(),
-            "placement.actuators_at_magnets is set but the spec has no [magnets] (no block with \
-             actuator = true)"
+            "placement.actuators_at_magnets is set but the stage has no actuator blocks (the grid \
+             family's [magnets], or [[geometry.layout.blocks]] with actuator = true)"
         );
         let centres = geometry.actuator_blocks().map(|m| {
             let [x_m, y_m, _] = m.centre_m();

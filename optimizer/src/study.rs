@@ -323,15 +323,15 @@ fn run_chains(
     let chain = |role: &str,
                  spec: &Spec,
                  spec_path: &Path,
-                 start_theta: Option<stage_spec::ThetaP>|
+                 start_mm: Option<Vec<f64>>|
      -> Result<ChainRun> {
         if request.progress {
             eprintln!("== {} {role}: {} ==", study.case, spec_path.display());
         }
         // A re-run of a sweep point (a start given) runs as the sweep ran it.
         let options = ChainOptions {
-            start_theta,
-            coarse_start: start_theta.is_none(),
+            coarse_start: start_mm.is_none(),
+            start_mm,
             progress: request.progress,
             analyzed_starts: None,
         };
@@ -395,7 +395,7 @@ fn sweep_and_pick(
     out_dir: &Path,
     request: &StudyRequest,
     overrides: ChainOverrides,
-) -> Result<(Spec, Option<stage_spec::ThetaP>, StudySelection)> {
+) -> Result<(Spec, Option<Vec<f64>>, StudySelection)> {
     let mut options = SweepOptions::new(out_dir.join(SWEEP_DIR));
     options.range = request.sweep_range;
     options.resume = true;
@@ -411,7 +411,7 @@ fn sweep_and_pick(
     let analyzed_starts = Arc::new(AnalyzedStarts::new(options.jobs.max(1)));
     let summary = sweep::run_sweep_with(spec, spec_path, &options, |point| {
         let chain_options = ChainOptions {
-            start_theta: point.start_theta,
+            start_mm: point.start_mm.clone(),
             coarse_start: false,
             progress: false,
             analyzed_starts: Some(analyzed_starts.clone()),
@@ -454,8 +454,7 @@ fn sweep_and_pick(
         point_spec.name = spec.name.clone();
         selection.omega_high_hz = pick.omega_high_hz;
         selection.picked_from_sweep = true;
-        let start = stage_spec::ThetaP::from_array(pick.start_theta_mm);
-        return Ok((point_spec, Some(start), selection));
+        return Ok((point_spec, Some(pick.start_theta_mm.clone()), selection));
     }
     let own = spec
         .optimization
@@ -476,8 +475,9 @@ fn study_design(role: &str, spec: &Spec, spec_path: &Path, run: &ChainRun) -> Re
     result.fmu = Path::new(role).join(&result.fmu);
     let channels = &run.control.channels;
     let (flexible_coupling, limiting_mode) = stage_codesign::flexible_coupling(&run.model);
-    let theta = stage_spec::ThetaP::from_array(result.theta_mm);
-    let magnet_mass_kg = stage_fe::StageGeometry::new(spec, &theta)?
+    use stage_fe::LayoutInstance;
+    let magnet_mass_kg = stage_fe::Layout::of_spec(spec)?
+        .instantiate(&result.theta_mm)?
         .blocks
         .iter()
         .map(|m| m.mass_kg())

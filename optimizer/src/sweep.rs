@@ -23,7 +23,7 @@ pub use crate::chain::{AnalyzedStarts, ChainOptions, ChannelResult, DesignResult
 use anyhow::{bail, Context, Result};
 use plan::{point_dir, Chain, RangeOverride, Shard, SweepPlan, Unit};
 use serde::{Deserialize, Serialize};
-use stage_spec::{Spec, ThetaP};
+use stage_spec::Spec;
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -144,8 +144,8 @@ pub struct SweepPoint<'a> {
     /// The spec of this point (f_high_hz = omega_high, the chain's gamma and target bandwidth).
     pub spec: &'a Spec,
     pub spec_path: &'a Path,
-    /// The warm start (None: the spec's theta_p).
-    pub start_theta: Option<ThetaP>,
+    /// The warm start, the layout's variables in mm (None: the spec's own design).
+    pub start_mm: Option<Vec<f64>>,
     /// Where the point's files go (created by the evaluator).
     pub out_dir: &'a Path,
 }
@@ -174,7 +174,7 @@ pub fn run_sweep(spec_path: &Path, options: &SweepOptions) -> Result<SweepSummar
             point.spec_path,
             point.out_dir,
             &ChainOptions {
-                start_theta: point.start_theta,
+                start_mm: point.start_mm.clone(),
                 coarse_start: false,
                 progress: false,
                 analyzed_starts: Some(analyzed_starts.clone()),
@@ -441,21 +441,22 @@ impl ChainContext<'_> {
                 .cloned()
                 .collect()
         };
-        let mut previous: Option<ThetaP> = None;
+        let mut previous: Option<Vec<f64>> = None;
         for index in unit.points.clone() {
             let omega_high_hz = self.plan.omegas_hz[index];
             if let Some(done) = stored.iter().find(|r| r.index == index) {
                 if let Some(d) = &done.design {
-                    previous = Some(ThetaP::from_array(d.theta_mm));
+                    previous = Some(d.theta_mm.clone());
                 }
                 continue;
             }
             if self.stop.load(Ordering::SeqCst) {
                 return Ok(());
             }
-            let record = self.compute_point(chain, index, omega_high_hz, previous, evaluate)?;
+            let record =
+                self.compute_point(chain, index, omega_high_hz, previous.take(), evaluate)?;
             if let Some(d) = &record.design {
-                previous = Some(ThetaP::from_array(d.theta_mm));
+                previous = Some(d.theta_mm.clone());
             }
             let message = point_message(&record);
             self.bar.set_message(message.clone());
@@ -476,7 +477,7 @@ impl ChainContext<'_> {
         chain: &Chain,
         index: usize,
         omega_high_hz: f64,
-        previous: Option<ThetaP>,
+        previous: Option<Vec<f64>>,
         evaluate: &F,
     ) -> Result<SweepRecord>
     where
@@ -485,14 +486,14 @@ impl ChainContext<'_> {
         let spec = self.plan.point_spec(self.spec, chain, index)?;
         let relative = point_dir(chain, omega_high_hz);
         let out_dir = self.options.out_dir.join(&relative);
-        let start_theta = previous.filter(|_| self.options.warm_start);
+        let start_mm = previous.filter(|_| self.options.warm_start);
         let point = SweepPoint {
             chain,
             index,
             omega_high_hz,
             spec: &spec,
             spec_path: self.spec_path,
-            start_theta,
+            start_mm: start_mm.clone(),
             out_dir: &out_dir,
         };
         let outcome = evaluate(&point);
@@ -510,8 +511,11 @@ impl ChainContext<'_> {
             omega_high_hz,
             gamma: chain.gamma,
             target_bandwidth_hz: chain.target_bandwidth_hz,
-            start_theta_mm: start_theta.unwrap_or(spec.geometry.theta_p).to_array(),
-            warm_started: start_theta.is_some(),
+            warm_started: start_mm.is_some(),
+            start_theta_mm: match start_mm {
+                Some(v) => v,
+                None => stage_fe::Layout::of_spec(&spec)?.initial_mm,
+            },
             error,
             design,
         })

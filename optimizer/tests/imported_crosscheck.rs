@@ -71,7 +71,7 @@ fn write_neutral(path: &Path, a: &ModalAnalysis, rigid: bool) {
 
 fn modal_spec(vtu: &Path, spec: &Spec, a: &ModalAnalysis, mass_table: bool) -> ModalModelSpec {
     let s = &a.surface;
-    let mut placement = resolve_placement(spec, &a.theta).unwrap();
+    let mut placement = resolve_placement(spec, &a.design_mm).unwrap();
     placement.fixed_actuators = None;
     ModalModelSpec {
         units: Units::default(),
@@ -146,7 +146,7 @@ fn fe_modes_through_the_neutral_format_give_the_identical_design_point() {
     assert!(model.on_surface.iter().all(|&b| b));
 
     // The chain: placement with the spec's settings, control design, design point.
-    let settings = resolve_placement(&spec, &a.theta).unwrap();
+    let settings = resolve_placement(&spec, &a.design_mm).unwrap();
     let placement_fe = place(fe, &settings).unwrap();
     let placement_im = place_imported(&model, &model.placement).unwrap();
     assert_eq!(

@@ -39,9 +39,9 @@ fn model(point: &SweepPoint) -> Result<DesignResult> {
     let w = point.omega_high_hz;
     let mass_kg = 0.2 + w / 1000.0 + 0.001 * point.spec.placement.gamma;
     let start = point
-        .start_theta
-        .unwrap_or(point.spec.geometry.theta_p)
-        .to_array();
+        .start_mm
+        .clone()
+        .unwrap_or_else(|| point.spec.geometry.theta_p.to_array().to_vec());
     let mut theta_mm = start;
     theta_mm[4] = 5.0 + w / 100.0;
     std::fs::create_dir_all(point.out_dir)?;
@@ -65,6 +65,7 @@ fn model(point: &SweepPoint) -> Result<DesignResult> {
         .collect::<BTreeMap<_, _>>();
     Ok(DesignResult {
         theta_mm,
+        variables: Vec::new(),
         mass_kg,
         flexible_hz: vec![50.0, w, w + 20.0],
         placement_objective: -w / 100.0,
@@ -75,7 +76,7 @@ fn model(point: &SweepPoint) -> Result<DesignResult> {
         design_point: "design-point.json".into(),
         fmu: "stage.fmu".into(),
         fmu_validated: true,
-        fe_evaluations: if point.start_theta.is_some() { 4 } else { 12 },
+        fe_evaluations: if point.start_mm.is_some() { 4 } else { 12 },
         seconds: 0.0,
         optimization_status: "converged".into(),
         placement_rerank: None,

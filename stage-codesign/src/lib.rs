@@ -37,7 +37,8 @@ pub use control::{design_controllers, ControlDesign, ControlReport, ControlSetti
 pub use coupling::{flexible_coupling, mode_class, model_classes, ChannelCouplings, LimitingMode};
 pub use design::{design_point, write_control_outputs};
 pub use optimize::{
-    coarse_mesh, eigenvalue_sensitivities_with, optimize_geometry, optimize_geometry_from,
+    coarse_mesh, describe_design, eigenvalue_sensitivities_with, optimize_geometry,
+    optimize_geometry_from,
     AnalyzedStart, CoarsePhase, EvaluatedDesign, Method, OptimizationResult, OptimizationSpec,
     OptimizeError, OptimizeSettings, Violation,
 };

@@ -66,7 +66,9 @@ fn assert_sensitivities_match(s: &Spec, theta: ThetaP, h_mm: [f64; 5], tol: f64)
         .iter()
         .map(|[lo, hi]| 1e-4 * (hi - lo))
         .collect();
-    let semi = eigenvalue_sensitivities_with(s, &topology, &base, &modes, &step_mm).unwrap();
+    let layout = stage_fe::Layout::of_spec(s).unwrap();
+    let semi =
+        eigenvalue_sensitivities_with(&layout, &topology, &base, &modes, &step_mm).unwrap();
     for k in 0..5 {
         let mut plus = theta.to_array();
         let mut minus = theta.to_array();
@@ -102,7 +104,7 @@ fn slp_optimum_is_feasible_locally_optimal_and_matches_cobyla() {
     let [lo, hi] = [s.geometry.bounds.lower(), s.geometry.bounds.upper()];
     let mut an = ModalAnalyzer::with_solver(&s, sparse_solver);
     for ds in [0.0, 1.0, -1.0] {
-        let mut t = slp.optimum.theta_mm;
+        let mut t = theta_array(&slp.optimum.theta_mm);
         t[4] -= 0.02 * (hi[4] - lo[4]);
         t[2] = (t[2] + ds * 0.02 * (hi[2] - lo[2])).clamp(lo[2], hi[2]);
         let a = an.analyze(&ThetaP::from_array(t), None).unwrap();
@@ -224,7 +226,7 @@ fn restart_at_the_optimum_reuses_its_analysis_and_matches_a_fresh_one() {
     let s = coarse_spec("case1-proposed");
     let first = optimize_geometry(&s, sparse_solver, &settings(&s, Method::Slp)).unwrap();
     let mut restarted = s.clone();
-    restarted.geometry.theta_p = ThetaP::from_array(first.optimum.theta_mm);
+    restarted.geometry.theta_p = ThetaP::from_array(theta_array(&first.optimum.theta_mm));
     let second = optimize_geometry(&restarted, sparse_solver, &settings(&s, Method::Slp)).unwrap();
     let rel = (second.optimum.mass_kg - first.optimum.mass_kg).abs() / first.optimum.mass_kg;
     assert!(
@@ -233,7 +235,7 @@ fn restart_at_the_optimum_reuses_its_analysis_and_matches_a_fresh_one() {
         second.optimum.mass_kg,
         first.optimum.mass_kg
     );
-    let theta = ThetaP::from_array(second.optimum.theta_mm);
+    let theta = ThetaP::from_array(theta_array(&second.optimum.theta_mm));
     let fresh = ModalAnalyzer::with_solver(&s, sparse_solver)
         .analyze(&theta, None)
         .unwrap();
@@ -272,15 +274,15 @@ fn a_handed_over_analyzer_saves_the_start_analysis_and_changes_no_result() {
     let mut s = coarse_spec("case2-proposed");
     s.mesh.element_size_mm = 20.0;
     let slp = settings(&s, Method::Slp);
-    let (first, handover) = optimize_geometry_from(&s, sparse_solver, &slp, None).unwrap();
+    let (first, handover) = optimize_geometry_from(&s, sparse_solver, &slp, None, None).unwrap();
     let handover = handover.expect("the optimum is re-analyzed on its own (graded) mesh");
-    assert_eq!(handover.theta().to_array(), first.optimum.theta_mm);
+    assert_eq!(handover.design_mm(), first.optimum.theta_mm);
     let mut next = s.clone();
-    next.geometry.theta_p = handover.theta();
+    next.geometry.theta_p = ThetaP::from_array(theta_array(handover.design_mm()));
     let table = next.optimization.as_mut().unwrap();
     table.f_high_hz -= 10.0;
     // What may take it over: the same FE model, starting exactly there.
-    assert!(handover.fits(&next));
+    assert!(handover.fits(&next, &start_of(&next)));
     let mut elsewhere = next.clone();
     elsewhere.geometry.theta_p.s_mm += 1e-9;
     let mut other_mesh = next.clone();
@@ -292,16 +294,20 @@ fn a_handed_over_analyzer_saves_the_start_analysis_and_changes_no_result() {
         ("mesh", &other_mesh),
         ("magnets", &bare),
     ] {
-        assert!(!handover.fits(other), "another {what} must not fit");
+        assert!(
+            !handover.fits(other, &start_of(other)),
+            "another {what} must not fit"
+        );
     }
-    let (cold, _) = optimize_geometry_from(&next, sparse_solver, &slp, None).unwrap();
-    let (warm, _) = optimize_geometry_from(&next, sparse_solver, &slp, Some(handover)).unwrap();
+    let (cold, _) = optimize_geometry_from(&next, sparse_solver, &slp, None, None).unwrap();
+    let (warm, _) = optimize_geometry_from(&next, sparse_solver, &slp, None, Some(handover)).unwrap();
     assert!(warm.start_adopted && !cold.start_adopted);
     assert_eq!(warm.fe_evaluations + 1, cold.fe_evaluations);
     assert_same_optimum(&warm, &cold);
     // One that does not fit is dropped: the optimization runs cold.
-    let (_, handover) = optimize_geometry_from(&s, sparse_solver, &slp, None).unwrap();
-    let (dropped, _) = optimize_geometry_from(&other_mesh, sparse_solver, &slp, handover).unwrap();
+    let (_, handover) = optimize_geometry_from(&s, sparse_solver, &slp, None, None).unwrap();
+    let (dropped, _) =
+        optimize_geometry_from(&other_mesh, sparse_solver, &slp, None, handover).unwrap();
     assert!(!dropped.start_adopted);
 }
 
@@ -380,11 +386,21 @@ fn coarse_start_reaches_the_optimum_for_fewer_fine_evaluations() {
     );
     assert!(fine_evaluations < single.fe_evaluations);
     // The optimum reported is the spec's mesh's: a fresh analysis gives its frequencies.
-    let theta = ThetaP::from_array(staged.optimum.theta_mm);
+    let theta = ThetaP::from_array(theta_array(&staged.optimum.theta_mm));
     let fresh = ModalAnalyzer::with_solver(&s, sparse_solver)
         .analyze(&theta, None)
         .unwrap();
     for (a, b) in staged.optimum.flexible_hz.iter().zip(&fresh.flexible_hz) {
         assert!((a - b).abs() <= 1e-8 * b, "{a} vs fresh {b}");
     }
+}
+
+/// A grid-family design vector as theta_p's array.
+fn theta_array(design_mm: &[f64]) -> [f64; 5] {
+    design_mm.try_into().expect("the grid family has five variables")
+}
+
+/// The spec's own start design.
+fn start_of(s: &Spec) -> Vec<f64> {
+    s.geometry.theta_p.to_array().to_vec()
 }

@@ -54,7 +54,7 @@ pub use layout::{Affine, Layout, LayoutInstance};
 pub use memory::HugePageAllocator;
 pub use mesh::{Element, Mesh, MeshModel, MeshTopology, SurfaceGrid};
 pub use modes::{
-    sparse_solver, EigenSolution, EigenStep, EigenStepFactory, FullView, ModalAnalysis,
+    sparse_solver, EigenSolution, EigenStep, EigenStepFactory, FullView, LineForms, ModalAnalysis,
     ModalAnalyzer, ModeRef, ModelPart, ModesSummary, RayleighGradients, SolvedModel, SurfaceMode,
     SurfaceModes, Timings,
 };

@@ -599,6 +599,16 @@ impl MeshTopology {
                 }
             );
         }
+        let [x_m, y_m, z_m] = self.model_lines(geometry, model)?;
+        Ok(stage_mesh(geometry, &x_m, &y_m, &z_m))
+    }
+
+    /// The node lines along x, y and z (ascending) of the `model` mesh of `geometry` under this
+    /// topology: the mesh is their tensor grid, so a design change that keeps the topology
+    /// changes the element sizes only through these lines (what the design sensitivities use).
+    /// A cut axis keeps its half from the mirror plane on.
+    pub fn model_lines(&self, geometry: &StageGeometry, model: MeshModel) -> Result<[Vec<f64>; 3]> {
+        let cut = model.mirrors();
         let (x_m, y_m, z_m) = self.lines(geometry)?;
         let half = |lines: Vec<f64>, c: bool| {
             if c {
@@ -607,12 +617,7 @@ impl MeshTopology {
                 lines
             }
         };
-        Ok(stage_mesh(
-            geometry,
-            &half(x_m, cut[0]),
-            &half(y_m, cut[1]),
-            &z_m,
-        ))
+        Ok([half(x_m, cut[0]), half(y_m, cut[1]), z_m])
     }
 
     /// The quarter x >= 0, y >= 0 of the mesh of `geometry` (a mirror-symmetric topology): its

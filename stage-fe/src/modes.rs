@@ -287,30 +287,77 @@ pub struct RayleighGradients {
 }
 
 impl RayleighGradients {
-    /// `d(phi^T K phi)/dp` and `d(phi^T M phi)/dp` of each mode for a design change dp = `h`
-    /// that moves the solved mesh from `minus` to `plus` (the mesh's topology at both ends, so
-    /// the element sizes change linearly in between).
-    pub fn slopes(&self, minus: &Mesh, plus: &Mesh, h: f64) -> Vec<(f64, f64)> {
-        let size_slopes: Vec<[f64; 3]> = minus
+    /// The forms summed per node-line interval of the solved mesh (`lines`: its node lines, see
+    /// [`MeshTopology::model_lines`]): the mesh is a tensor grid, so an element's size along an
+    /// axis is the length of its interval there, and a design change under the same topology
+    /// moves the sizes only through the lines. The sums are computed once per analysis; each
+    /// design variable then costs a pass over the intervals ([`LineForms::slopes`]) instead of
+    /// one over the elements.
+    pub fn line_forms(&self, mesh: &Mesh, lines: &[Vec<f64>; 3]) -> Result<LineForms> {
+        let interval = |axis: usize, x: f64| -> Result<usize> {
+            let l = &lines[axis];
+            match l.binary_search_by(|v| v.total_cmp(&x)) {
+                Ok(i) if i + 1 < l.len() => Ok(i),
+                _ => anyhow::bail!("a mesh node at {x} m is not on a node line along axis {axis}"),
+            }
+        };
+        // The element's lowest corner is its node 0 (NODE_XI[0] = (-1, -1, -1)).
+        let cells: Vec<[usize; 3]> = mesh
             .elements
             .iter()
-            .zip(&plus.elements)
-            .map(|(a, b)| {
-                let (sa, sb) = (minus.element_size_m(a), plus.element_size_m(b));
-                std::array::from_fn(|d| (sb[d] - sa[d]) / h)
+            .map(|e| {
+                let p = mesh.nodes_m[e.nodes[0]];
+                Ok([interval(0, p[0])?, interval(1, p[1])?, interval(2, p[2])?])
             })
-            .collect();
-        self.forms
+            .collect::<Result<_>>()?;
+        let sums = self
+            .forms
             .iter()
             .map(|elements| {
-                elements
-                    .iter()
-                    .zip(&size_slopes)
-                    .fold((0.0, 0.0), |(k, m), (terms, ds)| {
-                        (0..3).fold((k, m), |(k, m), d| {
-                            (k + terms[d].0 * ds[d], m + terms[d].1 * ds[d])
-                        })
-                    })
+                let mut per_axis: [Vec<(f64, f64)>; 3] =
+                    std::array::from_fn(|a| vec![(0.0, 0.0); lines[a].len() - 1]);
+                for (terms, cell) in elements.iter().zip(&cells) {
+                    for d in 0..3 {
+                        let slot = &mut per_axis[d][cell[d]];
+                        slot.0 += terms[d].0;
+                        slot.1 += terms[d].1;
+                    }
+                }
+                per_axis
+            })
+            .collect();
+        Ok(LineForms { sums })
+    }
+}
+
+/// [`RayleighGradients`] summed per node-line interval (see [`RayleighGradients::line_forms`]).
+#[derive(Debug, Clone)]
+pub struct LineForms {
+    /// Per mode, per axis, per interval: the sums of `phi^T dK_e/ds phi`, `phi^T dM_e/ds phi`.
+    sums: Vec<[Vec<(f64, f64)>; 3]>,
+}
+
+impl LineForms {
+    /// `d(phi^T K phi)/dp` and `d(phi^T M phi)/dp` of each mode for a design change dp = `h`
+    /// that moves the solved mesh's node lines from `minus` to `plus` (the same topology at both
+    /// ends, so the interval lengths change linearly in between).
+    pub fn slopes(&self, minus: &[Vec<f64>; 3], plus: &[Vec<f64>; 3], h: f64) -> Vec<(f64, f64)> {
+        let length_slopes: [Vec<f64>; 3] = std::array::from_fn(|a| {
+            minus[a]
+                .windows(2)
+                .zip(plus[a].windows(2))
+                .map(|(m, p)| ((p[1] - p[0]) - (m[1] - m[0])) / h)
+                .collect()
+        });
+        self.sums
+            .iter()
+            .map(|per_axis| {
+                (0..3).fold((0.0, 0.0), |acc, a| {
+                    per_axis[a]
+                        .iter()
+                        .zip(&length_slopes[a])
+                        .fold(acc, |(k, m), (t, ds)| (k + t.0 * ds, m + t.1 * ds))
+                })
             })
             .collect()
     }
@@ -326,6 +373,15 @@ impl ModalAnalysis {
     /// re-analysis of a changed design assembles with `parts`' patterns.
     pub fn model_mesh(&self, topology: &MeshTopology, geometry: &StageGeometry) -> Result<Mesh> {
         topology.model_mesh(geometry, self.model.mesh_model())
+    }
+
+    /// The node lines of [`ModalAnalysis::model_mesh`] (see [`MeshTopology::model_lines`]).
+    pub fn model_lines(
+        &self,
+        topology: &MeshTopology,
+        geometry: &StageGeometry,
+    ) -> Result<[Vec<f64>; 3]> {
+        topology.model_lines(geometry, self.model.mesh_model())
     }
 
     /// The element-size derivatives of the Rayleigh quotient's terms of the flexible modes

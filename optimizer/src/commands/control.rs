@@ -18,7 +18,8 @@ pub struct ControlArgs {
     /// Stage spec, e.g. optimizer/specs/case1-proposed.toml.
     #[arg(long)]
     spec: Option<std::path::PathBuf>,
-    /// Design vector t_b,w_e,s,w_i,h_r in mm (default: the spec's theta_p).
+    /// Design: the grid family's t_b,w_e,s,w_i,h_r in mm, a layout's name=value,... (default:
+    /// the spec's own design).
     #[arg(long, allow_hyphen_values = true, requires = "spec")]
     theta: Option<String>,
     /// Or a modal model of an external FE tool instead of --spec/--theta: a modal-model .toml, or
@@ -64,7 +65,7 @@ pub fn run(args: ControlArgs) -> anyhow::Result<()> {
 #[derive(Debug, Clone)]
 pub struct ControlCommand {
     pub spec: PathBuf,
-    /// "t_b,w_e,s,w_i,h_r" in mm; the spec's theta_p when absent.
+    /// The design ([`crate::place::parse_design`]); the spec's own when absent.
     pub theta: Option<String>,
     pub out_dir: PathBuf,
     /// Another design point (e.g. the baseline) whose loop gains are overlaid with this design's
@@ -102,7 +103,7 @@ pub fn run_control_command(
         control,
         provenance: Provenance {
             spec: command.spec.display().to_string(),
-            theta_mm: analyzed.theta.to_array().to_vec(),
+            theta_mm: analyzed.design_mm.clone(),
             mass_kg: analyzed.analysis.mass_kg,
             ..Provenance::default()
         },

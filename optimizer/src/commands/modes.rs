@@ -1,12 +1,12 @@
 //! `optimizer modes`: FE free-free modes of one design, with the VTK file and mode pictures.
 
-use anyhow::{bail, Result};
+use anyhow::Result;
 use optimizer::{plot_flexible_modes, rib_outline};
 use stage_fe::{
     sparse_solver, EigenStep, EigenStepFactory, ModalAnalyzer, ModesSummary, SolvedModel,
 };
-use stage_fe::{Layout, LayoutInstance, StageGeometry};
-use stage_spec::{ModelChoice, Spec, ThetaP};
+use stage_fe::{Layout, LayoutInstance};
+use stage_spec::ModelChoice;
 use std::time::Instant;
 
 // The arguments of `optimizer modes`.
@@ -15,7 +15,8 @@ pub struct ModesArgs {
     /// Stage spec (TOML), e.g. optimizer/specs/case1-proposed.toml.
     #[arg(long)]
     spec: std::path::PathBuf,
-    /// Design t_b,w_e,s,w_i,h_r in mm (default: the spec's geometry.theta_p).
+    /// Design: the grid family's t_b,w_e,s,w_i,h_r in mm, a layout's name=value,... (default:
+    /// the spec's own design).
     #[arg(long, allow_hyphen_values = true)]
     theta: Option<String>,
     /// Print one JSON object instead of a table.
@@ -100,21 +101,10 @@ pub fn run_modes_with<S: EigenStep>(
         eprintln!("warning: {warning}");
     }
     let layout = Layout::of_spec(&spec)?;
-    let design_mm = match (&opts.theta, spec.geometry.family.as_str()) {
-        (Some(_), "layout") => bail!(
-            "--theta is the grid family's t_b,w_e,s,w_i,h_r; a layout's design is its \
-             [geometry.layout.variables] values"
-        ),
-        (Some(text), _) => {
-            let theta = ThetaP::parse_csv(text)?;
-            spec.geometry.bounds.check(&theta)?;
-            theta.to_array().to_vec()
-        }
-        (None, _) => layout.initial_mm.clone(),
-    };
+    let design_mm = optimizer::parse_design(&spec, &layout, opts.theta.as_deref())?;
     let geometry = layout.instantiate(&design_mm)?;
     if let Some(path) = &opts.geometry {
-        write_geometry(path, &spec, &geometry)?;
+        optimizer::write_geometry(path, &spec.name, &geometry)?;
     }
     let start = Instant::now();
     let mut analyzer = ModalAnalyzer::with_solver(&spec, factory);
@@ -236,25 +226,3 @@ pub fn run(args: ModesArgs) -> Result<()> {
     Ok(())
 }
 
-/// What `--geometry` writes: the instantiated solid as disjoint boxes.
-#[derive(serde::Serialize)]
-struct GeometryFile<'a> {
-    /// Always "mm" (corners) with SI material values.
-    units: &'static str,
-    spec: &'a str,
-    /// Closed-form mass of the solid.
-    mass_kg: f64,
-    boxes: Vec<stage_fe::SolidBox>,
-}
-
-/// Writes the instantiated solid of `spec` to `path` as JSON boxes.
-fn write_geometry(path: &std::path::Path, spec: &Spec, geometry: &StageGeometry) -> Result<()> {
-    let file = GeometryFile {
-        units: "mm",
-        spec: &spec.name,
-        mass_kg: geometry.mass_properties().mass_kg,
-        boxes: geometry.solid_boxes(),
-    };
-    stage_files::write_atomically(path, serde_json::to_string_pretty(&file)?.as_bytes())?;
-    Ok(())
-}

@@ -87,30 +87,29 @@ pub fn run_optimize(opts: &OptimizeOptions) -> Result<String> {
 fn result_table(name: &str, r: &OptimizationResult) -> String {
     use std::fmt::Write as _;
     let mut out = String::new();
-    let t = r.optimum.theta_mm;
     let _ = writeln!(out, "spec {name}: {:?}, {}", r.method, r.status);
     let _ = writeln!(
         out,
-        "{} FE evaluations, {} sensitivity assemblies, {} iterations, {:.2} s",
-        r.fe_evaluations, r.sensitivity_assemblies, r.iterations, r.seconds
+        "{} FE evaluations, {} sensitivity evaluations, {} iterations, {:.2} s",
+        r.fe_evaluations, r.sensitivity_evaluations, r.iterations, r.seconds
     );
     if let Some(c) = &r.coarse {
         let _ = writeln!(
             out,
             "coarse start: {} FE evaluations on a {} mm mesh ({} elements over the rib height, \
-             {:.2} s, {}), to theta_p {:.3?} mm",
+             {:.2} s, {}), to {}",
             c.fe_evaluations,
             c.element_size_mm,
             c.min_rib_height_elements,
             c.seconds,
             c.status,
-            c.optimum.theta_mm
+            stage_codesign::describe_design(&r.variables, &c.optimum.theta_mm)
         );
     }
     let _ = writeln!(
         out,
-        "theta_p [mm]: t_b {:.3} w_e {:.3} s {:.3} w_i {:.3} h_r {:.3}",
-        t[0], t[1], t[2], t[3], t[4]
+        "{}",
+        stage_codesign::describe_design(&r.variables, &r.optimum.theta_mm)
     );
     let _ = writeln!(
         out,

@@ -10,7 +10,8 @@ pub struct PlaceArgs {
     /// Stage spec (TOML); its [placement] section gives the settings.
     #[arg(long)]
     spec: Option<std::path::PathBuf>,
-    /// Design t_b,w_e,s,w_i,h_r in mm (default: the spec's geometry.theta_p).
+    /// Design: the grid family's t_b,w_e,s,w_i,h_r in mm, a layout's name=value,... (default:
+    /// the spec's own design).
     #[arg(long, requires = "spec")]
     theta: Option<String>,
     /// Or a modal result to place on: SurfaceModes JSON (default settings), or a modal model of an

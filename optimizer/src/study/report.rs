@@ -263,17 +263,11 @@ fn extra_metrics(md: &mut String, report: &StudyReport, runs: &[ChainRun]) {
     let _ = writeln!(md, "## Beyond the paper\n");
     for (role, run) in ROLES.iter().zip(runs) {
         let d = design(report, role);
-        let t = d.result.theta_mm;
         let _ = writeln!(
             md,
-            "### {role} ({})\n\n- theta_p = [t_b {:.3}, w_e {:.3}, s {:.3}, w_i {:.3}, h_r {:.3}] mm; \
-             {} optimization: {} FE evaluations in {:.1} s ({})",
+            "### {role} ({})\n\n- {}; {} optimization: {} FE evaluations in {:.1} s ({})",
             d.spec.display(),
-            t[0],
-            t[1],
-            t[2],
-            t[3],
-            t[4],
+            describe_design(&d.result),
             format!("{:?}", d.optimization_method).to_uppercase(),
             d.result.fe_evaluations,
             d.optimization_seconds,
@@ -528,4 +522,14 @@ fn figures(md: &mut String, report: &StudyReport) {
             d.result.fmu.display()
         );
     }
+}
+
+/// The design of `result` in words ([`stage_codesign::describe_design`]).
+fn describe_design(result: &crate::chain::DesignResult) -> String {
+    let names = if result.variables.is_empty() {
+        stage_spec::THETA_NAMES.map(String::from).to_vec()
+    } else {
+        result.variables.clone()
+    };
+    stage_codesign::describe_design(&names, &result.theta_mm)
 }

@@ -7,7 +7,9 @@ use super::store::SweepRecord;
 use crate::chain::DesignResult;
 use crate::pictures::FONT;
 use anyhow::{anyhow, Context, Result};
-use stage_spec::THETA_NAMES;
+
+/// Most design-variable panels of `theta-history.png`.
+const MAX_DESIGN_PANELS: usize = 12;
 use std::path::{Path, PathBuf};
 
 /// One line of a panel.
@@ -79,14 +81,17 @@ pub fn draw_all(
         mark: None,
         levels: Vec::new(),
     };
-    let theta: Vec<Panel> = THETA_NAMES
+    // A layout's many variables: the first MAX_DESIGN_PANELS (the whole design is in sweep.csv).
+    let names = super::store::design_variable_names(records);
+    let theta: Vec<Panel> = names
         .iter()
+        .take(MAX_DESIGN_PANELS)
         .enumerate()
         .map(|(k, name)| Panel {
             title: name.trim_end_matches("_mm").to_string(),
             x_label: omega_axis,
             y_label: format!("{name} [mm]"),
-            series: per_chain(&|w, d| (w, d.theta_mm[k])),
+            series: per_chain(&|w, d| (w, d.theta_mm.get(k).copied().unwrap_or(f64::NAN))),
             mark: None,
             levels: Vec::new(),
         })
@@ -100,7 +105,7 @@ pub fn draw_all(
             vec![objective],
             1,
         ),
-        ("theta-history.png", "theta_p vs omega_high", theta, 3),
+        ("theta-history.png", "design variables vs omega_high", theta, 3),
         (
             "bandwidth-vs-mass.png",
             "Bandwidth vs mass",
@@ -351,7 +356,8 @@ mod tests {
             max_sensitivity: 1.5,
         };
         DesignResult {
-            theta_mm: [1.0; 5],
+            theta_mm: vec![1.0; 5],
+            variables: Vec::new(),
             mass_kg,
             flexible_hz: vec![50.0],
             placement_objective: 0.0,

@@ -44,8 +44,8 @@ pub struct Pick {
     pub target_bandwidth_hz: f64,
     /// Where the point's geometry optimization started (the sweep's warm start), so the chain
     /// can be re-run to the same design.
-    pub start_theta_mm: [f64; 5],
-    pub theta_mm: [f64; 5],
+    pub start_theta_mm: Vec<f64>,
+    pub theta_mm: Vec<f64>,
     /// The point's design point, relative to the sweep directory.
     pub design_point: PathBuf,
 }
@@ -127,8 +127,8 @@ fn pick_of(record: &SweepRecord) -> Option<Pick> {
             .map(|c| c.max_sensitivity)
             .fold(0.0, f64::max),
         target_bandwidth_hz: record.target_bandwidth_hz,
-        start_theta_mm: record.start_theta_mm,
-        theta_mm: d.theta_mm,
+        start_theta_mm: record.start_theta_mm.clone(),
+        theta_mm: d.theta_mm.clone(),
         design_point: d.design_point.clone(),
     })
 }
@@ -264,11 +264,12 @@ mod tests {
             omega_high_hz: omega,
             gamma: 50.0,
             target_bandwidth_hz: 120.0,
-            start_theta_mm: [1.0; 5],
+            start_theta_mm: vec![1.0; 5],
             warm_started: index > 0,
             error: None,
             design: Some(DesignResult {
-                theta_mm: [1.0, 1.0, 65.0, 1.0, 20.0 - index as f64],
+                theta_mm: vec![1.0, 1.0, 65.0, 1.0, 20.0 - index as f64],
+                variables: Vec::new(),
                 mass_kg: mass,
                 flexible_hz: vec![50.0, omega],
                 placement_objective: 0.0,

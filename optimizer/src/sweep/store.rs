@@ -29,7 +29,7 @@ pub struct SweepRecord {
     pub gamma: f64,
     pub target_bandwidth_hz: f64,
     /// Where the geometry optimization started (the previous optimum with warm start).
-    pub start_theta_mm: [f64; 5],
+    pub start_theta_mm: Vec<f64>,
     /// Whether `start_theta_mm` came from the previous point.
     pub warm_started: bool,
     /// Why the point failed (e.g. an infeasible omega_high); `None` for a design.
@@ -189,15 +189,17 @@ pub fn csv_text(records: &[SweepRecord]) -> String {
         "gamma",
         "target_bandwidth_hz",
         "warm_started",
-        "t_b_mm",
-        "w_e_mm",
-        "s_mm",
-        "w_i_mm",
-        "h_r_mm",
-        "mass_kg",
     ]
     .map(String::from)
     .to_vec();
+    header.extend(design_variable_names(records).iter().map(|n| {
+        if n.ends_with("_mm") {
+            n.clone()
+        } else {
+            format!("{n}_mm")
+        }
+    }));
+    header.push("mass_kg".into());
     header.extend((1..=modes).map(|i| format!("f{i}_hz")));
     header.push("placement_objective".into());
     for c in &channels {
@@ -264,4 +266,16 @@ fn csv_field(text: &str) -> String {
     } else {
         text.to_string()
     }
+}
+
+/// The design variables' names of the records' designs: a layout's, else theta_p's.
+pub fn design_variable_names(records: &[SweepRecord]) -> Vec<String> {
+    records
+        .iter()
+        .filter_map(|r| r.design.as_ref())
+        .find(|d| !d.variables.is_empty())
+        .map_or_else(
+            || stage_spec::THETA_NAMES.map(String::from).to_vec(),
+            |d| d.variables.clone(),
+        )
 }

@@ -25,6 +25,6 @@ pub fn coarse_mesh(spec: &Spec) -> Option<stage_spec::MeshSpec> {
     let mut mesh = spec.mesh.clone();
     mesh.element_size_mm *= 2.0;
     mesh.min_rib_height_elements = mesh.min_rib_height_elements.div_ceil(2);
-    (spec.geometry.plate_side_mm / mesh.element_size_mm >= COARSE_MIN_ELEMENTS_ACROSS)
+    (spec.smallest_plate_side_mm() / mesh.element_size_mm >= COARSE_MIN_ELEMENTS_ACROSS)
         .then_some(mesh)
 }

@@ -10,6 +10,9 @@ pub(super) fn run_cobyla<S: EigenStep>(
     settings: &OptimizeSettings,
 ) -> Result<(usize, String)> {
     let n_cons = ev.bounds.len();
+    let n = ev.n();
+    // The layout's linear constraints, -(lhs) >= 0 in COBYLA's sign, cost no FE evaluation.
+    let linear: Vec<stage_fe::Affine> = ev.layout.constraints.iter().map(|c| c.lhs.clone()).collect();
     let outcome = {
         let cell = RefCell::new(&mut *ev);
         let value = |x: &[f64], which: Option<usize>| -> f64 {
@@ -33,21 +36,27 @@ pub(super) fn run_cobyla<S: EigenStep>(
             }
         };
         let objective = |x: &[f64], _: &mut ()| value(x, None);
-        let cons: Vec<_> = (0..n_cons)
+        let mut cons: Vec<Box<dyn Fn(&[f64], &mut ()) -> f64 + '_>> = (0..n_cons)
             .map(|i| {
                 let value = &value;
-                move |x: &[f64], _: &mut ()| value(x, Some(i))
+                Box::new(move |x: &[f64], _: &mut ()| value(x, Some(i))) as Box<_>
             })
             .collect();
+        for lhs in &linear {
+            let cell = &cell;
+            cons.push(Box::new(move |x: &[f64], _: &mut ()| {
+                -lhs.eval_mm(&cell.borrow().design(x))
+            }));
+        }
         let stop = cobyla::StopTols {
             ftol_rel: 1e-7,
-            xtol_abs: vec![settings.x_tol * 0.1; 5],
+            xtol_abs: vec![settings.x_tol * 0.1; n],
             ..cobyla::StopTols::default()
         };
         cobyla::minimize(
             objective,
             x0,
-            &[(0.0, 1.0); 5],
+            &vec![(0.0, 1.0); n],
             &cons,
             (),
             settings.max_evaluations.saturating_sub(2).max(1),

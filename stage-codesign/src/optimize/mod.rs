@@ -10,17 +10,21 @@
 //!   dK/dp and dM/dp follow from each element's matrices differentiated exactly in its own box
 //!   size and the sizes' change with p (no extra eigen-solve).
 //!
-//! Everything is solved in scaled variables: x in [0, 1]^5 maps linearly onto the bounds, the
+//! The design variables are the stage description's (`stage_spec::layout::Layout`): theta_p's
+//! five for the `grid` family, the named `[geometry.layout.variables]` (and a ground structure's)
+//! for a `layout`; the layout's linear constraints between variables enter the SLP's LP as they
+//! are (and COBYLA's constraint list).
+//!
+//! Everything is solved in scaled variables: x in [0, 1]^n maps linearly onto the bounds, the
 //! objective is mass / (mass of the initial design), and the constraints are relative frequency
 //! margins (1 - f/f_low >= 0, f/f_high - 1 >= 0), so all quantities are O(1).
 
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{anyhow, Context, Result};
 use serde::Serialize;
-use stage_fe::StageGeometry;
 use stage_fe::{EigenStep, EigenStepFactory, ModalAnalysis, ModalAnalyzer};
-use stage_fe::{Mesh, MeshTopology};
+use stage_fe::{Layout, LayoutInstance, MeshTopology};
 pub use stage_spec::{Method, OptimizationSpec};
-use stage_spec::{Spec, ThetaP, THETA_NAMES};
+use stage_spec::Spec;
 use std::cell::RefCell;
 use std::sync::Arc;
 use std::time::Instant;
@@ -51,15 +55,15 @@ pub struct AnalyzedStart<S: EigenStep> {
 }
 
 impl<S: EigenStep> AnalyzedStart<S> {
-    /// The design the analyzer was left at.
-    pub fn theta(&self) -> ThetaP {
-        self.analysis.theta
+    /// The design the analyzer was left at (the layout's variables, mm).
+    pub fn design_mm(&self) -> &[f64] {
+        &self.analysis.design_mm
     }
 
-    /// Whether an optimization of `spec` can take this over: the same FE model, and `spec`
-    /// starts at exactly this design.
-    pub fn fits(&self, spec: &Spec) -> bool {
-        self.analysis.theta == spec.geometry.theta_p && self.analyzer.spec().same_fe_model(spec)
+    /// Whether an optimization of `spec` starting at `start_mm` can take this over: the same FE
+    /// model, and exactly this design.
+    pub fn fits(&self, spec: &Spec, start_mm: &[f64]) -> bool {
+        self.analysis.design_mm == start_mm && self.analyzer.spec().same_fe_model(spec)
     }
 }
 
@@ -71,7 +75,8 @@ impl<S: EigenStep> std::fmt::Debug for AnalyzedStart<S> {
     }
 }
 
-/// Minimizes the stage mass of `spec` under its `[optimization]` constraints (paper eq. 2).
+/// Minimizes the stage mass of `spec` under its `[optimization]` constraints (paper eq. 2),
+/// from the spec's own design.
 ///
 /// With `settings.coarse_start` (SLP from the spec's own start), the optimization first runs on
 /// a mesh twice as coarse (see [`coarse_mesh`]) and then polishes that optimum on the spec's
@@ -81,17 +86,19 @@ pub fn optimize_geometry<S: EigenStep>(
     factory: EigenStepFactory<S>,
     settings: &OptimizeSettings,
 ) -> Result<OptimizationResult, OptimizeError> {
-    Ok(optimize_geometry_from(spec, factory, settings, None)?.0)
+    Ok(optimize_geometry_from(spec, factory, settings, None, None)?.0)
 }
 
-/// [`optimize_geometry`], taking over `analyzed_start` when it [fits](AnalyzedStart::fits) the spec
-/// (else it is dropped), and handing back the analyzer left at the optimum for the next
-/// optimization (None when the optimum needed no re-analysis: that analyzer has seen the
-/// optimization's path, so a start there is analyzed afresh).
+/// [`optimize_geometry`] from `start_mm` (the layout's variables in mm; None: the spec's own
+/// design), taking over `analyzed_start` when it [fits](AnalyzedStart::fits) (else it is
+/// dropped), and handing back the analyzer left at the optimum for the next optimization (None
+/// when the optimum needed no re-analysis: that analyzer has seen the optimization's path, so a
+/// start there is analyzed afresh).
 pub fn optimize_geometry_from<S: EigenStep>(
     spec: &Spec,
     factory: EigenStepFactory<S>,
     settings: &OptimizeSettings,
+    start_mm: Option<&[f64]>,
     analyzed_start: Option<AnalyzedStart<S>>,
 ) -> Result<(OptimizationResult, Option<AnalyzedStart<S>>), OptimizeError> {
     let opt = spec.optimization.as_ref().ok_or_else(|| {
@@ -99,13 +106,23 @@ pub fn optimize_geometry_from<S: EigenStep>(
     })?;
     let budget = settings.max_evaluations;
     opt.validate(spec.modes.flexible_modes)?;
+    let layout = Layout::of_spec(spec)?;
+    let spec_start = match start_mm {
+        Some(v) => {
+            layout
+                .check(v)
+                .context("the optimization's start design")?;
+            v.to_vec()
+        }
+        None => layout.initial_mm.clone(),
+    };
     let start = Instant::now();
     let coarse_mesh = coarse_mesh(spec).filter(|_| settings.coarse_start);
     let (coarse, coarse_initial, fine_start) = match coarse_mesh {
         Some(mesh) if settings.method == Method::Slp => {
             let mut coarse_spec = spec.clone();
             coarse_spec.mesh = mesh.clone();
-            let phase = run_phase(&coarse_spec, factory, settings, None)
+            let phase = run_phase(&coarse_spec, &layout, &spec_start, factory, settings, None)
                 .context("the coarse-mesh phase of the optimization")?;
             let summary = CoarsePhase {
                 element_size_mm: mesh.element_size_mm,
@@ -116,15 +133,13 @@ pub fn optimize_geometry_from<S: EigenStep>(
                 status: phase.status.clone(),
                 seconds: start.elapsed().as_secs_f64(),
             };
-            let theta = ThetaP::from_array(phase.best.theta_mm);
-            (Some(summary), Some(phase.initial), theta)
+            let fine_start = phase.best.theta_mm.clone();
+            (Some(summary), Some(phase.initial), fine_start)
         }
-        _ => (None, None, spec.geometry.theta_p),
+        _ => (None, None, spec_start.clone()),
     };
-    let mut fine_spec = spec.clone();
-    fine_spec.geometry.theta_p = fine_start;
-    let adopted = analyzed_start.filter(|s| s.fits(&fine_spec));
-    let mut phase = run_phase(&fine_spec, factory, settings, adopted)?;
+    let adopted = analyzed_start.filter(|s| s.fits(spec, &fine_start));
+    let mut phase = run_phase(spec, &layout, &fine_start, factory, settings, adopted)?;
     let mut discarded_evaluations = 0;
     if coarse.is_some() && !phase.best.is_feasible(settings.feasibility_tol) {
         // The coarse mesh can lead into a region where the spec's mesh has no feasible design
@@ -136,7 +151,7 @@ pub fn optimize_geometry_from<S: EigenStep>(
             .margins
             .iter()
             .fold(f64::INFINITY, |a, &m| a.min(m));
-        phase = run_phase(spec, factory, settings, None)?;
+        phase = run_phase(spec, &layout, &spec_start, factory, settings, None)?;
         phase.status = format!(
             "{} (the coarse start ended infeasible on the spec's mesh, worst margin {margin:.4}: \
              re-run on the spec's mesh from the initial design)",
@@ -144,7 +159,8 @@ pub fn optimize_geometry_from<S: EigenStep>(
         );
     }
     let best = phase.best.clone();
-    let (analysis, handover) = optimum_analysis(spec, factory, &best, phase.best_analysis)?;
+    let (analysis, handover) =
+        optimum_analysis(spec, &layout, factory, &best, phase.best_analysis)?;
     let reanalyzed = handover.is_some();
     let bounds = constraints(opt);
     let optimum = design_of(&bounds, &analysis);
@@ -170,25 +186,29 @@ pub fn optimize_geometry_from<S: EigenStep>(
             })
             .collect();
         let shown = (opt.low_modes + opt.high_modes + 1).min(best.flexible_hz.len());
+        let design = describe_design(&layout.names, &best.theta_mm);
         return Err(if phase.budget_used_up {
             OptimizeError::BudgetExhausted {
                 used: phase.evaluations,
                 budget,
+                design,
                 best: Box::new(best),
                 violations,
             }
         } else {
             OptimizeError::Infeasible {
                 shown_hz: best.flexible_hz[..shown].to_vec(),
+                design,
                 best: Box::new(best),
                 violations,
             }
         });
     }
-    let active_bounds = active_bounds(spec, &optimum.theta_mm);
+    let active_bounds = active_bounds(&layout, &optimum.theta_mm);
     let coarse_evaluations = coarse.as_ref().map_or(0, |c| c.fe_evaluations);
     let result = OptimizationResult {
         method: settings.method,
+        variables: layout.names.clone(),
         optimum,
         optimizer_view: best,
         initial: coarse_initial.unwrap_or(phase.initial),
@@ -200,7 +220,7 @@ pub fn optimize_geometry_from<S: EigenStep>(
             + usize::from(reanalyzed),
         optimum_reanalyzed: reanalyzed,
         start_adopted: phase.start_adopted,
-        sensitivity_assemblies: phase.assemblies,
+        sensitivity_evaluations: phase.gradients,
         iterations: phase.iterations,
         seconds: start.elapsed().as_secs_f64(),
         status: phase.status,
@@ -212,7 +232,7 @@ pub fn optimize_geometry_from<S: EigenStep>(
 
 fn design_of(bounds: &[FrequencyBound], analysis: &ModalAnalysis) -> EvaluatedDesign {
     EvaluatedDesign {
-        theta_mm: analysis.theta.to_array(),
+        theta_mm: analysis.design_mm.clone(),
         mass_kg: analysis.mass_kg,
         flexible_hz: analysis.flexible_hz.clone(),
         margins: bounds
@@ -229,17 +249,19 @@ struct Phase {
     best: EvaluatedDesign,
     best_analysis: Option<Arc<ModalAnalysis>>,
     evaluations: usize,
-    assemblies: usize,
+    gradients: usize,
     iterations: usize,
     status: String,
     /// Whether it stopped because its FE budget was used up.
     budget_used_up: bool,
 }
 
-/// Runs the settings' method on `spec`'s mesh from `spec.geometry.theta_p` (whose analysis
-/// `adopted`, which fits `spec`, already holds).
+/// Runs the settings' method on `spec`'s mesh from `start_mm` (whose analysis `adopted`, which
+/// fits, already holds).
 fn run_phase<S: EigenStep>(
     spec: &Spec,
+    layout: &Layout,
+    start_mm: &[f64],
     factory: EigenStepFactory<S>,
     settings: &OptimizeSettings,
     adopted: Option<AnalyzedStart<S>>,
@@ -248,7 +270,6 @@ fn run_phase<S: EigenStep>(
         .optimization
         .as_ref()
         .expect("validated by optimize_geometry");
-    let bounds = spec.geometry.bounds;
     let method = format!("{:?}", settings.method).to_lowercase();
     let bar = stage_files::progress_spinner(settings.progress, &method);
     let start_adopted = adopted.is_some();
@@ -257,25 +278,26 @@ fn run_phase<S: EigenStep>(
         None => (ModalAnalyzer::with_solver(spec, factory), None),
     };
     let mut ev = Evaluator {
-        spec: spec.clone(),
-        lower: bounds.lower(),
-        upper: bounds.upper(),
+        layout: layout.clone(),
+        lower: layout.bounds_mm.iter().map(|b| b[0]).collect(),
+        upper: layout.bounds_mm.iter().map(|b| b[1]).collect(),
+        removes_ribs: rib_removing_variables(layout),
         bounds: constraints(opt),
         analyzer: analyzer.keep_workspaces(true),
         mass_ref_kg: 1.0,
         last: None,
         best_analysis: None,
         evaluations: 0,
-        assemblies: 0,
+        gradients: 0,
         max_evaluations: settings.max_evaluations,
         best: None,
         feasibility_tol: settings.feasibility_tol,
         bar,
         error: None,
     };
-    ev.mass_ref_kg = ev.mass_kg(&spec.geometry.theta_p)?;
+    ev.mass_ref_kg = ev.mass_kg(start_mm)?;
     let x0: Vec<f64> = ev
-        .scaled(&spec.geometry.theta_p)
+        .scaled(start_mm)
         .iter()
         .map(|v| v.clamp(0.0, 1.0))
         .collect();
@@ -298,7 +320,7 @@ fn run_phase<S: EigenStep>(
         best,
         best_analysis: ev.best_analysis.take(),
         evaluations: ev.evaluations,
-        assemblies: ev.assemblies,
+        gradients: ev.gradients,
         iterations,
         status,
         budget_used_up: ev.evaluations >= ev.max_evaluations,
@@ -316,20 +338,21 @@ fn run_phase<S: EigenStep>(
 /// optimum is re-analyzed by a fresh analyzer.
 fn optimum_analysis<S: EigenStep>(
     spec: &Spec,
+    layout: &Layout,
     factory: EigenStepFactory<S>,
     best: &EvaluatedDesign,
     best_analysis: Option<Arc<ModalAnalysis>>,
 ) -> Result<(Arc<ModalAnalysis>, Option<AnalyzedStart<S>>)> {
-    let theta = ThetaP::from_array(best.theta_mm);
+    let design = &best.theta_mm;
     if let Some(analysis) = best_analysis {
-        let geometry = StageGeometry::new(spec, &theta)?;
+        let geometry = layout.instantiate(design)?;
         let own_mesh = analysis.model_mesh(&MeshTopology::new(&geometry, &spec.mesh), &geometry)?;
-        if analysis.theta == theta && analysis.mesh == own_mesh {
+        if analysis.design_mm == *design && analysis.mesh == own_mesh {
             return Ok((analysis, None));
         }
     }
     let mut analyzer = ModalAnalyzer::with_solver(spec, factory);
-    let analysis = Arc::new(analyzer.analyze(&theta, None)?);
+    let analysis = Arc::new(analyzer.analyze_design(design, None)?);
     let handover = AnalyzedStart {
         analyzer,
         analysis: analysis.clone(),
@@ -337,16 +360,15 @@ fn optimum_analysis<S: EigenStep>(
     Ok((analysis, Some(handover)))
 }
 
-fn active_bounds(spec: &Spec, theta_mm: &[f64; 5]) -> Vec<(String, String)> {
-    let (lower, upper) = (spec.geometry.bounds.lower(), spec.geometry.bounds.upper());
-    (0..5)
-        .filter_map(|k| {
-            let span = upper[k] - lower[k];
-            let x = if span > 0.0 {
-                (theta_mm[k] - lower[k]) / span
-            } else {
-                0.0
-            };
+fn active_bounds(layout: &Layout, design_mm: &[f64]) -> Vec<(String, String)> {
+    layout
+        .names
+        .iter()
+        .zip(&layout.bounds_mm)
+        .zip(design_mm)
+        .filter_map(|((name, &[lo, hi]), &v)| {
+            let span = hi - lo;
+            let x = if span > 0.0 { (v - lo) / span } else { 0.0 };
             let side = if x <= 1e-4 {
                 "lower"
             } else if x >= 1.0 - 1e-4 {
@@ -354,7 +376,24 @@ fn active_bounds(spec: &Spec, theta_mm: &[f64; 5]) -> Vec<(String, String)> {
             } else {
                 return None;
             };
-            Some((THETA_NAMES[k].to_string(), side.to_string()))
+            Some((name.clone(), side.to_string()))
         })
         .collect()
+}
+
+/// A design in words: "theta_p = [t_b 1.000, w_e 1.000, s 65.000, w_i 1.000, h_r 20.000] mm" for
+/// the grid family, "design [mm]: h_outer 12.000, s 40.000" for a layout (`names`: its variables).
+pub fn describe_design(names: &[String], design_mm: &[f64]) -> String {
+    let pairs = |short: &dyn Fn(&str) -> String| -> Vec<String> {
+        names
+            .iter()
+            .zip(design_mm)
+            .map(|(n, v)| format!("{} {v:.3}", short(n)))
+            .collect()
+    };
+    if names.iter().map(String::as_str).eq(stage_spec::THETA_NAMES) {
+        let short = |n: &str| n.trim_end_matches("_mm").to_string();
+        return format!("theta_p = [{}] mm", pairs(&short).join(", "));
+    }
+    format!("design [mm]: {}", pairs(&|n: &str| n.to_string()).join(", "))
 }

@@ -115,7 +115,9 @@ impl OptimizeSettings {
 /// One evaluated design.
 #[derive(Debug, Clone, Serialize)]
 pub struct EvaluatedDesign {
-    pub theta_mm: [f64; 5],
+    /// The design variables in mm, in the layout's order (`OptimizationResult::variables`;
+    /// theta_p for the grid family).
+    pub theta_mm: Vec<f64>,
     pub mass_kg: f64,
     pub flexible_hz: Vec<f64>,
     /// Relative margins of the constraints (>= 0 satisfied), in the order of `constraints`.
@@ -137,6 +139,9 @@ impl EvaluatedDesign {
 #[derive(Debug, Clone, Serialize)]
 pub struct OptimizationResult {
     pub method: Method,
+    /// The design variables' names, in the order of every `theta_mm` (theta_p's for the grid
+    /// family).
+    pub variables: Vec<String>,
     /// The optimum on its own mesh topology (what later stages see): re-analyzed, or the
     /// optimizer's own analysis when its mesh already was the optimum's (`optimum_reanalyzed`).
     pub optimum: EvaluatedDesign,
@@ -158,8 +163,9 @@ pub struct OptimizationResult {
     /// sweep's previous point, see [`AnalyzedStart`]) instead of computed: `fe_evaluations`
     /// does not count it.
     pub start_adopted: bool,
-    /// Matrix assemblies for the SLP sensitivities (no eigen-solve each).
-    pub sensitivity_assemblies: usize,
+    /// Gradients of the constraints the SLP computed (each from the analysis it linearizes at:
+    /// no eigen-solve, no assembly).
+    pub sensitivity_evaluations: usize,
     pub iterations: usize,
     pub seconds: f64,
     /// Why the method stopped.
@@ -199,24 +205,28 @@ pub enum OptimizeError {
     /// The FE budget ran out before a feasible design was found.
     #[error(
         "{used} of {budget} FE evaluations used without a feasible design: the best design \
-         (theta_p = {:?} mm, mass {:.4} kg) violates {}; raise --max-evaluations (or \
+         ({design}, mass {:.4} kg) violates {}; raise --max-evaluations (or \
          [optimization] max_evaluations)",
-        .best.theta_mm, .best.mass_kg, describe_violations(.violations)
+        .best.mass_kg, describe_violations(.violations)
     )]
     BudgetExhausted {
         used: usize,
         budget: usize,
+        /// The best design's variables, named.
+        design: String,
         best: Box<EvaluatedDesign>,
         violations: Vec<Violation>,
     },
     /// The method converged, but not to a feasible design.
     #[error(
-        "infeasible: no design satisfies {} (the optimizer converged at theta_p = {:?} mm, mass \
+        "infeasible: no design satisfies {} (the optimizer converged at {design}, mass \
          {:.4} kg, which violates {}; flexible modes {:?} Hz)",
-        .violations[0].constraint, .best.theta_mm, .best.mass_kg,
+        .violations[0].constraint, .best.mass_kg,
         describe_violations(.violations), .shown_hz
     )]
     Infeasible {
+        /// The best design's variables, named.
+        design: String,
         best: Box<EvaluatedDesign>,
         /// The most violated first.
         violations: Vec<Violation>,

@@ -32,7 +32,8 @@ pub(super) fn run_slp<S: EigenStep>(
     loop {
         iteration += 1;
         let current = merit(&design, ev.mass_ref_kg);
-        let step = lp_step(&x, &gradient, &design.margins, &jacobian, radius)?;
+        let linear = ev.linear_constraints(&x);
+        let step = lp_step(&x, &gradient, &design.margins, &jacobian, &linear, radius)?;
         let predicted = current - (design.mass_kg / ev.mass_ref_kg + step.model_change);
         let norm = step.d.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
         if predicted < SLP_MIN_PREDICTED || norm < 0.1 * settings.x_tol {
@@ -93,19 +94,20 @@ pub(super) struct LpStep {
     pub(super) model_change: f64,
 }
 
-/// min g.d + w sum(s) + eps/2 |d|^2  s.t.  c + J d + s >= 0, s >= 0, |d| <= radius,
-/// 0 <= x + d <= 1  (the elastic slacks s keep the LP feasible from an infeasible design; the tiny
-/// proximal term makes the step unique).
+/// min g.d + w sum(s) + eps/2 |d|^2  s.t.  c + J d + s >= 0, s >= 0, a_l.d <= b_l (the layout's
+/// linear constraints, `linear`), |d| <= radius, 0 <= x + d <= 1  (the elastic slacks s keep the
+/// LP feasible from an infeasible design; the tiny proximal term makes the step unique).
 pub(super) fn lp_step(
     x: &[f64],
-    gradient: &[f64; 5],
+    gradient: &[f64],
     margins: &[f64],
-    jacobian: &[[f64; 5]],
+    jacobian: &[Vec<f64>],
+    linear: &[(Vec<f64>, f64)],
     radius: f64,
 ) -> Result<LpStep> {
     use clarabel::algebra::CscMatrix;
     use clarabel::solver::NonnegativeConeT;
-    let n = 5;
+    let n = x.len();
     let m = margins.len();
     let nz = n + m;
     let eps = 1e-4;
@@ -132,6 +134,12 @@ pub(super) fn lp_step(
         r[n + i] = -1.0;
         rows.push(r);
         b.push(0.0);
+    }
+    for (a, limit) in linear {
+        let mut r = vec![0.0; nz];
+        r[..n].copy_from_slice(a);
+        rows.push(r);
+        b.push(*limit);
     }
     for k in 0..n {
         let mut r = vec![0.0; nz];
