@@ -1,6 +1,21 @@
 //! The FMI 2.0 C ABI (`fmi2TypesPlatform.h`, `fmi2FunctionTypes.h` of the FMI 2.0.4 standard):
 //! the platform types, the status codes and the callback struct. The one definition both sides use:
 //! the FMUs' wrapper ([`fmi2-cs`](../fmi2_cs/index.html)) and the importer (`fmi-host`).
+//!
+//! Its place in the pipeline: the bottom of the FMU side, below the FMU models (`fmu-stage`,
+//! `fmu-drive`, through `fmi2-cs`) and the importer; it holds no behaviour of its own beyond
+//! reading a status code.
+//!
+//! The entry point an importer needs first is [`fmi2Status::from_code`]: a foreign binary returns
+//! an `int`, and only the standard's six values are statuses:
+//!
+//! ```
+//! use fmi2_abi::{fmi2Status, fmi2StatusCode};
+//! let code: fmi2StatusCode = 3; // what a binary's fmi2DoStep returned
+//! assert_eq!(fmi2Status::from_code(code), Some(fmi2Status::fmi2Error));
+//! assert_eq!(fmi2Status::fmi2Error.name(), "fmi2Error");
+//! assert_eq!(fmi2Status::from_code(7), None); // a broken FMU: no status, never a bad enum
+//! ```
 
 #![allow(non_camel_case_types, non_snake_case, non_upper_case_globals)] // The C names of the standard.
 

@@ -18,6 +18,107 @@
 //! (`logAll`: lifecycle calls and steps) only when logging is on for their category. The logger is
 //! called as `logger(env, instanceName, status, category, "%s", message)`, so messages are never
 //! interpreted as format strings. A NULL logger is allowed (nothing is logged).
+//!
+//! Its place in the pipeline: on the FMU side, between the C ABI (`fmi2-abi`) and the project's
+//! FMU models (`fmu-stage`: the design point's closed loop; `fmu-drive`: a voice-coil drive),
+//! whose `-cdylib` crates call [`export_fmi2!`]; the importer (`fmi-host`) is the other side of
+//! the same ABI.
+//!
+//! The main entry point is [`Model`]. An integrator `y' = u` (value references 0: u, 1: y) as an
+//! FMU, stepped through the generic functions as an importer would call the exported symbols:
+//!
+//! ```
+//! use fmi2_cs::*;
+//! use std::ffi::CString;
+//!
+//! #[derive(Clone)]
+//! struct State { time_s: f64, u: f64, y: f64 }
+//! struct Integrator(State);
+//!
+//! impl Model for Integrator {
+//!     type State = State;
+//!     fn instantiate(_resources: Option<&str>, guid: &str) -> Result<Self, String> {
+//!         match guid {
+//!             "{integrator}" => Ok(Integrator(State { time_s: 0.0, u: 0.0, y: 0.0 })),
+//!             other => Err(format!("GUID mismatch: {other}")),
+//!         }
+//!     }
+//!     fn describe(&self) -> String { "integrator".into() }
+//!     fn state(&self) -> &State { &self.0 }
+//!     fn set_state(&mut self, state: &State) -> Result<(), String> {
+//!         self.0 = state.clone();
+//!         Ok(())
+//!     }
+//!     fn state_to_bytes(&self, s: &State) -> Vec<u8> {
+//!         [s.time_s, s.u, s.y].iter().flat_map(|x| x.to_le_bytes()).collect()
+//!     }
+//!     fn state_from_bytes(&self, bytes: &[u8]) -> Result<State, String> {
+//!         let x: Vec<f64> = bytes
+//!             .chunks_exact(8)
+//!             .map(|b| f64::from_le_bytes(b.try_into().unwrap()))
+//!             .collect();
+//!         match x[..] {
+//!             [time_s, u, y] => Ok(State { time_s, u, y }),
+//!             _ => Err(format!("{} bytes: not an integrator state", bytes.len())),
+//!         }
+//!     }
+//!     fn restart_at(&mut self, start_time_s: f64) {
+//!         self.0 = State { time_s: start_time_s, y: 0.0, ..self.0 };
+//!     }
+//!     fn time_s(&self) -> f64 { self.0.time_s }
+//!     fn time_tolerance_s(&self) -> f64 { 1e-12 }
+//!     fn do_step(&mut self, t_end_s: f64) -> Result<(), String> {
+//!         self.0.y += self.0.u * (t_end_s - self.0.time_s); // exact: u is held over the step
+//!         self.0.time_s = t_end_s;
+//!         Ok(())
+//!     }
+//!     fn get_real(&mut self, vr: u32) -> Result<f64, String> {
+//!         match vr {
+//!             0 => Ok(self.0.u),
+//!             1 => Ok(self.0.y),
+//!             _ => Err(format!("unknown Real value reference {vr}")),
+//!         }
+//!     }
+//!     fn set_real(&mut self, vr: u32, value: f64, _phase: Phase) -> Result<(), String> {
+//!         if vr != 0 {
+//!             return Err(format!("value reference {vr} cannot be set"));
+//!         }
+//!         self.0.u = value;
+//!         Ok(())
+//!     }
+//! }
+//!
+//! let callbacks = fmi2CallbackFunctions {
+//!     logger: None,
+//!     allocateMemory: None,
+//!     freeMemory: None,
+//!     stepFinished: None,
+//!     componentEnvironment: std::ptr::null_mut(),
+//! };
+//! let (name, guid) = (CString::new("i1").unwrap(), CString::new("{integrator}").unwrap());
+//! let ok = fmi2Status::fmi2OK;
+//! // SAFETY: valid C strings and callbacks, one instance used as the FMI 2.0 standard says.
+//! unsafe {
+//!     let c = fmi2Instantiate::<Integrator>(
+//!         name.as_ptr(), fmi2CoSimulation, guid.as_ptr(), std::ptr::null(), &callbacks, 0, 0,
+//!     );
+//!     assert!(!c.is_null());
+//!     assert_eq!(fmi2SetupExperiment::<Integrator>(c, 0, 0.0, 0.0, 0, 0.0), ok);
+//!     assert_eq!(fmi2EnterInitializationMode::<Integrator>(c), ok);
+//!     assert_eq!(fmi2ExitInitializationMode::<Integrator>(c), ok);
+//!     let (u, y) = ([0u32], [1u32]);
+//!     assert_eq!(fmi2SetReal::<Integrator>(c, u.as_ptr(), 1, [2.0].as_ptr()), ok);
+//!     for k in 0..10 {
+//!         assert_eq!(fmi2DoStep::<Integrator>(c, k as f64 * 0.1, 0.1, fmi2True), ok);
+//!     }
+//!     let mut value = [0.0];
+//!     assert_eq!(fmi2GetReal::<Integrator>(c, y.as_ptr(), 1, value.as_mut_ptr()), ok);
+//!     assert!((value[0] - 2.0).abs() < 1e-12); // y(1 s) = 2 * 1 s
+//!     // A step from another point than the FMU's time is refused (and logged) as fmi2Error.
+//!     assert_eq!(fmi2DoStep::<Integrator>(c, 0.5, 0.1, fmi2True), fmi2Status::fmi2Error);
+//!     fmi2FreeInstance::<Integrator>(c);
+//! }
+//! ```
 
 #![allow(non_camel_case_types, non_snake_case, non_upper_case_globals)] // The C names of the standard.
 #![allow(clippy::missing_safety_doc)] // The safety contract of every export is the FMI 2.0 standard's.
