@@ -42,8 +42,8 @@ pub use pictures::{
     mode_shapes::{plot_flexible_modes, rib_outline},
 };
 pub use place::{
-    analyze_spec, load_spec, parse_gammas, place_for_control, print_rerank, resolve_placement,
-    run as run_place, ModesSource, PlaceRequest,
+    analyze_spec, load_spec, parse_gammas, place_for_control, resolve_placement, run as run_place,
+    ModesSource, PlaceOutcome, PlaceReport, PlaceRequest,
 };
 pub use results::{tidy_time, write_csv as write_simulation_csv};
 pub use study::{run_study, summary as study_summary, StudyReport, StudyRequest};

@@ -1,5 +1,6 @@
-//! The `optimizer place` command: load a modal result, place actuators and sensors, report
-//! (text or one JSON object), and optionally write the result and the gamma-sweep picture.
+//! The placement step behind `optimizer place`: load a modal result, place actuators and
+//! sensors, return the report (the command, `commands/place.rs`, prints it as text or one JSON
+//! object), and optionally write the result and the gamma-sweep picture.
 
 use crate::pictures::placement as figures;
 use anyhow::{ensure, Context, Result};
@@ -87,8 +88,16 @@ impl PlaceReport {
     }
 }
 
-/// Runs the command.
-pub fn run(req: &PlaceRequest) -> Result<()> {
+/// What [`run`] found, for the command to print: the report and, for a modal model of an
+/// external FE tool, what was imported.
+#[derive(Debug, Clone)]
+pub struct PlaceOutcome {
+    pub report: PlaceReport,
+    pub import: Option<crate::imported::ImportSummary>,
+}
+
+/// Runs the placement of `req` (and writes its outputs to `req.out`); prints nothing.
+pub fn run(req: &PlaceRequest) -> Result<PlaceOutcome> {
     let (modes, mut settings, imported, control) = resolve(&req.source)?;
     let modes = &modes;
     if let Some(g) = req.gamma {
@@ -96,9 +105,6 @@ pub fn run(req: &PlaceRequest) -> Result<()> {
     }
     if req.general {
         settings.search = Search::General;
-    }
-    if let (Some(m), false) = (&imported, req.json) {
-        eprint!("{}", crate::imported::ImportSummary::new(m).text());
     }
     // The report's points are the gramian choice (the paper's method); the control re-ranking
     // (spec sources, which carry the target) is reported beside it. An imported model's domains
@@ -140,12 +146,10 @@ pub fn run(req: &PlaceRequest) -> Result<()> {
         let mask = imported.as_ref().map(|m| m.on_surface.as_slice());
         write_outputs(dir, modes, &settings, &report, mask)?;
     }
-    if req.json {
-        println!("{}", serde_json::to_string(&report)?);
-    } else {
-        print_text(&report);
-    }
-    Ok(())
+    Ok(PlaceOutcome {
+        report,
+        import: imported.as_ref().map(crate::imported::ImportSummary::new),
+    })
 }
 
 /// What a source gives placement: the modal result, the placement settings, the imported model
@@ -342,73 +346,6 @@ fn plot_plants(
     let labelled: Vec<(&str, &ReducedModel)> =
         models.iter().map(|(l, m)| (l.as_str(), m)).collect();
     crate::pictures::control::plot_plant_bode(&labelled, path)
-}
-
-fn print_text(r: &PlaceReport) {
-    let p = &r.placement;
-    for (name, side) in [("actuators", &p.actuators), ("sensors", &p.sensors)] {
-        let how = if side.fixed { " (fixed)" } else { "" };
-        println!(
-            "{name}{how}: J = {:.6e}, cond = {:.3}",
-            side.selection.objective, side.selection.condition
-        );
-        for q in &side.selection.points {
-            println!("  ({:+.4} m, {:+.4} m)", q.x_m, q.y_m);
-        }
-        if let Some(c) = &side.certificate {
-            println!(
-                "  {:?} over {} candidates; bound {:.6e}, gap {:.3e}",
-                c.method, c.candidates, c.bound, c.gap
-            );
-        }
-    }
-    println!(
-        "gamma = {}, J_a + J_o = {:.6e}, collocated: {}",
-        p.gamma, p.objective, p.collocated
-    );
-    if let (Some(b), Some(g)) = (r.bound, r.gap) {
-        println!("bound = {b:.6e}, certified gap = {g:.3e}");
-    }
-    if let Some(rr) = &r.rerank {
-        print_rerank(rr);
-    }
-    for s in &r.sweep {
-        let q = s.actuators.selection.points[0];
-        println!(
-            "sweep gamma = {:>6}: first actuator ({:+.4}, {:+.4}) m, J = {:.6e}",
-            s.gamma, q.x_m, q.y_m, s.objective
-        );
-    }
-}
-
-/// The re-ranking's lines of `optimizer place`: the gramian and the re-ranked layout, the
-/// bandwidth per channel each reaches, and the verdict.
-pub fn print_rerank(rr: &Rerank) {
-    println!(
-        "control re-ranking ({} varied, target {} Hz, {} of {} candidates evaluated):",
-        rr.varied, rr.target_bandwidth_hz, rr.evaluated, rr.considered
-    );
-    for (what, score) in [("gramian", &rr.gramian), ("re-ranked", &rr.chosen)] {
-        let first = score
-            .sensors
-            .first()
-            .map_or((f64::NAN, f64::NAN), |p| (p.x_m, p.y_m));
-        let bandwidths = score
-            .bandwidth_hz
-            .iter()
-            .map(|(c, b)| format!("{c} {b:.1}"))
-            .collect::<Vec<_>>()
-            .join(", ");
-        println!(
-            "  {what:<9} (candidate {}): sensors (+-{:.4}, +-{:.4}) m, J {:.4e}; bandwidth Hz: {bandwidths}; MIMO {}",
-            score.gramian_rank,
-            first.0.abs(),
-            first.1.abs(),
-            score.objective,
-            if score.mimo_stable { "stable" } else { "UNSTABLE" }
-        );
-    }
-    println!("  {}", rr.verdict);
 }
 
 /// Parses "0,1,5" into gammas.

@@ -1,6 +1,7 @@
 //! `optimizer place`: actuator/sensor placement on one design (or a modal result file).
 
-use optimizer::{parse_gammas, ModesSource, PlaceRequest};
+use optimizer::{parse_gammas, ModesSource, PlaceReport, PlaceRequest};
+use stage_codesign::placement::rerank::Rerank;
 
 // The arguments of `optimizer place`: one source of modes, --spec or --modes (the group makes
 // clap name both when neither is given).
@@ -65,7 +66,85 @@ impl PlaceArgs {
     }
 }
 
-/// Runs `optimizer place`.
+/// Runs `optimizer place`: the import summary of a modal model on stderr (not with --json),
+/// then the report on stdout (text, or one JSON object with --json).
 pub fn run(args: PlaceArgs) -> anyhow::Result<()> {
-    optimizer::run_place(&args.into_request()?)
+    let request = args.into_request()?;
+    let outcome = optimizer::run_place(&request)?;
+    if request.json {
+        println!("{}", serde_json::to_string(&outcome.report)?);
+    } else {
+        if let Some(import) = &outcome.import {
+            eprint!("{}", import.text());
+        }
+        print_text(&outcome.report);
+    }
+    Ok(())
+}
+
+fn print_text(r: &PlaceReport) {
+    let p = &r.placement;
+    for (name, side) in [("actuators", &p.actuators), ("sensors", &p.sensors)] {
+        let how = if side.fixed { " (fixed)" } else { "" };
+        println!(
+            "{name}{how}: J = {:.6e}, cond = {:.3}",
+            side.selection.objective, side.selection.condition
+        );
+        for q in &side.selection.points {
+            println!("  ({:+.4} m, {:+.4} m)", q.x_m, q.y_m);
+        }
+        if let Some(c) = &side.certificate {
+            println!(
+                "  {:?} over {} candidates; bound {:.6e}, gap {:.3e}",
+                c.method, c.candidates, c.bound, c.gap
+            );
+        }
+    }
+    println!(
+        "gamma = {}, J_a + J_o = {:.6e}, collocated: {}",
+        p.gamma, p.objective, p.collocated
+    );
+    if let (Some(b), Some(g)) = (r.bound, r.gap) {
+        println!("bound = {b:.6e}, certified gap = {g:.3e}");
+    }
+    if let Some(rr) = &r.rerank {
+        print_rerank(rr);
+    }
+    for s in &r.sweep {
+        let q = s.actuators.selection.points[0];
+        println!(
+            "sweep gamma = {:>6}: first actuator ({:+.4}, {:+.4}) m, J = {:.6e}",
+            s.gamma, q.x_m, q.y_m, s.objective
+        );
+    }
+}
+
+/// The re-ranking's lines of `optimizer place`: the gramian and the re-ranked layout, the
+/// bandwidth per channel each reaches, and the verdict.
+pub fn print_rerank(rr: &Rerank) {
+    println!(
+        "control re-ranking ({} varied, target {} Hz, {} of {} candidates evaluated):",
+        rr.varied, rr.target_bandwidth_hz, rr.evaluated, rr.considered
+    );
+    for (what, score) in [("gramian", &rr.gramian), ("re-ranked", &rr.chosen)] {
+        let first = score
+            .sensors
+            .first()
+            .map_or((f64::NAN, f64::NAN), |p| (p.x_m, p.y_m));
+        let bandwidths = score
+            .bandwidth_hz
+            .iter()
+            .map(|(c, b)| format!("{c} {b:.1}"))
+            .collect::<Vec<_>>()
+            .join(", ");
+        println!(
+            "  {what:<9} (candidate {}): sensors (+-{:.4}, +-{:.4}) m, J {:.4e}; bandwidth Hz: {bandwidths}; MIMO {}",
+            score.gramian_rank,
+            first.0.abs(),
+            first.1.abs(),
+            score.objective,
+            if score.mimo_stable { "stable" } else { "UNSTABLE" }
+        );
+    }
+    println!("  {}", rr.verdict);
 }
