@@ -46,6 +46,15 @@ enum Command {
     Simulate(commands::simulate::SimulateArgs),
     /// Check an FMU: archive, modelDescription, GUID, binary, and setpoint steps against the
     /// continuous-time closed loop. Exits non-zero on failure.
+    ///
+    /// Every FMI 2.0 Co-Simulation FMU gets the general checks: the archive's entries, the model
+    /// description (parsed, the FMI 2.0 rules; errors and conformance warnings both fail) and the
+    /// linux64 binary (loads, exports all 34 functions). A stage FMU (written by `export-fmu`,
+    /// with resources/design.json) then gets its design point and GUID checked, the discrete
+    /// closed loop rebuilt from its design point (stable, peak sigma_max(S) at most
+    /// --mimo-max-sensitivity) and a setpoint step per rigid channel compared with the
+    /// continuous-time closed loop; any other FMU a short run. Prints one line per check, or the
+    /// report as JSON (--json).
     ValidateFmu(commands::validate_fmu::ValidateFmuArgs),
     // ---- sweep ----
     /// The omega_high sweep: the whole design chain per point, warm-started, resumable

@@ -39,8 +39,10 @@ pub struct ControlArgs {
 
 /// Runs `optimizer control`; prints the report table and the out directory.
 pub fn run(args: ControlArgs) -> anyhow::Result<()> {
+    // The design point to compare with is read first: a wrong file fails before any FE work.
+    let compare = args.compare.as_deref().map(read_compare).transpose()?;
     if let Some(modes) = &args.modes {
-        return run_imported(modes, &args.out, args.compare.as_deref());
+        return run_imported(modes, &args.out, compare.as_ref());
     }
     let command = ControlCommand {
         spec: args
@@ -48,12 +50,12 @@ pub fn run(args: ControlArgs) -> anyhow::Result<()> {
             .ok_or_else(|| anyhow::anyhow!("control needs --spec or --modes"))?,
         theta: args.theta,
         out_dir: args.out,
-        compare: args.compare,
+        compare,
         rerank: args.rerank,
     };
     let (outcome, reranked) = run_control_command(&command)?;
     if let Some(rr) = &reranked {
-        optimizer::print_rerank(rr);
+        super::place::print_rerank(rr);
     }
     print!("{}", outcome.report.summary());
     println!("wrote {}", command.out_dir.display());
@@ -69,7 +71,7 @@ pub struct ControlCommand {
     pub out_dir: PathBuf,
     /// Another design point (e.g. the baseline) whose loop gains are overlaid with this design's
     /// in `DIR/loop-gains-compare.png` (paper Figs. "loop gains": proposed vs baseline).
-    pub compare: Option<PathBuf>,
+    pub compare: Option<DesignPoint>,
     /// Symmetric placement candidates re-ranked by the control design (None: 200, 0: off).
     pub rerank: Option<usize>,
 }
@@ -118,18 +120,8 @@ pub fn run_control_command(
         }))?
         .as_bytes(),
     )?;
-    if let Some(other_path) = &command.compare {
-        let text = std::fs::read_to_string(other_path)
-            .with_context(|| format!("reading {}", other_path.display()))?;
-        let other = DesignPoint::from_json(&text)
-            .with_context(|| format!("--compare {}", other_path.display()))?;
-        plot_loop_gains(
-            &[
-                (request.name.as_str(), &outcome.point),
-                (other.name.as_str(), &other),
-            ],
-            &command.out_dir.join("loop-gains-compare.png"),
-        )?;
+    if let Some(other) = &command.compare {
+        plot_compare(&request.name, &outcome.point, other, &command.out_dir)?;
     }
     Ok((outcome, found.rerank))
 }
@@ -140,7 +132,7 @@ pub fn run_control_command(
 fn run_imported(
     modes: &std::path::Path,
     out_dir: &std::path::Path,
-    compare: Option<&std::path::Path>,
+    compare: Option<&DesignPoint>,
 ) -> anyhow::Result<()> {
     let model = optimizer::imported::load(modes)?;
     eprint!("{}", optimizer::imported::ImportSummary::new(&model).text());
@@ -149,20 +141,31 @@ fn run_imported(
         out_dir,
         &optimizer::imported::ChainOptions::default(),
     )?;
-    if let Some(other_path) = compare {
-        let text = std::fs::read_to_string(other_path)
-            .with_context(|| format!("reading {}", other_path.display()))?;
-        let other = DesignPoint::from_json(&text)
-            .with_context(|| format!("--compare {}", other_path.display()))?;
-        plot_loop_gains(
-            &[
-                (model.name.as_str(), &run.control.point),
-                (other.name.as_str(), &other),
-            ],
-            &out_dir.join("loop-gains-compare.png"),
-        )?;
+    if let Some(other) = compare {
+        plot_compare(&model.name, &run.control.point, other, out_dir)?;
     }
     print!("{}", run.control.report.summary());
     println!("wrote {}", out_dir.display());
     Ok(())
+}
+
+/// The design point of `--compare FILE`. A file of another kind (a control.json, an FMU, ...) is
+/// named as such, with the design point to pass instead (`read_design_point`).
+fn read_compare(path: &std::path::Path) -> anyhow::Result<DesignPoint> {
+    optimizer::read_design_point(path)
+        .context("--compare expects the design point (design-point.json) of the design to overlay")
+}
+
+/// This design's loop gains (`name`, `point`) and those of `other` in
+/// `out_dir/loop-gains-compare.png`.
+fn plot_compare(
+    name: &str,
+    point: &DesignPoint,
+    other: &DesignPoint,
+    out_dir: &std::path::Path,
+) -> anyhow::Result<()> {
+    plot_loop_gains(
+        &[(name, point), (other.name.as_str(), other)],
+        &out_dir.join("loop-gains-compare.png"),
+    )
 }

@@ -6,7 +6,9 @@ use stage_codesign::Method;
 #[derive(clap::Args)]
 pub struct StudyArgs {
     /// case1, case2, or a study TOML file naming two specs (e.g. optimizer/specs/case1-study.toml).
-    #[arg(required_unless_present = "modes", conflicts_with = "modes")]
+    // Not required by clap: without a source, `run` names every way to give one (clap's message
+    // would name the two arguments only, not what CASE may be).
+    #[arg(conflicts_with = "modes")]
     case: Option<String>,
     /// Or the chain without geometry optimization on a modal model of an external FE tool (.toml,
     /// .frd, .vtu): placement -> control -> design point -> FMU -> validation (default out/<name>).
@@ -39,6 +41,11 @@ pub struct StudyArgs {
     #[arg(long)]
     rerank: Option<usize>,
 }
+
+/// What `optimizer study` says when it is given no source: every way to give one.
+const NO_SOURCE: &str = "study needs a source: case1 or case2 (the paper's case studies), a study \
+     TOML file naming two specs (e.g. optimizer/specs/case1-study.toml), or --modes FILE (a modal \
+     model of an external FE tool: .toml, .frd or .vtu)";
 
 /// Runs `optimizer study`; prints the summary (or study.json with --json).
 pub fn run(args: StudyArgs) -> anyhow::Result<()> {
@@ -75,9 +82,7 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
         return Ok(());
     }
     let request = optimizer::StudyRequest {
-        source: args
-            .case
-            .ok_or_else(|| anyhow::anyhow!("study needs a case or --modes"))?,
+        source: args.case.ok_or_else(|| anyhow::anyhow!("{NO_SOURCE}"))?,
         out_dir: args.out,
         method: args.method,
         element_size_mm: args.element_size_mm,

@@ -7,6 +7,7 @@ use optimizer::{validate_fmu, SteppingSettings};
 // The arguments of `optimizer validate-fmu`.
 #[derive(clap::Args)]
 pub struct ValidateFmuArgs {
+    /// The FMU to check (.fmu): a stage FMU from `export-fmu`, or any FMI 2.0 Co-Simulation FMU.
     fmu: std::path::PathBuf,
     /// Print the report as JSON.
     #[arg(long)]
