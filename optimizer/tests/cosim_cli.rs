@@ -1,22 +1,13 @@
 //! `optimizer cosim` end to end through the binary: the example system is written, runs with
 //! either scheme and writes the CSV; bad arguments are clear errors.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+use common::{optimizer, stderr, stdout};
 
-fn optimizer(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_optimizer"))
-        .args(args)
-        .output()
-        .expect("run optimizer")
-}
+use std::path::{Path, PathBuf};
 
 fn fixture() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/design-point.json")
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
 }
 
 #[test]
@@ -33,9 +24,9 @@ fn example_is_written_and_runs_with_both_schemes() {
         "--bandwidth",
         "500",
     ]);
-    assert!(written.status.success(), "{}", text(&written.stderr));
+    assert!(written.status.success(), "{}", stderr(&written));
     let ssp = dir.path().join("system.ssp");
-    assert!(text(&written.stdout).contains("4 drives"));
+    assert!(stdout(&written).contains("4 drives"));
     for (scheme, extra) in [
         ("jacobi", vec![]),
         (
@@ -60,11 +51,11 @@ fn example_is_written_and_runs_with_both_schemes() {
         ];
         args.extend(extra);
         let run = optimizer(&args);
-        assert!(run.status.success(), "{scheme}: {}", text(&run.stderr));
+        assert!(run.status.success(), "{scheme}: {}", stderr(&run));
         assert!(
-            text(&run.stderr).contains("13 signals x 201 points"),
+            stderr(&run).contains("13 signals x 201 points"),
             "{}",
-            text(&run.stderr)
+            stderr(&run)
         );
         let table = std::fs::read_to_string(&csv).unwrap();
         let header = table.lines().next().unwrap();
@@ -92,8 +83,8 @@ fn example_is_written_and_runs_with_both_schemes() {
     ]);
     assert!(!bad.status.success());
     assert!(
-        text(&bad.stderr).contains("there is no component named \"drive7\""),
+        stderr(&bad).contains("there is no component named \"drive7\""),
         "{}",
-        text(&bad.stderr)
+        stderr(&bad)
     );
 }

@@ -2,56 +2,17 @@
 //! the CalculiX ribbed-plate fixture through the command line, polygon placement domains, and
 //! clear errors for bad modal models.
 
+mod common;
+use common::{assert_failure as failure, assert_success as ok, optimizer, Scratch};
+
 use design_point::DesignPoint;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 fn fixture(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../modal-import/tests/fixtures/ribbed-plate")
         .join(name)
-}
-
-fn optimizer(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_optimizer"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn ok(out: &Output) -> String {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
-
-fn failure(out: &Output) -> String {
-    assert!(!out.status.success(), "expected a failure");
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
-
-struct Scratch(PathBuf);
-impl Scratch {
-    fn new(tag: &str) -> Self {
-        let d = std::env::temp_dir().join(format!("imported-cli-{tag}-{}", std::process::id()));
-        std::fs::create_dir_all(&d).unwrap();
-        Scratch(d)
-    }
-    fn path(&self, name: &str) -> PathBuf {
-        self.0.join(name)
-    }
-    fn s(&self, name: &str) -> String {
-        self.path(name).display().to_string()
-    }
-}
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
 }
 
 fn points(v: &Value) -> Vec<(f64, f64)> {
@@ -74,7 +35,7 @@ fn model_toml(scratch: &Scratch, name: &str, extra: &str) -> String {
 
 #[test]
 fn place_control_export_and_study_run_on_the_calculix_model() {
-    let scratch = Scratch::new("chain");
+    let scratch = Scratch::new("imported-cli-chain");
     let toml = fixture("ribbed_plate.toml").display().to_string();
     // place: the symmetric search with the file's settings; the same through the bare .frd (its
     // .toml of the same stem is picked up).
@@ -161,7 +122,7 @@ fn place_control_export_and_study_run_on_the_calculix_model() {
 
 #[test]
 fn polygon_domains_restrict_the_candidates() {
-    let scratch = Scratch::new("domains");
+    let scratch = Scratch::new("imported-cli-domains");
     let placement = "[placement]\ngamma = 50.0\n[control]\ntarget_bandwidth_hz = 100.0\n";
     // Unrestricted, the symmetric search puts the points at |y| = 79 mm; a centred band
     // |y| <= 60 mm moves them inside it.
@@ -210,7 +171,7 @@ fn polygon_domains_restrict_the_candidates() {
 
 #[test]
 fn bad_modal_models_fail_with_a_message() {
-    let scratch = Scratch::new("errors");
+    let scratch = Scratch::new("imported-cli-errors");
     let e = failure(&optimizer(&["place", "--modes", &scratch.s("nothing.vtu")]));
     assert!(e.contains("nothing.vtu"), "{e}");
     let bad = model_toml(&scratch, "bad.toml", "[surface2]\nx = 1\n");

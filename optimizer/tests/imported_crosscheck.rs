@@ -3,6 +3,9 @@
 //! the FE path; with the file's six rigid modes instead of a mass table the fitted mass properties
 //! agree with the FE's to 1e-12.
 
+mod common;
+use common::Scratch;
+
 use modal_import::model::{MassSpec, ModalModelSpec, SurfaceSpec, Units};
 use modal_import::vtu::{self, ModeOut};
 use modal_import::{Cell, CellKind};
@@ -15,23 +18,6 @@ use stage_codesign::ReducedSettings;
 use stage_fe::{ModalAnalysis, ModalAnalyzer};
 use stage_spec::Spec;
 use std::path::{Path, PathBuf};
-
-struct Scratch(PathBuf);
-
-impl Scratch {
-    fn new(tag: &str) -> Self {
-        let dir =
-            std::env::temp_dir().join(format!("imported-crosscheck-{tag}-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        Scratch(dir)
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
 
 fn case1_spec() -> Spec {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("specs/case1-proposed.toml");
@@ -105,15 +91,15 @@ fn max_rel(a: &[f64], b: &[f64]) -> f64 {
 
 #[test]
 fn fe_modes_through_the_neutral_format_give_the_identical_design_point() {
-    let scratch = Scratch::new("point");
+    let scratch = Scratch::new("imported-crosscheck-point");
     let spec = case1_spec();
     let a = ModalAnalyzer::new(&spec)
         .analyze(&spec.geometry.theta_p, None)
         .unwrap();
-    let vtu_path = scratch.0.join("case1.vtu");
+    let vtu_path = scratch.path("case1.vtu");
     write_neutral(&vtu_path, &a, false);
     // Through the modal-model TOML, as a user would (toml written by serde, read back).
-    let toml_path = scratch.0.join("case1.toml");
+    let toml_path = scratch.path("case1.toml");
     let mut spec_file = modal_spec(Path::new("case1.vtu"), &spec, &a, true);
     spec_file.modes_file = PathBuf::from("case1.vtu");
     std::fs::write(&toml_path, toml::to_string(&spec_file).unwrap()).unwrap();
@@ -216,12 +202,12 @@ fn fe_modes_through_the_neutral_format_give_the_identical_design_point() {
 
 #[test]
 fn the_files_rigid_modes_give_the_fe_mass_properties() {
-    let scratch = Scratch::new("rigid");
+    let scratch = Scratch::new("imported-crosscheck-rigid");
     let spec = case1_spec();
     let a = ModalAnalyzer::new(&spec)
         .analyze(&spec.geometry.theta_p, None)
         .unwrap();
-    let vtu_path = scratch.0.join("case1-rigid.vtu");
+    let vtu_path = scratch.path("case1-rigid.vtu");
     write_neutral(&vtu_path, &a, true);
     let model = modal_import::import(&modal_spec(&vtu_path, &spec, &a, false)).unwrap();
     let s = &a.surface;

@@ -12,9 +12,7 @@ fn layout_fixture(name: &str) -> String {
 }
 
 fn temp_dir(tag: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("layout-cli-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    common::scratch("layout-cli", tag)
 }
 
 #[test]

@@ -1,35 +1,18 @@
 //! What a user sees when a command is given a plausible mistake, and what it says when it
 //! succeeds (issue #29): each test checks the message itself, not only the exit status.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+use common::{optimizer, stderr, stdout};
 
-fn optimizer(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_optimizer"))
-        .args(args)
-        .output()
-        .expect("run optimizer")
-}
+use std::path::{Path, PathBuf};
 
 /// The design point every FMU test uses (tests/fixtures, written by the tests crate).
 fn fixture() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/design-point.json")
 }
 
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
-
-fn stdout(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
-
-/// A fresh scratch directory under the target's test folder.
 fn scratch(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("messages-{name}"));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    common::scratch("messages", name)
 }
 
 fn s(path: &Path) -> &str {
@@ -295,5 +278,59 @@ fn a_modulus_in_gpa_is_named_as_the_unit_slip_before_any_fe_work() {
             err.contains("material.e_pa = ") && err.contains(slip) && err.contains(write),
             "{written}: {err}"
         );
+    }
+}
+
+#[test]
+fn study_without_a_source_names_every_way_to_give_one() {
+    let out = optimizer(&["study"]);
+    assert!(!out.status.success());
+    assert_eq!(
+        stderr(&out).trim(),
+        "error: study needs a source: case1 or case2 (the paper's case studies), a study TOML \
+         file naming two specs (e.g. optimizer/specs/case1-study.toml), or --modes FILE (a modal \
+         model of an external FE tool: .toml, .frd or .vtu)"
+    );
+}
+
+#[test]
+fn control_compare_with_a_control_report_names_it_and_what_compare_expects() {
+    let dir = scratch("compare");
+    let control = dir.join("control.json");
+    std::fs::write(&control, r#"{"channels": {}, "mimo_stable": true}"#).unwrap();
+    std::fs::copy(fixture(), dir.join("design-point.json")).unwrap();
+    let spec = format!("{}/specs/case1-proposed.toml", env!("CARGO_MANIFEST_DIR"));
+    let out_dir = dir.join("out");
+    let args = ["control", "--spec", &spec, "--out", s(&out_dir)];
+    let out = optimizer(&[&args[..], &["--compare", s(&control)]].concat());
+    assert!(!out.status.success());
+    assert_eq!(
+        stderr(&out).trim(),
+        format!(
+            "error: --compare expects the design point (design-point.json) of the design to \
+             overlay: {} is a control report (control.json), not a design point; pass {}",
+            control.display(),
+            dir.join("design-point.json").display()
+        )
+    );
+    // Refused before any work: nothing was written.
+    assert!(!out_dir.exists());
+}
+
+#[test]
+fn validate_fmu_help_says_what_it_checks_and_what_it_takes() {
+    let out = optimizer(&["validate-fmu", "--help"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let help = stdout(&out);
+    for needle in [
+        "Check an FMU",
+        "Every FMI 2.0 Co-Simulation FMU gets the general checks",
+        "A stage FMU (written by `export-fmu`",
+        "any other FMU a short run",
+        "The FMU to check (.fmu)",
+        "--mimo-max-sensitivity",
+        "--json",
+    ] {
+        assert!(help.contains(needle), "{needle:?} not in:\n{help}");
     }
 }

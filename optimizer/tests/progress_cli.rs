@@ -5,17 +5,14 @@
 //! only proven by running it.
 
 mod common;
-use common::lines;
+use common::{lines, optimizer_command, wait_for_first_line};
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("progress-{name}"));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    common::scratch("progress", name)
 }
 
 #[test]
@@ -25,7 +22,7 @@ fn optimize_with_stderr_in_a_file_logs_its_evaluations() {
     // case 2 on a coarse mesh, in the scratch folder (a budget stop writes the best design next
     // to the spec).
     let spec = common::coarse_case2_spec(&dir, 500.0, 400.0, 100.0);
-    let status = Command::new(env!("CARGO_BIN_EXE_optimizer"))
+    let status = optimizer_command()
         .args(["optimize", "--spec"])
         .arg(&spec)
         .args(["--max-evaluations", "3", "--no-coarse-start"])
@@ -55,7 +52,7 @@ fn sweep_logs_each_point_and_sigint_names_what_is_stored_and_the_resume_command(
     let spec = common::coarse_case2_spec(&dir, 500.0, 400.0, 100.0);
     let out = dir.join("out");
     let log = dir.join("sweep.log");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_optimizer"))
+    let mut child = optimizer_command()
         .args(["sweep", "--spec"])
         .arg(&spec)
         .arg("--out")
@@ -66,16 +63,7 @@ fn sweep_logs_each_point_and_sigint_names_what_is_stored_and_the_resume_command(
         .unwrap();
     let results = out.join("sweep.jsonl");
     let start = Instant::now();
-    while lines(&results).is_empty() {
-        assert!(
-            start.elapsed() < Duration::from_secs(300),
-            "no point in 300 s"
-        );
-        if let Some(status) = child.try_wait().unwrap() {
-            panic!("the sweep exited early ({status})");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    wait_for_first_line(&mut child, &results, Duration::from_secs(300));
     // The point's line follows its record; give it a moment to reach the log.
     let logged = |what: &str| std::fs::read_to_string(&log).unwrap().contains(what);
     while !logged("1/2 points") {

@@ -4,15 +4,11 @@
 //! the mass does not increase as omega_high falls.
 
 mod common;
-use common::lines;
+use common::{lines, optimizer_command as optimizer, wait_for_first_line};
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
-
-fn optimizer() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_optimizer"))
-}
+use std::process::Stdio;
+use std::time::Duration;
 
 /// case2-proposed on a coarse mesh, swept 500 -> 300 Hz in 100 Hz steps.
 fn fixture(dir: &Path) -> PathBuf {
@@ -49,17 +45,7 @@ fn sigkill_mid_sweep_then_resume_loses_and_duplicates_nothing() {
         .spawn()
         .unwrap();
     // Kill (SIGKILL) as soon as the first point is stored.
-    let start = Instant::now();
-    while lines(&results).is_empty() {
-        assert!(
-            start.elapsed() < Duration::from_secs(300),
-            "no point in 300 s"
-        );
-        if let Some(status) = child.try_wait().unwrap() {
-            panic!("the sweep exited early ({status})");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    wait_for_first_line(&mut child, &results, Duration::from_secs(300));
     child.kill().unwrap();
     child.wait().unwrap();
     let before_resume = lines(&results);

@@ -2,6 +2,8 @@
 //! truncated line, resume after a crash with no lost or duplicated point, warm starts, refusing to
 //! overwrite, shards + merge = one run, CSV and pictures.
 
+mod common;
+
 use anyhow::{bail, Result};
 use optimizer::sweep::plan::{RangeOverride, Shard};
 use optimizer::sweep::store::{read_records, SweepRecord, CSV_FILE, RESULTS_FILE};
@@ -485,10 +487,7 @@ fn range_flags_override_the_spec_and_bad_ranges_are_named() {
 
 /// A fresh empty directory under the target dir (kept for inspection after a failure).
 fn tempfile_dir(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("sweep-store-{name}"));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    common::scratch("sweep-store", name)
 }
 
 #[test]
