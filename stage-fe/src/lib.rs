@@ -66,6 +66,7 @@ pub use vtk::write_vtu;
 #[doc(hidden)]
 pub use eigen::pencils;
 
+mod added_layer;
 mod assembly;
 mod eigen;
 mod geometry;

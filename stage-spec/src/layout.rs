@@ -9,6 +9,7 @@
 //! one pipeline.
 
 pub use crate::affine::{Affine, ExprError};
+pub use crate::ground_structure::GroundStructureSpec;
 
 use crate::spec::{Material, Spec, THETA_NAMES};
 use anyhow::{bail, Context, Result};
@@ -52,6 +53,10 @@ pub struct LayoutSpec {
     /// Block materials by name; a block without `material` is of the spec's `[material]`.
     #[serde(default)]
     pub materials: BTreeMap<String, Material>,
+    /// Candidate ribs on a grid, each line its own height and width variable (generated into
+    /// `variables` and `ribs` before compiling; see [`LayoutSpec::expanded`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ground_structure: Option<GroundStructureSpec>,
 }
 
 /// `[geometry.layout.plate]`.
@@ -182,6 +187,9 @@ impl LayoutSpec {
     /// Compiles the expressions over the variables and checks the description (see
     /// [`Layout::check_description`]); `material` is the spec's plate and rib material.
     pub fn compile(&self, material: &Material) -> Result<Layout> {
+        if self.ground_structure.is_some() {
+            return self.expanded()?.compile(material);
+        }
         let names: Vec<String> = self.variables.keys().cloned().collect();
         for (name, v) in &self.variables {
             check_variable(name, v)?;
@@ -257,6 +265,26 @@ impl LayoutSpec {
             .check(&layout.initial_mm)
             .context("geometry.layout.variables (the initial design)")?;
         Ok(layout)
+    }
+
+    /// The layout with its ground structure generated into plain variables and ribs (itself
+    /// when it has none): what [`LayoutSpec::compile`] compiles, and a spec a user can edit
+    /// line by line.
+    pub fn expanded(&self) -> Result<LayoutSpec> {
+        let Some(ground) = &self.ground_structure else {
+            return Ok(self.clone());
+        };
+        for (name, v) in &self.variables {
+            check_variable(name, v)?;
+        }
+        let names: Vec<String> = self.variables.keys().cloned().collect();
+        let bounds: Vec<[f64; 2]> = self.variables.values().map(|v| v.bounds).collect();
+        let mut half_mm = [0.0; 2];
+        for (a, d) in self.plate.size_mm.iter().enumerate() {
+            let side = d.compile(&names, &format!("geometry.layout.plate.size_mm[{a}]"))?;
+            half_mm[a] = 0.5 * side.range_mm(&bounds)[0];
+        }
+        ground.generate(self, half_mm)
     }
 
     fn compile_block(
@@ -347,6 +375,10 @@ fn parse_constraint(text: &str, names: &[String]) -> Result<LinearConstraint> {
 
 /// Tolerance of the bound and constraint checks, mm.
 const CHECK_TOL_MM: f64 = 1e-9;
+
+/// A rib whose height is at most this (mm) is absent from the instantiated solid: no elements,
+/// no feature lines (a ground structure's candidate line at its lower bound 0).
+pub const VANISHED_RIB_MM: f64 = 1e-9;
 
 impl Layout {
     /// The paper's `grid` family: a square plate, a perimeter rib of width w_e, inner ribs of width
@@ -514,7 +546,16 @@ impl Layout {
         };
         for (i, r) in self.ribs.iter().enumerate() {
             positive(&r.width, format!("ribs[{i}].width_mm"))?;
-            positive(&r.height, format!("ribs[{i}].height_mm"))?;
+            // A rib may vanish (height 0 at a bound: absent from the solid), never go negative.
+            let [lo, _] = r.height.range_mm(b);
+            if lo < -VANISHED_RIB_MM {
+                bail!(
+                    "{key}.ribs[{i}].height_mm = {} can reach {lo} mm inside the bounds; it must \
+                     stay >= 0 (0: the rib is absent){}",
+                    r.height.display(&self.names),
+                    hint(&r.height)
+                );
+            }
             let across = usize::from(r.plane == RibPlane::Y);
             for (k, side) in [(-0.5, "low"), (0.5, "high")] {
                 on_plate(
@@ -544,6 +585,33 @@ impl Layout {
             }
         }
         Ok(())
+    }
+
+    /// Is rib `rib` absent at `values_mm` (its height at most [`VANISHED_RIB_MM`])?
+    pub fn rib_is_absent(&self, rib: usize, values_mm: &[f64]) -> bool {
+        self.ribs[rib].height.eval_mm(values_mm) <= VANISHED_RIB_MM
+    }
+
+    /// The footprint [[x0, x1], [y0, y1]] (metres, whole-stage coordinates) rib `rib` has under
+    /// the plate at `values_mm`, clipped to the plate: where it would grow from when its height
+    /// leaves 0 (`stage_fe::ModalAnalysis::added_layer_rates`).
+    pub fn rib_footprint_m(&self, rib: usize, values_mm: &[f64]) -> [[f64; 2]; 2] {
+        let r = &self.ribs[rib];
+        let v = values_mm;
+        let half: [f64; 2] = std::array::from_fn(|a| 0.5 * self.plate[a].eval_m(v));
+        let across = r.plane.across_axis();
+        let (c, w) = (r.centre.eval_m(v), r.width.eval_m(v));
+        let along = match &r.extent {
+            None => [-half[1 - across], half[1 - across]],
+            Some([s, e]) => [s.eval_m(v), e.eval_m(v)],
+        };
+        let mut out = [[0.0; 2]; 2];
+        out[across] = [c - 0.5 * w, c + 0.5 * w];
+        out[1 - across] = along;
+        for a in 0..2 {
+            out[a] = [out[a][0].max(-half[a]), out[a][1].min(half[a])];
+        }
+        out
     }
 
     /// The blocks' boxes at `values_mm` as (min, max) corners in metres, refused where two share

@@ -43,6 +43,7 @@ pub use settings::*;
 pub use spec::*;
 
 mod affine;
+mod ground_structure;
 pub mod layout;
 mod material_check;
 mod settings;

@@ -1,14 +1,15 @@
 //! The FE side of the general stage description: a compiled [`Layout`] (schema and compiler in
 //! `stage_spec::layout`) instantiated into the [`StageGeometry`] the one mesher meshes.
 
-pub use stage_spec::layout::{Affine, Layout, MAX_BLOCKS, MAX_RIBS};
+pub use stage_spec::layout::{Affine, Layout, MAX_BLOCKS, MAX_RIBS, VANISHED_RIB_MM};
 
 use crate::geometry::{Block, Rib, StageGeometry};
 use anyhow::Result;
 
 /// A compiled layout turned into the solid of one design.
 pub trait LayoutInstance {
-    /// The stage at `values_mm` (checked against bounds and constraints).
+    /// The stage at `values_mm` (checked against bounds and constraints); a rib whose height is
+    /// 0 (at most [`VANISHED_RIB_MM`]) is left out.
     fn instantiate(&self, values_mm: &[f64]) -> Result<StageGeometry>;
 }
 
@@ -16,10 +17,14 @@ impl LayoutInstance for Layout {
     fn instantiate(&self, values_mm: &[f64]) -> Result<StageGeometry> {
         self.check(values_mm)?;
         let v = values_mm;
+        // A rib at height 0 is absent: no elements and no feature lines, so the mesh is the one of
+        // the layout without it.
         let ribs = self
             .ribs
             .iter()
-            .map(|r| Rib {
+            .enumerate()
+            .filter(|&(i, _)| !self.rib_is_absent(i, v))
+            .map(|(_, r)| Rib {
                 plane: r.plane,
                 centre_m: r.centre.eval_m(v),
                 width_m: r.width.eval_m(v),

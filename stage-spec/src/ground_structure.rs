@@ -1,0 +1,199 @@
+//! The rib ground structure (`[geometry.layout.ground_structure]`): candidate rib lines on a
+//! grid under the plate, each line (or mirror pair of lines) with its own height and width
+//! variable. A candidate whose height reaches 0 is absent from the solid, so an optimizer over
+//! the heights chooses which ribs exist.
+//!
+//! The generator only writes variables and ribs into the layout (before it is compiled): the
+//! generated layout passes exactly the checks of a hand-written one.
+
+use crate::layout::{Along, Dim, LayoutSpec, RibSpec, VariableSpec, MAX_RIBS};
+use anyhow::{bail, Result};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// `[geometry.layout.ground_structure]`.
+///
+/// Candidate ribs along y stand at x = 0, +-pitch_mm[0], +-2 pitch_mm[0], ...; candidate ribs
+/// along x at y = 0, +-pitch_mm[1], ...; only centres at least `margin_mm` inside the plate's
+/// edges (the perimeter rib is the user's). Every candidate runs edge to edge. Variables, per
+/// line (`mirror = false`) or per mirror pair (`mirror = true`, the default):
+/// `gx<c>_h`, `gx<c>_w` (height and width of the rib along y at x = +-c mm) and `gy<c>_h`,
+/// `gy<c>_w` (the rib along x at y = +-c mm); `c` is written without sign, a decimal point as
+/// `p` (`gx17p5_h`); without mirroring a negative position gets an `m` (`gxm20_h` at x = -20).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GroundStructureSpec {
+    /// Spacing of the candidate lines [along x, along y], mm.
+    pub pitch_mm: [f64; 2],
+    /// Least distance of a candidate's centre plane from the plate's edges, mm.
+    pub margin_mm: f64,
+    /// Every candidate's height variable: initial value and bounds (lower bound 0: it may vanish).
+    pub height_mm: VariableSpec,
+    /// Every candidate's width variable.
+    pub width_mm: VariableSpec,
+    /// One height and one width variable per mirror pair x <-> -x, y <-> -y (the instance stays
+    /// doubly symmetric, so the quarter model applies).
+    #[serde(default = "mirror_default")]
+    pub mirror: bool,
+}
+
+fn mirror_default() -> bool {
+    true
+}
+
+const KEY: &str = "geometry.layout.ground_structure";
+
+/// A candidate line: which way it runs, its centre, the name stem of its variables.
+struct Candidate {
+    along: Along,
+    centre_mm: f64,
+    stem: String,
+}
+
+impl GroundStructureSpec {
+    /// `layout` with the ground structure's variables and ribs added (its own ribs first, then
+    /// the candidates along y by x, then along x by y); the smallest plate side over the bounds
+    /// places the candidates.
+    pub(crate) fn generate(
+        &self,
+        layout: &LayoutSpec,
+        smallest_half_mm: [f64; 2],
+    ) -> Result<LayoutSpec> {
+        self.validate()?;
+        let candidates = self.candidates(smallest_half_mm)?;
+        let mut out = layout.clone();
+        out.ground_structure = None;
+        let total = out.ribs.len() + candidates.len();
+        if total > MAX_RIBS {
+            bail!(
+                "{KEY}: {} candidate ribs and the {} written ones make {total}, above the limit \
+                 of {MAX_RIBS} ribs; raise pitch_mm or margin_mm",
+                candidates.len(),
+                layout.ribs.len()
+            );
+        }
+        let mut generated = BTreeMap::new();
+        for c in &candidates {
+            for (suffix, v) in [("_h", &self.height_mm), ("_w", &self.width_mm)] {
+                let name = format!("{}{suffix}", c.stem);
+                if layout.variables.contains_key(&name) {
+                    bail!(
+                        "{KEY}: the generated variable {name} is also in \
+                         [geometry.layout.variables]; rename yours (the ground structure names \
+                         its variables gx<position>_h/_w and gy<position>_h/_w)"
+                    );
+                }
+                generated.insert(name, v.clone());
+            }
+            out.ribs.push(RibSpec {
+                along: c.along,
+                centre_mm: Dim::Number(c.centre_mm),
+                width_mm: Dim::Expr(format!("{}_w", c.stem)),
+                height_mm: Dim::Expr(format!("{}_h", c.stem)),
+                extent_mm: None,
+            });
+        }
+        out.variables.extend(generated);
+        Ok(out)
+    }
+
+    fn validate(&self) -> Result<()> {
+        for (a, &p) in self.pitch_mm.iter().enumerate() {
+            if !(p.is_finite() && p > 0.0) {
+                bail!("{KEY}.pitch_mm[{a}] = {p} must be a positive number of mm");
+            }
+        }
+        let m = self.margin_mm;
+        if !(m.is_finite() && m >= 0.0) {
+            bail!("{KEY}.margin_mm = {m} must be >= 0 mm");
+        }
+        for (what, v) in [("height_mm", &self.height_mm), ("width_mm", &self.width_mm)] {
+            let [lo, hi] = v.bounds;
+            if !(lo.is_finite() && hi.is_finite() && v.value.is_finite()) || lo > hi {
+                bail!(
+                    "{KEY}.{what}: value {} and bounds [{lo}, {hi}] must be finite, lower <= upper",
+                    v.value
+                );
+            }
+            if v.value < lo || v.value > hi {
+                bail!(
+                    "{KEY}.{what}.value = {} is outside its bounds [{lo}, {hi}]",
+                    v.value
+                );
+            }
+        }
+        let [h_lo, _] = self.height_mm.bounds;
+        if h_lo < 0.0 {
+            bail!(
+                "{KEY}.height_mm.bounds = [{h_lo}, ..]: a rib height cannot go below 0 (0: the \
+                 candidate is absent)"
+            );
+        }
+        let [w_lo, w_hi] = self.width_mm.bounds;
+        if w_lo <= 0.0 {
+            bail!("{KEY}.width_mm.bounds = [{w_lo}, ..]: a rib width must stay > 0 (a wall of at least 1 mm is the usual manufacturing bound)");
+        }
+        if 0.5 * w_hi > m {
+            bail!(
+                "{KEY}.margin_mm = {m} is less than half the widest candidate (width_mm.bounds \
+                 upper {w_hi} mm): an outer candidate's face would leave the plate; raise \
+                 margin_mm to at least {} or lower the width bound",
+                0.5 * w_hi
+            );
+        }
+        Ok(())
+    }
+
+    /// The candidate lines inside the margin of a plate of half sides `half_mm`.
+    fn candidates(&self, half_mm: [f64; 2]) -> Result<Vec<Candidate>> {
+        let mut out = Vec::new();
+        for (axis, along, prefix) in [(0, Along::Y, "gx"), (1, Along::X, "gy")] {
+            let reach = half_mm[axis] - self.margin_mm;
+            if reach < 0.0 {
+                bail!(
+                    "{KEY}.margin_mm = {} is more than half the plate's side along {} ({} mm): \
+                     no candidate fits",
+                    self.margin_mm,
+                    ["x", "y"][axis],
+                    half_mm[axis]
+                );
+            }
+            let pitch = self.pitch_mm[axis];
+            let n = (reach / pitch + 1e-9).floor() as i64;
+            for k in -n..=n {
+                let centre_mm = k as f64 * pitch;
+                let tag = position_tag(centre_mm.abs());
+                let stem = if self.mirror || k >= 0 {
+                    format!("{prefix}{tag}")
+                } else {
+                    format!("{prefix}m{tag}")
+                };
+                out.push(Candidate {
+                    along,
+                    centre_mm,
+                    stem,
+                });
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// A position in mm as a name part: `20`, `17p5`.
+fn position_tag(mm: f64) -> String {
+    let text = format!("{}", (mm * 1e6).round() / 1e6);
+    text.replace('.', "p")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn positions_become_name_parts() {
+        assert_eq!(position_tag(20.0), "20");
+        assert_eq!(position_tag(17.5), "17p5");
+        assert_eq!(position_tag(0.0), "0");
+        assert_eq!(position_tag(3.0 * 0.1 * 100.0), "30");
+    }
+}
