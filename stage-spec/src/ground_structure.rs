@@ -188,6 +188,58 @@ fn position_tag(mm: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::layout::Layout;
+    use crate::Material;
+
+    fn structure() -> Material {
+        Material {
+            name: "al".into(),
+            e_pa: 68.9e9,
+            nu: 0.33,
+            rho_kg_m3: 2700.0,
+        }
+    }
+
+    /// The case-1 plate with t_b, the perimeter rib (w_e, h_e) and a ground structure.
+    fn case1(ground: &str) -> String {
+        format!(
+            r#"
+            plate = {{ size_mm = [300, 300], thickness_mm = "t_b" }}
+            [variables]
+            t_b = {{ value = 2, bounds = [1, 12] }}
+            w_e = {{ value = 2, bounds = [1, 10] }}
+            h_e = {{ value = 15, bounds = [1, 60] }}
+            [[ribs]]
+            along = "y"
+            centre_mm = "-(150 - 0.5*w_e)"
+            width_mm = "w_e"
+            height_mm = "h_e"
+            [[ribs]]
+            along = "y"
+            centre_mm = "150 - 0.5*w_e"
+            width_mm = "w_e"
+            height_mm = "h_e"
+            [ground_structure]
+            {ground}
+            "#
+        )
+    }
+
+    const GROUND: &str = r#"
+        pitch_mm = [15, 15]
+        margin_mm = 15
+        height_mm = { value = 8, bounds = [0, 40] }
+        width_mm = { value = 3, bounds = [1, 10] }
+    "#;
+
+    fn compile(text: &str) -> Result<Layout> {
+        let spec: LayoutSpec = toml::from_str(text)?;
+        spec.compile(&structure())
+    }
+
+    fn error(text: &str) -> String {
+        format!("{:#}", compile(text).unwrap_err())
+    }
 
     #[test]
     fn positions_become_name_parts() {
@@ -195,5 +247,92 @@ mod tests {
         assert_eq!(position_tag(17.5), "17p5");
         assert_eq!(position_tag(0.0), "0");
         assert_eq!(position_tag(3.0 * 0.1 * 100.0), "30");
+    }
+
+    #[test]
+    fn mirror_pairs_share_one_height_and_one_width() {
+        let l = compile(&case1(GROUND)).unwrap();
+        // Centres 0, +-15, ..., +-135 (150 - 15) both ways: 10 pairs each way, 2 variables each.
+        assert_eq!(l.names.len(), 3 + 2 * 2 * 10);
+        for stem in ["gx0", "gx15", "gx135", "gy0", "gy75", "gy135"] {
+            for suffix in ["_h", "_w"] {
+                assert!(l.names.contains(&format!("{stem}{suffix}")), "{stem}");
+            }
+        }
+        assert!(!l.names.iter().any(|n| n.starts_with("gx150")));
+        // The two perimeter ribs, then 19 candidates along y and 19 along x.
+        assert_eq!(l.ribs.len(), 2 + 2 * 19);
+        let gx15_h = l.names.iter().position(|n| n == "gx15_h").unwrap();
+        let at = |c: f64| {
+            l.ribs
+                .iter()
+                .find(|r| r.plane == crate::layout::RibPlane::X && r.centre.constant_mm == c)
+                .unwrap()
+        };
+        // x = -15 and x = +15 are one pair: the same height variable.
+        assert_eq!(at(-15.0).height.terms, vec![(gx15_h, 1.0)]);
+        assert_eq!(at(15.0).height.terms, vec![(gx15_h, 1.0)]);
+        assert_eq!(l.initial_mm[gx15_h], 8.0);
+        assert_eq!(l.bounds_mm[gx15_h], [0.0, 40.0]);
+    }
+
+    #[test]
+    fn without_mirroring_every_line_has_its_own_variables() {
+        let l = compile(&case1(&format!("{GROUND}\nmirror = false"))).unwrap();
+        assert_eq!(l.names.len(), 3 + 2 * 2 * 19);
+        assert!(l.names.contains(&"gxm15_h".to_string()));
+        assert!(l.names.contains(&"gy135_w".to_string()));
+        assert!(l.names.contains(&"gym135_w".to_string()));
+    }
+
+    #[test]
+    fn the_expanded_layout_is_the_hand_written_one() {
+        let spec: LayoutSpec = toml::from_str(&case1(GROUND)).unwrap();
+        let expanded = spec.expanded().unwrap();
+        assert!(expanded.ground_structure.is_none());
+        // Written out and read back, it compiles to the same layout.
+        let text = toml::to_string(&expanded).unwrap();
+        let again: LayoutSpec = toml::from_str(&text).unwrap();
+        assert_eq!(
+            again.compile(&structure()).unwrap(),
+            spec.compile(&structure()).unwrap()
+        );
+    }
+
+    #[test]
+    fn bad_ground_structures_are_refused_with_what_to_change() {
+        let clash = case1(GROUND).replace(
+            "[[ribs]]",
+            "[[ribs]]",
+        ).replace("h_e = {", "gx30_h = { value = 1, bounds = [0, 2] }\n h_e = {");
+        let err = error(&clash);
+        assert!(err.contains("gx30_h") && err.contains("rename"), "{err}");
+        let err = error(&case1(&GROUND.replace("[15, 15]", "[0, 15]")));
+        assert!(err.contains("pitch_mm[0] = 0"), "{err}");
+        let err = error(&case1(&GROUND.replace("margin_mm = 15", "margin_mm = 4")));
+        assert!(err.contains("margin_mm = 4") && err.contains("at least 5"), "{err}");
+        let err = error(&case1(&GROUND.replace("margin_mm = 15", "margin_mm = 151")));
+        assert!(err.contains("no candidate fits"), "{err}");
+        let err = error(&case1(&GROUND.replace("bounds = [0, 40]", "bounds = [-1, 40]")));
+        assert!(err.contains("below 0"), "{err}");
+        let err = error(&case1(&GROUND.replace("bounds = [1, 10]", "bounds = [0, 10]")));
+        assert!(err.contains("width must stay > 0"), "{err}");
+        let err = error(&case1(&GROUND.replace("[15, 15]", "[1, 1]")));
+        assert!(err.contains("above the limit of 300 ribs"), "{err}");
+    }
+
+    #[test]
+    fn a_written_rib_may_reach_height_zero_but_not_below() {
+        let rib = "[[ribs]]\nalong = \"x\"\ncentre_mm = 0\nwidth_mm = 2\nheight_mm = \"h_e - 1\"\n";
+        let text = case1(GROUND).replace("[ground_structure]", &format!("{rib}[ground_structure]"));
+        assert!(compile(&text).is_ok());
+        let text = text.replace("\"h_e - 1\"", "\"h_e - 2\"");
+        let err = error(&text);
+        assert!(
+            err.contains("ribs[2].height_mm = -2 + h_e")
+                && err.contains("-1 mm")
+                && err.contains("variables.h_e.bounds"),
+            "{err}"
+        );
     }
 }

@@ -131,3 +131,94 @@ fn the_solid_boxes_are_disjoint_and_carry_the_mass() {
         .iter()
         .all(|b| (0..3).all(|k| b.max_mm[k] > b.min_mm[k])));
 }
+
+/// `BASE` with a third rib along x at y = 40 mm of height `height` (a variable `g` in [0, 5]).
+fn with_candidate(height: &str) -> String {
+    BASE.replace(
+        "    [[blocks]]",
+        &format!(
+            "    [[ribs]]\n    along = \"x\"\n    centre_mm = 40\n    width_mm = 3\n    height_mm = \"{height}\"\n    [[blocks]]"
+        ),
+    )
+    .replace(
+        "    [variables]\n",
+        "    [variables]\n    g = { value = 0, bounds = [0, 5] }\n",
+    )
+}
+
+#[test]
+fn a_rib_at_height_zero_is_absent_from_the_solid_and_the_mesh() {
+    use crate::mesh::MeshTopology;
+    let without = layout(BASE).unwrap();
+    let plain = without.instantiate(&without.initial_mm).unwrap();
+    let with = layout(&with_candidate("g")).unwrap();
+    // g first by name: g, h, s, t, w.
+    assert_eq!(with.names[0], "g");
+    let mut values = with.initial_mm.clone();
+    let absent = with.instantiate(&values).unwrap();
+    assert!(with.rib_is_absent(2, &values));
+    assert_eq!(absent, plain);
+    let spec = stage_spec::MeshSpec::default();
+    let mesh = |g: &crate::geometry::StageGeometry| MeshTopology::new(g, &spec).mesh(g).unwrap();
+    let (a, b) = (mesh(&absent), mesh(&plain));
+    assert_eq!(a.nodes_m, b.nodes_m);
+    assert_eq!(a.elements, b.elements);
+    assert_eq!(absent.solid_boxes(), plain.solid_boxes());
+    assert_eq!(absent.mass_properties(), plain.mass_properties());
+    // Just above 0 it is there: 3 x 400 mm of footprint at 1 um.
+    values[0] = 1e-3;
+    let present = with.instantiate(&values).unwrap();
+    assert_eq!(present.ribs.len(), 3);
+    let dm = present.mass_properties().mass_kg - plain.mass_properties().mass_kg;
+    // Less the crossing with rib 0 (3 x 3 mm).
+    let hand = 2700.0 * (400.0 * 3.0 - 3.0 * 3.0) * 1e-3 * 1e-9;
+    assert!((dm - hand).abs() < 1e-9 * hand, "{dm} vs {hand}");
+    let footprint = with.rib_footprint_m(2, &values);
+    let expected = [[-0.2, 0.2], [0.0385, 0.0415]];
+    assert!(
+        (0..2).all(|a| (0..2).all(|k| (footprint[a][k] - expected[a][k]).abs() < 1e-15)),
+        "{footprint:?}"
+    );
+}
+
+#[test]
+fn a_ground_structure_links_mirror_images_so_the_instance_is_doubly_symmetric() {
+    let spec: LayoutSpec = toml::from_str(
+        r#"
+        plate = { size_mm = [300, 200], thickness_mm = 2 }
+        [ground_structure]
+        pitch_mm = [20, 25]
+        margin_mm = 10
+        height_mm = { value = 8, bounds = [0, 40] }
+        width_mm = { value = 3, bounds = [1, 10] }
+        "#,
+    )
+    .unwrap();
+    let l = spec.compile(&structure()).unwrap();
+    // x = 0, +-20, ..., +-140: 8 pairs; y = 0, +-25, ..., +-75: 4 pairs.
+    assert_eq!(l.names.len(), 2 * (8 + 4));
+    // Every pair its own height and width, some absent.
+    let values: Vec<f64> = l
+        .names
+        .iter()
+        .enumerate()
+        .map(|(i, n)| match (n.ends_with("_h"), i % 3) {
+            (true, 0) => 0.0,
+            (true, _) => 4.0 + i as f64,
+            (false, _) => 1.0 + 0.25 * i as f64,
+        })
+        .collect();
+    let g = l.instantiate(&values).unwrap();
+    assert!(g.ribs.len() < l.ribs.len());
+    assert!(g.is_mirror_symmetric(0) && g.is_mirror_symmetric(1));
+    let topology = crate::mesh::MeshTopology::new(&g, &stage_spec::MeshSpec::default());
+    assert_eq!(topology.mirrors(), [true, true]);
+    // Unlinked, one line's own height breaks the symmetry about its mirror plane only.
+    let mut unlinked = spec.clone();
+    unlinked.ground_structure.as_mut().unwrap().mirror = false;
+    let l = unlinked.compile(&structure()).unwrap();
+    let mut values = l.initial_mm.clone();
+    values[l.names.iter().position(|n| n == "gxm40_h").unwrap()] = 12.0;
+    let g = l.instantiate(&values).unwrap();
+    assert!(!g.is_mirror_symmetric(0) && g.is_mirror_symmetric(1));
+}
