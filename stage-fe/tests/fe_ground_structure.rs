@@ -12,7 +12,8 @@ fn shipped(name: &str) -> Spec {
     .unwrap()
 }
 
-/// The design with every candidate height different (`spread`) or all at the spec's value.
+/// The design with every candidate height different (`spread`: the spec's value + 0.25 (k -
+/// 10.5) mm for the k-th of the 20 pairs, nearly the same solid) or all at the spec's value.
 fn design(layout: &Layout, spread: bool) -> Vec<f64> {
     let mut k = 0.0;
     layout
@@ -22,7 +23,7 @@ fn design(layout: &Layout, spread: bool) -> Vec<f64> {
         .map(|(name, &v)| {
             if spread && name.starts_with('g') && name.ends_with("_h") {
                 k += 1.0;
-                5.0 + 1.5 * k
+                v + 0.25 * (k - 10.5)
             } else {
                 v
             }
@@ -49,7 +50,7 @@ fn the_case1_ground_structure_has_forty_candidate_variables_and_a_quarter_model(
 }
 
 /// One analysis each of the case-1 ground structure with all candidate heights equal and all
-/// different (5 + 1.5 k mm, k = 1..20): DOFs and time (a measurement, not a check: run with
+/// different (spread by +-2.4 mm about it): DOFs and time (a measurement, not a check: run with
 /// `--ignored --nocapture`).
 #[test]
 #[ignore]

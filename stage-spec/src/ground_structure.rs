@@ -35,6 +35,10 @@ pub struct GroundStructureSpec {
     /// doubly symmetric, so the quarter model applies).
     #[serde(default = "mirror_default")]
     pub mirror: bool,
+    /// Initial values of single generated variables by name (`gx30_h = 0`), overriding
+    /// `height_mm.value` / `width_mm.value`: a design (an optimum) written back into the spec.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub values: BTreeMap<String, f64>,
 }
 
 fn mirror_default() -> bool {
@@ -83,7 +87,11 @@ impl GroundStructureSpec {
                          its variables gx<position>_h/_w and gy<position>_h/_w)"
                     );
                 }
-                generated.insert(name, v.clone());
+                let mut v = v.clone();
+                if let Some(&value) = self.values.get(&name) {
+                    v.value = value;
+                }
+                generated.insert(name, v);
             }
             out.ribs.push(RibSpec {
                 along: c.along,
@@ -92,6 +100,12 @@ impl GroundStructureSpec {
                 height_mm: Dim::Expr(format!("{}_h", c.stem)),
                 extent_mm: None,
             });
+        }
+        if let Some(unknown) = self.values.keys().find(|n| !generated.contains_key(*n)) {
+            bail!(
+                "{KEY}.values.{unknown} is not a generated variable (these are: {})",
+                generated.keys().cloned().collect::<Vec<_>>().join(", ")
+            );
         }
         out.variables.extend(generated);
         Ok(out)
@@ -286,6 +300,27 @@ mod tests {
     }
 
     #[test]
+    fn single_initial_values_can_be_written_by_name() {
+        let text = case1(&format!("{GROUND}\nvalues = {{ gx30_h = 0, gy0_w = 2.5 }}"));
+        let l = compile(&text).unwrap();
+        let value = |n: &str| l.initial_mm[l.names.iter().position(|m| m == n).unwrap()];
+        assert_eq!(
+            (value("gx30_h"), value("gy0_w"), value("gx45_h")),
+            (0.0, 2.5, 8.0)
+        );
+        let err = error(&text.replace("gx30_h = 0", "gx31_h = 0"));
+        assert!(
+            err.contains("values.gx31_h is not a generated variable"),
+            "{err}"
+        );
+        let err = error(&text.replace("gx30_h = 0", "gx30_h = 50"));
+        assert!(
+            err.contains("gx30_h = 50") && err.contains("bounds"),
+            "{err}"
+        );
+    }
+
+    #[test]
     fn the_expanded_layout_is_the_hand_written_one() {
         let spec: LayoutSpec = toml::from_str(&case1(GROUND)).unwrap();
         let expanded = spec.expanded().unwrap();
@@ -302,20 +337,27 @@ mod tests {
     #[test]
     fn bad_ground_structures_are_refused_with_what_to_change() {
         let clash = case1(GROUND).replace(
-            "[[ribs]]",
-            "[[ribs]]",
-        ).replace("h_e = {", "gx30_h = { value = 1, bounds = [0, 2] }\n h_e = {");
+            "h_e = {",
+            "gx30_h = { value = 1, bounds = [0, 2] }\n h_e = {",
+        );
         let err = error(&clash);
         assert!(err.contains("gx30_h") && err.contains("rename"), "{err}");
         let err = error(&case1(&GROUND.replace("[15, 15]", "[0, 15]")));
         assert!(err.contains("pitch_mm[0] = 0"), "{err}");
         let err = error(&case1(&GROUND.replace("margin_mm = 15", "margin_mm = 4")));
-        assert!(err.contains("margin_mm = 4") && err.contains("at least 5"), "{err}");
+        assert!(
+            err.contains("margin_mm = 4") && err.contains("at least 5"),
+            "{err}"
+        );
         let err = error(&case1(&GROUND.replace("margin_mm = 15", "margin_mm = 151")));
         assert!(err.contains("no candidate fits"), "{err}");
-        let err = error(&case1(&GROUND.replace("bounds = [0, 40]", "bounds = [-1, 40]")));
+        let err = error(&case1(
+            &GROUND.replace("bounds = [0, 40]", "bounds = [-1, 40]"),
+        ));
         assert!(err.contains("below 0"), "{err}");
-        let err = error(&case1(&GROUND.replace("bounds = [1, 10]", "bounds = [0, 10]")));
+        let err = error(&case1(
+            &GROUND.replace("bounds = [1, 10]", "bounds = [0, 10]"),
+        ));
         assert!(err.contains("width must stay > 0"), "{err}");
         let err = error(&case1(&GROUND.replace("[15, 15]", "[1, 1]")));
         assert!(err.contains("above the limit of 300 ribs"), "{err}");
