@@ -55,6 +55,20 @@ impl ModalAnalysis {
         footprint_m: [[f64; 2]; 2],
         material: &Material,
     ) -> Vec<(f64, f64)> {
+        self.added_layer_rates_at(flexible, footprint_m, None, material)
+    }
+
+    /// [`ModalAnalysis::added_layer_rates`] for a layer under the exposed bottom faces at
+    /// z = `z_m` (`None`: the plate bottom), e.g. a rib's bottom face: the one-sided derivative
+    /// of making a rib deeper than the ribs whose bottom z line it shares (a line shared by
+    /// equal heights splits when one of them grows, a topology change like a rib appearing).
+    pub fn added_layer_rates_at(
+        &self,
+        flexible: &[usize],
+        footprint_m: [[f64; 2]; 2],
+        z_m: Option<f64>,
+        material: &Material,
+    ) -> Vec<(f64, f64)> {
         let cut = self.model.mirrors();
         let mut region = footprint_m;
         for a in 0..2 {
@@ -62,7 +76,7 @@ impl ModalAnalysis {
                 region[a][0] = region[a][0].max(0.0);
             }
         }
-        let pieces = plate_bottom_pieces(&self.mesh, region);
+        let pieces = bottom_pieces(&self.mesh, region, z_m);
         let d = plane_stress(material);
         flexible
             .iter()
@@ -80,9 +94,9 @@ impl ModalAnalysis {
     }
 }
 
-/// The pieces of the exposed plate-bottom faces under `region`. The plate bottom is the
-/// highest exposed bottom face of the mesh (below it hang only ribs and blocks).
-fn plate_bottom_pieces(mesh: &Mesh, region: [[f64; 2]; 2]) -> Vec<FacePiece> {
+/// The pieces of the exposed bottom faces at z = `z_m` under `region`; `None`: the plate
+/// bottom, the highest exposed bottom face of the mesh (below it hang only ribs and blocks).
+fn bottom_pieces(mesh: &Mesh, region: [[f64; 2]; 2], z_m: Option<f64>) -> Vec<FacePiece> {
     if (0..2).any(|a| region[a][1] <= region[a][0]) {
         return Vec::new();
     }
@@ -94,11 +108,12 @@ fn plate_bottom_pieces(mesh: &Mesh, region: [[f64; 2]; 2]) -> Vec<FacePiece> {
         .iter()
         .filter(|e| !covered.contains(&e.nodes[0]))
         .collect();
-    let Some(z_bottom) = exposed
-        .iter()
-        .map(|e| mesh.nodes_m[e.nodes[0]][2])
-        .max_by(f64::total_cmp)
-    else {
+    let Some(z_bottom) = z_m.or_else(|| {
+        exposed
+            .iter()
+            .map(|e| mesh.nodes_m[e.nodes[0]][2])
+            .max_by(f64::total_cmp)
+    }) else {
         return Vec::new();
     };
     exposed

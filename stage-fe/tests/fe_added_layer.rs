@@ -144,3 +144,40 @@ fn a_centred_rib_along_y_on_the_quarter_model() {
     assert!(sorted[sorted.len() - 2] < 1e-2, "{errors:?}");
     assert!(sorted[sorted.len() - 1] < 0.25, "{errors:?}");
 }
+
+/// A rib grown deeper than the crossing rib whose bottom z line it shares: the shared line
+/// splits (a topology change like a rib appearing) and a layer grows under the rib's bottom face
+/// (`added_layer_rates_at`). Both ribs are 3.9 mm tall, two element layers each, and stay so;
+/// the new z line adds one thin layer under the grown rib and changes nothing else.
+#[test]
+fn a_rib_grown_below_a_shared_bottom_line_adds_a_layer_under_its_bottom_face() {
+    let ribs = "[[geometry.layout.ribs]]\nalong = \"x\"\ncentre_mm = 20\nwidth_mm = 16\nheight_mm = 3.9\n\
+                [[geometry.layout.ribs]]\nalong = \"y\"\ncentre_mm = -20\nwidth_mm = 16\nheight_mm = \"3.9 + h\"\n";
+    let spec = spec(ribs, true);
+    let layout = Layout::of_spec(&spec).unwrap();
+    let analyze = |h: f64| {
+        ModalAnalyzer::new(&spec)
+            .analyze_design(&[h], None)
+            .unwrap()
+    };
+    let h_mm = 0.05;
+    let (base, one, two) = (analyze(0.0), analyze(h_mm), analyze(2.0 * h_mm));
+    // The grown rib's footprint (25 x 5 nodes on the 4 mm lines across 96 mm) gets a node layer.
+    assert_eq!(one.dofs, base.dofs + 3 * 25 * 5);
+    let modes: Vec<usize> = (0..8).collect();
+    let footprint = layout.rib_footprint_m(1, &[0.0]);
+    let rates = base.added_layer_rates_at(&modes, footprint, Some(-5.9e-3), &spec.material);
+    // The plate bottom under the rib is covered: nothing grows there.
+    let covered = base.added_layer_rates(&modes, footprint, &spec.material);
+    assert!(covered.iter().all(|&(k, m)| k == 0.0 && m == 0.0));
+    for (f, &(dk, dm)) in modes.iter().zip(&rates) {
+        let l0 = base.eigenvalues[6 + f];
+        let d1 = (one.eigenvalues[6 + f] - l0) / (h_mm * 1e-3);
+        let d2 = (two.eigenvalues[6 + f] - l0) / (2.0 * h_mm * 1e-3);
+        let fd = 2.0 * d1 - d2;
+        let rate = dk - l0 * dm;
+        let err = (rate - fd).abs() / fd.abs().max(l0 * dm);
+        println!("mode {f}: rates {rate:.5e}, FD {fd:.5e}, rel. err {err:.2e}");
+        assert!(err < 1e-2, "mode {f}: {err}");
+    }
+}
