@@ -13,8 +13,8 @@ use std::collections::BTreeMap;
 
 /// `[geometry.layout.ground_structure]`.
 ///
-/// Candidate ribs along y stand at x = 0, +-pitch_mm[0], +-2 pitch_mm[0], ...; candidate ribs
-/// along x at y = 0, +-pitch_mm[1], ...; only centres at least `margin_mm` inside the plate's
+/// Candidate ribs along y stand at x = 0, +-p, +-2p, ... (p = `pitch_mm[0]`); candidate ribs
+/// along x at y = 0, +-q, ... (q = `pitch_mm[1]`); only centres at least `margin_mm` inside the plate's
 /// edges (the perimeter rib is the user's). Every candidate runs edge to edge. Variables, per
 /// line (`mirror = false`) or per mirror pair (`mirror = true`, the default):
 /// `gx<c>_h`, `gx<c>_w` (height and width of the rib along y at x = +-c mm) and `gy<c>_h`,
