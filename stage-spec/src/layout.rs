@@ -377,8 +377,10 @@ fn parse_constraint(text: &str, names: &[String]) -> Result<LinearConstraint> {
 const CHECK_TOL_MM: f64 = 1e-9;
 
 /// A rib whose height is at most this (mm) is absent from the instantiated solid: no elements,
-/// no feature lines (a ground structure's candidate line at its lower bound 0).
-pub const VANISHED_RIB_MM: f64 = 1e-9;
+/// no feature lines (a ground structure's candidate line at its lower bound 0). It is the
+/// mesher's merge tolerance of feature lines (1e-9 m): a lower rib bottom would merge with the
+/// plate bottom and leave the rib's side lines without elements.
+pub const VANISHED_RIB_MM: f64 = 1e-6;
 
 impl Layout {
     /// The paper's `grid` family: a square plate, a perimeter rib of width w_e, inner ribs of width

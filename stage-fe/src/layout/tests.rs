@@ -165,7 +165,10 @@ fn a_rib_at_height_zero_is_absent_from_the_solid_and_the_mesh() {
     assert_eq!(a.elements, b.elements);
     assert_eq!(absent.solid_boxes(), plain.solid_boxes());
     assert_eq!(absent.mass_properties(), plain.mass_properties());
-    // Just above 0 it is there: 3 x 400 mm of footprint at 1 um.
+    // Below the mesher's merge tolerance it is absent too (its bottom would merge with the
+    // plate bottom); just above, it is there: 3 x 400 mm of footprint at 1 um.
+    values[0] = 0.5 * crate::layout::VANISHED_RIB_MM;
+    assert_eq!(with.instantiate(&values).unwrap(), plain);
     values[0] = 1e-3;
     let present = with.instantiate(&values).unwrap();
     assert_eq!(present.ribs.len(), 3);
