@@ -58,10 +58,10 @@ impl ModalAnalysis {
         self.added_layer_rates_at(flexible, footprint_m, None, material)
     }
 
-    /// [`ModalAnalysis::added_layer_rates`] for a layer under the exposed bottom faces at height
-    /// `z_m` (None: the plate bottom), e.g. a present rib's bottom face, whose height grows
-    /// there: the shape derivative of moving that free face down (a rib's height whose bottom
-    /// line it shares with other ribs cannot move by itself in the tensor grid's node lines).
+    /// [`ModalAnalysis::added_layer_rates`] for a layer under the exposed bottom faces at
+    /// z = `z_m` (`None`: the plate bottom), e.g. a rib's bottom face: the one-sided derivative
+    /// of making a rib deeper than the ribs whose bottom z line it shares (a line shared by
+    /// equal heights splits when one of them grows, a topology change like a rib appearing).
     pub fn added_layer_rates_at(
         &self,
         flexible: &[usize],
@@ -76,7 +76,7 @@ impl ModalAnalysis {
                 region[a][0] = region[a][0].max(0.0);
             }
         }
-        let pieces = exposed_bottom_pieces(&self.mesh, region, z_m);
+        let pieces = bottom_pieces(&self.mesh, region, z_m);
         let d = plane_stress(material);
         flexible
             .iter()
@@ -94,9 +94,9 @@ impl ModalAnalysis {
     }
 }
 
-/// The pieces of the exposed bottom faces at height `z_m` under `region`; None: the plate
+/// The pieces of the exposed bottom faces at z = `z_m` under `region`; `None`: the plate
 /// bottom, the highest exposed bottom face of the mesh (below it hang only ribs and blocks).
-fn exposed_bottom_pieces(mesh: &Mesh, region: [[f64; 2]; 2], z_m: Option<f64>) -> Vec<FacePiece> {
+fn bottom_pieces(mesh: &Mesh, region: [[f64; 2]; 2], z_m: Option<f64>) -> Vec<FacePiece> {
     if (0..2).any(|a| region[a][1] <= region[a][0]) {
         return Vec::new();
     }
