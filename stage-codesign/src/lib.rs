@@ -38,9 +38,8 @@ pub use coupling::{flexible_coupling, mode_class, model_classes, ChannelCoupling
 pub use design::{design_point, write_control_outputs};
 pub use optimize::{
     coarse_mesh, describe_design, eigenvalue_sensitivities_with, optimize_geometry,
-    optimize_geometry_from,
-    AnalyzedStart, CoarsePhase, EvaluatedDesign, Method, OptimizationResult, OptimizationSpec,
-    OptimizeError, OptimizeSettings, Violation,
+    optimize_geometry_from, AnalyzedStart, CoarsePhase, EvaluatedDesign, Method,
+    OptimizationResult, OptimizationSpec, OptimizeError, OptimizeSettings, Violation,
 };
 pub use placement::{place, Placement};
 pub use reduced::{

@@ -67,8 +67,7 @@ fn assert_sensitivities_match(s: &Spec, theta: ThetaP, h_mm: [f64; 5], tol: f64)
         .map(|[lo, hi]| 1e-4 * (hi - lo))
         .collect();
     let layout = stage_fe::Layout::of_spec(s).unwrap();
-    let semi =
-        eigenvalue_sensitivities_with(&layout, &topology, &base, &modes, &step_mm).unwrap();
+    let semi = eigenvalue_sensitivities_with(&layout, &topology, &base, &modes, &step_mm).unwrap();
     for k in 0..5 {
         let mut plus = theta.to_array();
         let mut minus = theta.to_array();
@@ -300,7 +299,8 @@ fn a_handed_over_analyzer_saves_the_start_analysis_and_changes_no_result() {
         );
     }
     let (cold, _) = optimize_geometry_from(&next, sparse_solver, &slp, None, None).unwrap();
-    let (warm, _) = optimize_geometry_from(&next, sparse_solver, &slp, None, Some(handover)).unwrap();
+    let (warm, _) =
+        optimize_geometry_from(&next, sparse_solver, &slp, None, Some(handover)).unwrap();
     assert!(warm.start_adopted && !cold.start_adopted);
     assert_eq!(warm.fe_evaluations + 1, cold.fe_evaluations);
     assert_same_optimum(&warm, &cold);
@@ -397,7 +397,9 @@ fn coarse_start_reaches_the_optimum_for_fewer_fine_evaluations() {
 
 /// A grid-family design vector as theta_p's array.
 fn theta_array(design_mm: &[f64]) -> [f64; 5] {
-    design_mm.try_into().expect("the grid family has five variables")
+    design_mm
+        .try_into()
+        .expect("the grid family has five variables")
 }
 
 /// The spec's own start design.

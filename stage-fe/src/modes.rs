@@ -668,7 +668,11 @@ impl<S: EigenStep> ModalAnalyzer<S> {
     /// The spec's stage description (compiled once).
     pub fn layout(&mut self) -> Result<&Layout> {
         if self.layout.is_none() {
-            self.layout = Some(Layout::of_spec(&self.spec)?);
+            let mut layout = Layout::of_spec(&self.spec)?;
+            // The linear constraints between variables are the optimizer's: a design outside
+            // them is still a stage (COBYLA probes there), only not an admissible one.
+            layout.constraints.clear();
+            self.layout = Some(layout);
         }
         Ok(self.layout.as_ref().expect("set above"))
     }

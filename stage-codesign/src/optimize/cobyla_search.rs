@@ -12,7 +12,7 @@ pub(super) fn run_cobyla<S: EigenStep>(
     let n_cons = ev.bounds.len();
     let n = ev.n();
     // The layout's linear constraints, -(lhs) >= 0 in COBYLA's sign, cost no FE evaluation.
-    let linear: Vec<stage_fe::Affine> = ev.layout.constraints.iter().map(|c| c.lhs.clone()).collect();
+    let linear: Vec<stage_fe::Affine> = ev.linear.iter().map(|c| c.lhs.clone()).collect();
     let outcome = {
         let cell = RefCell::new(&mut *ev);
         let value = |x: &[f64], which: Option<usize>| -> f64 {

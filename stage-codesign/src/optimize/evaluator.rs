@@ -4,8 +4,12 @@ use super::*;
 
 /// The problem in scaled variables, with an FE evaluator that counts and caches.
 pub(super) struct Evaluator<S: EigenStep> {
-    /// The stage description whose variables are optimized.
+    /// The stage description whose variables are optimized, without its linear constraints
+    /// (`linear`): a design outside them is still a stage (the mass gradient's and COBYLA's
+    /// probes go there).
     pub(super) layout: Layout,
+    /// The layout's linear constraints between variables.
+    pub(super) linear: Vec<stage_spec::layout::LinearConstraint>,
     pub(super) lower: Vec<f64>,
     pub(super) upper: Vec<f64>,
     /// Per variable: whether it can take a rib's height to 0 (see [`rib_removing_variables`]).
@@ -68,7 +72,11 @@ impl<S: EigenStep> Evaluator<S> {
 
     /// Closed-form mass (cheap: no FE).
     pub(super) fn mass_kg(&self, design_mm: &[f64]) -> Result<f64> {
-        Ok(self.layout.instantiate(design_mm)?.mass_properties().mass_kg)
+        Ok(self
+            .layout
+            .instantiate(design_mm)?
+            .mass_properties()
+            .mass_kg)
     }
 
     pub(super) fn objective_gradient(&self, x: &[f64]) -> Result<Vec<f64>> {
@@ -94,8 +102,7 @@ impl<S: EigenStep> Evaluator<S> {
     /// a step d (b >= 0 at a feasible `x`).
     pub(super) fn linear_constraints(&self, x: &[f64]) -> Vec<(Vec<f64>, f64)> {
         let design = self.design(x);
-        self.layout
-            .constraints
+        self.linear
             .iter()
             .map(|c| {
                 let mut a = vec![0.0; self.n()];
@@ -129,7 +136,12 @@ impl<S: EigenStep> Evaluator<S> {
             Err(_) if warm.is_some() => self.analyzer.analyze_design(&design, None),
             Err(e) => Err(e),
         }
-        .with_context(|| format!("FE analysis at {}", describe_design(&self.layout.names, &design)))?;
+        .with_context(|| {
+            format!(
+                "FE analysis at {}",
+                describe_design(&self.layout.names, &design)
+            )
+        })?;
         self.evaluations += 1;
         Ok(self.keep(x, Arc::new(analysis)))
     }

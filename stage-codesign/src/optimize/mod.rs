@@ -23,8 +23,8 @@ use anyhow::{anyhow, Context, Result};
 use serde::Serialize;
 use stage_fe::{EigenStep, EigenStepFactory, ModalAnalysis, ModalAnalyzer};
 use stage_fe::{Layout, LayoutInstance, MeshTopology};
-pub use stage_spec::{Method, OptimizationSpec};
 use stage_spec::Spec;
+pub use stage_spec::{Method, OptimizationSpec};
 use std::cell::RefCell;
 use std::sync::Arc;
 use std::time::Instant;
@@ -109,9 +109,7 @@ pub fn optimize_geometry_from<S: EigenStep>(
     let layout = Layout::of_spec(spec)?;
     let spec_start = match start_mm {
         Some(v) => {
-            layout
-                .check(v)
-                .context("the optimization's start design")?;
+            layout.check(v).context("the optimization's start design")?;
             v.to_vec()
         }
         None => layout.initial_mm.clone(),
@@ -277,8 +275,11 @@ fn run_phase<S: EigenStep>(
         Some(AnalyzedStart { analyzer, analysis }) => (analyzer, Some(analysis)),
         None => (ModalAnalyzer::with_solver(spec, factory), None),
     };
+    let mut stage = layout.clone();
+    let linear = std::mem::take(&mut stage.constraints);
     let mut ev = Evaluator {
-        layout: layout.clone(),
+        layout: stage,
+        linear,
         lower: layout.bounds_mm.iter().map(|b| b[0]).collect(),
         upper: layout.bounds_mm.iter().map(|b| b[1]).collect(),
         removes_ribs: rib_removing_variables(layout),
@@ -395,5 +396,8 @@ pub fn describe_design(names: &[String], design_mm: &[f64]) -> String {
         let short = |n: &str| n.trim_end_matches("_mm").to_string();
         return format!("theta_p = [{}] mm", pairs(&short).join(", "));
     }
-    format!("design [mm]: {}", pairs(&|n: &str| n.to_string()).join(", "))
+    format!(
+        "design [mm]: {}",
+        pairs(&|n: &str| n.to_string()).join(", ")
+    )
 }

@@ -212,6 +212,8 @@ struct MorphedLayout {
 impl MorphedLayout {
     fn new(layout: &Layout, design_mm: &[f64]) -> Self {
         let mut layout = layout.clone();
+        // A perturbation may step over a linear constraint the design sits on.
+        layout.constraints.clear();
         for i in 0..layout.ribs.len() {
             if layout.rib_is_absent(i, design_mm) {
                 layout.ribs[i].height = stage_fe::Affine::constant(0.0);
