@@ -2,6 +2,9 @@
 
 use super::*;
 
+/// One of COBYLA's constraint functions (>= 0 satisfied).
+type Constraint<'a> = Box<dyn Fn(&[f64], &mut ()) -> f64 + 'a>;
+
 /// COBYLA on the scaled problem; the evaluator caches, so objective and constraints of one point
 /// cost one FE evaluation.
 pub(super) fn run_cobyla<S: EigenStep>(
@@ -36,7 +39,7 @@ pub(super) fn run_cobyla<S: EigenStep>(
             }
         };
         let objective = |x: &[f64], _: &mut ()| value(x, None);
-        let mut cons: Vec<Box<dyn Fn(&[f64], &mut ()) -> f64 + '_>> = (0..n_cons)
+        let mut cons: Vec<Constraint<'_>> = (0..n_cons)
             .map(|i| {
                 let value = &value;
                 Box::new(move |x: &[f64], _: &mut ()| value(x, Some(i))) as Box<_>

@@ -137,6 +137,9 @@ fn add_absent_rib_growth(
     }
 }
 
+/// The node lines of the solved mesh at a design.
+type NodeLinesAt<'a> = dyn Fn(&[f64]) -> Result<[Vec<f64>; 3]> + 'a;
+
 /// The node-line slopes of variable `k` of `design` between `minus` and `plus` (central; one-sided
 /// when one side changes the topology), `lines` giving the node lines at a design.
 fn variable_slopes(
@@ -144,7 +147,7 @@ fn variable_slopes(
     design: &[f64],
     k: usize,
     [minus, plus]: [f64; 2],
-    lines: &dyn Fn(&[f64]) -> Result<[Vec<f64>; 3]>,
+    lines: &NodeLinesAt<'_>,
 ) -> Result<Vec<(f64, f64)>> {
     let at = |value: f64| {
         let mut v = design.to_vec();
