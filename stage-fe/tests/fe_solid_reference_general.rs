@@ -14,29 +14,16 @@
 //! four FE analyses at the default 4 mm mesh (70k-130k DOFs, three of them whole models: no mirror
 //! symmetry), about 13 s of CPU.
 
+mod solid_reference;
+
 use serde_json::Value;
+use solid_reference::{check_designs, closed_form_kg, designs, name, reference, MASS_TOLERANCE};
 use stage_fe::{Layout, LayoutInstance, ModalAnalyzer, SolidBox};
 use stage_spec::Spec;
 
-const TOLERANCE: f64 = 0.02;
-const CHECKED_MODES: usize = 6;
-
-fn reference() -> Value {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/fixtures/solid-reference/reference.json"
-    );
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
-}
-
 /// The reference designs given as boxes (the five-parameter ones are `fe_solid_reference.rs`'s).
 fn general_designs(reference: &Value) -> Vec<&Value> {
-    reference["designs"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter(|d| d.get("boxes").is_some())
-        .collect()
+    designs(reference, |d| d.get("boxes").is_some())
 }
 
 fn boxes(geometry: &Value) -> Vec<SolidBox> {
@@ -57,7 +44,7 @@ fn overlap(a: &SolidBox, b: &SolidBox) -> bool {
 /// `solid-reference/layouts/<name>.toml`; a design read from a geometry file (`source`, what
 /// `optimizer modes --geometry` wrote) comes from the spec `layout/<name>.toml` it was exported from.
 fn layout_spec(d: &Value) -> Spec {
-    let name = d["name"].as_str().unwrap();
+    let name = name(d);
     let dir = if d.get("source").is_some() {
         "layout"
     } else {
@@ -113,10 +100,6 @@ fn assert_same_solid(name: &str, ours: &[SolidBox], solid: &[SolidBox]) {
     }
 }
 
-fn closed_form_kg(d: &Value) -> f64 {
-    d["mass_kg"]["closed_form"].as_f64().unwrap()
-}
-
 /// The committed solids are what the generator meshed: disjoint boxes whose mass is the closed
 /// form (inclusion-exclusion over plate, ribs and blocks), the mesh's and CalculiX's own.
 #[test]
@@ -125,7 +108,7 @@ fn the_committed_boxes_carry_the_reference_mass() {
     let designs = general_designs(&reference);
     assert!(designs.len() >= 3, "{} general designs", designs.len());
     for d in designs {
-        let name = d["name"].as_str().unwrap();
+        let name = name(d);
         let bs = boxes(&d["boxes"]);
         for (i, a) in bs.iter().enumerate() {
             for (j, b) in bs.iter().enumerate().skip(i + 1) {
@@ -136,7 +119,8 @@ fn the_committed_boxes_carry_the_reference_mass() {
         let closed = closed_form_kg(d);
         let mesh = d["mass_kg"]["mesh"].as_f64().unwrap();
         assert!(
-            (mass_kg - closed).abs() < 1e-9 * closed && (mesh - closed).abs() < 1e-9 * closed,
+            (mass_kg - closed).abs() < MASS_TOLERANCE * closed
+                && (mesh - closed).abs() < MASS_TOLERANCE * closed,
             "{name}: boxes {mass_kg} kg, closed form {closed} kg, mesh {mesh} kg"
         );
         for v in d["mass_kg"]["ccx_total_effective_mass_xyz"]
@@ -155,14 +139,14 @@ fn the_committed_boxes_carry_the_reference_mass() {
 fn the_layout_specs_build_the_reference_solids() {
     let reference = reference();
     for d in general_designs(&reference) {
-        let name = d["name"].as_str().unwrap();
+        let name = name(d);
         let layout = Layout::of_spec(&layout_spec(d)).unwrap();
         let geometry = layout.instantiate(&layout.initial_mm).unwrap();
         assert_same_solid(name, &geometry.solid_boxes(), &boxes(&d["boxes"]));
         let mass_kg = geometry.mass_properties().mass_kg;
         let closed = closed_form_kg(d);
         assert!(
-            (mass_kg - closed).abs() < 1e-9 * closed,
+            (mass_kg - closed).abs() < MASS_TOLERANCE * closed,
             "{name}: spec's closed-form mass {mass_kg} kg vs the reference's {closed} kg"
         );
     }
@@ -173,43 +157,11 @@ fn the_layout_specs_build_the_reference_solids() {
 #[test]
 fn general_stages_match_the_calculix_solid_within_2_percent() {
     let reference = reference();
-    let mut failures = Vec::new();
-    let mut worst: f64 = 0.0;
-    for d in general_designs(&reference) {
-        let name = d["name"].as_str().unwrap();
+    check_designs(&general_designs(&reference), |d| {
         let spec = layout_spec(d);
         let initial = Layout::of_spec(&spec).unwrap().initial_mm;
-        let a = ModalAnalyzer::new(&spec)
+        ModalAnalyzer::new(&spec)
             .analyze_design(&initial, None)
-            .unwrap();
-        let closed = closed_form_kg(d);
-        assert!(
-            (a.fe_mass_kg - closed).abs() < 1e-9 * closed,
-            "{name}: FE mass {} kg vs closed form {closed} kg",
-            a.fe_mass_kg
-        );
-        let solid: Vec<f64> = serde_json::from_value(d["flexible_hz"].clone()).unwrap();
-        let errors: Vec<f64> = (0..CHECKED_MODES)
-            .map(|i| a.flexible_hz[i] / solid[i] - 1.0)
-            .collect();
-        let round = |v: &[f64], scale: f64| -> Vec<f64> {
-            v.iter().map(|f| (f * scale).round() / scale).collect()
-        };
-        println!(
-            "{name:<22} {:?} model, {} DOFs  ours {:?}  solid {:?}  error % {:?}",
-            a.model,
-            a.dofs,
-            round(&a.flexible_hz[..CHECKED_MODES], 10.0),
-            round(&solid[..CHECKED_MODES], 10.0),
-            round(&errors.iter().map(|e| 100.0 * e).collect::<Vec<_>>(), 100.0)
-        );
-        for (i, e) in errors.iter().enumerate() {
-            worst = worst.max(e.abs());
-            if e.abs() > TOLERANCE {
-                failures.push(format!("{name} mode {}: {:+.2}%", i + 1, 100.0 * e));
-            }
-        }
-    }
-    assert!(failures.is_empty(), "beyond 2%: {failures:?}");
-    println!("worst error {:.2}%", 100.0 * worst);
+            .unwrap()
+    });
 }
