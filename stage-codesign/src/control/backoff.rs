@@ -20,6 +20,8 @@
 //! off the stability boundary.
 
 use super::*;
+use std::cell::RefCell;
+use std::collections::HashMap;
 
 /// Smallest factor tried: below it the design fails.
 pub(crate) const MIN_BACKOFF: f64 = 0.02;
@@ -43,7 +45,6 @@ pub struct MimoBackoff {
 
 /// One evaluation of the criterion.
 struct Trial {
-    controllers: Vec<Controller>,
     loop_report: SampledMimoReport,
     siso_ok: bool,
 }
@@ -79,6 +80,10 @@ struct Search<'a> {
     bandwidths_rad_s: Vec<f64>,
     siso_required: Vec<bool>,
     settings: &'a ControlSettings,
+    /// Channel k retuned at factor f (by its bits): the controller and whether the channel keeps
+    /// what `siso_required` asks. The scans change one or all factors a trial, so most channels
+    /// of a trial were tuned (and their robustness tested) at that factor before.
+    retuned_channels: RefCell<HashMap<(usize, u64), (Controller, bool)>>,
 }
 
 impl Search<'_> {
@@ -90,21 +95,39 @@ impl Search<'_> {
     fn retuned(&self, factors: &[f64]) -> anyhow::Result<(Vec<Controller>, bool)> {
         let mut controllers = Vec::with_capacity(factors.len());
         let mut siso_ok = true;
-        for (k, (&f, &w)) in factors.iter().zip(&self.bandwidths_rad_s).enumerate() {
-            let channel = self.plant.channel(k);
-            if f < 1.0 && self.siso_required[k] && !is_robust(&channel, f * w, self.settings)? {
-                siso_ok = false;
-            }
-            controllers.push(tune_channel(&channel, f * w, self.settings)?);
+        for (k, &f) in factors.iter().enumerate() {
+            let (controller, ok) = self.retuned_channel(k, f)?;
+            siso_ok &= ok;
+            controllers.push(controller);
         }
         Ok((controllers, siso_ok))
     }
 
+    /// Channel `k` retuned at `factor` x its SISO bandwidth, and whether it stays robust where
+    /// it must (memoized: the same numbers as computing them again).
+    fn retuned_channel(&self, k: usize, factor: f64) -> anyhow::Result<(Controller, bool)> {
+        let key = (k, factor.to_bits());
+        if let Some(known) = self.retuned_channels.borrow().get(&key) {
+            return Ok(known.clone());
+        }
+        let channel = self.plant.channel(k);
+        let w = factor * self.bandwidths_rad_s[k];
+        let ok =
+            !(factor < 1.0 && self.siso_required[k] && !is_robust(&channel, w, self.settings)?);
+        let tuned = (tune_channel(&channel, w, self.settings)?, ok);
+        self.retuned_channels
+            .borrow_mut()
+            .insert(key, tuned.clone());
+        Ok(tuned)
+    }
+
+    /// The trial at `factors`: its loop's poles, and its peak only where the poles and the
+    /// channels' own robustness leave it to decide (`holds` and `badness` read nothing else).
     fn trial(&self, factors: &[f64]) -> anyhow::Result<Trial> {
         let (controllers, siso_ok) = self.retuned(factors)?;
-        let loop_report = analyze_sampled_mimo(self.plant, &controllers, self.settings)?;
+        let loop_report =
+            analyze_sampled_mimo_unless_failed(self.plant, &controllers, self.settings, siso_ok)?;
         Ok(Trial {
-            controllers,
             loop_report,
             siso_ok,
         })
@@ -216,6 +239,7 @@ pub fn mimo_backoff(
         bandwidths_rad_s: controllers.iter().map(tuned_bandwidth_rad_s).collect(),
         siso_required: siso_required.to_vec(),
         settings,
+        retuned_channels: RefCell::default(),
     };
     let n = controllers.len();
     let mut result = MimoBackoff {
@@ -248,7 +272,7 @@ pub fn mimo_backoff(
         .min_by(|a, b| loss(a).total_cmp(&loss(b)));
     match best {
         Some(factors) => {
-            *controllers = search.trial(&factors)?.controllers;
+            *controllers = search.retuned(&factors)?.0;
             result.factors = factors;
         }
         None => result.met = false,

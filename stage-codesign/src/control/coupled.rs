@@ -234,10 +234,27 @@ pub fn analyze_sampled_mimo(
     controllers: &[Controller],
     settings: &ControlSettings,
 ) -> anyhow::Result<SampledMimoReport> {
+    analyze_sampled_mimo_unless_failed(plant, controllers, settings, true)
+}
+
+/// [`analyze_sampled_mimo`] with the frequency sweep only when `sweep` and the poles meet the
+/// criterion (stable, damping margin kept); without it `max_sensitivity` and its frequency are
+/// NaN. A loop whose poles fail does not hold whatever its peak, so the back-off's ranking of
+/// failing trials (by spectral radius and damping) needs no sweep.
+pub(crate) fn analyze_sampled_mimo_unless_failed(
+    plant: &ModalPlant,
+    controllers: &[Controller],
+    settings: &ControlSettings,
+    sweep: bool,
+) -> anyhow::Result<SampledMimoReport> {
     let sampled = SampledLoop::new(plant, controllers, settings)?;
     let (stable, spectral_radius, min_damping, min_damping_hz) = sampled.pole_summary();
-    let grid = sampled_mimo_grid(plant, controllers, &sampled.poles, settings);
-    let (w_peak, s_peak) = refined_peak(&|w| sampled.sigma_max_s(w), &grid);
+    let (w_peak, s_peak) = if sweep && stable && min_damping >= damping_margin(plant) {
+        let grid = sampled_mimo_grid(plant, controllers, &sampled.poles, settings);
+        refined_peak(&|w| sampled.sigma_max_s(w), &grid)
+    } else {
+        (f64::NAN, f64::NAN)
+    };
     Ok(SampledMimoReport {
         stable,
         spectral_radius,
