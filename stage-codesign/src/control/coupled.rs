@@ -137,13 +137,7 @@ impl SampledLoop {
         controllers: &[Controller],
         settings: &ControlSettings,
     ) -> anyhow::Result<Self> {
-        ensure!(
-            controllers.len() == plant.n_inputs() && plant.n_inputs() == plant.n_outputs(),
-            "{} controllers for a {}x{} plant",
-            controllers.len(),
-            plant.n_outputs(),
-            plant.n_inputs()
-        );
+        ensure_one_controller_per_channel(plant, controllers)?;
         let dt_s = settings.sample_time_s;
         let plant_d = zoh_plant(plant, dt_s);
         let ctrl_d = discrete_controllers(controllers, settings);
@@ -304,15 +298,8 @@ fn bracketed_peak_exceeds(f: &dyn Fn(f64) -> f64, grid: &[f64], limit: f64) -> b
         return true;
     }
     (0..grid.len()).any(|i| {
-        let left = if i > 0 {
-            values[i - 1]
-        } else {
-            f64::NEG_INFINITY
-        };
-        let right = values.get(i + 1).copied().unwrap_or(f64::NEG_INFINITY);
-        let local_max = values[i] >= left && values[i] >= right;
-        local_max && values[i] > UNREFINED_FRACTION * limit && {
-            let (a, b) = (grid[i.saturating_sub(1)], grid[(i + 1).min(grid.len() - 1)]);
+        is_local_max(&values, i) && values[i] > UNREFINED_FRACTION * limit && {
+            let (a, b) = bracket(grid, i);
             golden_section_max(f, a, b).1 > limit
         }
     })

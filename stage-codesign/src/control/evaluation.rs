@@ -48,12 +48,11 @@ pub struct MimoAnalysis {
     pub poles: Vec<Complex<f64>>,
 }
 
-/// MIMO evaluation of the decoupled plant with a diagonal controller.
-pub fn analyze_mimo(
+/// A square plant and one controller per channel (the diagonal controller of the MIMO loops).
+pub(crate) fn ensure_one_controller_per_channel(
     plant: &ModalPlant,
     controllers: &[Controller],
-    settings: &ControlSettings,
-) -> anyhow::Result<MimoAnalysis> {
+) -> anyhow::Result<()> {
     ensure!(
         controllers.len() == plant.n_inputs() && plant.n_inputs() == plant.n_outputs(),
         "{} controllers for a {}x{} plant",
@@ -61,6 +60,16 @@ pub fn analyze_mimo(
         plant.n_outputs(),
         plant.n_inputs()
     );
+    Ok(())
+}
+
+/// MIMO evaluation of the decoupled plant with a diagonal controller.
+pub fn analyze_mimo(
+    plant: &ModalPlant,
+    controllers: &[Controller],
+    settings: &ControlSettings,
+) -> anyhow::Result<MimoAnalysis> {
+    ensure_one_controller_per_channel(plant, controllers)?;
     let realizations: Vec<SisoSs> = controllers.iter().map(realization::continuous).collect();
     let a = closed_loop_matrix(&plant.state_space(), &realizations);
     let poles = eigenvalues(&a)?;

@@ -61,16 +61,10 @@ pub fn refined_peak(f: &dyn Fn(f64) -> f64, grid: &[f64]) -> (f64, f64) {
     let values: Vec<f64> = grid.iter().map(|&w| f(w)).collect();
     let mut best = (grid[0], values[0]);
     for i in 0..grid.len() {
-        let left = if i > 0 {
-            values[i - 1]
-        } else {
-            f64::NEG_INFINITY
-        };
-        let right = values.get(i + 1).copied().unwrap_or(f64::NEG_INFINITY);
-        if !(values[i] >= left && values[i] >= right) {
+        if !is_local_max(&values, i) {
             continue;
         }
-        let (a, b) = (grid[i.saturating_sub(1)], grid[(i + 1).min(grid.len() - 1)]);
+        let (a, b) = bracket(grid, i);
         let peak = golden_section_max(f, a, b);
         for candidate in [peak, (grid[i], values[i])] {
             if candidate.1 > best.1 {
@@ -90,22 +84,32 @@ pub fn refined_peak_exceeds(f: &dyn Fn(f64) -> f64, grid: &[f64], limit: f64) ->
         // refined_peak starts from a NaN it never replaces: never above the limit.
         return refined_peak(f, grid).1 > limit;
     }
-    let local_max = |i: usize| {
-        let left = if i > 0 {
-            values[i - 1]
-        } else {
-            f64::NEG_INFINITY
-        };
-        let right = values.get(i + 1).copied().unwrap_or(f64::NEG_INFINITY);
-        values[i] >= left && values[i] >= right
-    };
+    let local_max = |i: usize| is_local_max(&values, i);
     if values[0] > limit || (0..grid.len()).any(|i| local_max(i) && values[i] > limit) {
         return true;
     }
     (0..grid.len()).filter(|&i| local_max(i)).any(|i| {
-        let (a, b) = (grid[i.saturating_sub(1)], grid[(i + 1).min(grid.len() - 1)]);
+        let (a, b) = bracket(grid, i);
         golden_section_max(f, a, b).1 > limit
     })
+}
+
+/// Whether grid value `i` is a local maximum: at least both neighbours (an end: its one
+/// neighbour). A NaN never is one, nor is a value next to a NaN.
+pub(crate) fn is_local_max(values: &[f64], i: usize) -> bool {
+    let left = if i > 0 {
+        values[i - 1]
+    } else {
+        f64::NEG_INFINITY
+    };
+    let right = values.get(i + 1).copied().unwrap_or(f64::NEG_INFINITY);
+    values[i] >= left && values[i] >= right
+}
+
+/// The grid interval around point `i` (its neighbours; an end: itself and its one neighbour) in
+/// which a local maximum at `i` is refined.
+pub(crate) fn bracket(grid: &[f64], i: usize) -> (f64, f64) {
+    (grid[i.saturating_sub(1)], grid[(i + 1).min(grid.len() - 1)])
 }
 
 pub(crate) fn golden_section_max(f: &dyn Fn(f64) -> f64, a: f64, b: f64) -> (f64, f64) {

@@ -69,32 +69,6 @@ pub(crate) fn siso_response(ss: &SisoSs, z: Complex<f64>) -> Complex<f64> {
         + ss.d
 }
 
-/// Output `row`, input `col` of C (z I - A)^-1 B for a block-diagonal (modal) discrete plant.
-pub(crate) fn modal_discrete_response(
-    plant: &StateSpace,
-    row: usize,
-    col: usize,
-    z: Complex<f64>,
-) -> Complex<f64> {
-    let mut sum = Complex::new(0.0, 0.0);
-    for i in 0..plant.a.nrows() / 2 {
-        let (p, v) = (2 * i, 2 * i + 1);
-        let (a11, a12, a21, a22) = (
-            plant.a[(p, p)],
-            plant.a[(p, v)],
-            plant.a[(v, p)],
-            plant.a[(v, v)],
-        );
-        let (b1, b2) = (plant.b[(p, col)], plant.b[(v, col)]);
-        let (m11, m22) = (z - a11, z - a22);
-        let det = m11 * m22 - a12 * a21;
-        let x1 = (m22 * b1 + b2 * a12) / det;
-        let x2 = (m11 * b2 + b1 * a21) / det;
-        sum += x1 * plant.c[(row, p)] + x2 * plant.c[(row, v)];
-    }
-    sum
-}
-
 /// The sampled loop of a SISO channel: Tustin controller (what the FMU runs), ZOH plant, optional
 /// one-sample delay; margins on z = e^{j w Ts} up to Nyquist, stability from |z| of the discrete
 /// closed-loop eigenvalues.
@@ -118,7 +92,7 @@ pub fn analyze_sampled_channel(
     );
     let loop_gain = |w: f64| {
         let z = Complex::new(0.0, w * dt).exp();
-        modal_discrete_response(&plant_d, 0, 0, z) * siso_response(&ctrl_d, z)
+        modal_discrete_matrix(&plant_d, z)[(0, 0)] * siso_response(&ctrl_d, z)
     };
     Ok(LoopAnalysis {
         stable: discrete_stable(&poles),

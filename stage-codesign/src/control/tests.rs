@@ -307,7 +307,7 @@ fn sampled_loop_pieces_match_their_closed_forms() {
     let ctrl = tune_channel(&plant, TWO_PI * 100.0, &ControlSettings::default()).unwrap();
     for w in [10.0, 600.0, 4000.0] {
         let z = Complex::new(0.0, w * dt).exp();
-        let g = modal_discrete_response(&plant_d, 0, 0, z);
+        let g = modal_discrete_matrix(&plant_d, z)[(0, 0)];
         let g_ref = (z + 1.0) * (dt * dt) / ((z - 1.0) * (z - 1.0) * 2.0);
         assert!(
             (g - g_ref).norm() < 1e-9 * g_ref.norm(),
