@@ -108,16 +108,14 @@ impl Search<'_> {
     fn retuned_channel(&self, k: usize, factor: f64) -> anyhow::Result<(Controller, bool)> {
         let key = (k, factor.to_bits());
         if let Some(known) = self.retuned_channels.borrow().get(&key) {
-            return Ok(known.clone());
+            return Ok(*known);
         }
         let channel = self.plant.channel(k);
         let w = factor * self.bandwidths_rad_s[k];
         let ok =
             !(factor < 1.0 && self.siso_required[k] && !is_robust(&channel, w, self.settings)?);
         let tuned = (tune_channel(&channel, w, self.settings)?, ok);
-        self.retuned_channels
-            .borrow_mut()
-            .insert(key, tuned.clone());
+        self.retuned_channels.borrow_mut().insert(key, tuned);
         Ok(tuned)
     }
 
