@@ -226,23 +226,9 @@ impl StageGeometry {
     /// The occupied cells of the tensor grid of the face lines: disjoint boxes whose union is
     /// the solid, each with its occupant.
     fn cells(&self) -> Vec<([f64; 3], [f64; 3], Occupant)> {
-        let [x, y, z] = self.face_lines_m();
-        let mut out = Vec::new();
-        for k in z.windows(2) {
-            for j in y.windows(2) {
-                for i in x.windows(2) {
-                    let c = [
-                        0.5 * (i[0] + i[1]),
-                        0.5 * (j[0] + j[1]),
-                        0.5 * (k[0] + k[1]),
-                    ];
-                    if let Some(o) = self.occupant(c) {
-                        out.push(([i[0], j[0], k[0]], [i[1], j[1], k[1]], o));
-                    }
-                }
-            }
-        }
-        out
+        grid_cells(&self.face_lines_m())
+            .filter_map(|(lo, hi, c)| self.occupant(c).map(|o| (lo, hi, o)))
+            .collect()
     }
 
     /// Exact mass properties of the solid (closed form over its disjoint cells).
@@ -302,25 +288,31 @@ impl StageGeometry {
             return false;
         }
         let material_at = |p: [f64; 3]| self.occupant(p).map(|o| self.occupant_material(o));
-        let [x, y, z] = &lines;
-        for k in z.windows(2) {
-            for j in y.windows(2) {
-                for i in x.windows(2) {
-                    let c = [
-                        0.5 * (i[0] + i[1]),
-                        0.5 * (j[0] + j[1]),
-                        0.5 * (k[0] + k[1]),
-                    ];
-                    let mut m = c;
-                    m[axis] = -m[axis];
-                    if material_at(c) != material_at(m) {
-                        return false;
-                    }
-                }
-            }
-        }
-        true
+        let symmetric = grid_cells(&lines).all(|(_, _, c)| {
+            let mut m = c;
+            m[axis] = -m[axis];
+            material_at(c) == material_at(m)
+        });
+        symmetric
     }
+}
+
+/// The cells of the tensor grid of `lines` (x fastest, then y, then z): lower corner, upper
+/// corner and centre.
+fn grid_cells(lines: &[Vec<f64>; 3]) -> impl Iterator<Item = ([f64; 3], [f64; 3], [f64; 3])> + '_ {
+    let [x, y, z] = lines;
+    z.windows(2).flat_map(move |k| {
+        y.windows(2).flat_map(move |j| {
+            x.windows(2).map(move |i| {
+                let centre = [
+                    0.5 * (i[0] + i[1]),
+                    0.5 * (j[0] + j[1]),
+                    0.5 * (k[0] + k[1]),
+                ];
+                ([i[0], j[0], k[0]], [i[1], j[1], k[1]], centre)
+            })
+        })
+    })
 }
 
 struct SignedBox {
