@@ -702,38 +702,46 @@ mod tests {
 
     /// The pruned evaluation (the default) gives exactly what the evaluation of every candidate
     /// in full gives: the same chosen layout and rank, bandwidths, verdict, evaluation count and
-    /// placement, over fixed and collocated layouts, a skewed plate, gammas and targets (from
-    /// the gramian layout kept, through a later candidate meeting the target, to no candidate
-    /// meeting it, where every candidate is evaluated and most are pruned).
-    #[test]
-    fn pruned_rerank_equals_the_exhaustive_evaluation() {
+    /// placement, over fixed and collocated layouts, gammas and targets (from the gramian layout
+    /// kept, through a later candidate meeting the target, to no candidate meeting it, where every
+    /// candidate is evaluated and most are pruned), on the plate of `asymmetry`. (One test per
+    /// plate, so the two run in parallel.)
+    fn assert_pruned_rerank_equals_the_exhaustive_evaluation(asymmetry: f64) {
         let mut no_winner = 0;
         let mut later_winner = 0;
-        for asymmetry in [0.0, 0.02] {
-            let modes = plate_modes(25, 0.3, 1.0, asymmetry);
-            let configurations = [
-                PlacementSettings::default(),
-                fixed_actuator_settings(0, 0.0),
-                fixed_actuator_settings(1, 50.0),
-            ];
-            for settings in &configurations {
-                let placement = place(&modes, settings).unwrap();
-                for target in [100.0, 150.0, 400.0] {
-                    let rs = RerankSettings::new(settings, target, 5e-5).with_candidates(40);
-                    let fast = rerank(&modes, settings, &placement, &rs).unwrap();
-                    let full = rerank_exhaustive(&modes, settings, &placement, &rs).unwrap();
-                    let case = format!("asymmetry {asymmetry}, {settings:?}, target {target}");
-                    assert_eq!(fast, full, "{case}");
-                    let (r, _) = fast.unwrap();
-                    no_winner += usize::from(!r.chosen.meets_target && r.evaluated > 10);
-                    later_winner += usize::from(r.chosen.meets_target && r.chosen.gramian_rank > 0);
-                }
+        let modes = plate_modes(25, 0.3, 1.0, asymmetry);
+        let configurations = [
+            PlacementSettings::default(),
+            fixed_actuator_settings(0, 0.0),
+            fixed_actuator_settings(1, 50.0),
+        ];
+        for settings in &configurations {
+            let placement = place(&modes, settings).unwrap();
+            for target in [100.0, 150.0, 400.0] {
+                let rs = RerankSettings::new(settings, target, 5e-5).with_candidates(40);
+                let fast = rerank(&modes, settings, &placement, &rs).unwrap();
+                let full = rerank_exhaustive(&modes, settings, &placement, &rs).unwrap();
+                let case = format!("asymmetry {asymmetry}, {settings:?}, target {target}");
+                assert_eq!(fast, full, "{case}");
+                let (r, _) = fast.unwrap();
+                no_winner += usize::from(!r.chosen.meets_target && r.evaluated > 10);
+                later_winner += usize::from(r.chosen.meets_target && r.chosen.gramian_rank > 0);
             }
         }
         assert!(
             no_winner >= 4 && later_winner >= 1,
             "{no_winner} {later_winner}"
         );
+    }
+
+    #[test]
+    fn pruned_rerank_equals_the_exhaustive_evaluation_on_a_symmetric_plate() {
+        assert_pruned_rerank_equals_the_exhaustive_evaluation(0.0);
+    }
+
+    #[test]
+    fn pruned_rerank_equals_the_exhaustive_evaluation_on_a_skewed_plate() {
+        assert_pruned_rerank_equals_the_exhaustive_evaluation(0.02);
     }
 
     /// `capped_bandwidth` is `max_bandwidth`'s capped answer, to the bit, on the channels of
