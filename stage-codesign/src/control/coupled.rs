@@ -137,13 +137,7 @@ impl SampledLoop {
         controllers: &[Controller],
         settings: &ControlSettings,
     ) -> anyhow::Result<Self> {
-        ensure!(
-            controllers.len() == plant.n_inputs() && plant.n_inputs() == plant.n_outputs(),
-            "{} controllers for a {}x{} plant",
-            controllers.len(),
-            plant.n_outputs(),
-            plant.n_inputs()
-        );
+        ensure_one_controller_per_channel(plant, controllers)?;
         let dt_s = settings.sample_time_s;
         let plant_d = zoh_plant(plant, dt_s);
         let ctrl_d = discrete_controllers(controllers, settings);
@@ -234,10 +228,27 @@ pub fn analyze_sampled_mimo(
     controllers: &[Controller],
     settings: &ControlSettings,
 ) -> anyhow::Result<SampledMimoReport> {
+    analyze_sampled_mimo_unless_failed(plant, controllers, settings, true)
+}
+
+/// [`analyze_sampled_mimo`] with the frequency sweep only when `sweep` and the poles meet the
+/// criterion (stable, damping margin kept); without it `max_sensitivity` and its frequency are
+/// NaN. A loop whose poles fail does not hold whatever its peak, so the back-off's ranking of
+/// failing trials (by spectral radius and damping) needs no sweep.
+pub(crate) fn analyze_sampled_mimo_unless_failed(
+    plant: &ModalPlant,
+    controllers: &[Controller],
+    settings: &ControlSettings,
+    sweep: bool,
+) -> anyhow::Result<SampledMimoReport> {
     let sampled = SampledLoop::new(plant, controllers, settings)?;
     let (stable, spectral_radius, min_damping, min_damping_hz) = sampled.pole_summary();
-    let grid = sampled_mimo_grid(plant, controllers, &sampled.poles, settings);
-    let (w_peak, s_peak) = refined_peak(&|w| sampled.sigma_max_s(w), &grid);
+    let (w_peak, s_peak) = if sweep && stable && min_damping >= damping_margin(plant) {
+        let grid = sampled_mimo_grid(plant, controllers, &sampled.poles, settings);
+        refined_peak(&|w| sampled.sigma_max_s(w), &grid)
+    } else {
+        (f64::NAN, f64::NAN)
+    };
     Ok(SampledMimoReport {
         stable,
         spectral_radius,
@@ -287,15 +298,8 @@ fn bracketed_peak_exceeds(f: &dyn Fn(f64) -> f64, grid: &[f64], limit: f64) -> b
         return true;
     }
     (0..grid.len()).any(|i| {
-        let left = if i > 0 {
-            values[i - 1]
-        } else {
-            f64::NEG_INFINITY
-        };
-        let right = values.get(i + 1).copied().unwrap_or(f64::NEG_INFINITY);
-        let local_max = values[i] >= left && values[i] >= right;
-        local_max && values[i] > UNREFINED_FRACTION * limit && {
-            let (a, b) = (grid[i.saturating_sub(1)], grid[(i + 1).min(grid.len() - 1)]);
+        is_local_max(&values, i) && values[i] > UNREFINED_FRACTION * limit && {
+            let (a, b) = bracket(grid, i);
             golden_section_max(f, a, b).1 > limit
         }
     })
