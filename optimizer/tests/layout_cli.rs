@@ -53,10 +53,17 @@ fn modes_of_a_layout_write_its_solid_as_boxes() {
     assert!(boxes
         .iter()
         .any(|b| b["material"] == "steel" && b["e_pa"] == 200e9));
-    // --theta is the grid family's.
+    // A layout's --theta is name=value over its variables: the grid family's list is refused by
+    // name, an unknown name is named, a known one changes the design.
     let out = optimizer(&["modes", "--spec", &spec, "--theta", "1,1,65,1,12"]);
     assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("[geometry.layout.variables]"));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("name=value"));
+    let out = optimizer(&["modes", "--spec", &spec, "--theta", "nope=3"]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("\"nope\", which is not a variable"));
+    let out = optimizer(&["modes", "--spec", &spec, "--json", "--theta", "a=60"]);
+    assert_success(&out);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["variables_mm"]["a"], 60.0);
 }
 
 #[test]
