@@ -102,3 +102,53 @@ fn a_budget_stop_says_so_and_writes_the_best_design() {
     assert_eq!(v["theta_mm"].as_array().unwrap().len(), 5);
     assert!(v["margins"][1].as_f64().unwrap() < 0.0);
 }
+
+/// The rib ground structure through the whole chain (issue 28): `optimizer study` on the case-1
+/// ground-structure study (43 named variables, ribs that vanish) on a coarse mesh optimizes both
+/// designs, places, tunes, exports and validates both FMUs, writes each design's solid, and
+/// reports the design by its variables with candidates removed.
+#[test]
+fn a_ground_structure_runs_through_the_whole_chain() {
+    let dir = temp_dir("ground-structure-study");
+    let study = format!(
+        "{}/specs/case1-ground-structure-study.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let out = optimizer(&[
+        "study",
+        &study,
+        "--element-size-mm",
+        "10",
+        "--json",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_success(&out);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for role in ["baseline", "proposed"] {
+        let d = &v["designs"][role];
+        let names = d["variables"].as_array().unwrap();
+        let values = d["theta_mm"].as_array().unwrap();
+        assert_eq!(names.len(), 43, "{role}");
+        assert_eq!(values.len(), 43, "{role}");
+        let absent = names
+            .iter()
+            .zip(values)
+            .filter(|(n, h)| n.as_str().unwrap().ends_with("_h") && h.as_f64() == Some(0.0))
+            .count();
+        assert!(absent >= 10, "{role}: {absent} candidates removed");
+        assert_eq!(d["fmu_validated"], true, "{role}");
+        assert_eq!(d["sampled_mimo_criterion_met"], true, "{role}");
+        let solid: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(dir.join(role).join("geometry.json")).unwrap(),
+        )
+        .unwrap();
+        let mass = solid["mass_kg"].as_f64().unwrap();
+        assert!(
+            (mass - d["mass_kg"].as_f64().unwrap()).abs() < 1e-9 * mass,
+            "{role}: geometry.json carries the design's mass"
+        );
+    }
+    let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(report.contains("design [mm]: gx0_h"), "the report names the variables");
+}
