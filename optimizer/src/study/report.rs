@@ -69,11 +69,28 @@ fn paper_table(md: &mut String, report: &StudyReport) {
             f(if role == 0 { &t.baseline } else { &t.proposed })
         })
     };
-    let _ = writeln!(md, "## The paper's table and ours\n");
-    let _ = writeln!(
-        md,
-        "| | baseline (paper) | baseline (ours) | proposed (paper) | proposed (ours) |\n|---|---|---|---|---|"
-    );
+    if paper.is_some() {
+        let _ = writeln!(md, "## The paper's table and ours\n");
+        let _ = writeln!(
+            md,
+            "| | baseline (paper) | baseline (ours) | proposed (paper) | proposed (ours) |\n|---|---|---|---|---|"
+        );
+    } else {
+        // A stage that is not the paper's: our two columns only.
+        let _ = writeln!(md, "## Baseline and proposed design\n");
+        let _ = writeln!(md, "| | baseline | proposed |\n|---|---|---|");
+    }
+    let row = |md: &mut String, name: &str, cells: [String; 4]| {
+        let [paper_b, ours_b, paper_p, ours_p] = cells;
+        let _ = if paper.is_some() {
+            writeln!(
+                md,
+                "| {name} | {paper_b} | {ours_b} | {paper_p} | {ours_p} |"
+            )
+        } else {
+            writeln!(md, "| {name} | {ours_b} | {ours_p} |")
+        };
+    };
     let flex = |d: &StudyDesign, i: usize| {
         d.result
             .flexible_hz
@@ -114,14 +131,8 @@ fn paper_table(md: &mut String, report: &StudyReport) {
         ),
     ];
     for (name, paper_value, ours) in rows {
-        let _ = writeln!(
-            md,
-            "| {name} | {} | {} | {} | {} |",
-            cell(paper_value, 0),
-            ours(b),
-            cell(paper_value, 1),
-            ours(p)
-        );
+        let cells = [cell(paper_value, 0), ours(b), cell(paper_value, 1), ours(p)];
+        row(md, name, cells);
     }
     let paper_reduction = paper.map_or("-".into(), |t| {
         format!(
@@ -129,10 +140,11 @@ fn paper_table(md: &mut String, report: &StudyReport) {
             100.0 * (1.0 - t.proposed.mass_kg / t.baseline.mass_kg)
         )
     });
-    let _ = writeln!(
+    let reduction = format!("{:.1}%", 100.0 * report.weight_reduction);
+    row(
         md,
-        "| weight reduction | | | {paper_reduction} | {:.1}% |",
-        100.0 * report.weight_reduction
+        "weight reduction",
+        [String::new(), String::new(), paper_reduction, reduction],
     );
     let magnets_kg = b.magnet_mass_kg;
     if magnets_kg > 0.0 {
@@ -142,10 +154,13 @@ fn paper_table(md: &mut String, report: &StudyReport) {
                 1.0 - (t.proposed.mass_kg - magnets_kg) / (t.baseline.mass_kg - magnets_kg);
             format!("{:.0}%", 100.0 * reduction)
         });
-        let _ = writeln!(
+        let reduction = format!("{:.1}%", 100.0 * report.structure_weight_reduction);
+        row(
             md,
-            "| weight reduction of the structure (without the {magnets_kg:.3} kg magnet arrays) | | | {paper_structure} | {:.1}% |",
-            100.0 * report.structure_weight_reduction
+            &format!(
+                "weight reduction of the structure (without the {magnets_kg:.3} kg magnet arrays)"
+            ),
+            [String::new(), String::new(), paper_structure, reduction],
         );
     }
     md.push('\n');
@@ -248,9 +263,14 @@ fn placement_rerank(md: &mut String, report: &StudyReport, runs: &[ChainRun]) {
 }
 
 fn claims(md: &mut String, report: &StudyReport) {
+    let on = if report.paper.is_some() {
+        "our FE"
+    } else {
+        "this stage"
+    };
     let _ = writeln!(
         md,
-        "## The paper's claims, on our FE\n\n| claim | holds | detail |\n|---|---|---|"
+        "## The paper's claims, on {on}\n\n| claim | holds | detail |\n|---|---|---|"
     );
     for c in &report.claims {
         let mark = if c.holds { "yes" } else { "**no**" };
@@ -260,7 +280,12 @@ fn claims(md: &mut String, report: &StudyReport) {
 }
 
 fn extra_metrics(md: &mut String, report: &StudyReport, runs: &[ChainRun]) {
-    let _ = writeln!(md, "## Beyond the paper\n");
+    let title = if report.paper.is_some() {
+        "Beyond the paper"
+    } else {
+        "Each design"
+    };
+    let _ = writeln!(md, "## {title}\n");
     for (role, run) in ROLES.iter().zip(runs) {
         let d = design(report, role);
         let _ = writeln!(
