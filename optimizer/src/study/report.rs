@@ -80,16 +80,15 @@ fn paper_table(md: &mut String, report: &StudyReport) {
         let _ = writeln!(md, "## Baseline and proposed design\n");
         let _ = writeln!(md, "| | baseline | proposed |\n|---|---|---|");
     }
+    // Cells: the paper's baseline, ours, the paper's proposed, ours.
     let row = |md: &mut String, name: &str, cells: [String; 4]| {
         let [paper_b, ours_b, paper_p, ours_p] = cells;
-        let _ = if paper.is_some() {
-            writeln!(
-                md,
-                "| {name} | {paper_b} | {ours_b} | {paper_p} | {ours_p} |"
-            )
+        let shown = if paper.is_some() {
+            vec![paper_b, ours_b, paper_p, ours_p]
         } else {
-            writeln!(md, "| {name} | {ours_b} | {ours_p} |")
+            vec![ours_b, ours_p]
         };
+        md.push_str(&table_row(name, &shown));
     };
     let flex = |d: &StudyDesign, i: usize| {
         d.result
@@ -164,6 +163,19 @@ fn paper_table(md: &mut String, report: &StudyReport) {
         );
     }
     md.push('\n');
+}
+
+/// A Markdown table row `| name | a | b |`; an empty cell is `| |`.
+fn table_row(name: &str, cells: &[String]) -> String {
+    let mut line = format!("| {name} |");
+    for cell in cells {
+        if cell.is_empty() {
+            line.push_str(" |");
+        } else {
+            let _ = write!(line, " {cell} |");
+        }
+    }
+    line + "\n"
 }
 
 /// How the proposed design was chosen: the sweep's pick and why.
