@@ -2,7 +2,8 @@
 //! 3-4). A study is a pair of specs, a baseline and a proposed design; each runs through the
 //! sequential chain ([`crate::chain`]), then the pair is compared: weight reduction, bandwidths,
 //! robustness, the paper's claims checked on our FE, and a Markdown report next to the paper's
-//! table.
+//! table. A study of a stage that is not the paper's (no `[paper]` tables, e.g.
+//! `optimizer/specs/long-stage-study.toml`) reports our two designs only.
 
 mod report;
 
