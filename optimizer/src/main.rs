@@ -34,9 +34,10 @@ enum Command {
     Optimize(commands::optimize::OptimizeArgs),
 
     // ---- case studies ----
-    /// The paper's case study end to end for a baseline and a proposed design: geometry
-    /// optimization -> placement -> control -> design point -> FMU -> validation; writes
-    /// study.json, report.md, pictures and both FMUs to --out.
+    /// A case study end to end for a baseline and a proposed design (the paper's case1, case2,
+    /// or any study TOML, e.g. optimizer/specs/long-stage-study.toml): geometry optimization ->
+    /// placement -> control -> design point -> FMU -> validation; writes study.json, report.md,
+    /// pictures, each design's solid and both FMUs to --out.
     Study(commands::study::StudyArgs),
 
     // ---- FMU export / import / validation ----

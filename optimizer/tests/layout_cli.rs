@@ -150,5 +150,8 @@ fn a_ground_structure_runs_through_the_whole_chain() {
         );
     }
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
-    assert!(report.contains("design [mm]: gx0_h"), "the report names the variables");
+    assert!(
+        report.contains("design [mm]: gx0_h"),
+        "the report names the variables"
+    );
 }

@@ -225,4 +225,3 @@ pub fn run(args: ModesArgs) -> Result<()> {
     print!("{}", run_modes_with(&args.into(), sparse_solver)?);
     Ok(())
 }
-

@@ -105,7 +105,12 @@ pub fn draw_all(
             vec![objective],
             1,
         ),
-        ("theta-history.png", "design variables vs omega_high", theta, 3),
+        (
+            "theta-history.png",
+            "design variables vs omega_high",
+            theta,
+            3,
+        ),
         (
             "bandwidth-vs-mass.png",
             "Bandwidth vs mass",
