@@ -386,7 +386,7 @@ impl ModalAnalysis {
 
     /// The element-size derivatives of the Rayleigh quotient's terms of the flexible modes
     /// `flexible` (0-based), each with its part's matrices: what the eigenvalues' design
-    /// derivatives follow from ([`RayleighGradients::slopes`]).
+    /// derivatives follow from ([`RayleighGradients::line_forms`], [`LineForms::slopes`]).
     pub fn rayleigh_gradients(&self, flexible: &[usize]) -> RayleighGradients {
         let mut forms = vec![Vec::new(); flexible.len()];
         for (p, part) in self.parts.iter().enumerate() {

@@ -382,8 +382,8 @@ fn active_bounds(layout: &Layout, design_mm: &[f64]) -> Vec<(String, String)> {
         .collect()
 }
 
-/// A design in words: "theta_p = [t_b 1.000, w_e 1.000, s 65.000, w_i 1.000, h_r 20.000] mm" for
-/// the grid family, "design [mm]: h_outer 12.000, s 40.000" for a layout (`names`: its variables).
+/// A design in words: `"theta_p = [t_b 1.000, w_e 1.000, s 65.000, w_i 1.000, h_r 20.000] mm"` for
+/// the grid family, `"design [mm]: h_outer 12.000, s 40.000"` for a layout (`names`: its variables).
 pub fn describe_design(names: &[String], design_mm: &[f64]) -> String {
     let pairs = |short: &dyn Fn(&str) -> String| -> Vec<String> {
         names
