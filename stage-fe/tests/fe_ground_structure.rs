@@ -12,8 +12,12 @@ fn shipped(name: &str) -> Spec {
     .unwrap()
 }
 
-/// The design with every candidate height different (`spread`: the spec's value + 0.25 (k -
-/// 10.5) mm for the k-th of the 20 pairs, nearly the same solid) or all at the spec's value.
+/// Every candidate present at `HEIGHT_MM` (the first version of the shipped spec's start, at
+/// which docs/01 quotes the cost), or with every candidate height different (`spread`:
+/// `HEIGHT_MM` + 0.25 (k - 10.5) mm for the k-th of the 20 pairs, nearly the same solid).
+const HEIGHT_MM: f64 = 12.74;
+
+/// The design of [`HEIGHT_MM`], `spread` or not; the other variables at the spec's values.
 fn design(layout: &Layout, spread: bool) -> Vec<f64> {
     let mut k = 0.0;
     layout
@@ -21,9 +25,9 @@ fn design(layout: &Layout, spread: bool) -> Vec<f64> {
         .iter()
         .zip(&layout.initial_mm)
         .map(|(name, &v)| {
-            if spread && name.starts_with('g') && name.ends_with("_h") {
+            if name.starts_with('g') && name.ends_with("_h") {
                 k += 1.0;
-                v + 0.25 * (k - 10.5)
+                HEIGHT_MM + if spread { 0.25 * (k - 10.5) } else { 0.0 }
             } else {
                 v
             }
