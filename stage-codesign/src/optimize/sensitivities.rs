@@ -82,7 +82,7 @@ pub fn eigenvalue_sensitivities_with(
             out[k] = trace / r as f64;
         }
     }
-    add_absent_rib_growth(layout, analysis, &clusters, lo, &mut result);
+    add_absent_rib_growth(layout, analysis, &clusters, &needed, &mut result);
     Ok(result)
 }
 
@@ -95,12 +95,13 @@ fn add_absent_rib_growth(
     layout: &Layout,
     analysis: &ModalAnalysis,
     clusters: &[std::ops::Range<usize>],
-    lo: usize,
+    needed: &[usize],
     result: &mut [Vec<f64>],
 ) {
     let design = &analysis.design_mm;
     let lambdas = &analysis.eigenvalues[6..];
-    let needed: Vec<usize> = (lo..clusters.iter().map(|c| c.end).max().unwrap_or(lo)).collect();
+    // `needed` is every mode of the clusters, from their lowest on.
+    let lo = needed.first().copied().unwrap_or(0);
     for (i, rib) in layout.ribs.iter().enumerate() {
         if !layout.rib_is_absent(i, design) {
             continue;
@@ -115,11 +116,8 @@ fn add_absent_rib_growth(
         if growing.is_empty() {
             continue;
         }
-        let rates = analysis.added_layer_rates(
-            &needed,
-            layout.rib_footprint_m(i, design),
-            &layout.material,
-        );
+        let rates =
+            analysis.added_layer_rates(needed, layout.rib_footprint_m(i, design), &layout.material);
         for (out, cluster) in result.iter_mut().zip(clusters) {
             let trace: f64 = cluster
                 .clone()
